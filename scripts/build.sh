@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Sets up (scripts/setup.sh) and builds gazeprompt into build/ (or $GP_BUILD_DIR).
+# Extra arguments go to CMake's configure step, e.g. -DGP_SANITIZE=ON.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+venv=$(bash "$root/scripts/setup.sh" | sed -n 's/^GAZEPROMPT_VENV=//p' | tail -n 1)
+build=${GP_BUILD_DIR:-$root/build}
+jobs=${GP_JOBS:-$(nproc)}
+cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" ${CI:+-DGP_WERROR=ON} "$@" >/dev/null
+cmake --build "$build" -j "$jobs"

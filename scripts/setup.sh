@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs everything gazeprompt needs: Debian packages, then a Python environment
+# (libtorch, Arrow/Parquet and the interop peers) in a machine-level cache keyed by
+# requirements.txt. Idempotent: a second run only checks and returns.
+# Prints the environment's path on its last line (GAZEPROMPT_VENV=...).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cache=${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}
+
+apt_pkgs=(build-essential cmake ninja-build pkg-config git
+  libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg libdav1d-dev libsvtav1enc-dev
+  libboost-dev libboost-system-dev libmsgpack-cxx-dev libcli11-dev libspdlog-dev libfmt-dev
+  nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libpng-dev zlib1g-dev chromium)
+
+missing=()
+for p in "${apt_pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing Debian packages: ${missing[*]}" >&2
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+py=${PYTHON:-python3}
+key=$( (cat "$root/requirements.txt" "$root/requirements-nodeps.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
+venv="$cache/venv-$key"
+if [ ! -f "$venv/.complete" ]; then
+  echo "setup: creating Python environment $venv" >&2
+  mkdir -p "$cache"
+  rm -rf "$venv.tmp"
+  $py -m venv "$venv.tmp"
+  "$venv.tmp/bin/pip" install -q --upgrade pip >&2
+  "$venv.tmp/bin/pip" install -q -r "$root/requirements.txt" >&2
+  "$venv.tmp/bin/pip" install -q --no-deps -r "$root/requirements-nodeps.txt" >&2
+  rm -rf "$venv"
+  mv "$venv.tmp" "$venv"
+  # venv scripts carry their creation path; rewrite it after the move.
+  grep -rlI --exclude-dir=lib "$venv.tmp" "$venv/bin" | xargs -r sed -i "s|$venv.tmp|$venv|g"
+  "$venv/bin/python" -c 'import pyarrow; pyarrow.create_library_symlinks()'
+  touch "$venv/.complete"
+fi
+echo "GAZEPROMPT_VENV=$venv"

@@ -1,0 +1,5 @@
+# gp_core: the paper's small algorithms; the C++ standard library only.
+file(GLOB GP_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(gp_core STATIC ${GP_CORE_SOURCES})
+target_include_directories(gp_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(gp_core PUBLIC Threads::Threads PRIVATE gp_warnings)

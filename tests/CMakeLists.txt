@@ -1,0 +1,6 @@
+# Whole-program tests of the `gazeprompt` CLI (module tests live in tests/<module>/).
+file(GLOB GP_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.py)
+foreach(script ${GP_CLI_TESTS})
+  get_filename_component(stem ${script} NAME_WE)
+  gp_add_pytest(NAME cli_${stem} SCRIPT ${script} LABELS unit)
+endforeach()
