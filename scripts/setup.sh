@@ -23,6 +23,10 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
+mkdir -p "$cache"
+exec 9>"$cache/.setup.lock"
+flock 9
+
 py=${PYTHON:-python3}
 key=$( (cat "$root/requirements.txt" "$root/requirements-nodeps.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
 venv="$cache/venv-$key"
