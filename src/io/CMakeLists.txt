@@ -1,5 +1,8 @@
 # gp_io: LeRobot datasets (Arrow/Parquet), video (FFmpeg), image files, JSON helpers.
 file(GLOB GP_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT GP_IO_SOURCES)
+  return()
+endif()
 add_library(gp_io STATIC ${GP_IO_SOURCES})
 target_include_directories(gp_io PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(gp_io PUBLIC gp_core nlohmann_json::nlohmann_json PRIVATE gp_warnings)
