@@ -1,0 +1,46 @@
+#pragma once
+// Cue sources: where (if anywhere) to draw the crosshair on each head frame of an episode.
+// One interface for every variant the paper compares (`sec:result:ablation`): predicted gaze
+// (gp::runtime, needs the predictor), Kalman future position, current position (colour blob),
+// seeded random, and none. The same object computes cues offline (dataset export) and online
+// (serving), so both paths produce identical points for identical frames.
+//
+// Points are in the pixel coordinates of the frame passed in (core/image.h convention).
+// A CueSource is stateful (one episode at a time) and not thread-safe.
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/image.h"
+
+namespace gp {
+
+struct Cue {
+  std::optional<Vec2> point;          // nullopt: draw nothing for this frame
+  std::optional<double> confidence;   // e.g. the predictor's peak probability; nullopt if n/a
+};
+
+class CueSource {
+ public:
+  virtual ~CueSource() = default;
+  // The cue for `frame`, observed at time `t_seconds` (monotonic within an episode; the
+  // difference to the previous call is the actual inter-frame interval).
+  virtual Cue next(ConstImageView frame, double t_seconds) = 0;
+  // Starts a new episode: clears filters, caches and EMA state.
+  virtual void reset() = 0;
+  virtual std::string name() const = 0;  // "gaze", "kalman-future", "current", "random", "none"
+};
+
+struct CueOptions {
+  unsigned long long seed = 0;  // random cue
+  // Kalman future-position horizon (paper: 0.541 s); colour range for the blob detector
+  // is BlobConfig's default unless the caller builds the source itself.
+  double horizon_s = 0.541;
+};
+
+// Builds "kalman-future", "current", "random" or "none"; throws gp::UserError for other names
+// ("gaze" is built by gp::runtime, which owns the predictor).
+std::unique_ptr<CueSource> make_position_cue(const std::string& name, const CueOptions& options = {});
+
+}  // namespace gp
