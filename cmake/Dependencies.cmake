@@ -17,17 +17,32 @@ if(NOT GP_VENV STREQUAL "")
   file(GLOB GP_SITE_PACKAGES LIST_DIRECTORIES true ${GP_VENV}/lib/python3*/site-packages)
 endif()
 
-# libtorch (from the torch wheel). The CUDA toolkit is not needed to build against it.
-if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/torch/share/cmake/Torch)
-  list(APPEND CMAKE_PREFIX_PATH ${GP_SITE_PACKAGES}/torch/share/cmake)
+# libtorch (from the torch wheel), imported by hand: TorchConfig.cmake insists on configuring
+# CUDA (nvcc, GPU arch detection) even though building against libtorch needs none of it.
+# libtorch_cuda is linked with --no-as-needed when present so CUDA devices register at start-up.
+if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/torch/include/torch/script.h)
+  set(GP_TORCH_DIR ${GP_SITE_PACKAGES}/torch)
+elseif(DEFINED ENV{GP_TORCH_DIR})
+  set(GP_TORCH_DIR $ENV{GP_TORCH_DIR})
 endif()
-find_package(Torch QUIET)
-if(Torch_FOUND)
+if(GP_TORCH_DIR)
+  set(GP_TORCH_LIB_DIR ${GP_TORCH_DIR}/lib)
+  find_library(GP_TORCH_LIB torch PATHS ${GP_TORCH_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
+  find_library(GP_TORCH_CPU_LIB torch_cpu PATHS ${GP_TORCH_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
+  find_library(GP_C10_LIB c10 PATHS ${GP_TORCH_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
+  find_library(GP_TORCH_CUDA_LIB torch_cuda PATHS ${GP_TORCH_LIB_DIR} NO_DEFAULT_PATH)
+  find_library(GP_C10_CUDA_LIB c10_cuda PATHS ${GP_TORCH_LIB_DIR} NO_DEFAULT_PATH)
   add_library(gp_torch INTERFACE)
-  target_link_libraries(gp_torch INTERFACE ${TORCH_LIBRARIES})
-  target_include_directories(gp_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
-  get_filename_component(GP_TORCH_LIB_DIR ${TORCH_INSTALL_PREFIX}/lib ABSOLUTE)
+  target_include_directories(gp_torch SYSTEM INTERFACE ${GP_TORCH_DIR}/include
+    ${GP_TORCH_DIR}/include/torch/csrc/api/include)
+  target_link_libraries(gp_torch INTERFACE ${GP_TORCH_LIB} ${GP_TORCH_CPU_LIB} ${GP_C10_LIB})
+  if(GP_TORCH_CUDA_LIB AND GP_C10_CUDA_LIB)
+    target_link_libraries(gp_torch INTERFACE "-Wl,--no-as-needed" ${GP_TORCH_CUDA_LIB} ${GP_C10_CUDA_LIB}
+      "-Wl,--as-needed")
+    target_compile_definitions(gp_torch INTERFACE GP_TORCH_HAS_CUDA=1)
+  endif()
   list(APPEND CMAKE_BUILD_RPATH ${GP_TORCH_LIB_DIR})
+  set(Torch_FOUND ON)
 endif()
 
 # Arrow + Parquet C++ (from the pyarrow wheel; it ships no CMake config).
