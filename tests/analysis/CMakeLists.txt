@@ -1,0 +1,1 @@
+gp_add_gtest(NAME analysis_rollouts_test SOURCES test_rollouts.cpp LIBS gp_analysis LABELS unit)
