@@ -1,0 +1,241 @@
+#include "analysis/anticipation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "core/error.h"
+
+namespace gp::analysis {
+namespace {
+
+bool is_valid(std::span<const std::uint8_t> valid, std::int64_t t) {
+  return valid.empty() || valid[static_cast<std::size_t>(t)] != 0;
+}
+
+bool within(Vec2 g, Vec2 c, double radius) {
+  const double dx = g.x - c.x, dy = g.y - c.y;
+  return dx * dx + dy * dy <= radius * radius;
+}
+
+void check_lengths(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid) {
+  if (!valid.empty() && valid.size() != gaze.size()) {
+    throw UserError("gaze_valid has " + std::to_string(valid.size()) + " frames but gaze has " +
+                    std::to_string(gaze.size()));
+  }
+}
+
+}  // namespace
+
+std::optional<std::int64_t> movement_onset(std::span<const double> state, std::int64_t dim,
+                                           std::span<const int> joints, double fps, const OnsetOptions& options) {
+  if (dim <= 0 || state.size() % static_cast<std::size_t>(dim) != 0) {
+    throw UserError("movement_onset: state size " + std::to_string(state.size()) + " is not a multiple of dim " +
+                    std::to_string(dim));
+  }
+  for (int j : joints) {
+    if (j < 0 || j >= dim) throw UserError("movement_onset: joint index " + std::to_string(j) + " outside the state's " + std::to_string(dim) + " dimensions");
+  }
+  const auto frames = static_cast<std::int64_t>(state.size()) / dim;
+  int run = 0;
+  for (std::int64_t t = 1; t < frames; ++t) {
+    double vmax = 0.0;
+    for (int j : joints) vmax = std::max(vmax, std::abs(state[t * dim + j] - state[(t - 1) * dim + j]) * fps);
+    run = vmax > options.velocity_threshold ? run + 1 : 0;
+    if (run >= options.consecutive) return t - options.consecutive + 1;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
+                                                   std::int64_t t, Vec2 centre, double radius) {
+  check_lengths(gaze, valid);
+  if (t < 0 || t >= static_cast<std::int64_t>(gaze.size())) return std::nullopt;
+  if (is_valid(valid, t) && !within(gaze[t], centre, radius)) return std::nullopt;
+  std::int64_t start = t;
+  for (std::int64_t s = t; s >= 0; --s) {
+    if (!is_valid(valid, s)) continue;
+    if (!within(gaze[s], centre, radius)) break;
+    start = s;
+  }
+  return start;
+}
+
+LeadResult movement_lead(std::span<const double> state, std::int64_t dim, std::span<const int> joints, double fps,
+                         std::span<const Vec2> gaze, std::span<const std::uint8_t> valid, double radius,
+                         const OnsetOptions& options) {
+  check_lengths(gaze, valid);
+  LeadResult r;
+  r.event_frame = movement_onset(state, dim, joints, fps, options);
+  if (!r.event_frame) {
+    r.excluded_reason = "no movement onset";
+    return r;
+  }
+  std::int64_t g = std::min<std::int64_t>(*r.event_frame, static_cast<std::int64_t>(gaze.size()) - 1);
+  while (g >= 0 && !is_valid(valid, g)) --g;
+  std::int64_t first_valid = 0;
+  while (first_valid < static_cast<std::int64_t>(gaze.size()) && !is_valid(valid, first_valid)) ++first_valid;
+  if (g < 0) {
+    r.excluded_reason = "no valid gaze before onset";
+    return r;
+  }
+  const auto s = dwell_start_containing(gaze, valid, g, gaze[g], radius);
+  if (!s || *s <= first_valid) {
+    r.excluded_reason = "dwell ongoing at start";
+    return r;
+  }
+  r.lead_frames = *r.event_frame - *s;
+  return r;
+}
+
+std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const GripperOptions& options) {
+  std::vector<GripperEvent> events;
+  if (gripper.empty()) return events;
+  const auto [lo_it, hi_it] = std::minmax_element(gripper.begin(), gripper.end());
+  const double lo = *lo_it, hi = *hi_it;
+  if (hi - lo < options.min_range) return events;
+  auto openness = [&](double v) {
+    const double u = (v - lo) / (hi - lo);
+    return options.open_is_high ? u : 1.0 - u;
+  };
+  // Initial state: closed if below the midpoint of the hysteresis band.
+  bool closed = openness(gripper[0]) < 0.5 * (options.closed_below + options.open_above);
+  for (std::size_t t = 1; t < gripper.size(); ++t) {
+    const double u = openness(gripper[t]);
+    if (!closed && u < options.closed_below) {
+      closed = true;
+      events.push_back({GripperEvent::Kind::kGrasp, static_cast<std::int64_t>(t)});
+    } else if (closed && u > options.open_above) {
+      closed = false;
+      events.push_back({GripperEvent::Kind::kRelease, static_cast<std::int64_t>(t)});
+    }
+  }
+  return events;
+}
+
+std::optional<std::int64_t> final_dwell_onset(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
+                                              std::int64_t event_frame, Vec2 anchor, double radius, int min_frames) {
+  check_lengths(gaze, valid);
+  const auto frames = static_cast<std::int64_t>(gaze.size());
+  std::optional<std::int64_t> best;
+  std::int64_t run_start = -1;
+  std::int64_t run_len = 0;
+  auto close_run = [&] {
+    if (run_start >= 0 && run_start <= event_frame && run_len >= min_frames) best = run_start;
+    run_start = -1;
+    run_len = 0;
+  };
+  for (std::int64_t t = 0; t < frames; ++t) {
+    if (!is_valid(valid, t)) continue;
+    if (within(gaze[t], anchor, radius)) {
+      if (run_start < 0) {
+        if (t > event_frame) break;  // later runs start after the event
+        run_start = t;
+      }
+      ++run_len;
+    } else {
+      close_run();
+    }
+  }
+  close_run();
+  return best;
+}
+
+std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options) {
+  if (before.width != after.width || before.height != after.height) {
+    throw UserError("largest_change_centroid: frames differ in size (" + std::to_string(before.width) + "x" +
+                    std::to_string(before.height) + " vs " + std::to_string(after.width) + "x" +
+                    std::to_string(after.height) + ")");
+  }
+  const int w = before.width, h = before.height;
+  std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
+  for (int i = 0; i < w * h; ++i) {
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(before.data[3 * i + c]) - int(after.data[3 * i + c])));
+    changed[i] = d > options.threshold;
+  }
+  std::vector<int> stack;
+  std::int64_t best_count = 0;
+  Vec2 best_centroid;
+  for (int start = 0; start < w * h; ++start) {
+    if (changed[start] != 1) continue;
+    changed[start] = 2;
+    stack.assign(1, start);
+    std::int64_t count = 0;
+    double sx = 0.0, sy = 0.0;
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      const int x = i % w, y = i / w;
+      ++count;
+      sx += x + 0.5;
+      sy += y + 0.5;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+          const int j = ny * w + nx;
+          if (changed[j] == 1) {
+            changed[j] = 2;
+            stack.push_back(j);
+          }
+        }
+      }
+    }
+    if (count > best_count) {
+      best_count = count;
+      best_centroid = {sx / count, sy / count};
+    }
+  }
+  if (best_count < options.min_pixels) return std::nullopt;
+  return best_centroid;
+}
+
+const char* lead_kind_name(LeadKind kind) {
+  switch (kind) {
+    case LeadKind::kMovement:
+      return "movement";
+    case LeadKind::kGrasp:
+      return "grasp";
+    case LeadKind::kRelease:
+      return "release";
+  }
+  return "?";
+}
+
+std::vector<LeadSummary> summarize_leads(const std::vector<LeadSample>& samples) {
+  std::vector<LeadSummary> out;
+  std::vector<std::vector<double>> values;
+  for (const LeadSample& s : samples) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const LeadSummary& x) { return x.task == s.task && x.kind == s.kind; });
+    if (it == out.end()) {
+      out.push_back({s.task, s.kind, 0, 0, 0.0, 0.0});
+      values.emplace_back();
+      it = out.end() - 1;
+    }
+    auto& v = values[static_cast<std::size_t>(it - out.begin())];
+    if (s.lead_ms) {
+      v.push_back(*s.lead_ms);
+      ++it->n;
+    } else {
+      ++it->excluded;
+    }
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    auto& v = values[i];
+    if (v.empty()) {
+      out[i].mean_ms = out[i].median_ms = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    out[i].mean_ms = sum / static_cast<double>(v.size());
+    std::sort(v.begin(), v.end());
+    const std::size_t m = v.size() / 2;
+    out[i].median_ms = v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+  }
+  return out;
+}
+
+}  // namespace gp::analysis

@@ -1,0 +1,188 @@
+#include "analysis/anticipation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace gp::analysis {
+namespace {
+
+constexpr double kFps = 30.0;
+
+// One synthetic T6-style episode: the arm rests, then from `onset` its first joint moves at
+// 1.5 rad/s; gaze saccades between random far points every 8-20 frames, then settles (with
+// 15-px jitter) near `target` from `onset - lead` onwards.
+struct Episode {
+  std::vector<double> state;  // [T, 14]
+  std::vector<Vec2> gaze;
+  std::int64_t onset = 0;
+  std::int64_t lead = 0;
+};
+
+Episode make_episode(std::mt19937& rng, std::int64_t frames, std::int64_t onset, std::int64_t lead, Vec2 target) {
+  Episode e;
+  e.onset = onset;
+  e.lead = lead;
+  e.state.assign(static_cast<std::size_t>(frames) * 14, 0.0);
+  std::normal_distribution<double> tremor(0.0, 0.001);
+  std::normal_distribution<double> jitter(0.0, 5.0);
+  std::uniform_real_distribution<double> coord(0.0, 224.0);
+  std::uniform_int_distribution<int> hold(8, 20);
+  for (std::int64_t t = 0; t < frames; ++t) {
+    for (int j = 0; j < 14; ++j) e.state[t * 14 + j] = tremor(rng);
+    if (t >= onset) e.state[t * 14 + 0] += 1.5 * static_cast<double>(t - onset + 1) / kFps;
+  }
+  Vec2 fix{coord(rng), coord(rng)};
+  int left = hold(rng);
+  for (std::int64_t t = 0; t < frames; ++t) {
+    if (t >= onset - lead) {
+      fix = target;
+    } else if (--left <= 0) {
+      do {
+        fix = {coord(rng), coord(rng)};
+      } while (std::hypot(fix.x - target.x, fix.y - target.y) < 60.0);
+      left = hold(rng);
+    }
+    e.gaze.push_back({fix.x + jitter(rng), fix.y + jitter(rng)});
+  }
+  return e;
+}
+
+const std::vector<int> kRightArm = {0, 1, 2, 3, 4, 5};
+
+TEST(Anticipation, MovementOnsetNeedsThreeFramesAboveThreshold) {
+  // 1-D "state" as dim 1: velocity = diff * fps. Spikes of 1 or 2 frames do not count.
+  std::vector<double> s(40, 0.0);
+  s[5] = 0.1;  // one-frame spike: velocity 3 at t=5 and -3 at t=6 (two frames), then 0
+  for (int t = 20; t < 40; ++t) s[t] = (t - 19) * 0.02;  // 0.6 rad/s from t = 20
+  const std::vector<int> j0 = {0};
+  EXPECT_EQ(movement_onset(s, 1, j0, kFps), 20);
+  OnsetOptions high;
+  high.velocity_threshold = 0.7;
+  EXPECT_EQ(movement_onset(s, 1, j0, kFps, high), std::nullopt);
+  OnsetOptions two;
+  two.consecutive = 2;
+  EXPECT_EQ(movement_onset(s, 1, j0, kFps, two), 5);
+}
+
+TEST(Anticipation, RecoversPlantedMovementLeads) {
+  std::mt19937 rng(7);
+  const double radius = 200.0 * 224.0 / 2160.0;  // the paper's R at 224 px
+  double abs_err = 0.0;
+  int n = 0;
+  for (int ep = 0; ep < 40; ++ep) {
+    const std::int64_t lead = 10 + ep % 25;
+    auto e = make_episode(rng, 150, 60 + ep % 30, lead, {112.0 + ep, 90.0});
+    const auto r = movement_lead(e.state, 14, kRightArm, kFps, e.gaze, {}, radius);
+    ASSERT_TRUE(r.event_frame.has_value());
+    EXPECT_EQ(*r.event_frame, e.onset);
+    ASSERT_TRUE(r.lead_frames.has_value()) << r.excluded_reason;
+    abs_err += std::abs(double(*r.lead_frames - e.lead));
+    ++n;
+  }
+  EXPECT_LT(abs_err / n, 2.0);
+}
+
+TEST(Anticipation, NegativeControlGazeUnrelatedToMovement) {
+  // Control: the same episodes with the gaze trace of another episode (planted for a
+  // different onset). The measured leads must not match the planted ones.
+  std::mt19937 rng(11);
+  const double radius = 200.0 * 224.0 / 2160.0;
+  std::vector<Episode> eps;
+  for (int ep = 0; ep < 30; ++ep) eps.push_back(make_episode(rng, 150, 40 + (ep * 37) % 60, 12 + ep % 20, {60.0 + 5 * ep, 150.0}));
+  double abs_err = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < eps.size(); ++i) {
+    const auto& other = eps[(i + 7) % eps.size()];
+    const auto r = movement_lead(eps[i].state, 14, kRightArm, kFps, other.gaze, {}, radius);
+    if (!r.lead_frames) continue;
+    abs_err += std::abs(double(*r.lead_frames - eps[i].lead));
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_GT(abs_err / n, 5.0);
+}
+
+TEST(Anticipation, DwellOngoingAtStartIsExcluded) {
+  std::mt19937 rng(3);
+  auto e = make_episode(rng, 100, 50, 60, {100, 100});  // dwell begins before frame 0
+  const auto r = movement_lead(e.state, 14, kRightArm, kFps, e.gaze, {}, 20.0);
+  EXPECT_FALSE(r.lead_frames.has_value());
+  EXPECT_EQ(r.excluded_reason, "dwell ongoing at start");
+}
+
+TEST(Anticipation, DropoutsNeitherBreakNorExtendDwell) {
+  std::vector<Vec2> g(20, Vec2{0, 0});
+  for (int t = 10; t < 20; ++t) g[t] = {100, 100};
+  std::vector<std::uint8_t> valid(20, 1);
+  valid[14] = 0;
+  g[14] = {500, 500};  // junk during the dropout
+  EXPECT_EQ(dwell_start_containing(g, valid, 19, {100, 100}, 10.0), 10);
+  EXPECT_EQ(dwell_start_containing(g, {}, 19, {100, 100}, 10.0), 15);
+  EXPECT_EQ(dwell_start_containing(g, {}, 19, {0, 0}, 10.0), std::nullopt);
+}
+
+TEST(Anticipation, GripperEventsWithHysteresis) {
+  // open (1) -> closing ramp -> closed (0) with noise -> opening -> open.
+  std::vector<double> g;
+  for (int t = 0; t < 10; ++t) g.push_back(1.0);
+  for (int t = 0; t < 5; ++t) g.push_back(1.0 - 0.2 * (t + 1));  // 0.8 .. 0.0, crosses 0.4 at t=12
+  for (int t = 0; t < 10; ++t) g.push_back(t % 2 ? 0.45 : 0.05);  // chatter inside the band
+  for (int t = 0; t < 5; ++t) g.push_back(0.2 * (t + 1));          // crosses 0.6 at t=27
+  const auto ev = gripper_events(g);
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0].kind, GripperEvent::Kind::kGrasp);
+  EXPECT_EQ(ev[0].frame, 12);
+  EXPECT_EQ(ev[1].kind, GripperEvent::Kind::kRelease);
+  EXPECT_EQ(ev[1].frame, 27);
+  EXPECT_TRUE(gripper_events(std::vector<double>(30, 0.5)).empty());
+}
+
+TEST(Anticipation, FinalSustainedDwellOnset) {
+  const Vec2 anchor{50, 50};
+  std::vector<Vec2> g(60, Vec2{200, 200});
+  for (int t = 5; t < 15; ++t) g[t] = anchor;   // an earlier long dwell
+  for (int t = 20; t < 23; ++t) g[t] = anchor;  // too short (3 frames)
+  for (int t = 30; t < 45; ++t) g[t] = anchor;  // the final one, spanning the event at 40
+  for (int t = 50; t < 60; ++t) g[t] = anchor;  // after the event: ignored
+  EXPECT_EQ(final_dwell_onset(g, {}, 40, anchor, 5.0, 5), 30);
+  EXPECT_EQ(final_dwell_onset(g, {}, 25, anchor, 5.0, 5), 5);
+  EXPECT_EQ(final_dwell_onset(g, {}, 25, anchor, 5.0, 3), 20);
+  EXPECT_EQ(final_dwell_onset(g, {}, 3, anchor, 5.0, 5), std::nullopt);
+}
+
+TEST(Anticipation, LargestChangeCentroid) {
+  ImageRGB8 a(40, 30), b(40, 30);
+  auto set = [](ImageRGB8& im, int x, int y, std::uint8_t v) {
+    for (int c = 0; c < 3; ++c) im.data[3 * (y * im.width + x) + c] = v;
+  };
+  for (int y = 10; y < 16; ++y)
+    for (int x = 20; x < 24; ++x) set(b, x, y, 200);  // 4x6 block: centroid (22, 13)
+  set(b, 2, 2, 255);                                   // a lone changed pixel elsewhere
+  const auto c = largest_change_centroid(a, b);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_DOUBLE_EQ(c->x, 22.0);
+  EXPECT_DOUBLE_EQ(c->y, 13.0);
+  EXPECT_FALSE(largest_change_centroid(a, a).has_value());
+}
+
+TEST(Anticipation, SummaryMeanMedianAndExclusions) {
+  std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, ""},
+                               {"T6", 1, LeadKind::kMovement, 50, 300.0, ""},
+                               {"T6", 2, LeadKind::kMovement, 50, 1100.0, ""},
+                               {"T6", 3, LeadKind::kMovement, 50, std::nullopt, "dwell ongoing at start"},
+                               {"T3", 0, LeadKind::kGrasp, 50, 200.0, ""}};
+  const auto out = summarize_leads(s);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].n, 3);
+  EXPECT_EQ(out[0].excluded, 1);
+  EXPECT_DOUBLE_EQ(out[0].mean_ms, 500.0);
+  EXPECT_DOUBLE_EQ(out[0].median_ms, 300.0);
+  EXPECT_EQ(out[1].task, "T3");
+  EXPECT_STREQ(lead_kind_name(out[1].kind), "grasp");
+}
+
+}  // namespace
+}  // namespace gp::analysis
