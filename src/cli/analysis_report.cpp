@@ -1,0 +1,54 @@
+// `gazeprompt report`: one self-contained HTML report of a predictor run, a dataset's gaze
+// anticipation and policy rollouts (analysis/report.h).
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "analysis/report.h"
+#include "analysis/rollouts.h"
+#include "cli/command.h"
+
+namespace {
+
+struct ReportOptions {
+  std::string run, dataset, rollouts, baseline, out;
+  int samples_per_task = 6;
+};
+
+int run_report(const ReportOptions& o) {
+  gp::analysis::ReportInputs in;
+  in.run = o.run;
+  in.dataset_label = o.dataset;
+  in.samples_per_task = o.samples_per_task;
+  if (!o.dataset.empty()) {
+    // The dataset reader (gp_io) is not wired into the anticipation analysis yet.
+    in.anticipation_note = "Anticipation from a dataset is not available in this build yet.";
+  } else {
+    in.anticipation_note = "No --dataset given.";
+  }
+  if (!o.rollouts.empty()) {
+    const auto rollouts = gp::analysis::read_rollouts_csv(o.rollouts);
+    std::optional<std::string> baseline;
+    if (!o.baseline.empty()) baseline = o.baseline;
+    in.rollouts = gp::analysis::summarize_rollouts(rollouts, baseline ? baseline : std::optional<std::string>(rollouts.front().method));
+  }
+  gp::analysis::write_text_file_atomic(o.out, gp::analysis::render_report(in));
+  std::printf("wrote %s\n", o.out.c_str());
+  return 0;
+}
+
+const bool registered = gp::cli::register_command(
+    "report", "Write a self-contained HTML report (training, predictor error, anticipation, rollouts)",
+    [](CLI::App& app) {
+      auto o = std::make_shared<ReportOptions>();
+      app.add_option("--run", o->run, "predictor run directory (metrics.jsonl, eval.json, eval_samples.json)");
+      app.add_option("--dataset", o->dataset, "LeRobot dataset for the anticipation analysis");
+      app.add_option("--rollouts", o->rollouts, "rollout CSV (method,task,success[,stage])");
+      app.add_option("--baseline", o->baseline, "baseline method for comparisons (default: the first in the CSV)");
+      app.add_option("--samples-per-task", o->samples_per_task, "sample frames shown per task")->check(CLI::Range(1, 50));
+      app.add_option("--out", o->out, "output HTML file")->required();
+      return [o] { return run_report(*o); };
+    });
+
+}  // namespace

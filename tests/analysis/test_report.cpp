@@ -1,0 +1,122 @@
+#include "analysis/report.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "analysis/png_encode.h"
+#include "core/error.h"
+#include "report_fixture.h"
+
+namespace gp::analysis {
+namespace {
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream b;
+  b << in.rdbuf();
+  return b.str();
+}
+
+std::string run_capture(const std::string& cmd) {
+  std::string out;
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return out;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out.append(buf, n);
+  pclose(f);
+  return out;
+}
+
+class Report : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("gp_report_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    testing::write_run_fixture(dir_ / "run");
+    testing::write_rollouts_fixture(dir_ / "rollouts.csv");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(Report, Base64AndPngSize) {
+  EXPECT_EQ(base64_encode(""), "");
+  EXPECT_EQ(base64_encode("f"), "Zg==");
+  EXPECT_EQ(base64_encode("fo"), "Zm8=");
+  EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
+  ImageRGB8 im(7, 3);
+  EXPECT_EQ(png_size(encode_png(im), "x"), (std::pair<int, int>{7, 3}));
+  EXPECT_THROW(png_size("GIF89a...........................", "x.gif"), UserError);
+}
+
+TEST_F(Report, SelfContainedWithEverySection) {
+  ReportInputs in;
+  in.run = dir_ / "run";
+  in.dataset_label = "fixture";
+  in.leads = testing::lead_fixture();
+  in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
+  const std::string html = render_report(in);
+  for (const char* id : {"plot-loss", "plot-step-loss", "plot-error", "plot-sigma", "plot-anticipation-movement",
+                         "plot-anticipation-grasp", "plot-anticipation-release", "plot-rollouts", "plot-stages-0"}) {
+    EXPECT_NE(html.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
+  }
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("http://www.w3.org/2000/svg\" class"), std::string::npos);
+  for (const char* external : {"src=\"http", "href=\"http", "url(http", "@import"}) {
+    EXPECT_EQ(html.find(external), std::string::npos) << external;
+  }
+  EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);
+  EXPECT_NE(html.find("class=\"gaze-true\""), std::string::npos);
+  EXPECT_NE(html.find("class=\"gaze-pred\""), std::string::npos);
+  EXPECT_NE(html.find("72.0 [58.3, 82.5]"), std::string::npos);  // T1 gaze-prompt cell
+}
+
+TEST_F(Report, MalformedRunFilesNameTheField) {
+  std::ofstream(dir_ / "run" / "eval.json") << R"({"tasks": {"t1": {"l2_2160": "big"}}})";
+  ReportInputs in;
+  in.run = dir_ / "run";
+  try {
+    render_report(in);
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("eval.json: tasks.t1: field 'l2_2160'"), std::string::npos) << e.what();
+  }
+}
+
+// The CLI writes the report; headless Chromium renders it with no console errors and the
+// charts are in the rendered DOM. Skipped when no Chromium is installed.
+TEST_F(Report, RendersInHeadlessChromium) {
+  const char* bin = std::getenv("GP_BIN_DIR");
+  ASSERT_NE(bin, nullptr) << "GP_BIN_DIR not set";
+  const fs::path html = dir_ / "report.html";
+  const std::string cmd = std::string(bin) + "/gazeprompt report --run " + (dir_ / "run").string() + " --rollouts " +
+                          (dir_ / "rollouts.csv").string() + " --baseline vanilla --out " + html.string() + " 2>&1";
+  const std::string out = run_capture(cmd);
+  ASSERT_TRUE(fs::exists(html)) << out;
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium not installed";
+  const std::string flags = " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
+                            " --enable-logging=stderr --v=0 ";
+  const std::string dom = run_capture("chromium" + flags + "--dump-dom file://" + html.string() + " 2>" +
+                                      (dir_ / "console.txt").string());
+  const std::string console = slurp(dir_ / "console.txt");
+  EXPECT_EQ(console.find("ERROR:CONSOLE"), std::string::npos) << console;
+  EXPECT_EQ(console.find("Uncaught"), std::string::npos) << console;
+  for (const char* id : {"plot-loss", "plot-error", "plot-sigma", "plot-rollouts"}) {
+    EXPECT_NE(dom.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
+  }
+  EXPECT_NE(dom.find("<figure class=\"sample\">"), std::string::npos);
+  if (const char* shot = std::getenv("GP_REPORT_SCREENSHOT")) {
+    run_capture("chromium" + flags + "--hide-scrollbars --window-size=1360,2400 --screenshot=" + std::string(shot) +
+                " file://" + html.string() + " 2>/dev/null");
+  }
+}
+
+}  // namespace
+}  // namespace gp::analysis
