@@ -11,6 +11,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# ccache (scripts/setup.sh installs it; cache under the machine-level cache dir) makes CI's
+# fresh clone cheap to rebuild on a machine that built the project before.
+find_program(GP_CCACHE ccache)
+if(GP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GP_CCACHE})
+endif()
+
 option(GP_WERROR "Treat warnings as errors" OFF)
 option(GP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GP_BUILD_TESTS "Build the test suite" ON)

@@ -6,5 +6,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 venv=$(bash "$root/scripts/setup.sh" | sed -n 's/^GAZEPROMPT_VENV=//p' | tail -n 1)
 build=${GP_BUILD_DIR:-$root/build}
 jobs=${GP_JOBS:-$(nproc)}
+export CCACHE_DIR=${CCACHE_DIR:-${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}/ccache}
+export CCACHE_BASEDIR=$root CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
 cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" ${CI:+-DGP_WERROR=ON} "$@" >/dev/null
 cmake --build "$build" -j "$jobs"
