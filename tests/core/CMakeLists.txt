@@ -1,0 +1,3 @@
+# ---- engineer "register": gaze-registration geometry and the RTS smoother ----
+gp_add_gtest(NAME core_test_geometry SOURCES test_geometry.cpp LIBS gp_core LABELS unit)
+# ---- end "register" ----
