@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "io/video.h"
 
 namespace gp::io {
 
@@ -96,16 +97,6 @@ class LeRobotDataset {
   struct Impl;
   explicit LeRobotDataset(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
-};
-
-enum class VideoCodec { kAv1, kH264 };
-
-struct VideoOptions {
-  VideoCodec codec = VideoCodec::kAv1;  // AV1 through SVT-AV1, like LeRobot
-  int crf = 30;
-  int gop = 2;
-  int preset = 12;  // SVT-AV1 preset (H.264: mapped to an x264 preset)
-  std::string pix_fmt = "yuv420p";
 };
 
 // A numeric feature to write. Shape [dim]; names as info.json "names" (null allowed).
