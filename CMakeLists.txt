@@ -11,6 +11,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# ccache (scripts/setup.sh installs it; cache under the machine-level cache dir) makes CI's
+# fresh clone cheap to rebuild on a machine that built the project before.
+find_program(GP_CCACHE ccache)
+if(GP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GP_CCACHE})
+endif()
+
 option(GP_WERROR "Treat warnings as errors" OFF)
 option(GP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GP_BUILD_TESTS "Build the test suite" ON)
@@ -26,7 +33,7 @@ if(GP_BUILD_TESTS)
 endif()
 
 # Modules in dependency order (ARCHITECTURE.md); each is a library target gp_<module>.
-foreach(module core io model train runtime serve sim analysis)
+foreach(module core io model train runtime serve sim prompt analysis)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/${module}/CMakeLists.txt)
     add_subdirectory(src/${module})
     if(GP_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/tests/${module}/CMakeLists.txt)
