@@ -142,19 +142,23 @@ std::optional<std::int64_t> final_dwell_onset(std::span<const Vec2> gaze, std::s
   return best;
 }
 
-std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options) {
-  if (before.width != after.width || before.height != after.height) {
-    throw UserError("largest_change_centroid: frames differ in size (" + std::to_string(before.width) + "x" +
-                    std::to_string(before.height) + " vs " + std::to_string(after.width) + "x" +
-                    std::to_string(after.height) + ")");
+namespace {
+
+void check_same_size(const ImageRGB8& a, const ImageRGB8& b) {
+  if (a.width != b.width || a.height != b.height) {
+    throw UserError("image difference: frames differ in size (" + std::to_string(a.width) + "x" +
+                    std::to_string(a.height) + " vs " + std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
   }
-  const int w = before.width, h = before.height;
-  std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
-  for (int i = 0; i < w * h; ++i) {
-    int d = 0;
-    for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(before.data[3 * i + c]) - int(after.data[3 * i + c])));
-    changed[i] = d > options.threshold;
-  }
+}
+
+int pixel_diff(const ImageRGB8& a, const ImageRGB8& b, int i) {
+  int d = 0;
+  for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(a.data[3 * i + c]) - int(b.data[3 * i + c])));
+  return d;
+}
+
+// Centroid of the largest 8-connected region of mask == 1 (the mask is consumed).
+std::optional<Vec2> largest_blob_centroid(std::vector<std::uint8_t>& changed, int w, int h, int min_pixels) {
   std::vector<int> stack;
   std::int64_t best_count = 0;
   Vec2 best_centroid;
@@ -188,8 +192,32 @@ std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const Image
       best_centroid = {sx / count, sy / count};
     }
   }
-  if (best_count < options.min_pixels) return std::nullopt;
+  if (best_count < min_pixels) return std::nullopt;
   return best_centroid;
+}
+
+}  // namespace
+
+std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options) {
+  check_same_size(before, after);
+  const int w = before.width, h = before.height;
+  std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
+  for (int i = 0; i < w * h; ++i) changed[i] = pixel_diff(before, after, i) > options.threshold;
+  return largest_blob_centroid(changed, w, h, options.min_pixels);
+}
+
+std::optional<Vec2> persistent_change_centroid(const ImageRGB8& a0, const ImageRGB8& a1, const ImageRGB8& b0,
+                                               const ImageRGB8& b1, const ChangeOptions& o) {
+  check_same_size(a0, a1);
+  check_same_size(a0, b0);
+  check_same_size(a0, b1);
+  const int w = a0.width, h = a0.height;
+  std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
+  for (int i = 0; i < w * h; ++i) {
+    changed[i] = pixel_diff(a0, a1, i) <= o.static_threshold && pixel_diff(b0, b1, i) <= o.static_threshold &&
+                 pixel_diff(a1, b0, i) > o.changed_threshold;
+  }
+  return largest_blob_centroid(changed, w, h, o.min_pixels);
 }
 
 const char* lead_kind_name(LeadKind kind) {

@@ -62,8 +62,8 @@ struct GripperEvent {
 struct GripperOptions {
   // Thresholds as fractions of the episode's gripper range [min, max] (hysteresis): the gripper
   // counts as closed below `closed_below` and open above `open_above`.
-  double closed_below = 0.4;
-  double open_above = 0.6;
+  double closed_below = 0.45;
+  double open_above = 0.55;
   double min_range = 0.05;   // an episode whose gripper range is smaller has no events
   bool open_is_high = true;  // ALOHA: larger value = more open
 };
@@ -92,6 +92,23 @@ struct DiffOptions {
 // gaze-independent anchor: the region that changes around a grasp is where the object was,
 // around a release where it was put down.
 std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options = {});
+
+// Persistent change around an event: pixels that are static before it (|A0 - A1| small),
+// static after it (|B0 - B1| small) and differ between before and after (|A1 - B0| large); the
+// centroid of the largest 8-connected such region, or nullopt. A0, A1 are frames at
+// event - before - gap and event - before; B0, B1 at event + after and event + after + gap.
+// Moving things (the arm) fail the static tests; an object that was taken away (grasp) or put
+// down (release) passes them.
+struct ChangeOptions {
+  double before_s = 1.0;
+  double after_s = 1.0;
+  double gap_s = 0.2;
+  int changed_threshold = 40;  // max |channel difference| for "differs"
+  int static_threshold = 20;   // max |channel difference| for "static"
+  int min_pixels = 4;
+};
+std::optional<Vec2> persistent_change_centroid(const ImageRGB8& a0, const ImageRGB8& a1, const ImageRGB8& b0,
+                                               const ImageRGB8& b1, const ChangeOptions& options = {});
 
 // --- summaries ---------------------------------------------------------------------------
 

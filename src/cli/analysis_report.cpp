@@ -8,6 +8,9 @@
 #include "analysis/report.h"
 #include "analysis/rollouts.h"
 #include "cli/command.h"
+#ifdef GP_ANALYSIS_HAVE_IO
+#include "analysis/anticipation_dataset.h"
+#endif
 
 namespace {
 
@@ -22,8 +25,12 @@ int run_report(const ReportOptions& o) {
   in.dataset_label = o.dataset;
   in.samples_per_task = o.samples_per_task;
   if (!o.dataset.empty()) {
-    // The dataset reader (gp_io) is not wired into the anticipation analysis yet.
-    in.anticipation_note = "Anticipation from a dataset is not available in this build yet.";
+#ifdef GP_ANALYSIS_HAVE_IO
+    in.leads = gp::analysis::dataset_leads(o.dataset, gp::analysis::DatasetLeadOptions{});
+    if (in.leads.empty()) in.anticipation_note = "The dataset has no measurable anticipation events.";
+#else
+    in.anticipation_note = "This build has no dataset reader (gp_io); anticipation was not computed.";
+#endif
   } else {
     in.anticipation_note = "No --dataset given.";
   }

@@ -1,0 +1,124 @@
+#include "analysis/anticipation_dataset.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/error.h"
+#include "io/lerobot.h"
+
+namespace gp::analysis {
+namespace {
+
+std::vector<Vec2> gaze_points(const io::Column& c, const std::string& key) {
+  if (c.dim != 2) throw UserError("feature '" + key + "' must have 2 values per frame, has " + std::to_string(c.dim));
+  std::vector<Vec2> g(c.values.size() / 2);
+  for (std::size_t t = 0; t < g.size(); ++t) g[t] = {c.values[2 * t], c.values[2 * t + 1]};
+  return g;
+}
+
+}  // namespace
+
+std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const DatasetLeadOptions& o) {
+  const io::LeRobotDataset ds = io::LeRobotDataset::open(root);
+  const double fps = ds.fps();
+  const io::CameraInfo* camera = nullptr;
+  for (const auto& c : ds.cameras()) {
+    if (c.key == o.camera) camera = &c;
+  }
+  if (camera == nullptr) throw UserError(root.string() + ": no camera '" + o.camera + "' (set the head camera key)");
+  const double scale = camera->width / 2160.0;
+  const double r_move = o.movement_radius_2160 * scale, r_event = o.event_radius_2160 * scale;
+  std::vector<int> joints = o.joints;
+  if (joints.empty()) {
+    if (o.arm != "right" && o.arm != "left") throw UserError("arm must be 'right' or 'left', got '" + o.arm + "'");
+    const int base = o.arm == "right" ? 0 : 7;
+    for (int j = 0; j < 6; ++j) joints.push_back(base + j);
+  }
+  for (const std::string& key : {o.state_key, o.gaze_key}) {
+    if (!ds.has_feature(key)) throw UserError(root.string() + ": dataset has no feature '" + key + "'");
+  }
+  const bool have_valid = ds.has_feature(o.valid_key);
+  const auto ms = [fps](std::int64_t frames) { return 1000.0 * static_cast<double>(frames) / fps; };
+  const auto frames_of = [fps](double s) { return static_cast<std::int64_t>(std::lround(s * fps)); };
+
+  std::vector<LeadSample> out;
+  for (std::int64_t e = 0; e < ds.num_episodes(); ++e) {
+    const io::EpisodeMeta& meta = ds.episode(e);
+    const std::string task = meta.tasks.empty() ? "episode" : meta.tasks.front();
+    const io::Column state = ds.read_column(e, o.state_key);
+    const std::vector<Vec2> gaze = gaze_points(ds.read_column(e, o.gaze_key), o.gaze_key);
+    std::vector<std::uint8_t> valid;
+    if (have_valid) {
+      const io::Column v = ds.read_column(e, o.valid_key);
+      for (double x : v.values) valid.push_back(x != 0.0);
+    }
+    const auto length = static_cast<std::int64_t>(gaze.size());
+    if (o.movement) {
+      const LeadResult r = movement_lead(state.values, state.dim, joints, fps, gaze, valid, r_move, o.onset);
+      out.push_back({task, meta.episode_index, LeadKind::kMovement, r.event_frame.value_or(-1),
+                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason});
+    }
+    if (!o.events) continue;
+    // Gripper events of every selected arm, then the frames their anchors need.
+    struct Pending {
+      LeadKind kind;
+      std::int64_t frame;
+      std::int64_t a0, a1, b0, b1;
+    };
+    std::vector<Pending> pending;
+    std::set<std::int64_t> needed;
+    const std::int64_t before = frames_of(o.change.before_s), after = frames_of(o.change.after_s),
+                       gap = std::max<std::int64_t>(1, frames_of(o.change.gap_s));
+    for (int g : o.grippers) {
+      if (g < 0 || g >= state.dim) throw UserError("gripper column " + std::to_string(g) + " outside the state's " + std::to_string(state.dim) + " dimensions");
+      std::vector<double> grip(static_cast<std::size_t>(length));
+      for (std::int64_t t = 0; t < length; ++t) grip[t] = state.at(t, g);
+      for (const GripperEvent& ev : gripper_events(grip, o.gripper)) {
+        Pending p{ev.kind == GripperEvent::Kind::kGrasp ? LeadKind::kGrasp : LeadKind::kRelease, ev.frame,
+                  ev.frame - before - gap, ev.frame - before, ev.frame + after, ev.frame + after + gap};
+        if (p.a0 < 0 || p.b1 >= length) {
+          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends"});
+          continue;
+        }
+        needed.insert({p.a0, p.a1, p.b0, p.b1});
+        pending.push_back(p);
+      }
+    }
+    if (pending.empty()) continue;
+    std::map<std::int64_t, ImageRGB8> frames;
+    {
+      auto reader = ds.open_video(e, o.camera);
+      ImageRGB8 img;
+      std::int64_t t = 0;
+      const std::int64_t last = *needed.rbegin();
+      while (t <= last && reader->next(img)) {
+        if (needed.count(t)) frames[t] = img;
+        ++t;
+      }
+    }
+    std::sort(pending.begin(), pending.end(), [](const Pending& a, const Pending& b) { return a.frame < b.frame; });
+    for (const Pending& p : pending) {
+      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, ""};
+      if (!frames.count(p.a0) || !frames.count(p.b1)) {
+        s.excluded_reason = "video shorter than the episode";
+      } else if (const auto anchor = persistent_change_centroid(frames[p.a0], frames[p.a1], frames[p.b0], frames[p.b1], o.change)) {
+        const auto onset = final_dwell_onset(gaze, valid, p.frame, *anchor, r_event, o.min_dwell_frames);
+        if (!onset) {
+          s.excluded_reason = "no sustained dwell near the anchor";
+        } else if (*onset == 0) {
+          s.excluded_reason = "dwell ongoing at start";
+        } else {
+          s.lead_ms = ms(p.frame - *onset);
+        }
+      } else {
+        s.excluded_reason = "no persistent image change (anchor)";
+      }
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+}  // namespace gp::analysis

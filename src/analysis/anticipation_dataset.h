@@ -1,0 +1,45 @@
+#pragma once
+// Anticipation timing of a LeRobot dataset (paper app:anticipation), per episode:
+//   movement  T6 style: onset of the chosen arm (movement_onset on observation.state), lead to
+//             the start of the final dwell within R_move of the gaze at onset;
+//   grasp     T3 style: every gripper closure (gripper_events on the gripper column of each
+//             selected arm); anchor = where the image changed persistently around the event
+//             (persistent_change_centroid on the head video: the object left that place);
+//             lead = event - onset of the final sustained dwell within R_event of the anchor;
+//   release   the same for gripper openings (the object appeared at its placement).
+// Radii are in 2160-px units and scaled to the head camera's stored width. The anchors use
+// images and proprioception only, never gaze.
+//
+// Needs observation.state (ALOHA 14-D layout unless joints/gripper columns are given),
+// observation.gaze [x, y] and, optionally, observation.gaze_valid.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "analysis/anticipation.h"
+
+namespace gp::analysis {
+
+struct DatasetLeadOptions {
+  std::string state_key = "observation.state";
+  std::string gaze_key = "observation.gaze";
+  std::string valid_key = "observation.gaze_valid";  // used when present
+  std::string camera = "observation.images.cam_high";
+  std::string arm = "right";     // movement-onset arm: right (state 0..5) or left (7..12)
+  std::vector<int> joints;       // overrides the arm's six joints when non-empty
+  std::vector<int> grippers = {6, 13};  // gripper columns whose events are measured
+  OnsetOptions onset;
+  double movement_radius_2160 = 200.0;
+  double event_radius_2160 = 150.0;
+  int min_dwell_frames = 5;
+  GripperOptions gripper;
+  ChangeOptions change;
+  bool movement = true;
+  bool events = true;
+};
+
+// All lead samples of the dataset, task = the episode's instruction.
+std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const DatasetLeadOptions& options);
+
+}  // namespace gp::analysis
