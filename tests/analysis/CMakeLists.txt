@@ -5,3 +5,4 @@ if(TARGET gp_io)
   gp_add_gtest(NAME analysis_anticipation_dataset_test SOURCES test_anticipation_dataset.cpp dataset_fixture.cpp
     LIBS gp_analysis gp_io LABELS unit)
 endif()
+gp_add_gtest(NAME analysis_attention_test SOURCES test_attention.cpp LIBS gp_analysis LABELS unit)
