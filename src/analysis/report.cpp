@@ -83,7 +83,8 @@ figure.sample figcaption{font-size:11.5px;color:var(--muted);margin-top:2px}
 )CSS";
 
 // Markers: recorded gaze = filled circle (bluish green, white ring); predicted = cross
-// (vermillion, white outline). Shapes differ as well as colours.
+// (vermillion, white outline). Shapes differ as well as colours. The heatmap PNG (dark = low)
+// is screen-blended over the frame, so low values leave the frame as it is.
 std::string gaze_true_marker(double x, double y, double r) {
   std::ostringstream s;
   s << "<circle class=\"gaze-true\" cx=\"" << x << "\" cy=\"" << y << "\" r=\"" << r
@@ -349,7 +350,7 @@ std::string rollouts_section(const ReportInputs& in) {
     for (const auto& task : order) {
       s << "<div class=\"card\">"
         << svg::line_chart("plot-stages-" + std::to_string(i++), by_task[task],
-                           {"Reached at least stage k: " + task, "stage k", "rollouts (%)", true, false, 480, 300})
+                           {"Reached at least stage k: " + task, "stage k", "rollouts (%)", true, false, 480, 300, 0.0, 100.0})
         << "</div>";
     }
     s << "</div>";
@@ -371,7 +372,7 @@ std::string samples_section(const ReportInputs& in) {
   if (!j.is_array()) throw UserError(p.string() + ": expected an array of samples");
   s << "<p class=\"key\"><svg width=\"16\" height=\"16\" viewBox=\"0 0 16 16\">" << gaze_true_marker(8, 8, 5)
     << "</svg> recorded gaze &nbsp; <svg width=\"16\" height=\"16\" viewBox=\"0 0 16 16\">" << gaze_pred_marker(8, 8, 5)
-    << "</svg> predicted gaze &nbsp; tint: predicted heatmap</p>";
+    << "</svg> predicted gaze &nbsp; glow: predicted heatmap (screen-blended over the frame)</p>";
   std::map<std::string, int> shown;
   std::vector<std::string> order;
   std::map<std::string, std::string> strips;
@@ -404,13 +405,13 @@ std::string samples_section(const ReportInputs& in) {
     const auto gt = point("gaze_true");
     const auto gp = point("gaze_pred");
     const double show = 200.0;
-    const double r = std::max(2.5, w * 0.028);
+    const double r = std::max(2.5, w * 0.034);
     std::ostringstream f;
     f << "<figure class=\"sample\"><svg class=\"frame\" width=\"" << show << "\" height=\"" << show * h / w
       << "\" viewBox=\"0 0 " << w << " " << h << "\" xmlns=\"http://www.w3.org/2000/svg\"><image width=\"" << w
       << "\" height=\"" << h << "\" href=\"data:image/png;base64," << base64_encode(*image) << "\"/>";
     if (heat) {
-      f << "<image class=\"heat\" width=\"" << w << "\" height=\"" << h << "\" opacity=\"0.5\" preserveAspectRatio=\"none\" "
+      f << "<image class=\"heat\" width=\"" << w << "\" height=\"" << h << "\" opacity=\"0.9\" style=\"mix-blend-mode:screen\" preserveAspectRatio=\"none\" "
         << "href=\"data:image/png;base64," << base64_encode(*heat) << "\"/>";
     }
     if (gt) f << gaze_true_marker(gt->first, gt->second, r);
@@ -490,8 +491,8 @@ std::string render_report(const ReportInputs& in) {
     << kCss << "</style></head><body><header><h1>gazeprompt report</h1><p>run: "
     << escape(in.run.empty() ? "(none)" : in.run.string()) << " &middot; dataset: "
     << escape(in.dataset_label.empty() ? "(none)" : in.dataset_label) << "</p></header><main>";
-  s << training_section(in.run) << predictor_section(in.run) << sigma_section(in.run) << anticipation_section(in)
-    << rollouts_section(in) << samples_section(in);
+  s << training_section(in.run) << predictor_section(in.run) << samples_section(in) << sigma_section(in.run)
+    << anticipation_section(in) << rollouts_section(in);
   s << "</main></body></html>\n";
   return s.str();
 }

@@ -7,7 +7,7 @@
 //   Sigma sweep    #plot-sigma (when RUN/sigma_sweep.json exists)
 //   Anticipation   #plot-anticipation-<kind> (lead histograms, kind movement|grasp|release)
 //   Rollouts       #plot-rollouts (success with Wilson 95% intervals) and tables
-//   Samples        figure.sample per eval sample: frame, predicted heatmap at 50% opacity, the
+//   Samples        figure.sample per eval sample: frame, predicted heatmap screen-blended over it, the
 //                  recorded gaze (filled circle) and the predicted gaze (cross)
 //
 // Input formats (the predictor run directory, see docs/report.md):

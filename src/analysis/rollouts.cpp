@@ -99,7 +99,7 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
                       s + "'");
     }
     r.success = s == "1";
-    if (col_stage >= 0) {
+    if (col_stage >= 0 && !fields[col_stage].empty()) {
       const std::string& st = fields[col_stage];
       std::size_t used = 0;
       long long v = -1;
@@ -108,7 +108,7 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
       } catch (const std::exception&) {
         used = 0;
       }
-      if (st.empty() || used != st.size() || v < 0) {
+      if (used != st.size() || v < 0) {
         throw UserError(where + ": column 'stage' (column " + std::to_string(col_stage + 1) +
                         ") must be an integer >= 0, got '" + st + "'");
       }

@@ -6,8 +6,8 @@
 //   method,task,success[,stage]
 //   vanilla,T1,0,2
 //   gaze-prompt,T1,1,6
-// success is 0 or 1. stage (optional column; when present, every row must have it) is the
-// highest stage the rollout reached, an integer >= 0 (0 = none). The stage-wise curve of a
+// success is 0 or 1. stage (optional column; a row may leave it empty) is the highest stage the
+// rollout reached, an integer >= 0 (0 = none). The stage-wise curve of a
 // method on a task gives, for each k = 1..max stage, the percentage of rollouts that reached
 // at least stage k (fig:stagewise (a); per-item outcomes such as Bus Table's (b) are separate
 // tasks, e.g. "T3/plate"). Column order is taken from the header; extra columns are an error.

@@ -144,6 +144,10 @@ std::string line_chart(const std::string& id, const std::vector<Series>& series,
         if (std::log10(v) >= y0 - 1e-9 && std::log10(v) <= y1 + 1e-9) yticks.push_back(v);
       }
     }
+  } else if (std::isfinite(o.y_min) && std::isfinite(o.y_max) && o.y_max > o.y_min) {
+    y0 = o.y_min;
+    y1 = o.y_max;
+    yticks = nice_ticks(y0, y1);
   } else {
     const double pad = 0.06 * (y1 - y0 == 0 ? 1 : y1 - y0);
     y0 = y0 >= 0 && y0 - pad < 0 ? 0 : y0 - pad;

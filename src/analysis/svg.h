@@ -3,6 +3,7 @@
 // Every chart is one <svg id="..."> element with a title, labelled axes and a legend, drawn in
 // the Okabe-Ito colour-blind-safe palette. Non-finite values are skipped.
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,8 @@ struct LineChartOptions {
   bool markers = true;
   bool log_y = false;
   int width = 560, height = 320;
+  double y_min = std::nan("");  // fixed y range when both are set (linear axes)
+  double y_max = std::nan("");
 };
 std::string line_chart(const std::string& id, const std::vector<Series>& series, const LineChartOptions& o);
 

@@ -112,6 +112,19 @@ void write_run_fixture(const fs::path& run) {
   std::ofstream(run / "eval_samples.json") << samples.dump(2);
 }
 
+// Highest Fold Towel stage reached by the failed rollouts of each method, so that the stage
+// curves are fig:stagewise (a): vanilla 90 70 62 62 52 42, aux-loss 90 78 58 56 26 20,
+// gaze-prompt 90 70 50 48 44 44 (percent of 50 reaching stages 1..6).
+int towel_stage(int method, int failed_index) {
+  static const int counts[3][6] = {{5, 10, 4, 0, 5, 5}, {5, 6, 10, 1, 15, 3}, {5, 10, 10, 1, 2, 0}};  // stages 0..5
+  int k = failed_index;
+  for (int stage = 0; stage < 6; ++stage) {
+    if (k < counts[method][stage]) return stage;
+    k -= counts[method][stage];
+  }
+  return 5;
+}
+
 void write_rollouts_fixture(const fs::path& csv) {
   std::ofstream out(csv);
   out << "method,task,success,stage\n";
@@ -121,7 +134,9 @@ void write_rollouts_fixture(const fs::path& csv) {
     for (int m = 0; m < 3; ++m) {
       for (int i = 0; i < 50; ++i) {
         const bool ok = i < s[t][m];
-        out << methods[m] << ",T" << t + 1 << "," << ok << "," << (ok ? 6 : (i * 7 + m) % 6) << "\n";
+        out << methods[m] << ",T" << t + 1 << "," << ok << ",";
+        if (t == 3) out << (ok ? 6 : towel_stage(m, i - s[t][m]));  // Fold Towel stages (fig:stagewise (a))
+        out << "\n";
       }
     }
   }

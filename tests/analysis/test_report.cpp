@@ -95,11 +95,21 @@ TEST_F(Report, MalformedRunFilesNameTheField) {
 TEST_F(Report, RendersInHeadlessChromium) {
   const char* bin = std::getenv("GP_BIN_DIR");
   ASSERT_NE(bin, nullptr) << "GP_BIN_DIR not set";
-  const fs::path html = dir_ / "report.html";
+  const fs::path cli_html = dir_ / "cli.html";
   const std::string cmd = std::string(bin) + "/gazeprompt report --run " + (dir_ / "run").string() + " --rollouts " +
-                          (dir_ / "rollouts.csv").string() + " --baseline vanilla --out " + html.string() + " 2>&1";
+                          (dir_ / "rollouts.csv").string() + " --baseline vanilla --out " + cli_html.string() + " 2>&1";
   const std::string out = run_capture(cmd);
-  ASSERT_TRUE(fs::exists(html)) << out;
+  ASSERT_TRUE(fs::exists(cli_html)) << out;
+  EXPECT_NE(slurp(cli_html).find("id=\"plot-rollouts\""), std::string::npos);
+  EXPECT_FALSE(fs::exists(cli_html.string() + ".tmp"));
+  // Chromium renders the full report (every section, anticipation histograms included).
+  ReportInputs in;
+  in.run = dir_ / "run";
+  in.dataset_label = "synthetic fixture";
+  in.leads = testing::lead_fixture();
+  in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
+  const fs::path html = dir_ / "report.html";
+  write_text_file_atomic(html, render_report(in));
   if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium not installed";
   const std::string flags = " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
                             " --enable-logging=stderr --v=0 ";
@@ -108,12 +118,12 @@ TEST_F(Report, RendersInHeadlessChromium) {
   const std::string console = slurp(dir_ / "console.txt");
   EXPECT_EQ(console.find("ERROR:CONSOLE"), std::string::npos) << console;
   EXPECT_EQ(console.find("Uncaught"), std::string::npos) << console;
-  for (const char* id : {"plot-loss", "plot-error", "plot-sigma", "plot-rollouts"}) {
+  for (const char* id : {"plot-loss", "plot-error", "plot-sigma", "plot-rollouts", "plot-anticipation-grasp"}) {
     EXPECT_NE(dom.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
   }
   EXPECT_NE(dom.find("<figure class=\"sample\">"), std::string::npos);
   if (const char* shot = std::getenv("GP_REPORT_SCREENSHOT")) {
-    run_capture("chromium" + flags + "--hide-scrollbars --window-size=1360,2400 --screenshot=" + std::string(shot) +
+    run_capture("chromium" + flags + "--hide-scrollbars --window-size=1360,4200 --screenshot=" + std::string(shot) +
                 " file://" + html.string() + " 2>/dev/null");
   }
 }
