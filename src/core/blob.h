@@ -12,7 +12,8 @@
 // S 0.92, V 1.0), which stays inside the range under shading down to V 0.35. Greys, whites,
 // skin-like low-saturation tones, yellow (60 deg) and red (0 deg) are outside it.
 //
-// One pass over the image: per row a branch-free mask, run extraction, and union-find over
+// One pass over the image: per row a mask (on x86-64 with AVX2 a SIMD prefilter, 32 pixels at a time,
+// then the exact test on the few pixels it passes), run extraction, and union-find over
 // runs of consecutive rows (8- or 4-connectivity). Cost is linear in pixels; a BlobDetector
 // keeps its buffers between frames. Not thread-safe per object; detect_blob is.
 
@@ -48,17 +49,24 @@ inline constexpr std::uint8_t kDefaultBallRgb[3] = {255, 115, 20};
 // True when (r, g, b) is inside the config's HSV range (the detector's own test).
 bool in_hsv_range(std::uint8_t r, std::uint8_t g, std::uint8_t b, const BlobConfig& config);
 
+// The per-pixel test over a whole image: [height, width] bytes, 1 inside the range, else 0
+// (the detector's mask; for inspection and tests). `allow_simd` as in BlobDetector.
+std::vector<std::uint8_t> hsv_mask(ConstImageView image, const BlobConfig& config = {}, bool allow_simd = true);
+
 class BlobDetector {
  public:
   // Throws gp::UserError for an invalid config (ranges outside [0,1] / [0,360], connectivity
-  // not 4 or 8, min_area < 1).
-  explicit BlobDetector(BlobConfig config = {});
+  // not 4 or 8, min_area < 1). `allow_simd` false forces the scalar path (tests compare both;
+  // the results are identical).
+  explicit BlobDetector(BlobConfig config = {}, bool allow_simd = true);
+  bool uses_simd() const { return simd_; }
   // The largest blob (ties: the first in raster order of its top-left run), or nullopt.
   std::optional<Blob> detect(ConstImageView image);
   const BlobConfig& config() const { return config_; }
 
  private:
   BlobConfig config_;
+  bool simd_;
   struct Run {
     int row, start, end;  // pixels [start, end) of one row
     int parent;           // union-find link (index into runs_); roots are the earliest run
