@@ -82,18 +82,19 @@ void softmax_inplace(std::span<float> values) {
 GridPeak find_peak(std::span<const float> values, int width, int height) {
   GP_CHECK(width > 0 && height > 0 && values.size() == static_cast<std::size_t>(width) * height,
            "heatmap span must hold width*height floats");
-  GridPeak peak;
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // NaN fails every comparison and +inf is excluded, so only finite values can win.
   std::size_t best = values.size();
-  float best_v = 0.0f;
+  float best_v = -kInf;
   for (std::size_t i = 0; i < values.size(); ++i) {
     const float v = values[i];
-    if (!std::isfinite(v)) continue;
-    if (best == values.size() || v > best_v) {
+    if (v > best_v && v != kInf) {
       best = i;
       best_v = v;
     }
   }
-  if (best == values.size()) return peak;
+  GridPeak peak;
+  if (best == values.size()) return peak;  // no finite value (all NaN or +-inf)
   peak.x = static_cast<int>(best % width);
   peak.y = static_cast<int>(best / width);
   peak.value = best_v;
