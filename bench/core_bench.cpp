@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
-#include <string>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "bench/harness.h"
@@ -30,7 +30,7 @@ gp::ImageRGB8 t6_like_frame(int size, gp::Vec2 ball, unsigned seed) {
       std::uint8_t* p = img.view().pixel(x, y);
       int c[3] = {150 + noise(rng), 130 + noise(rng), 110 + noise(rng)};  // wood-ish table
       const double u = static_cast<double>(x) / size, v = static_cast<double>(y) / size;
-      if (u > 0.1 && u < 0.25 && v > 0.6 && v < 0.8) c[0] = 40, c[1] = 60, c[2] = 200;   // blue box
+      if (u > 0.1 && u < 0.25 && v > 0.6 && v < 0.8) c[0] = 40, c[1] = 60, c[2] = 200;  // blue box
       if (u > 0.7 && u < 0.9 && v > 0.1 && v < 0.2) c[0] = 40, c[1] = 170, c[2] = 60;   // green cup
       if (u > 0.4 && u < 0.5 && v > 0.85) c[0] = 200, c[1] = 30, c[2] = 40;             // red mat
       if (u > 0.8 && v > 0.75 && v < 0.85) c[0] = 230, c[1] = 210, c[2] = 40;           // yellow
@@ -87,13 +87,19 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
   using gp::bench::do_not_optimize;
   {
     gp::ImageRGB8 img = t6_like_frame(224, {100, 90}, 1);
-    time_both(rep, "core/crosshair_224", [&] { do_not_optimize(gp::draw_crosshair(img.view(), {111.3, 97.8})); },
-                {{"image", "224x224"}});
+    time_both(rep, "core/crosshair_224",
+              [&] {
+                do_not_optimize(gp::draw_crosshair(img.view(), {111.3, 97.8}));
+              },
+              {{"image", "224x224"}});
   }
   {
     gp::ImageRGB8 img(2160, 2160);
-    time_both(rep, "core/crosshair_2160", [&] { do_not_optimize(gp::draw_crosshair(img.view(), {1073.2, 941.7})); },
-                {{"image", "2160x2160"}});
+    time_both(rep, "core/crosshair_2160",
+              [&] {
+                do_not_optimize(gp::draw_crosshair(img.view(), {1073.2, 941.7}));
+              },
+              {{"image", "2160x2160"}});
   }
   {
     const gp::ImageRGB8 frame = t6_like_frame(224, {131.4, 77.6}, 2);
@@ -101,12 +107,13 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
     for (bool simd : {true, false}) {
       gp::BlobDetector det({}, simd);
       if (simd && !det.uses_simd()) continue;
-      const BothNs ns = time_both(
-          rep, simd ? "core/blob_224" : "core/blob_224_scalar",
-          [&] { do_not_optimize(det.detect(frame.view())); },
-          {{"image", "224x224"}, {"path", simd ? "avx2" : "scalar"}, {"paper_ns", kPaperNs}});
+      const BothNs ns =
+          time_both(rep, simd ? "core/blob_224" : "core/blob_224_scalar",
+                    [&] { do_not_optimize(det.detect(frame.view())); },
+                    {{"image", "224x224"}, {"path", simd ? "avx2" : "scalar"}, {"paper_ns", kPaperNs}});
       if (ns.wall > 0) {
-        nlohmann::json extra = {{"paper_ms", 4.06}, {"note", "paper's 4.06 ms / this run's wall-clock median"}};
+        nlohmann::json extra = {{"paper_ms", 4.06},
+                                {"note", "paper's 4.06 ms / this run's wall-clock median"}};
         if (ns.cpu > 0) extra["speedup_by_cpu_time"] = kPaperNs / ns.cpu;
         rep.record(simd ? "core/blob_224_speedup_vs_paper" : "core/blob_224_scalar_speedup_vs_paper", "x",
                    {kPaperNs / ns.wall}, extra);
@@ -125,10 +132,12 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
   }
   {
     std::vector<float> out(224 * 224);
-    time_both(rep, "core/gaussian_target_224", [&] {
-      gp::gaussian_target({101.3, 77.9}, 16.0, 224, 224, out);
-      do_not_optimize(out[0]);
-    }, {{"grid", "224x224"}, {"sigma", 16}});
+    time_both(rep, "core/gaussian_target_224",
+              [&] {
+                gp::gaussian_target({101.3, 77.9}, 16.0, 224, 224, out);
+                do_not_optimize(out[0]);
+              },
+              {{"grid", "224x224"}, {"sigma", 16}});
   }
   {
     std::vector<float> logits(224 * 224);
@@ -136,12 +145,15 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
     std::normal_distribution<float> n(0.0f, 3.0f);
     for (float& v : logits) v = n(rng);
     std::vector<float> work = logits;
-    time_both(rep, "core/softmax_soft_argmax_224", [&] {
-      std::copy(logits.begin(), logits.end(), work.begin());
-      gp::softmax_inplace(work);
-      do_not_optimize(gp::soft_argmax_3x3(work));
-    }, {{"grid", "224x224"}, {"includes", "copy of the logits"}});
-    time_both(rep, "core/soft_argmax_224", [&] { do_not_optimize(gp::soft_argmax_3x3(work)); }, {{"grid", "224x224"}});
+    time_both(rep, "core/softmax_soft_argmax_224",
+              [&] {
+                std::copy(logits.begin(), logits.end(), work.begin());
+                gp::softmax_inplace(work);
+                do_not_optimize(gp::soft_argmax_3x3(work));
+              },
+              {{"grid", "224x224"}, {"includes", "copy of the logits"}});
+    time_both(rep, "core/soft_argmax_224", [&] { do_not_optimize(gp::soft_argmax_3x3(work)); },
+              {{"grid", "224x224"}});
   }
   {
     std::vector<gp::ImageRGB8> frames;
@@ -149,19 +161,22 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
     auto cue = gp::make_position_cue("kalman-future");
     int i = 0;
     double t = 0;
-    time_both(rep, "core/cue_kalman_future_224", [&] {
-      t += 0.033;
-      if (++i == 8) {
-        i = 0;
-        cue->reset();
-        t = 0;
-      }
-      do_not_optimize(cue->next(frames[i].view(), t));
-    }, {{"image", "224x224"}, {"includes", "blob detection + Kalman step + extrapolation"}});
+    time_both(rep, "core/cue_kalman_future_224",
+              [&] {
+                t += 0.033;
+                if (++i == 8) {
+                  i = 0;
+                  cue->reset();
+                  t = 0;
+                }
+                do_not_optimize(cue->next(frames[i].view(), t));
+              },
+              {{"image", "224x224"}, {"includes", "blob detection + Kalman step + extrapolation"}});
   }
 }
 
 const bool registered = gp::bench::register_suite(
-    "core", "crosshair (224, 2160), blob detector, Kalman update, heatmap target, softmax + soft-argmax", run_core);
+    "core", "crosshair (224, 2160), blob detector, Kalman update, heatmap target, softmax + soft-argmax",
+    run_core);
 
 }  // namespace

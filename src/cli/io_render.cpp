@@ -43,8 +43,8 @@ int run_render(const RenderOptions& o) {
   const bool drawn = gp::draw_crosshair(image.view(), gaze, style);
   gp::io::write_png(o.out, image.view());
   if (drawn) {
-    std::printf("drew crosshair at (%.2f, %.2f) on %dx%d %s -> %s\n", gaze.x, gaze.y, image.width, image.height,
-                o.image.c_str(), o.out.c_str());
+    std::printf("drew crosshair at (%.2f, %.2f) on %dx%d %s -> %s\n", gaze.x, gaze.y, image.width,
+                image.height, o.image.c_str(), o.out.c_str());
   } else {
     std::fprintf(stderr,
                  "gazeprompt render: warning: gaze (%g, %g) is outside the %dx%d image (or not finite); "
@@ -55,11 +55,12 @@ int run_render(const RenderOptions& o) {
   return 0;
 }
 
-const bool registered = gp::cli::register_command(
-    "render", "Draw one gaze crosshair on a PNG image", [](CLI::App& app) {
+const bool registered =
+    gp::cli::register_command("render", "Draw one gaze crosshair on a PNG image", [](CLI::App& app) {
       auto opts = std::make_shared<RenderOptions>();
       app.add_option("--image", opts->image, "input PNG (RGB, RGBA, grey or palette)")->required();
-      app.add_option("--gaze", opts->gaze, "gaze point X,Y in the input's pixel coordinates ((0,0) = top-left corner)")
+      app.add_option("--gaze", opts->gaze,
+                     "gaze point X,Y in the input's pixel coordinates ((0,0) = top-left corner)")
           ->required();
       app.add_option("--out", opts->out, "output PNG (written atomically)")->required();
       app.add_option("--opacity", opts->opacity, "crosshair opacity in [0, 1] (default 0.85)");

@@ -25,10 +25,10 @@ constexpr int kSatQ = 1 << 20;
 constexpr int kHueQ = 1 << 12;
 
 struct Thresholds {
-  int v_lo, v_hi;        // on max(R,G,B) in 0..255
-  int s_lo_q, s_hi_q;    // S in units of 1 / kSatQ
-  int h_lo_q, h_hi_q;    // hue in units of 1 / kHueQ degree
-  int min_mx;            // 1 when s_min > 0: black (max = 0, S defined as 0) is outside
+  int v_lo, v_hi;      // on max(R,G,B) in 0..255
+  int s_lo_q, s_hi_q;  // S in units of 1 / kSatQ
+  int h_lo_q, h_hi_q;  // hue in units of 1 / kHueQ degree
+  int min_mx;          // 1 when s_min > 0: black (max = 0, S defined as 0) is outside
   bool wrap;
 };
 
@@ -82,8 +82,8 @@ GP_AVX2 inline __m256i coarse_s(const CoarseBounds& cb, __m256i mx, __m256i d) {
 }
 
 // Coarse hue test on 16 pixels in 16-bit lanes; rmax/gmax are masks of the maximal channel.
-GP_AVX2 inline __m256i coarse_h(const CoarseBounds& cb, __m256i r, __m256i g, __m256i b, __m256i d, __m256i rmax,
-                                __m256i gmax) {
+GP_AVX2 inline __m256i coarse_h(const CoarseBounds& cb, __m256i r, __m256i g, __m256i b, __m256i d,
+                                __m256i rmax, __m256i gmax) {
   // hue * d / 60 in [0, 6d), per sector of the maximal channel.
   const __m256i h_r = _mm256_sub_epi16(g, b);
   const __m256i h_r6 =
@@ -103,8 +103,9 @@ GP_AVX2 inline __m256i shuf(const std::array<signed char, 16>& m) {
 }
 
 GP_AVX2 inline __m256i load_two(const std::uint8_t* lo, const std::uint8_t* hi) {
-  return _mm256_inserti128_si256(_mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
-                                 _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
+  return _mm256_inserti128_si256(
+      _mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
+      _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
 }
 
 // AVX2 prefilter, 32 pixels at a time (two 16-pixel halves, one per 128-bit lane, so the
@@ -114,15 +115,24 @@ GP_AVX2 inline __m256i load_two(const std::uint8_t* lo, const std::uint8_t* hi) 
 GP_AVX2 void test_pixels_avx2(const std::uint8_t* px, int n, const Thresholds& t, const BlobConfig& c,
                               std::uint8_t* out) {
   constexpr int kHueK = 42;  // hue * d / 60 * 42 <= 6 * 255 * 42 < 2^16
-  static constexpr std::array<signed char, 16> kRa = {0, 3, 6, 9, 12, 15, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kRb = {-1, -1, -1, -1, -1, -1, 2, 5, 8, 11, 14, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kRc = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 1, 4, 7, 10, 13};
-  static constexpr std::array<signed char, 16> kGa = {1, 4, 7, 10, 13, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kGb = {-1, -1, -1, -1, -1, 0, 3, 6, 9, 12, 15, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kGc = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 2, 5, 8, 11, 14};
-  static constexpr std::array<signed char, 16> kBa = {2, 5, 8, 11, 14, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kBb = {-1, -1, -1, -1, -1, 1, 4, 7, 10, 13, -1, -1, -1, -1, -1, -1};
-  static constexpr std::array<signed char, 16> kBc = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 3, 6, 9, 12, 15};
+  static constexpr std::array<signed char, 16> kRa = {0,  3,  6,  9,  12, 15, -1, -1,
+                                                      -1, -1, -1, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kRb = {-1, -1, -1, -1, -1, -1, 2,  5,
+                                                      8,  11, 14, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kRc = {-1, -1, -1, -1, -1, -1, -1, -1,
+                                                      -1, -1, -1, 1,  4,  7,  10, 13};
+  static constexpr std::array<signed char, 16> kGa = {1,  4,  7,  10, 13, -1, -1, -1,
+                                                      -1, -1, -1, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kGb = {-1, -1, -1, -1, -1, 0,  3,  6,
+                                                      9,  12, 15, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kGc = {-1, -1, -1, -1, -1, -1, -1, -1,
+                                                      -1, -1, -1, 2,  5,  8,  11, 14};
+  static constexpr std::array<signed char, 16> kBa = {2,  5,  8,  11, 14, -1, -1, -1,
+                                                      -1, -1, -1, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kBb = {-1, -1, -1, -1, -1, 1,  4,  7,
+                                                      10, 13, -1, -1, -1, -1, -1, -1};
+  static constexpr std::array<signed char, 16> kBc = {-1, -1, -1, -1, -1, -1, -1, -1,
+                                                      -1, -1, 0,  3,  6,  9,  12, 15};
   const __m256i sh_r_a = shuf(kRa), sh_r_b = shuf(kRb), sh_r_c = shuf(kRc);
   const __m256i sh_g_a = shuf(kGa), sh_g_b = shuf(kGb), sh_g_c = shuf(kGc);
   const __m256i sh_b_a = shuf(kBa), sh_b_b = shuf(kBb), sh_b_c = shuf(kBc);
@@ -143,12 +153,15 @@ GP_AVX2 void test_pixels_avx2(const std::uint8_t* px, int n, const Thresholds& t
     const __m256i a = load_two(p, p + 48);
     const __m256i b = load_two(p + 16, p + 64);
     const __m256i cc = load_two(p + 32, p + 80);
-    const __m256i r8 = _mm256_or_si256(
-        _mm256_or_si256(_mm256_shuffle_epi8(a, sh_r_a), _mm256_shuffle_epi8(b, sh_r_b)), _mm256_shuffle_epi8(cc, sh_r_c));
-    const __m256i g8 = _mm256_or_si256(
-        _mm256_or_si256(_mm256_shuffle_epi8(a, sh_g_a), _mm256_shuffle_epi8(b, sh_g_b)), _mm256_shuffle_epi8(cc, sh_g_c));
-    const __m256i b8 = _mm256_or_si256(
-        _mm256_or_si256(_mm256_shuffle_epi8(a, sh_b_a), _mm256_shuffle_epi8(b, sh_b_b)), _mm256_shuffle_epi8(cc, sh_b_c));
+    const __m256i r8 =
+        _mm256_or_si256(_mm256_or_si256(_mm256_shuffle_epi8(a, sh_r_a), _mm256_shuffle_epi8(b, sh_r_b)),
+                        _mm256_shuffle_epi8(cc, sh_r_c));
+    const __m256i g8 =
+        _mm256_or_si256(_mm256_or_si256(_mm256_shuffle_epi8(a, sh_g_a), _mm256_shuffle_epi8(b, sh_g_b)),
+                        _mm256_shuffle_epi8(cc, sh_g_c));
+    const __m256i b8 =
+        _mm256_or_si256(_mm256_or_si256(_mm256_shuffle_epi8(a, sh_b_a), _mm256_shuffle_epi8(b, sh_b_b)),
+                        _mm256_shuffle_epi8(cc, sh_b_c));
     const __m256i mx = _mm256_max_epu8(r8, _mm256_max_epu8(g8, b8));
     const __m256i mn = _mm256_min_epu8(r8, _mm256_min_epu8(g8, b8));
     const __m256i d = _mm256_sub_epi8(mx, mn);
@@ -157,7 +170,8 @@ GP_AVX2 void test_pixels_avx2(const std::uint8_t* px, int n, const Thresholds& t
                                           _mm256_cmpeq_epi8(_mm256_min_epu8(mx, v_hi), mx));
     const __m256i mx_lo = _mm256_unpacklo_epi8(mx, zero), mx_hi = _mm256_unpackhi_epi8(mx, zero);
     const __m256i d_lo = _mm256_unpacklo_epi8(d, zero), d_hi = _mm256_unpackhi_epi8(d, zero);
-    __m256i cand = _mm256_and_si256(_mm256_packs_epi16(coarse_s(cb, mx_lo, d_lo), coarse_s(cb, mx_hi, d_hi)), v_ok);
+    __m256i cand =
+        _mm256_and_si256(_mm256_packs_epi16(coarse_s(cb, mx_lo, d_lo), coarse_s(cb, mx_hi, d_hi)), v_ok);
     if (_mm256_movemask_epi8(cand) == 0) continue;
     const __m256i rmax = _mm256_cmpeq_epi8(r8, mx);
     const __m256i gmax = _mm256_cmpeq_epi8(g8, mx);
@@ -205,17 +219,18 @@ void validate(const BlobConfig& c) {
   if (!unit(c.s_min) || !unit(c.s_max) || !unit(c.v_min) || !unit(c.v_max) || c.s_min > c.s_max ||
       c.v_min > c.v_max) {
     throw UserError("blob config: S and V bounds must satisfy 0 <= min <= max <= 1, got S [" +
-                    std::to_string(c.s_min) + ", " + std::to_string(c.s_max) + "], V [" + std::to_string(c.v_min) +
-                    ", " + std::to_string(c.v_max) + "]");
+                    std::to_string(c.s_min) + ", " + std::to_string(c.s_max) + "], V [" +
+                    std::to_string(c.v_min) + ", " + std::to_string(c.v_max) + "]");
   }
   if (!deg(c.h_min_deg) || !deg(c.h_max_deg)) {
-    throw UserError("blob config: hue bounds must be in [0, 360] degrees, got [" + std::to_string(c.h_min_deg) +
-                    ", " + std::to_string(c.h_max_deg) + "]");
+    throw UserError("blob config: hue bounds must be in [0, 360] degrees, got [" +
+                    std::to_string(c.h_min_deg) + ", " + std::to_string(c.h_max_deg) + "]");
   }
   if (c.connectivity != 4 && c.connectivity != 8) {
     throw UserError("blob config: connectivity must be 4 or 8, got " + std::to_string(c.connectivity));
   }
-  if (c.min_area < 1) throw UserError("blob config: min_area must be >= 1, got " + std::to_string(c.min_area));
+  if (c.min_area < 1)
+    throw UserError("blob config: min_area must be >= 1, got " + std::to_string(c.min_area));
 }
 
 }  // namespace
@@ -228,14 +243,17 @@ std::vector<std::uint8_t> hsv_mask(ConstImageView image, const BlobConfig& confi
   validate(config);
   const Thresholds t = thresholds(config);
   const bool simd = allow_simd && cpu_has_simd();
-  std::vector<std::uint8_t> out(static_cast<std::size_t>(std::max(0, image.width)) * std::max(0, image.height));
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(std::max(0, image.width)) *
+                                std::max(0, image.height));
   for (int y = 0; y < image.height; ++y) {
-    test_pixels(image.pixel(0, y), image.width, t, config, simd, out.data() + static_cast<std::size_t>(y) * image.width);
+    test_pixels(image.pixel(0, y), image.width, t, config, simd,
+                out.data() + static_cast<std::size_t>(y) * image.width);
   }
   return out;
 }
 
-BlobDetector::BlobDetector(BlobConfig config, bool allow_simd) : config_(config), simd_(allow_simd && cpu_has_simd()) {
+BlobDetector::BlobDetector(BlobConfig config, bool allow_simd)
+    : config_(config), simd_(allow_simd && cpu_has_simd()) {
   validate(config_);
 }
 

@@ -32,14 +32,14 @@ struct BlobConfig {
   double s_max = 1.0;
   double v_min = 0.35;
   double v_max = 1.0;
-  int min_area = 4;        // pixels; a largest blob smaller than this counts as no detection
-  int connectivity = 8;    // 8 or 4
+  int min_area = 4;      // pixels; a largest blob smaller than this counts as no detection
+  int connectivity = 8;  // 8 or 4
 };
 
 struct Blob {
-  Vec2 centroid;           // mean of the member pixels' centres, pixel coordinates
-  int area = 0;            // pixels
-  int x0 = 0, y0 = 0;      // bounding box [x0, x1) x [y0, y1), pixels
+  Vec2 centroid;       // mean of the member pixels' centres, pixel coordinates
+  int area = 0;        // pixels
+  int x0 = 0, y0 = 0;  // bounding box [x0, x1) x [y0, y1), pixels
   int x1 = 0, y1 = 0;
 };
 
@@ -51,7 +51,8 @@ bool in_hsv_range(std::uint8_t r, std::uint8_t g, std::uint8_t b, const BlobConf
 
 // The per-pixel test over a whole image: [height, width] bytes, 1 inside the range, else 0
 // (the detector's mask; for inspection and tests). `allow_simd` as in BlobDetector.
-std::vector<std::uint8_t> hsv_mask(ConstImageView image, const BlobConfig& config = {}, bool allow_simd = true);
+std::vector<std::uint8_t> hsv_mask(ConstImageView image, const BlobConfig& config = {},
+                                   bool allow_simd = true);
 
 class BlobDetector {
  public:

@@ -23,7 +23,8 @@ void validate(const CrosshairStyle& s) {
   if (bad(s.half_arm) || bad(s.arm_thickness) || bad(s.ring_radius) || bad(s.ring_thickness)) {
     throw UserError("crosshair style: sizes must be finite and >= 0 (half_arm " + std::to_string(s.half_arm) +
                     ", arm_thickness " + std::to_string(s.arm_thickness) + ", ring_radius " +
-                    std::to_string(s.ring_radius) + ", ring_thickness " + std::to_string(s.ring_thickness) + ")");
+                    std::to_string(s.ring_radius) + ", ring_thickness " + std::to_string(s.ring_thickness) +
+                    ")");
   }
   if (!(s.opacity >= 0.0 && s.opacity <= 1.0)) {
     throw UserError("crosshair style: opacity must be in [0, 1], got " + std::to_string(s.opacity));

@@ -27,12 +27,12 @@
 namespace gp {
 
 struct CrosshairStyle {
-  double half_arm = 120.0 / 2160.0;        // paper: 120 px at 2160 (12.44 px at 224)
-  double arm_thickness = 20.0 / 2160.0;    // 2.07 px at 224: survives resizing, thin at 2160
-  double ring_radius = 40.0 / 2160.0;      // outer radius of the centre ring, 4.15 px at 224
-  double ring_thickness = 14.0 / 2160.0;   // 1.45 px at 224
+  double half_arm = 120.0 / 2160.0;                   // paper: 120 px at 2160 (12.44 px at 224)
+  double arm_thickness = 20.0 / 2160.0;               // 2.07 px at 224: survives resizing, thin at 2160
+  double ring_radius = 40.0 / 2160.0;                 // outer radius of the centre ring, 4.15 px at 224
+  double ring_thickness = 14.0 / 2160.0;              // 1.45 px at 224
   std::array<std::uint8_t, 3> color = {0, 255, 255};  // cyan, paper
-  double opacity = 0.85;                   // fixed alpha in [0,1]
+  double opacity = 0.85;                              // fixed alpha in [0,1]
 };
 
 // Inclusive-exclusive pixel rectangle [x0, x1) x [y0, y1); empty when x0 >= x1 or y0 >= y1.

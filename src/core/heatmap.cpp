@@ -37,13 +37,15 @@ void gaussian_target(Vec2 center, double sigma_cells, int width, int height, std
                     std::to_string(center.y) + ")");
   }
   if (!(sigma_cells > 0.0) || !std::isfinite(sigma_cells)) {
-    throw UserError("gaussian_target: sigma must be a positive number of cells, got " + std::to_string(sigma_cells));
+    throw UserError("gaussian_target: sigma must be a positive number of cells, got " +
+                    std::to_string(sigma_cells));
   }
   if (width <= 0 || height <= 0) {
     throw UserError("gaussian_target: grid size must be positive, got " + std::to_string(width) + "x" +
                     std::to_string(height));
   }
-  GP_CHECK(out.size() == static_cast<std::size_t>(width) * height, "output span must hold width*height floats");
+  GP_CHECK(out.size() == static_cast<std::size_t>(width) * height,
+           "output span must hold width*height floats");
   const std::vector<double> gx = gaussian_1d(center.x, sigma_cells, width);
   const std::vector<double> gy = gaussian_1d(center.y, sigma_cells, height);
   for (int r = 0; r < height; ++r) {
@@ -119,7 +121,8 @@ Vec2 soft_argmax_3x3(std::span<const float> probs, int width, int height) {
 }
 
 Ema::Ema(double alpha) : alpha_(alpha) {
-  if (!(alpha > 0.0 && alpha <= 1.0)) throw UserError("EMA alpha must be in (0, 1], got " + std::to_string(alpha));
+  if (!(alpha > 0.0 && alpha <= 1.0))
+    throw UserError("EMA alpha must be in (0, 1], got " + std::to_string(alpha));
 }
 
 Vec2 Ema::update(Vec2 sample) {

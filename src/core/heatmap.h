@@ -47,8 +47,7 @@ GridPeak find_peak(std::span<const float> values, int width, int height);
 // (expected non-negative, e.g. probabilities; negative and non-finite weights count as 0).
 // Returns grid coordinates. Returns the peak cell's centre if all weights are 0, and
 // {NaN, NaN} if no value is finite (draw_crosshair then draws nothing).
-Vec2 soft_argmax_3x3(std::span<const float> probs, int width = kHeatmapSize,
-                     int height = kHeatmapSize);
+Vec2 soft_argmax_3x3(std::span<const float> probs, int width = kHeatmapSize, int height = kHeatmapSize);
 
 // Causal exponential moving average of 2-D points: s_0 = p_0, s_t = alpha p_t + (1-alpha) s_{t-1}.
 // Call reset() at every episode start. Non-finite samples are ignored (state unchanged).

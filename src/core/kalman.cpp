@@ -30,12 +30,14 @@ Mat4 transpose(const Mat4& a) {
 
 }  // namespace
 
-ConstantVelocityKalman::ConstantVelocityKalman(KalmanConfig config) : config_(config), last_innovation_(kNaN) {
+ConstantVelocityKalman::ConstantVelocityKalman(KalmanConfig config)
+    : config_(config), last_innovation_(kNaN) {
   auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (!pos(config_.r_x) || !pos(config_.r_y) || !pos(config_.init_pos_var) || !pos(config_.init_vel_var)) {
-    throw UserError("kalman config: variances must be positive (r_x " + std::to_string(config_.r_x) + ", r_y " +
-                    std::to_string(config_.r_y) + ", init_pos_var " + std::to_string(config_.init_pos_var) +
-                    ", init_vel_var " + std::to_string(config_.init_vel_var) + ")");
+    throw UserError("kalman config: variances must be positive (r_x " + std::to_string(config_.r_x) +
+                    ", r_y " + std::to_string(config_.r_y) + ", init_pos_var " +
+                    std::to_string(config_.init_pos_var) + ", init_vel_var " +
+                    std::to_string(config_.init_vel_var) + ")");
   }
   if (!(config_.sigma_a >= 0.0) || !std::isfinite(config_.sigma_a)) {
     throw UserError("kalman config: sigma_a must be >= 0, got " + std::to_string(config_.sigma_a));

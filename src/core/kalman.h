@@ -23,13 +23,13 @@
 namespace gp {
 
 struct KalmanConfig {
-  double r_x = 16;        // measurement variance along x, px^2
-  double r_y = 9;         // along y, px^2
-  double sigma_a = 800;   // white-acceleration std, px/s^2
-  double gate_px = 200;   // innovation gate, px
-  int max_coast = 10;     // frames
-  double init_pos_var = 16;       // px^2 (the detector's jitter)
-  double init_vel_var = 1.0e6;    // (px/s)^2: 1000 px/s std, an unknown start velocity
+  double r_x = 16;              // measurement variance along x, px^2
+  double r_y = 9;               // along y, px^2
+  double sigma_a = 800;         // white-acceleration std, px/s^2
+  double gate_px = 200;         // innovation gate, px
+  int max_coast = 10;           // frames
+  double init_pos_var = 16;     // px^2 (the detector's jitter)
+  double init_vel_var = 1.0e6;  // (px/s)^2: 1000 px/s std, an unknown start velocity
 };
 
 class ConstantVelocityKalman {

@@ -57,7 +57,8 @@ bool read_header(png_structp png, png_infop info, std::FILE* file, ErrorState& s
   if (h->color_type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (h->color_type == PNG_COLOR_TYPE_GRAY && h->bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (h->bit_depth == 16) png_set_strip_16(png);
-  if (h->color_type == PNG_COLOR_TYPE_GRAY || h->color_type == PNG_COLOR_TYPE_GRAY_ALPHA) png_set_gray_to_rgb(png);
+  if (h->color_type == PNG_COLOR_TYPE_GRAY || h->color_type == PNG_COLOR_TYPE_GRAY_ALPHA)
+    png_set_gray_to_rgb(png);
   if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
   png_set_strip_alpha(png);
   png_set_interlace_handling(png);
@@ -78,8 +79,8 @@ bool write_pixels(png_structp png, png_infop info, std::FILE* file, int width, i
                   ErrorState& state) {
   if (setjmp(state.jump)) return false;
   png_init_io(png, file);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, PNG_COLOR_TYPE_RGB,
-               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   png_write_image(png, rows);
   png_write_end(png, nullptr);
@@ -110,12 +111,14 @@ ImageRGB8 read_png(const std::string& path) {
   if (h.channels != 3 || h.out_depth != 8 || h.width == 0 || h.height == 0 || h.width > (1u << 16) ||
       h.height > (1u << 16)) {
     png_destroy_read_struct(&png, &info, nullptr);
-    throw UserError(path + ": unsupported PNG layout (" + std::to_string(h.width) + "x" + std::to_string(h.height) +
-                    ", colour type " + std::to_string(h.color_type) + ", depth " + std::to_string(h.bit_depth) + ")");
+    throw UserError(path + ": unsupported PNG layout (" + std::to_string(h.width) + "x" +
+                    std::to_string(h.height) + ", colour type " + std::to_string(h.color_type) + ", depth " +
+                    std::to_string(h.bit_depth) + ")");
   }
   ImageRGB8 image(static_cast<int>(h.width), static_cast<int>(h.height));
   std::vector<png_bytep> rows(h.height);
-  for (png_uint_32 y = 0; y < h.height; ++y) rows[y] = image.data.data() + static_cast<std::size_t>(y) * h.width * 3;
+  for (png_uint_32 y = 0; y < h.height; ++y)
+    rows[y] = image.data.data() + static_cast<std::size_t>(y) * h.width * 3;
   const bool ok = read_pixels(png, rows.data(), state);
   png_destroy_read_struct(&png, &info, nullptr);
   if (!ok) throw UserError(path + ": corrupt PNG: " + state.message);
@@ -147,7 +150,8 @@ void write_png(const std::string& path, ConstImageView image) {
   const bool ok = write_pixels(png, info, file.get(), image.width, image.height, rows.data(), state);
   png_destroy_write_struct(&png, &info);
   if (!ok) fail(std::string("PNG write failed: ") + state.message);
-  if (std::fflush(file.get()) != 0 || ::fsync(::fileno(file.get())) != 0) fail(std::string("write failed: ") + std::strerror(errno));
+  if (std::fflush(file.get()) != 0 || ::fsync(::fileno(file.get())) != 0)
+    fail(std::string("write failed: ") + std::strerror(errno));
   if (std::fclose(file.release()) != 0) {
     std::remove(tmp.c_str());
     throw UserError(path + ": write failed: " + std::strerror(errno));

@@ -1,11 +1,10 @@
-#include "core/blob.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 #include <vector>
 
+#include "core/blob.h"
 #include "core/error.h"
 
 namespace gp {
@@ -49,9 +48,12 @@ bool reference_in_range(int r, int g, int b, const BlobConfig& c) {
   const double v = mx, s = mx > 0 ? d / mx : 0.0;
   double h = 0;
   if (d > 0) {
-    if (mx == r / 255.0) h = 60 * std::fmod((g - b) / 255.0 / d + 6.0, 6.0);
-    else if (mx == g / 255.0) h = 60 * ((b - r) / 255.0 / d + 2);
-    else h = 60 * ((r - g) / 255.0 / d + 4);
+    if (mx == r / 255.0)
+      h = 60 * std::fmod((g - b) / 255.0 / d + 6.0, 6.0);
+    else if (mx == g / 255.0)
+      h = 60 * ((b - r) / 255.0 / d + 2);
+    else
+      h = 60 * ((r - g) / 255.0 / d + 4);
   }
   const double e = 1e-9;
   const bool lo = h >= c.h_min_deg - e, hi = h <= c.h_max_deg + e;
@@ -109,16 +111,16 @@ TEST(HsvTest, SimdPathEqualsScalarPath) {
 TEST(HsvTest, DefaultRangeSelectsOrangeOnly) {
   const BlobConfig c;
   EXPECT_TRUE(in_hsv_range(kDefaultBallRgb[0], kDefaultBallRgb[1], kDefaultBallRgb[2], c));
-  EXPECT_TRUE(in_hsv_range(255, 128, 0, c));       // 30 deg
-  EXPECT_TRUE(in_hsv_range(153, 69, 12, c));       // the ball colour at V 0.6
-  EXPECT_FALSE(in_hsv_range(255, 255, 255, c));    // white
-  EXPECT_FALSE(in_hsv_range(128, 128, 128, c));    // grey
-  EXPECT_FALSE(in_hsv_range(0, 0, 0, c));          // black
-  EXPECT_FALSE(in_hsv_range(255, 0, 0, c));        // red
-  EXPECT_FALSE(in_hsv_range(255, 255, 0, c));      // yellow
-  EXPECT_FALSE(in_hsv_range(0, 255, 255, c));      // the cyan crosshair
-  EXPECT_FALSE(in_hsv_range(224, 172, 150, c));    // skin-like, low saturation
-  EXPECT_FALSE(in_hsv_range(60, 27, 5, c));        // too dark (V 0.24)
+  EXPECT_TRUE(in_hsv_range(255, 128, 0, c));     // 30 deg
+  EXPECT_TRUE(in_hsv_range(153, 69, 12, c));     // the ball colour at V 0.6
+  EXPECT_FALSE(in_hsv_range(255, 255, 255, c));  // white
+  EXPECT_FALSE(in_hsv_range(128, 128, 128, c));  // grey
+  EXPECT_FALSE(in_hsv_range(0, 0, 0, c));        // black
+  EXPECT_FALSE(in_hsv_range(255, 0, 0, c));      // red
+  EXPECT_FALSE(in_hsv_range(255, 255, 0, c));    // yellow
+  EXPECT_FALSE(in_hsv_range(0, 255, 255, c));    // the cyan crosshair
+  EXPECT_FALSE(in_hsv_range(224, 172, 150, c));  // skin-like, low saturation
+  EXPECT_FALSE(in_hsv_range(60, 27, 5, c));      // too dark (V 0.24)
 }
 
 TEST(BlobDetector, FindsBallCentroid) {

@@ -1,11 +1,10 @@
-#include "core/crosshair.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <vector>
 
+#include "core/crosshair.h"
 #include "core/error.h"
 
 namespace gp {
@@ -40,7 +39,8 @@ std::vector<double> area_downsample(const ImageRGB8& src, int out_w, int out_h) 
           for (int c = 0; c < 3; ++c) acc[c] += wx * wy * p[c];
         }
       }
-      for (int c = 0; c < 3; ++c) out[(static_cast<std::size_t>(oy) * out_w + ox) * 3 + c] = acc[c] / (sx * sy);
+      for (int c = 0; c < 3; ++c)
+        out[(static_cast<std::size_t>(oy) * out_w + ox) * 3 + c] = acc[c] / (sx * sy);
     }
   }
   return out;
@@ -132,8 +132,10 @@ TEST(Crosshair, DirectAt224MatchesDownsampledFrom2160) {
   RecordProperty("mae_box", std::to_string(mae_box));
   RecordProperty("mae_drawn", std::to_string(mae_drawn));
   RecordProperty("max_abs", std::to_string(max_abs));
-  std::printf("crosshair 224 vs 2160->224: MAE %.4f levels over the bbox, %.4f over the %d drawn channel values, "
-              "max %.3f\n", mae_box, mae_drawn, drawn, max_abs);
+  std::printf(
+      "crosshair 224 vs 2160->224: MAE %.4f levels over the bbox, %.4f over the %d drawn channel values, "
+      "max %.3f\n",
+      mae_box, mae_drawn, drawn, max_abs);
   // Measured (docs/core.md): MAE 0.052 over the bbox, 0.20 over drawn values, max 0.96; what is
   // left is the 8-bit rounding at each scale (up to 0.5 each).
   EXPECT_LT(mae_box, 0.1);
@@ -188,8 +190,8 @@ TEST(Crosshair, RespectsStrideAndLeavesPaddingAlone) {
 TEST(Crosshair, InvalidCentreDrawsNothing) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  for (Vec2 c : {Vec2{nan, 10}, Vec2{10, nan}, Vec2{inf, 10}, Vec2{-0.01, 10}, Vec2{224.0, 10}, Vec2{10, 224.0},
-                 Vec2{-inf, -inf}}) {
+  for (Vec2 c : {Vec2{nan, 10}, Vec2{10, nan}, Vec2{inf, 10}, Vec2{-0.01, 10}, Vec2{224.0, 10},
+                 Vec2{10, 224.0}, Vec2{-inf, -inf}}) {
     ImageRGB8 img = filled(224, 224, 1, 2, 3);
     const std::vector<std::uint8_t> before = img.data;
     EXPECT_FALSE(draw_crosshair(img.view(), c)) << c.x << "," << c.y;

@@ -1,11 +1,10 @@
-#include "core/cue.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
 #include "core/blob.h"
+#include "core/cue.h"
 #include "core/error.h"
 
 namespace gp {
@@ -31,7 +30,8 @@ ImageRGB8 frame_with_ball(int w, int h, std::optional<Vec2> c, double r = 5.0) {
 }
 
 TEST(Cue, NamesAndUnknown) {
-  for (const char* n : {"kalman-future", "current", "random", "none"}) EXPECT_EQ(make_position_cue(n)->name(), n);
+  for (const char* n : {"kalman-future", "current", "random", "none"})
+    EXPECT_EQ(make_position_cue(n)->name(), n);
   EXPECT_THROW(make_position_cue("gaze"), UserError);
   EXPECT_THROW(make_position_cue("kalman"), UserError);
 }
@@ -96,7 +96,7 @@ TEST(Cue, RandomIsSeededUniformAndRestartsOnReset) {
 }
 
 TEST(Cue, KalmanFutureLeadsAMovingBall) {
-  auto cue = make_position_cue("kalman-future");  // horizon 0.541 s
+  auto cue = make_position_cue("kalman-future");                                       // horizon 0.541 s
   EXPECT_FALSE(cue->next(frame_with_ball(224, 224, std::nullopt).view(), 0.0).point);  // no track yet
   // 60 px/s to the right in 224-px frames (579 px/s in the paper's 2160-px units), 30 fps.
   const double v = 60.0, dt = 1.0 / 30;

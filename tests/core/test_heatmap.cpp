@@ -1,5 +1,3 @@
-#include "core/heatmap.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/heatmap.h"
 
 namespace gp {
 namespace {
@@ -110,7 +109,7 @@ TEST(SoftArgmax, WeightsTheNeighbourhood) {
 
 TEST(SoftArgmax, ClipsAtCornersAndEdges) {
   std::vector<float> h(224 * 224, 0.0f);
-  h[0] = 0.6f;          // top-left corner
+  h[0] = 0.6f;  // top-left corner
   h[1] = 0.2f;
   h[224] = 0.2f;
   Vec2 p = soft_argmax_3x3(h);

@@ -1,5 +1,3 @@
-#include "core/kalman.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,6 +5,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/kalman.h"
 
 namespace gp {
 namespace {
@@ -82,7 +81,8 @@ TEST(Kalman, MatchesReferenceFilterWithVariableDt) {
     ref.update(z.x, z.y);
     for (int k = 0; k < 4; ++k) ASSERT_NEAR(kf.state()[k], ref.x[k], 1e-6 * (1 + std::abs(ref.x[k])));
     for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b) ASSERT_NEAR(kf.covariance()[4 * a + b], ref.p[a][b], 1e-6 * (1 + std::abs(ref.p[a][b])));
+      for (int b = 0; b < 4; ++b)
+        ASSERT_NEAR(kf.covariance()[4 * a + b], ref.p[a][b], 1e-6 * (1 + std::abs(ref.p[a][b])));
   }
   // Covariance stays symmetric.
   for (int a = 0; a < 4; ++a)

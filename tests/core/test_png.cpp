@@ -1,6 +1,4 @@
 // PNG I/O (src/io/png.*) and the `gazeprompt render` subcommand built on it.
-#include "io/png.h"
-
 #include <gtest/gtest.h>
 #include <png.h>
 
@@ -14,6 +12,7 @@
 
 #include "core/crosshair.h"
 #include "core/error.h"
+#include "io/png.h"
 
 namespace fs = std::filesystem;
 
@@ -105,7 +104,8 @@ TEST(Png, ReadsGreyPaletteRgbaAnd16Bit) {
   TempDir dir;
   write_raw_png(dir.file("g.png"), 3, 2, PNG_COLOR_TYPE_GRAY, 8, {{0, 100, 255}, {1, 2, 3}});
   ImageRGB8 g = io::read_png(dir.file("g.png"));
-  EXPECT_EQ(g.data, (std::vector<std::uint8_t>{0, 0, 0, 100, 100, 100, 255, 255, 255, 1, 1, 1, 2, 2, 2, 3, 3, 3}));
+  EXPECT_EQ(g.data,
+            (std::vector<std::uint8_t>{0, 0, 0, 100, 100, 100, 255, 255, 255, 1, 1, 1, 2, 2, 2, 3, 3, 3}));
 
   write_raw_png(dir.file("g1.png"), 8, 1, PNG_COLOR_TYPE_GRAY, 1, {{0b10100000}});
   ImageRGB8 g1 = io::read_png(dir.file("g1.png"));
@@ -113,7 +113,8 @@ TEST(Png, ReadsGreyPaletteRgbaAnd16Bit) {
   EXPECT_EQ(g1.data[3], 0);
   EXPECT_EQ(g1.data[6], 255);
 
-  write_raw_png(dir.file("p.png"), 2, 1, PNG_COLOR_TYPE_PALETTE, 8, {{1, 0}}, {{10, 20, 30}, {200, 150, 100}}, {255, 0});
+  write_raw_png(dir.file("p.png"), 2, 1, PNG_COLOR_TYPE_PALETTE, 8, {{1, 0}}, {{10, 20, 30}, {200, 150, 100}},
+                {255, 0});
   ImageRGB8 p = io::read_png(dir.file("p.png"));
   EXPECT_EQ(p.data, (std::vector<std::uint8_t>{200, 150, 100, 10, 20, 30}));
 
@@ -195,9 +196,10 @@ TEST(RenderCli, DrawsTheSameCrosshairAsTheLibrary) {
   ASSERT_TRUE(draw_crosshair(expected.view(), {100.5, 40.25}));
   EXPECT_EQ(io::read_png(dir.file("out.png")).data, expected.data);
 
-  ASSERT_EQ(run("render --image " + dir.file("in.png") + " --gaze 10,10 --opacity 0.3 --out " + dir.file("o3.png"),
-                dir.file("log")),
-            0);
+  ASSERT_EQ(
+      run("render --image " + dir.file("in.png") + " --gaze 10,10 --opacity 0.3 --out " + dir.file("o3.png"),
+          dir.file("log")),
+      0);
   CrosshairStyle s;
   s.opacity = 0.3;
   ImageRGB8 e3 = img;
@@ -210,7 +212,8 @@ TEST(RenderCli, OutsideGazeWritesUnchangedImageWithWarning) {
   TempDir dir;
   const ImageRGB8 img = pattern(50, 40);
   io::write_png(dir.file("in.png"), img.view());
-  ASSERT_EQ(run("render --image " + dir.file("in.png") + " --gaze 50,10 --out " + dir.file("out.png"), dir.file("log")),
+  ASSERT_EQ(run("render --image " + dir.file("in.png") + " --gaze 50,10 --out " + dir.file("out.png"),
+                dir.file("log")),
             0);
   EXPECT_NE(slurp(dir.file("log")).find("outside"), std::string::npos);
   EXPECT_EQ(io::read_png(dir.file("out.png")).data, img.data);
@@ -220,13 +223,19 @@ TEST(RenderCli, BadInputsExitNonZeroNamingThem) {
   if (!fs::exists(binary())) GTEST_SKIP() << "gazeprompt not built at " << binary();
   TempDir dir;
   std::ofstream(dir.file("bad.png")) << "garbage";
-  EXPECT_EQ(run("render --image " + dir.file("bad.png") + " --gaze 1,1 --out " + dir.file("o.png"), dir.file("log")), 1);
+  EXPECT_EQ(run("render --image " + dir.file("bad.png") + " --gaze 1,1 --out " + dir.file("o.png"),
+                dir.file("log")),
+            1);
   EXPECT_NE(slurp(dir.file("log")).find(dir.file("bad.png")), std::string::npos);
   EXPECT_FALSE(fs::exists(dir.file("o.png")));
   const ImageRGB8 img = pattern(8, 8);
   io::write_png(dir.file("in.png"), img.view());
-  EXPECT_EQ(run("render --image " + dir.file("in.png") + " --gaze 1:2 --out " + dir.file("o.png"), dir.file("log")), 1);
-  EXPECT_EQ(run("render --image " + dir.file("in.png") + " --gaze 1,2x --out " + dir.file("o.png"), dir.file("log")), 1);
+  EXPECT_EQ(
+      run("render --image " + dir.file("in.png") + " --gaze 1:2 --out " + dir.file("o.png"), dir.file("log")),
+      1);
+  EXPECT_EQ(run("render --image " + dir.file("in.png") + " --gaze 1,2x --out " + dir.file("o.png"),
+                dir.file("log")),
+            1);
   EXPECT_NE(slurp(dir.file("log")).find("--gaze"), std::string::npos);
   EXPECT_EQ(run("render --image " + dir.file("in.png") + " --gaze 1,2 --opacity 2 --out " + dir.file("o.png"),
                 dir.file("log")),
