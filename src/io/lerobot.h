@@ -75,6 +75,9 @@ class LeRobotDataset {
   bool has_feature(const std::string& name) const;
 
   std::int64_t num_episodes() const;
+  // Episode index of the i-th episode in increasing order (i in [0, num_episodes())); episode
+  // indices are usually 0..N-1 but need not be.
+  std::int64_t episode_index_at(std::int64_t i) const;
   const EpisodeMeta& episode(std::int64_t episode_index) const;
 
   // All numeric columns of one episode (default columns included: timestamp, frame_index, ...).

@@ -31,6 +31,15 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
   }
 }
 
+nlohmann::ordered_json read_ordered_json_file(const std::filesystem::path& path) {
+  const std::string text = read_text(path);
+  try {
+    return nlohmann::ordered_json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw UserError(path.string() + ": malformed JSON: " + e.what());
+  }
+}
+
 std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path) {
   const std::string text = read_text(path);
   std::vector<nlohmann::json> out;
@@ -52,13 +61,17 @@ std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path) {
   return out;
 }
 
-void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) {
+template <class Json>
+void write_json(const std::filesystem::path& path, const Json& value) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw UserError(path.string() + ": cannot create");
   out << value.dump(4) << "\n";
   out.close();
   if (!out) throw UserError(path.string() + ": write failed");
 }
+
+void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) { write_json(path, value); }
+void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value) { write_json(path, value); }
 
 std::string format_template(const std::string& tmpl, const std::map<std::string, TemplateValue>& values,
                             const std::string& what) {
@@ -128,7 +141,7 @@ std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::stri
   return v;
 }
 
-std::vector<FeatureInfo> parse_features(const nlohmann::json& info, const std::string& file) {
+std::vector<FeatureInfo> parse_features(const nlohmann::ordered_json& info, const std::string& file) {
   if (!info.is_object()) throw UserError(file + ": expected a JSON object at top level");
   auto fit = info.find("features");
   if (fit == info.end() || !fit->is_object()) throw UserError(file + ": field 'features' missing or not an object");

@@ -15,10 +15,13 @@ namespace gp::io::detail {
 
 // Reads and parses a JSON file; UserError naming the file when missing or malformed.
 nlohmann::json read_json_file(const std::filesystem::path& path);
+// Same, keeping the file's key order (info.json's feature order matters).
+nlohmann::ordered_json read_ordered_json_file(const std::filesystem::path& path);
 // Parses one JSON object per non-empty line.
 std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path);
 // Writes JSON with 4-space indentation (as LeRobot does).
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);
+void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value);
 
 // Python str.format subset used by LeRobot's templates: "{name}" and "{name:0Nd}".
 using TemplateValue = std::variant<std::int64_t, std::string>;
@@ -35,7 +38,8 @@ struct FeatureInfo {
   bool is_numeric() const;
 };
 // Validates info.json's required fields; `file` names it in messages.
-std::vector<FeatureInfo> parse_features(const nlohmann::json& info, const std::string& file);
+// Features in file order.
+std::vector<FeatureInfo> parse_features(const nlohmann::ordered_json& info, const std::string& file);
 std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::string& file, std::int64_t min_value);
 
 }  // namespace gp::io::detail

@@ -99,9 +99,10 @@ struct LeRobotDataset::Impl {
   }
 
   void load_info() {
-    info = detail::read_json_file(root / "meta/info.json");
+    const nlohmann::ordered_json ordered = detail::read_ordered_json_file(root / "meta/info.json");
     const std::string file = info_file();
-    features = detail::parse_features(info, file);
+    features = detail::parse_features(ordered, file);
+    info = nlohmann::json::parse(ordered.dump());
     auto v = info.find("codebase_version");
     if (v == info.end() || !v->is_string()) throw UserError(file + ": 'codebase_version' missing or not a string");
     version = v->get<std::string>();
@@ -250,6 +251,20 @@ struct LeRobotDataset::Impl {
       }
     }
     for (auto& loc : locs) loc.file_first_index = first_index[loc.data_path];
+    std::vector<std::size_t> order(episodes.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return episodes[a].episode_index < episodes[b].episode_index; });
+    std::vector<EpisodeMeta> sorted_eps;
+    std::vector<EpisodeLoc> sorted_locs;
+    by_index.clear();
+    for (std::size_t i : order) {
+      by_index[episodes[i].episode_index] = sorted_eps.size();
+      sorted_eps.push_back(std::move(episodes[i]));
+      sorted_locs.push_back(std::move(locs[i]));
+    }
+    episodes = std::move(sorted_eps);
+    locs = std::move(sorted_locs);
   }
 
   void load_v2() {
@@ -373,6 +388,10 @@ const std::vector<std::string>& LeRobotDataset::tasks() const { return impl_->ta
 const std::vector<CameraInfo>& LeRobotDataset::cameras() const { return impl_->cameras; }
 bool LeRobotDataset::has_feature(const std::string& name) const { return impl_->feature(name) != nullptr; }
 std::int64_t LeRobotDataset::num_episodes() const { return static_cast<std::int64_t>(impl_->episodes.size()); }
+std::int64_t LeRobotDataset::episode_index_at(std::int64_t i) const {
+  if (i < 0 || i >= num_episodes()) throw UserError(impl_->root.string() + ": episode position out of range");
+  return impl_->episodes[static_cast<std::size_t>(i)].episode_index;
+}
 const EpisodeMeta& LeRobotDataset::episode(std::int64_t episode_index) const {
   return impl_->episodes[impl_->pos(episode_index)];
 }

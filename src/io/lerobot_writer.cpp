@@ -477,12 +477,12 @@ void LeRobotWriter::finalize() {
   fs::create_directories(meta / "episodes/chunk-000");
 
   // info.json
-  nlohmann::json features = nlohmann::json::object();
+  nlohmann::ordered_json features = nlohmann::ordered_json::object();
   for (const auto& f : w.spec.features) features[f.name] = {{"dtype", f.dtype}, {"shape", {f.dim}}, {"names", f.names}};
   for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
     const auto& c = w.spec.cameras[i];
     const auto& pr = probes[i];
-    nlohmann::json vinfo = {{"video.height", pr.height},
+    nlohmann::ordered_json vinfo = {{"video.height", pr.height},
                             {"video.width", pr.width},
                             {"video.codec", pr.codec},
                             {"video.pix_fmt", pr.pix_fmt},
@@ -505,10 +505,10 @@ void LeRobotWriter::finalize() {
     const auto& f = w.all_features[k];
     features[f.name] = {{"dtype", f.dtype}, {"shape", {1}}, {"names", nullptr}};
   }
-  nlohmann::json info = nlohmann::json::object();
+  nlohmann::ordered_json info = nlohmann::ordered_json::object();
   const auto n_eps = static_cast<std::int64_t>(w.episode_rows.size());
   info["codebase_version"] = "v3.0";
-  info["robot_type"] = w.spec.robot_type.empty() ? nlohmann::json(nullptr) : nlohmann::json(w.spec.robot_type);
+  info["robot_type"] = w.spec.robot_type.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(w.spec.robot_type);
   info["total_episodes"] = n_eps;
   info["total_frames"] = w.total_frames;
   info["total_tasks"] = static_cast<std::int64_t>(w.tasks.size());
@@ -518,7 +518,7 @@ void LeRobotWriter::finalize() {
   info["fps"] = w.spec.fps;
   info["splits"] = {{"train", "0:" + std::to_string(n_eps)}};
   info["data_path"] = kDataPath;
-  info["video_path"] = w.spec.cameras.empty() ? nlohmann::json(nullptr) : nlohmann::json(kVideoPath);
+  info["video_path"] = w.spec.cameras.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(kVideoPath);
   info["features"] = features;
   detail::write_json_file(meta / "info.json", info);
 
