@@ -1,0 +1,25 @@
+# Model tests. Every tests/model/test_*.cpp is one GoogleTest binary linked with gp_model and
+# every tests/model/test_*.py one pytest; labels come from a comment in the file's first lines:
+#   // labels: unit            (C++)      # labels: model;interop   (Python)
+# default: model (C++), model;interop (Python).
+file(GLOB GP_MODEL_GTESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${GP_MODEL_GTESTS})
+  get_filename_component(stem ${src} NAME_WE)
+  file(STRINGS ${src} tag LIMIT_COUNT 1 REGEX "labels:")
+  set(labels model)
+  if(tag)
+    string(REGEX REPLACE ".*labels:[ ]*" "" labels "${tag}")
+  endif()
+  gp_add_gtest(NAME model_${stem} SOURCES ${src} LIBS gp_model LABELS ${labels})
+endforeach()
+
+file(GLOB GP_MODEL_PYTESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
+foreach(src ${GP_MODEL_PYTESTS})
+  get_filename_component(stem ${src} NAME_WE)
+  file(STRINGS ${src} tag LIMIT_COUNT 1 REGEX "labels:")
+  set(labels model interop)
+  if(tag)
+    string(REGEX REPLACE ".*labels:[ ]*" "" labels "${tag}")
+  endif()
+  gp_add_pytest(NAME model_${stem} SCRIPT ${src} LABELS ${labels})
+endforeach()
