@@ -1,0 +1,58 @@
+// `gazeprompt register`: raw teleoperation recording -> LeRobot dataset with observation.gaze.
+#include <cstdio>
+#include <memory>
+
+#include "cli/command.h"
+#include "core/smoother.h"
+#include "prompt/register.h"
+
+namespace {
+
+struct Options {
+  std::string recording, calibration, out, filter = "kalman";
+  gp::KalmanConfig kalman = gp::prompt::gaze_kalman_defaults();
+  bool h264 = false;
+  bool quiet = false;
+};
+
+const bool registered = gp::cli::register_command(
+    "register", "Register a raw VR recording's gaze rays to the head view; write a LeRobot dataset",
+    [](CLI::App& app) {
+      auto o = std::make_shared<Options>();
+      app.add_option("--recording", o->recording, "raw recording directory (docs/registration.md)")->required();
+      app.add_option("--calibration", o->calibration, "calibration JSON (default: the recording's own)");
+      app.add_option("--out", o->out, "dataset directory to create")->required();
+      app.add_option("--filter", o->filter, "gaze trace filter: kalman (causal), rts (offline smoother), none")
+          ->capture_default_str();
+      app.add_option("--kalman-r", o->kalman.r_x, "measurement variance, px^2 of the 2160-px crop")
+          ->capture_default_str()
+          ->each([o](const std::string&) { o->kalman.r_y = o->kalman.r_x; });
+      app.add_option("--kalman-sigma-a", o->kalman.sigma_a, "white-acceleration std, px/s^2")->capture_default_str();
+      app.add_option("--kalman-gate", o->kalman.gate_px, "innovation gate, px")->capture_default_str();
+      app.add_option("--kalman-max-coast", o->kalman.max_coast, "frames coasted before the track drops")
+          ->capture_default_str();
+      app.add_flag("--h264", o->h264, "encode the dataset's videos with H.264 instead of AV1");
+      app.add_flag("--quiet", o->quiet, "no progress line");
+      return [o] {
+        gp::prompt::RegisterOptions r;
+        r.recording = o->recording;
+        r.calibration = o->calibration;
+        r.out = o->out;
+        r.filter = gp::parse_trace_filter(o->filter);
+        r.kalman = o->kalman;
+        if (o->h264) r.video.codec = gp::io::VideoCodec::kH264;
+        r.progress = !o->quiet;
+        const auto s = gp::prompt::register_recording(r);
+        std::printf("registered %lld episodes, %lld frames: %lld with gaze (%.1f%%), filter %s\n",
+                    static_cast<long long>(s.episodes), static_cast<long long>(s.frames),
+                    static_cast<long long>(s.registered), s.frames ? 100.0 * s.registered / s.frames : 0.0,
+                    o->filter.c_str());
+        for (const auto& [k, v] : s.failures) std::printf("  gap frames (%s): %lld\n", k.c_str(), static_cast<long long>(v));
+        std::printf("  filter: %lld gated measurements, %lld track losses\n", static_cast<long long>(s.rejected),
+                    static_cast<long long>(s.lost));
+        std::printf("wrote %s\n", o->out.c_str());
+        return 0;
+      };
+    });
+
+}  // namespace

@@ -1,0 +1,11 @@
+# gp_prompt: dataset-level steps around pi0 fine-tuning — gaze registration of raw teleoperation
+# recordings (register, make-raw) and prompted-dataset export with cue variants (export,
+# cue-check). Needs gp_io (Arrow/Parquet, FFmpeg); skipped when gp_io is.
+if(NOT TARGET gp_io)
+  message(WARNING "gp_prompt skipped: needs gp_io")
+  return()
+endif()
+file(GLOB GP_PROMPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(gp_prompt STATIC ${GP_PROMPT_SOURCES})
+target_include_directories(gp_prompt PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(gp_prompt PUBLIC gp_core gp_io PRIVATE gp_warnings)
