@@ -1,0 +1,118 @@
+#include "sim/raster.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace gp::sim {
+
+namespace {
+
+std::uint8_t to_byte(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
+
+}  // namespace
+
+Rgb mix(Rgb a, Rgb b, double t) {
+  return {to_byte(a.r + (b.r - a.r) * t), to_byte(a.g + (b.g - a.g) * t), to_byte(a.b + (b.b - a.b) * t)};
+}
+
+Rgb scale(Rgb a, double f) { return {to_byte(a.r * f), to_byte(a.g * f), to_byte(a.b * f)}; }
+
+template <class DistanceFn>
+void Canvas::shade(double x0, double y0, double x1, double y1, Rgb colour, double alpha, double grow,
+                   const DistanceFn& distance) {
+  const int c0 = std::max(0, static_cast<int>(std::floor(x0 - 1.0 - grow)));
+  const int r0 = std::max(0, static_cast<int>(std::floor(y0 - 1.0 - grow)));
+  const int c1 = std::min(img_.width - 1, static_cast<int>(std::ceil(x1 + 1.0 + grow)));
+  const int r1 = std::min(img_.height - 1, static_cast<int>(std::ceil(y1 + 1.0 + grow)));
+  for (int r = r0; r <= r1; ++r) {
+    std::uint8_t* p = img_.pixel(c0, r);
+    for (int c = c0; c <= c1; ++c, p += 3) {
+      const double d = distance(c + 0.5, r + 0.5);
+      const double cov = std::clamp(0.5 - d + grow, 0.0, 1.0) * alpha;
+      if (cov <= 0.0) continue;
+      if (cov >= 1.0) {
+        p[0] = colour.r;
+        p[1] = colour.g;
+        p[2] = colour.b;
+      } else {
+        p[0] = to_byte(p[0] + (colour.r - p[0]) * cov);
+        p[1] = to_byte(p[1] + (colour.g - p[1]) * cov);
+        p[2] = to_byte(p[2] + (colour.b - p[2]) * cov);
+      }
+    }
+  }
+}
+
+void Canvas::fill(Rgb colour) {
+  for (int r = 0; r < img_.height; ++r) {
+    std::uint8_t* p = img_.pixel(0, r);
+    for (int c = 0; c < img_.width; ++c, p += 3) {
+      p[0] = colour.r;
+      p[1] = colour.g;
+      p[2] = colour.b;
+    }
+  }
+}
+
+void Canvas::circle(Vec2 centre, double radius, Rgb colour, double alpha) {
+  if (radius <= 0.0) return;
+  shade(centre.x - radius, centre.y - radius, centre.x + radius, centre.y + radius, colour, alpha, 0.0,
+        [&](double x, double y) { return std::hypot(x - centre.x, y - centre.y) - radius; });
+}
+
+void Canvas::ring(Vec2 centre, double radius, double half_width, Rgb colour, double alpha) {
+  const double outer = radius + half_width;
+  shade(centre.x - outer, centre.y - outer, centre.x + outer, centre.y + outer, colour, alpha, 0.0,
+        [&](double x, double y) { return std::abs(std::hypot(x - centre.x, y - centre.y) - radius) - half_width; });
+}
+
+void Canvas::capsule(Vec2 a, Vec2 b, double radius, Rgb colour, double alpha) {
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  const double len2 = dx * dx + dy * dy;
+  shade(std::min(a.x, b.x) - radius, std::min(a.y, b.y) - radius, std::max(a.x, b.x) + radius,
+        std::max(a.y, b.y) + radius, colour, alpha, 0.0, [&](double x, double y) {
+          double t = len2 > 0.0 ? ((x - a.x) * dx + (y - a.y) * dy) / len2 : 0.0;
+          t = std::clamp(t, 0.0, 1.0);
+          return std::hypot(x - (a.x + t * dx), y - (a.y + t * dy)) - radius;
+        });
+}
+
+void Canvas::convex_polygon(const std::vector<Vec2>& pts, Rgb colour, double alpha, double grow) {
+  const std::size_t n = pts.size();
+  if (n < 3) return;
+  double area2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2& p = pts[i];
+    const Vec2& q = pts[(i + 1) % n];
+    area2 += p.x * q.y - q.x * p.y;
+  }
+  if (std::abs(area2) < 1e-9) return;
+  const double sign = area2 > 0.0 ? 1.0 : -1.0;
+  struct Edge {
+    double nx, ny, c;  // outward unit normal, offset: distance = nx*x + ny*y - c
+  };
+  std::vector<Edge> edges;
+  edges.reserve(n);
+  double x0 = pts[0].x, x1 = pts[0].x, y0 = pts[0].y, y1 = pts[0].y;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2& p = pts[i];
+    const Vec2& q = pts[(i + 1) % n];
+    x0 = std::min(x0, p.x);
+    x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y);
+    y1 = std::max(y1, p.y);
+    double ex = q.x - p.x, ey = q.y - p.y;
+    const double len = std::hypot(ex, ey);
+    if (len < 1e-12) continue;
+    // For counter-clockwise winding in y-down coordinates (area2 > 0), outward is (ey, -ex).
+    const double nx = sign * ey / len, ny = -sign * ex / len;
+    edges.push_back({nx, ny, nx * p.x + ny * p.y});
+  }
+  shade(x0, y0, x1, y1, colour, alpha, grow, [&](double x, double y) {
+    double d = -1e30;
+    for (const Edge& e : edges) d = std::max(d, e.nx * x + e.ny * y - e.c);
+    return d;
+  });
+}
+
+}  // namespace gp::sim
