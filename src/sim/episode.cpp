@@ -36,7 +36,11 @@ std::vector<TaskId> all_tasks() {
   return {TaskId::kT1, TaskId::kT2, TaskId::kT3, TaskId::kT4, TaskId::kT5, TaskId::kT6};
 }
 
-std::string task_key(TaskId task) { return "t" + std::to_string(static_cast<int>(task)); }
+std::string task_key(TaskId task) {
+  std::string key = "t";
+  key += static_cast<char>('0' + static_cast<int>(task));
+  return key;
+}
 
 TaskId parse_task(const std::string& key) {
   std::string k;

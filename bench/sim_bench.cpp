@@ -1,0 +1,63 @@
+// Suite "sim": synthetic episode generation speed (planning + gaze, rendering, whole dataset).
+#include <chrono>
+#include <filesystem>
+#include <vector>
+
+#include "bench/harness.h"
+#include "sim/episode.h"
+#ifdef GP_SIM_HAVE_IO
+#include "sim/suite.h"
+#endif
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+const bool registered = gp::bench::register_suite(
+    "sim", "synthetic suite: plan, render and write frames/s", [](gp::bench::Reporter& r, const std::vector<std::string>&) {
+      const int reps = r.options().repetitions > 0 ? r.options().repetitions : 3;
+      if (r.selected("sim_plan_t3")) {
+        std::vector<double> fps;
+        for (int k = 0; k < reps; ++k) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const auto d = gp::sim::generate_episode(gp::sim::TaskId::kT3, 1000 + k);
+          fps.push_back(d.length / seconds_since(t0));
+        }
+        r.record("sim_plan_t3", "frames/s", fps, {{"what", "plan + state + gaze + Kalman, no images"}});
+      }
+      if (r.selected("sim_render_all_tasks")) {
+        std::vector<double> fps;
+        for (int k = 0; k < reps; ++k) {
+          long long frames = 0;
+          const auto t0 = std::chrono::steady_clock::now();
+          for (auto task : gp::sim::all_tasks()) {
+            const auto d = gp::sim::generate_episode(task, 2000 + k, {}, [](int, const gp::sim::FrameImages& im) {
+              gp::bench::do_not_optimize(im.head.data[0]);
+            });
+            frames += d.length;
+          }
+          fps.push_back(frames / seconds_since(t0));
+        }
+        r.record("sim_render_all_tasks", "frames/s", fps, {{"what", "one episode per task, 224 head + 2 wrist views"}});
+      }
+#ifdef GP_SIM_HAVE_IO
+      if (r.selected("sim_write_suite")) {
+        std::vector<double> fps;
+        for (int k = 0; k < reps; ++k) {
+          gp::sim::SuiteOptions so;
+          so.out = std::filesystem::temp_directory_path() / ("gp_sim_bench_" + std::to_string(k));
+          std::filesystem::remove_all(so.out);
+          so.episodes_per_task = 1;
+          so.seed = 3000 + k;
+          const auto s = gp::sim::write_suite(so);
+          fps.push_back(s.frames / s.seconds);
+          std::filesystem::remove_all(so.out);
+        }
+        r.record("sim_write_suite", "frames/s", fps, {{"what", "6 tasks x 1 episode, AV1, whole dataset written"}});
+      }
+#endif
+    });
+
+}  // namespace
