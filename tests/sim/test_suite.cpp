@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 
 #include "core/error.h"
 #include "io/lerobot.h"
@@ -16,7 +15,9 @@ namespace {
 
 std::string slurp(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+  std::string s(fs::file_size(p), '\0');
+  f.read(s.data(), static_cast<std::streamsize>(s.size()));
+  return s;
 }
 
 SuiteOptions small(const fs::path& out) {
@@ -77,7 +78,7 @@ TEST_F(SimSuite, DatasetOpensWithTheValuesWritten) {
   const nlohmann::json truth = nlohmann::json::parse(slurp(opts.out / "meta" / "sim_truth.json"));
   ASSERT_EQ(truth["episodes"].size(), 2u);
   for (std::int64_t k = 0; k < 2; ++k) {
-    const std::int64_t ep = ds.episode_index_at(k);
+    const std::int64_t ep = k;
     const TaskId task = opts.tasks[k];
     EpisodeGenerator gen(task, episode_seed(opts.seed, task, 0), opts.sim);
     const EpisodeData& d = gen.data();
