@@ -217,7 +217,8 @@ std::vector<Prim> EpisodeGenerator::world_at(int frame) const {
   for (int arm = 0; arm < 2; ++arm)
     poses[arm] = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
   std::vector<Prim> prims;
-  prims.push_back(make_box({0.0, 0.12, 0.0}, 0.62, 0.43, 0.0, kTableColour, -1.0));
+  // The table is the background; the floor shows beyond its far edge (y > 0.55 m).
+  prims.push_back(make_polygon({{-3.0, 0.55, 0.0}, {3.0, 0.55, 0.0}, {3.0, 4.0, 0.0}, {-3.0, 4.0, 0.0}}, kFloorColour, -1.0));
   impl_->plan.draw(static_cast<double>(frame) / d.fps, poses, prims);
   for (int arm = 0; arm < 2; ++arm) draw_arm(poses[arm], arm, prims);
   return prims;
@@ -233,11 +234,11 @@ void EpisodeGenerator::render(int frame, FrameImages& out) const {
   ensure(out.head, o.head_size, o.head_size);
   ensure(out.left_wrist, o.wrist_width, o.wrist_height);
   ensure(out.right_wrist, o.wrist_width, o.wrist_height);
-  render_view(prims, HeadCamera(o.head_size), kFloorColour, out.head.view());
+  render_view(prims, HeadCamera(o.head_size), kTableColour, out.head.view());
   for (int arm = 0; arm < 2; ++arm) {
     const ArmPose pose = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
     ImageRGB8& img = arm == kRightArm ? out.right_wrist : out.left_wrist;
-    render_view(prims, WristCamera(o.wrist_width, o.wrist_height, pose.tip, pose.yaw, arm), kFloorColour, img.view());
+    render_view(prims, WristCamera(o.wrist_width, o.wrist_height, pose.tip, pose.yaw, arm), kTableColour, img.view());
     draw_wrist_fingers(pose.gripper, img.view());
   }
 }

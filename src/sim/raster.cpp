@@ -7,6 +7,9 @@ namespace gp::sim {
 
 namespace {
 
+// std::hypot is exact but slow; these distances need no overflow protection.
+inline double norm(double x, double y) { return std::sqrt(x * x + y * y); }
+
 std::uint8_t to_byte(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
 
 }  // namespace
@@ -57,13 +60,13 @@ void Canvas::fill(Rgb colour) {
 void Canvas::circle(Vec2 centre, double radius, Rgb colour, double alpha) {
   if (radius <= 0.0) return;
   shade(centre.x - radius, centre.y - radius, centre.x + radius, centre.y + radius, colour, alpha, 0.0,
-        [&](double x, double y) { return std::hypot(x - centre.x, y - centre.y) - radius; });
+        [&](double x, double y) { return norm(x - centre.x, y - centre.y) - radius; });
 }
 
 void Canvas::ring(Vec2 centre, double radius, double half_width, Rgb colour, double alpha) {
   const double outer = radius + half_width;
   shade(centre.x - outer, centre.y - outer, centre.x + outer, centre.y + outer, colour, alpha, 0.0,
-        [&](double x, double y) { return std::abs(std::hypot(x - centre.x, y - centre.y) - radius) - half_width; });
+        [&](double x, double y) { return std::abs(norm(x - centre.x, y - centre.y) - radius) - half_width; });
 }
 
 void Canvas::capsule(Vec2 a, Vec2 b, double radius, Rgb colour, double alpha) {
@@ -73,7 +76,7 @@ void Canvas::capsule(Vec2 a, Vec2 b, double radius, Rgb colour, double alpha) {
         std::max(a.y, b.y) + radius, colour, alpha, 0.0, [&](double x, double y) {
           double t = len2 > 0.0 ? ((x - a.x) * dx + (y - a.y) * dy) / len2 : 0.0;
           t = std::clamp(t, 0.0, 1.0);
-          return std::hypot(x - (a.x + t * dx), y - (a.y + t * dy)) - radius;
+          return norm(x - (a.x + t * dx), y - (a.y + t * dy)) - radius;
         });
 }
 
