@@ -201,6 +201,11 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   for (const auto& [b0, b1] : trace.blinks) blinks.push_back({r3(b0), r3(b1)});
   truth["blinks_s"] = blinks;
   truth["params"] = plan.params;
+  if (plan.ball) {
+    nlohmann::json ball = nlohmann::json::array();
+    for (int i = 0; i < d.length; ++i) ball.push_back(px_json(project(plan.ball(i * dt))));
+    truth["ball_px"] = ball;
+  }
   d.truth = std::move(truth);
 }
 

@@ -94,6 +94,8 @@ struct TaskPlan {
   // Called with the detected movement-onset time (t6 plants its gaze lead on it).
   std::function<void(TaskPlan&, double onset_t, Rng&)> on_onset;
   nlohmann::json params = nlohmann::json::object();
+  // t6: the ball's centre over time (written per frame as truth "ball_px").
+  std::function<Vec3(double)> ball;
   // Onset-anchored lead (t6): the gaze target and planted lead, filled by on_onset.
   double onset_planted_lead = -1.0;
   Vec3 onset_anchor;

@@ -404,7 +404,7 @@ void plan_t3(TaskPlan& plan, Operator& op) {
       b.height = 0.08;
       b.name = "cup_" + std::to_string(++counts[2]);
     } else {
-      static const Rgb kTrash[3] = {{150, 105, 60}, {120, 125, 135}, {60, 140, 55}};
+      static const Rgb kTrash[3] = {{140, 118, 92}, {120, 125, 135}, {60, 140, 55}};
       b.colour = kTrash[rng.index(3)];
       b.size = 0.035;
       b.height = 0.03;
@@ -685,7 +685,7 @@ void plan_t6(TaskPlan& plan, Operator& op) {
 
   // Catch: a fast reach with the right arm that ends where and when the ball arrives.
   ArmTrack& arm = op.arm(kRightArm);
-  const double t_reach = rng.uniform(0.6, 0.72);
+  const double t_reach = rng.uniform(0.72, 0.86);
   const Vec3 grasp_tip = p_catch + Vec3{0, 0, 0.6 * ball.height};
   arm.hold_until(t_catch - t_reach);
   arm.move(grasp_tip, t_reach, 0.03, rng.normal(0.0, 0.2));
@@ -705,6 +705,10 @@ void plan_t6(TaskPlan& plan, Operator& op) {
   plan.events.push_back({"release", kRightArm, tr, bin + Vec3{0, 0, 0.06}, lead_r, "bin"});
 
   op.fixate(0.0, op.pursue_body(0), "ball");
+  {
+    auto ball_top = op.pursue_body(0);
+    plan.ball = [ball_top, r](double t) { return ball_top(t) - Vec3{0, 0, r}; };
+  }
   auto bodies = op.bodies;
   const Vec3 anchor = p_catch + Vec3{0, 0, 2 * r};
   const LeadDistribution onset_leads = op.opt_.leads.t6_onset;
