@@ -1,5 +1,7 @@
 // Suite "sim": synthetic episode generation speed (planning + gaze, rendering, whole dataset).
 #include <chrono>
+#include <cmath>
+#include <string>
 #include <filesystem>
 #include <vector>
 
@@ -41,6 +43,33 @@ const bool registered = gp::bench::register_suite(
           fps.push_back(frames / seconds_since(t0));
         }
         r.record("sim_render_all_tasks", "frames/s", fps, {{"what", "one episode per task, 224 head + 2 wrist views"}});
+      }
+      // Not a timing: how far the recorded gaze is from the trivial baselines the predictor must
+      // beat, next to the noise floor (filtered gaze vs where the eye pointed), per task.
+      for (auto task : gp::sim::all_tasks()) {
+        const std::string name = "sim_gaze_baselines_" + gp::sim::task_key(task);
+        if (!r.selected(name)) continue;
+        std::vector<gp::sim::EpisodeData> eps;
+        double mx = 0, my = 0;
+        long long n = 0;
+        for (int k = 0; k < 8; ++k) {
+          eps.push_back(gp::sim::EpisodeGenerator(task, gp::sim::episode_seed(0, task, k)).data());
+          for (const auto& g : eps.back().gaze) mx += g.x, my += g.y, ++n;
+        }
+        mx /= n;
+        my /= n;
+        double centre = 0, mean = 0, floor = 0;
+        for (const auto& d : eps)
+          for (int i = 0; i < d.length; ++i) {
+            const auto& g = d.gaze[i];
+            centre += std::hypot(g.x - 112.0, g.y - 112.0);
+            mean += std::hypot(g.x - mx, g.y - my);
+            floor += std::hypot(g.x - d.gaze_true[i].x, g.y - d.gaze_true[i].y);
+          }
+        r.record(name, "px@224", {floor / n},
+                 {{"what", "mean |filtered gaze - true eye| (noise floor); baselines alongside"},
+                  {"centre_baseline_px", centre / n}, {"mean_gaze_baseline_px", mean / n},
+                  {"episodes", 8}, {"frames", n}});
       }
 #ifdef GP_SIM_HAVE_IO
       if (r.selected("sim_write_suite")) {

@@ -74,7 +74,7 @@ struct GazeModel {
 // fractions of the head image width, so the filter behaves the same at any --size.
 struct GazeFilter {
   double measurement_sd = 0.010;  // r_x = r_y = (measurement_sd * width)^2
-  double accel_sd = 4.0;          // sigma_a, widths per s^2 (lets 50 ms saccades through quickly)
+  double accel_sd = 2.0;          // sigma_a, widths per s^2 (smooths fixations, saccades settle in ~2 frames)
   double gate = 2.0;              // innovation gate (widths): off, saccades are real jumps
   int max_coast = 12;             // frames coasted without a sample before the track is dropped
 };
