@@ -48,11 +48,18 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     const io::EpisodeMeta& meta = ds.episode(e);
     const std::string task = meta.tasks.empty() ? "episode" : meta.tasks.front();
     const io::Column state = ds.read_column(e, o.state_key);
-    const std::vector<Vec2> gaze = gaze_points(ds.read_column(e, o.gaze_key), o.gaze_key);
+    std::vector<Vec2> gaze = gaze_points(ds.read_column(e, o.gaze_key), o.gaze_key);
     std::vector<std::uint8_t> valid;
     if (have_valid) {
       const io::Column v = ds.read_column(e, o.valid_key);
       for (double x : v.values) valid.push_back(x != 0.0);
+    }
+    if (o.control_gaze_delay_frames > 0) {
+      const auto d = static_cast<std::size_t>(o.control_gaze_delay_frames);
+      for (std::size_t t = gaze.size(); t-- > 0;) {
+        gaze[t] = gaze[t >= d ? t - d : 0];
+        if (!valid.empty()) valid[t] = valid[t >= d ? t - d : 0];
+      }
     }
     const auto length = static_cast<std::int64_t>(gaze.size());
     if (o.movement) {

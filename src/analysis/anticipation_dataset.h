@@ -37,6 +37,9 @@ struct DatasetLeadOptions {
   ChangeOptions change;
   bool movement = true;
   bool events = true;
+  // Negative controls only: the gaze trace is delayed by this many frames before the analysis
+  // (gaze[t] := gaze[max(0, t - shift)]), which must break the recovery of known leads.
+  int control_gaze_delay_frames = 0;
 };
 
 // All lead samples of the dataset, task = the episode's instruction.

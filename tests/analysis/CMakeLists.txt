@@ -6,3 +6,7 @@ if(TARGET gp_io)
     LIBS gp_analysis gp_io LABELS unit)
 endif()
 gp_add_gtest(NAME analysis_attention_test SOURCES test_attention.cpp LIBS gp_analysis LABELS unit)
+if(TARGET gp_io)
+  gp_add_gtest(NAME analysis_anticipation_sim_test SOURCES test_anticipation_sim.cpp LIBS gp_analysis gp_io
+    LABELS slow TIMEOUT 900)
+endif()

@@ -1,0 +1,89 @@
+// Proof on the synthetic suite (engineer "sim"): the measured leads recover the leads the
+// simulator planted (meta/sim_truth.json) within 2 frames on average, and a gaze trace delayed
+// by 10 frames (negative control) does not. Runs `gazeprompt sim`; skipped when the binary has
+// no `sim` command.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <unistd.h>
+
+#include "analysis/anticipation_dataset.h"
+
+namespace gp::analysis {
+namespace {
+namespace fs = std::filesystem;
+
+struct Score {
+  std::map<std::string, double> err_sum;  // by kind
+  std::map<std::string, int> matched, planted;
+  double mean(const std::string& k) const { return matched.count(k) && matched.at(k) ? err_sum.at(k) / matched.at(k) : 1e9; }
+};
+
+Score score(const fs::path& ds, const nlohmann::json& truth, int delay) {
+  DatasetLeadOptions o;
+  o.control_gaze_delay_frames = delay;
+  const auto samples = dataset_leads(ds, o);
+  Score s;
+  for (const auto& ep : truth["episodes"]) {
+    const std::int64_t index = ep["episode_index"];
+    const double fps = ep["fps"];
+    auto add = [&](const std::string& kind, LeadKind lk, std::int64_t frame, double planted_s) {
+      ++s.planted[kind];
+      const LeadSample* best = nullptr;
+      for (const auto& m : samples) {
+        if (m.episode != index || m.kind != lk || !m.lead_ms) continue;
+        if (std::abs(m.event_frame - frame) > 3) continue;
+        if (!best || std::abs(m.event_frame - frame) < std::abs(best->event_frame - frame)) best = &m;
+      }
+      if (!best) return;
+      ++s.matched[kind];
+      s.err_sum[kind] += std::abs(*best->lead_ms / 1000.0 - planted_s) * fps;
+    };
+    const auto& mo = ep["movement_onset"];
+    if (!mo["planted_lead_s"].is_null() && !mo["frame"].is_null()) {
+      add("movement", LeadKind::kMovement, mo["frame"].get<std::int64_t>(), mo["planted_lead_s"].get<double>());
+    }
+    for (const auto& ev : ep["events"]) {
+      if (ev["planted_lead_s"].is_null()) continue;
+      const bool grasp = ev["type"] == "grasp";
+      add(grasp ? "grasp" : "release", grasp ? LeadKind::kGrasp : LeadKind::kRelease, ev["frame"].get<std::int64_t>(),
+          ev["planted_lead_s"].get<double>());
+    }
+  }
+  return s;
+}
+
+TEST(AnticipationSim, RecoversPlantedLeadsOnSyntheticSuite) {
+  const char* bin = std::getenv("GP_BIN_DIR");
+  ASSERT_NE(bin, nullptr);
+  const std::string gp = std::string(bin) + "/gazeprompt";
+  if (std::system((gp + " sim --help >/dev/null 2>&1").c_str()) != 0) GTEST_SKIP() << "no `gazeprompt sim` in this build";
+  const fs::path dir = fs::temp_directory_path() / ("gp_anticipation_sim_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path ds = dir / "suite";
+  ASSERT_EQ(std::system((gp + " sim --out " + ds.string() + " --tasks t3,t6 --episodes-per-task 3 --quiet").c_str()), 0);
+  std::ifstream in(ds / "meta" / "sim_truth.json");
+  const nlohmann::json truth = nlohmann::json::parse(in);
+  const Score good = score(ds, truth, 0);
+  const Score control = score(ds, truth, 10);
+  for (const std::string kind : {"movement", "grasp", "release"}) {
+    std::printf("%-8s planted %2d matched %2d mean |error| %.2f frames; delayed-gaze control matched %2d error %.2f\n",
+                kind.c_str(), good.planted.count(kind) ? good.planted.at(kind) : 0,
+                good.matched.count(kind) ? good.matched.at(kind) : 0, good.mean(kind),
+                control.matched.count(kind) ? control.matched.at(kind) : 0, control.mean(kind));
+    ASSERT_GT(good.planted.count(kind) ? good.planted.at(kind) : 0, 0) << kind;
+    EXPECT_GE(good.matched.at(kind), (good.planted.at(kind) * 3 + 3) / 4) << kind << ": too few events measured";
+    EXPECT_LT(good.mean(kind), 2.0) << kind;
+    EXPECT_GT(control.mean(kind), 4.0) << kind << ": the control should not recover the planted leads";
+  }
+  if (std::getenv("GP_KEEP_TEST_DATA") == nullptr) fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace gp::analysis
