@@ -54,7 +54,8 @@ struct CameraInfo {
 class VideoFrameReader {
  public:
   virtual ~VideoFrameReader() = default;
-  // Decodes the next frame into `out` (resized buffers are reused). False after the last one.
+  // Decodes the next frame into `out` (resized buffers are reused). False after the episode's
+  // last frame; throws UserError when the video ends before the episode does (truncated file).
   virtual bool next(ImageRGB8& out) = 0;
   virtual std::int64_t frames_read() const = 0;
 };

@@ -48,18 +48,23 @@ double row_double(const arrow::Table& t, const std::string& col, std::int64_t ro
 
 class EpisodeVideoReader : public VideoFrameReader {
  public:
-  EpisodeVideoReader(const VideoLoc& loc, std::int64_t length)
-      : decoder_(loc.path, loc.from_s, std::isfinite(loc.to_s) ? std::optional<double>(loc.to_s) : std::nullopt),
+  EpisodeVideoReader(const VideoLoc& loc, std::int64_t length, std::int64_t episode_index)
+      : episode_index_(episode_index), decoder_(loc.path, loc.from_s, std::isfinite(loc.to_s) ? std::optional<double>(loc.to_s) : std::nullopt),
         length_(length) {}
   bool next(ImageRGB8& out) override {
     if (read_ >= length_) return false;
-    if (!decoder_.next(out)) return false;
+    if (!decoder_.next(out)) {
+      throw UserError(decoder_.path().string() + ": video ends after " + std::to_string(read_) + " of the " +
+                      std::to_string(length_) + " frames of episode " + std::to_string(episode_index_) +
+                      " (truncated or corrupt file?)");
+    }
     ++read_;
     return true;
   }
   std::int64_t frames_read() const override { return read_; }
 
  private:
+  std::int64_t episode_index_;
   VideoDecoder decoder_;
   std::int64_t length_;
   std::int64_t read_ = 0;
@@ -440,7 +445,7 @@ std::unique_ptr<VideoFrameReader> LeRobotDataset::open_video(std::int64_t episod
   const std::size_t p = impl_->pos(episode_index);
   auto it = impl_->locs[p].videos.find(camera);
   if (it == impl_->locs[p].videos.end()) throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
-  return std::make_unique<EpisodeVideoReader>(it->second, impl_->episodes[p].length);
+  return std::make_unique<EpisodeVideoReader>(it->second, impl_->episodes[p].length, episode_index);
 }
 
 ImageRGB8 LeRobotDataset::read_frame(std::int64_t episode_index, const std::string& camera, std::int64_t frame_index,

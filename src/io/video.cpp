@@ -45,7 +45,18 @@ struct SwsCloser {
   void operator()(SwsContext* s) const { sws_freeContext(s); }
 };
 
+// Library chatter off: errors reach callers as UserError. SVT-AV1 reads SVT_LOG (1 = errors).
+void quiet_libraries() {
+  static const bool done = [] {
+    av_log_set_level(AV_LOG_FATAL);
+    ::setenv("SVT_LOG", "1", 0);
+    return true;
+  }();
+  (void)done;
+}
+
 std::unique_ptr<AVFormatContext, FormatCloser> open_input(const std::filesystem::path& path) {
+  quiet_libraries();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) fail(path, "video file not found");
   AVFormatContext* raw = nullptr;
@@ -55,16 +66,6 @@ std::unique_ptr<AVFormatContext, FormatCloser> open_input(const std::filesystem:
   rc = avformat_find_stream_info(fmt.get(), nullptr);
   if (rc < 0) fail(path, "cannot read video stream info: " + av_error(rc));
   return fmt;
-}
-
-// Library chatter off: errors reach callers as UserError. SVT-AV1 reads SVT_LOG (1 = errors).
-void quiet_libraries() {
-  static const bool done = [] {
-    av_log_set_level(AV_LOG_ERROR);
-    ::setenv("SVT_LOG", "1", 0);
-    return true;
-  }();
-  (void)done;
 }
 
 int find_video_stream(AVFormatContext* fmt, const std::filesystem::path& path) {
@@ -363,6 +364,20 @@ VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int hei
 VideoEncoder::~VideoEncoder() {
   Impl& e = *impl_;
   if (!e.finished) {
+    // Debian's SVT-AV1 hangs in close unless it saw a frame and an end of stream: give it both
+    // and discard the packets.
+    if (e.enc && avcodec_is_open(e.enc.get())) {
+      if (e.frames == 0 && e.frame->data[0]) {
+        for (int p = 0; p < 3; ++p) {
+          const int h = p ? (e.height + 1) / 2 : e.height;
+          std::memset(e.frame->data[p], p ? 128 : 16, static_cast<std::size_t>(e.frame->linesize[p]) * h);
+        }
+        e.frame->pts = 0;
+        avcodec_send_frame(e.enc.get(), e.frame.get());
+      }
+      avcodec_send_frame(e.enc.get(), nullptr);
+      while (avcodec_receive_packet(e.enc.get(), e.packet.get()) == 0) av_packet_unref(e.packet.get());
+    }
     e.close_file();
     std::error_code ec;
     std::filesystem::remove(e.path, ec);

@@ -77,3 +77,29 @@ TEST(LeRobot, H264RoundTrip) {
 
 }  // namespace
 }  // namespace gp::io
+
+namespace gp::io {
+namespace {
+TEST(Video, SmallFramesFallBackToLibaomAndDecodeWindow) {
+  const auto dir = testing::temp_dir("video_small");
+  {
+    VideoEncoder enc(dir / "s.mp4", 48, 32, 10);
+    EXPECT_EQ(enc.encoder_name(), "libaom-av1");
+    for (int t = 0; t < 6; ++t) enc.add_frame(testing::test_image(48, 32, t, 0).view());
+    enc.finish();
+  }
+  const VideoProbe p = probe_video(dir / "s.mp4");
+  EXPECT_EQ(p.codec, "av1");
+  EXPECT_EQ(p.width, 48);
+  EXPECT_NEAR(p.duration_s, 0.6, 1e-6);
+  VideoDecoder dec(dir / "s.mp4", 0.2, 0.5);  // frames 2, 3, 4
+  ImageRGB8 img;
+  std::vector<double> pts;
+  while (dec.next(img)) pts.push_back(dec.pts_s());
+  ASSERT_EQ(pts.size(), 3u);
+  EXPECT_NEAR(pts[0], 0.2, 1e-6);
+  EXPECT_NEAR(pts[2], 0.4, 1e-6);
+  std::filesystem::remove_all(dir);
+}
+}  // namespace
+}  // namespace gp::io
