@@ -1,4 +1,4 @@
-// `gazeprompt tokenize`: prints the CLIP token ids (77, padded) of a text as a JSON array.
+// `gazeprompt tokenize`: prints the CLIP token ids (77, padded) of each text as a JSON array.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -13,7 +13,7 @@ namespace {
 
 struct Options {
   std::string clip;
-  std::string text;
+  std::vector<std::string> texts;
   bool no_pad = false;
 };
 
@@ -25,8 +25,10 @@ int run_tokenize(const Options& o) {
   }
   const auto dir = has_files ? given : gp::model::find_clip_snapshot(given);
   const auto tok = gp::model::ClipTokenizer::from_directory(dir);
-  const auto ids = tok.tokenize(o.text, gp::model::kClipContextLength, !o.no_pad);
-  std::printf("%s\n", nlohmann::json(ids).dump().c_str());
+  for (const auto& text : o.texts) {
+    const auto ids = tok.tokenize(text, gp::model::kClipContextLength, !o.no_pad);
+    std::printf("%s\n", nlohmann::json(ids).dump().c_str());
+  }
   return 0;
 }
 
@@ -35,7 +37,7 @@ const bool registered = gp::cli::register_command(
       auto o = std::make_shared<Options>();
       app.add_option("--clip", o->clip, "dir with vocab.json+merges.txt, tokenizer.json or bpe_simple_vocab_16e6.txt.gz")
           ->required();
-      app.add_option("text", o->text, "the text")->required();
+      app.add_option("text", o->texts, "the text (several: one JSON array per line)")->required();
       app.add_flag("--no-pad", o->no_pad, "stop at the end-of-text token instead of padding to 77");
       return [o] { return run_tokenize(*o); };
     });
