@@ -33,6 +33,7 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--big-reps", type=int, default=2)
     ap.add_argument("--small-reps", type=int, default=7)
+    ap.add_argument("--batches", default="1,64", help="comma-separated batch sizes")
     ap.add_argument("--attn", default="sdpa", help="transformers attn_implementation (sdpa or eager)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -42,7 +43,7 @@ def main():
     rows = []
     for dtype, dt in ((torch.float32, "fp32"), (torch.bfloat16, "bf16")):
         model = base.to(dtype)
-        for batch in (1, 64):
+        for batch in [int(b) for b in args.batches.split(",")]:
             name = f"clip_vision_b16/cpu/{dt}/b{batch}"
             # gazeprompt first, then the reference, per measurement, to share machine conditions.
             out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
@@ -63,7 +64,7 @@ def main():
     for r in rows:
         print(f"| {r['name']} | {r['gazeprompt_ms']:.1f} | {r['transformers_ms']:.1f} | {r['speedup_vs_ref']:.2f} | "
               f"{r['gazeprompt_gflops']:.0f} |")
-    for b in (1, 64):
+    for b in [int(b) for b in args.batches.split(",")]:
         f, h = by[f"clip_vision_b16/cpu/fp32/b{b}"], by[f"clip_vision_b16/cpu/bf16/b{b}"]
         print(f"bf16 speedup over fp32 (gazeprompt), batch {b}: {f['gazeprompt_ms'] / h['gazeprompt_ms']:.2f}x; "
               f"transformers: {f['transformers_ms'] / h['transformers_ms']:.2f}x")

@@ -13,9 +13,20 @@ using namespace gp::model;
 namespace fs = std::filesystem;
 
 namespace {
+// std::filesystem::remove_all resolves to a broken copy exported by libtorch.so (segfault), so
+// the tests remove their flat temp dirs file by file.
+void remove_flat_dir(const fs::path& d) {
+  std::error_code ec;
+  if (!fs::is_directory(d, ec)) return;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(d)) files.push_back(e.path());
+  for (const auto& f : files) fs::remove(f, ec);
+  fs::remove(d, ec);
+}
+
 fs::path temp_dir(const std::string& name) {
   auto d = fs::temp_directory_path() / ("gp_model_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
+  remove_flat_dir(d);
   fs::create_directories(d);
   return d;
 }
@@ -72,7 +83,7 @@ TEST(Clip, ShapesSaveLoadRoundTripAndBf16) {
   EXPECT_THROW(enc.vision->forward(torch::randn({1, 3, 31, 32})), gp::UserError);
   EXPECT_THROW(enc.text->forward(torch::full({1, 78}, 5, torch::kLong)), gp::UserError);
   EXPECT_THROW(enc.text->forward(torch::full({1, 5}, 49408, torch::kLong)), gp::UserError);
-  fs::remove_all(dir);
+  remove_flat_dir(dir);
 }
 
 TEST(Clip, CorruptFilesAreUserErrors) {
@@ -95,5 +106,5 @@ TEST(Clip, CorruptFilesAreUserErrors) {
   fs::remove(dir / "pytorch_model.bin");
   EXPECT_THROW(load_clip(dir), gp::UserError);
   EXPECT_THROW(load_clip(dir / "nope"), gp::UserError);
-  fs::remove_all(dir);
+  remove_flat_dir(dir);
 }

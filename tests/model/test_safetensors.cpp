@@ -1,6 +1,7 @@
 // labels: unit
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -25,10 +26,9 @@ std::vector<std::uint8_t> sample_file() {
 }
 
 std::vector<std::uint8_t> with_header(const std::string& header, std::size_t data_bytes) {
-  std::vector<std::uint8_t> out(8);
+  std::vector<std::uint8_t> out(8 + header.size() + data_bytes, 0);
   for (int i = 0; i < 8; ++i) out[i] = static_cast<std::uint8_t>(header.size() >> (8 * i));
-  out.insert(out.end(), header.begin(), header.end());
-  out.resize(out.size() + data_bytes, 0);
+  if (!header.empty()) std::memcpy(out.data() + 8, header.data(), header.size());
   return out;
 }
 
@@ -119,7 +119,9 @@ TEST(Safetensors, FuzzHeaderParser) {
     const int kind = static_cast<int>(rng() % 5);
     const int edits = 1 + static_cast<int>(rng() % 4);
     for (int e = 0; e < edits; ++e) {
-      const std::size_t pos = rng() % (kind == 4 ? bytes.size() : header_end);
+      const std::size_t span = std::min(bytes.size(), kind == 4 ? bytes.size() : header_end);
+      if (span == 0) break;
+      const std::size_t pos = rng() % span;
       switch (kind) {
         case 0: bytes[pos] = static_cast<std::uint8_t>(rng()); break;                      // random byte
         case 1: bytes[pos] = "0123456789[]{}\",:-eE. "[rng() % 22]; break;                   // JSON-ish byte
