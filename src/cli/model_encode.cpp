@@ -11,6 +11,7 @@
 #include "cli/command.h"
 #include "core/error.h"
 #include "core/image.h"
+#include "io/png.h"
 #include "model/checkpoint.h"
 #include "model/clip.h"
 #include "model/preprocess_torch.h"
@@ -29,7 +30,7 @@ struct Options {
   std::string dtype = "fp32";
 };
 
-// Binary PPM (P6, maxval 255). PNG input arrives with the io module's reader.
+// Binary PPM (P6, maxval 255); anything else is read as PNG (gp::io::read_png).
 gp::ImageRGB8 read_ppm(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw gp::UserError(path + ": cannot open");
@@ -48,7 +49,7 @@ gp::ImageRGB8 read_ppm(const std::string& path) {
     while (in.get(c) && !std::isspace(static_cast<unsigned char>(c))) t.push_back(c);
     return t;
   };
-  if (token() != "P6") throw gp::UserError(path + ": not a binary PPM (P6) image; only PPM is read for now");
+  if (token() != "P6") throw gp::UserError(path + ": not a binary PPM (P6) image");
   int w = 0, h = 0, maxval = 0;
   try {
     w = std::stoi(token());
@@ -92,7 +93,8 @@ int run_encode(const Options& o) {
     if (in.count("attention_mask")) mask = in.at("attention_mask");
   }
   if (!o.image.empty()) {
-    const auto img = read_ppm(o.image);
+    const bool ppm = o.image.size() > 4 && o.image.substr(o.image.size() - 4) == ".ppm";
+    const auto img = ppm ? read_ppm(o.image) : gp::io::read_png(o.image);
     ClipImageProcessorConfig pc = load_clip_image_processor_config(snapshot);
     if (!std::filesystem::exists(snapshot / "preprocessor_config.json") && enc.vision) {
       pc = clip_image_processor_for_size(static_cast<int>(enc.config.vision.image_size));
@@ -130,7 +132,7 @@ const bool registered = gp::cli::register_command(
     "encode", "Run the CLIP vision/text towers and write their outputs (safetensors, fp32)", [](CLI::App& app) {
       auto o = std::make_shared<Options>();
       app.add_option("--clip", o->clip, "CLIP model dir (HF snapshot or cache layout)")->required();
-      app.add_option("--image", o->image, "input image (binary PPM for now)");
+      app.add_option("--image", o->image, "input image: PNG, or binary PPM (.ppm)");
       app.add_option("--text", o->text, "instruction text")->each([o](const std::string&) { o->has_text = true; });
       app.add_option("--inputs", o->inputs, "safetensors with pixel_values [B,C,S,S] and/or input_ids [B,T]");
       app.add_option("--out", o->out, "output .safetensors")->required();
