@@ -159,9 +159,13 @@ TEST(SimGenerator, PlantedLeadsMatchThePapersMeasurement) {
     return median(v);
   };
   ASSERT_GT(grasp_err.size(), 12u);
-  EXPECT_LT(abs_median(grasp_err), 0.15);
-  EXPECT_LT(abs_median(release_err), 0.15);
-  EXPECT_LT(abs_median(onset_err), 0.15);
+  // Measured on the filtered trace, a dwell starts up to ~2 frames (0.13 s at 15 fps) after the
+  // eyes land: the saccade's last frame plus the Kalman filter settling.
+  EXPECT_LT(abs_median(grasp_err), 0.2);
+  EXPECT_LT(abs_median(release_err), 0.2);
+  EXPECT_LT(abs_median(onset_err), 0.2);
+  EXPECT_GT(median(grasp_err), -0.2);
+  EXPECT_LT(median(grasp_err), 0.05);
   EXPECT_NEAR(median(grasp_leads), 1.7, 0.35);
   EXPECT_NEAR(median(release_leads), 0.9, 0.25);
   EXPECT_NEAR(median(onset_leads), 0.95, 0.3);
