@@ -125,9 +125,16 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
       joints_to_state(js, arm, d.state[i]);
     }
   }
-  const int onset = detect_movement_onset(d.state, options.fps);
+  // Movement onset: the right arm's (the paper's T6 definition), else the left arm's when the
+  // right one never moves.
+  int onset_arm = kRightArm;
+  int onset = detect_movement_onset(d.state, options.fps, 0.5, kRightArm);
+  if (onset < 0) {
+    onset_arm = kLeftArm;
+    onset = detect_movement_onset(d.state, options.fps, 0.5, kLeftArm);
+  }
   const double onset_t = onset >= 0 ? onset * dt : -1.0;
-  if (plan.on_onset && onset >= 0) plan.on_onset(plan, onset_t, rng);
+  if (plan.on_onset && onset >= 0 && onset_arm == kRightArm) plan.on_onset(plan, onset_t, rng);
 
   HeadCamera head(options.head_size);
   std::vector<PixelFixation> fixations;
@@ -159,7 +166,7 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   truth["length"] = d.length;
   truth["head_size"] = options.head_size;
   nlohmann::json mo;
-  mo["arm"] = "right";
+  mo["arm"] = onset_arm == kRightArm ? "right" : "left";
   mo["threshold_rad_s"] = 0.5;
   mo["frame"] = onset >= 0 ? nlohmann::json(onset) : nlohmann::json(nullptr);
   mo["time_s"] = onset >= 0 ? nlohmann::json(r3(onset_t)) : nlohmann::json(nullptr);

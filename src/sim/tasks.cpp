@@ -141,10 +141,12 @@ void add_pursuit(std::vector<Fixation>& fixations, int head_size, double t_from,
 // Shared state of a planner: the arms, the objects, and the operator's eye schedule.
 class Operator {
  public:
-  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt) : plan_(plan), rng_(rng), opt_(opt) {
+  // `tempo` scales every motion duration (task-specific pace, so episode lengths follow the
+  // paper's `tab:dataset_stats`); the operator's own pace varies on top of it.
+  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt, double tempo) : plan_(plan), rng_(rng), opt_(opt) {
     (*plan_.arms)[kRightArm] = ArmTrack(rest_tip(kRightArm), 0.0);
     (*plan_.arms)[kLeftArm] = ArmTrack(rest_tip(kLeftArm), 0.0);
-    speed_ = rng_.uniform(0.9, 1.25);
+    speed_ = rng_.uniform(0.9, 1.25) * tempo;
     gaze_free_ = rng_.uniform(0.3, 0.8);
     plan_.params["operator_slowness"] = speed_;
   }
@@ -737,7 +739,8 @@ void plan_t6(TaskPlan& plan, Operator& op) {
 TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options) {
   TaskPlan plan;
   // Planners' closures hold only shared state (bodies, arms, towel), never the Operator.
-  auto op = std::make_unique<Operator>(plan, rng, options);
+  const double tempo = task == TaskId::kT4 ? 1.45 : (task == TaskId::kT1 || task == TaskId::kT2) ? 1.2 : 1.0;
+  auto op = std::make_unique<Operator>(plan, rng, options, tempo);
   switch (task) {
     case TaskId::kT1: plan_t1(plan, *op, rng.index(2)); break;
     case TaskId::kT2: plan_t2(plan, *op); break;
