@@ -2,3 +2,6 @@ gp_add_gtest(NAME sim_generator_test SOURCES test_generator.cpp LIBS gp_sim LABE
 if(TARGET gp_io)
   gp_add_gtest(NAME sim_suite_test SOURCES test_suite.cpp LIBS gp_sim gp_io LABELS unit TIMEOUT 180)
 endif()
+if(TARGET gp_io)
+  gp_add_pytest(NAME sim_lerobot_interop SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_lerobot_loads_sim.py LABELS interop)
+endif()
