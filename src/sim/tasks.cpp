@@ -232,6 +232,66 @@ class Operator {
     return r;
   }
 
+  // Picks body `i` with arm `a`, hands it over to the other arm in front of the robot, which
+  // places it. Gaze: the object (a grasp lead before a's closure), pursuit through the handoff,
+  // the site (a release lead before the final opening). The handoff's own grasp and release
+  // carry no planted lead (the eyes are already on the object there).
+  void handoff_place(int a, int i, Vec3 place_base, Vec3 place_anchor, const std::string& place_label,
+                     const LeadDistribution& lg, const LeadDistribution& lr) {
+    const int b_arm = 1 - a;
+    Body& b = (*bodies)[i];
+    ArmTrack& ta = arm(a);
+    ArmTrack& tb = arm(b_arm);
+    const Vec3 obj_base = b.base_at(ta.free_time(), [&](int k) { return arm(k).at(ta.free_time()).tip; });
+    const Vec3 grasp_tip = obj_base + Vec3{0, 0, 0.6 * b.height};
+    const Vec3 hover = grasp_tip + Vec3{0, 0, 0.10};
+    const Vec3 hand{0.0, 0.5 * (obj_base.y + place_base.y) - 0.05, 0.16};
+    const double t_reach = std::clamp(0.55 + 1.1 * dist_xy(ta.end_position(), hover), 0.8, 1.8) * speed_;
+    const double d_desc = 0.45 * speed_, d_close = 0.3, d_lift = 0.4 * speed_, d_open = 0.25;
+    const double lead_g = sample_lead(rng_, lg), lead_r = sample_lead(rng_, lr);
+    const double tg = std::max(gaze_free_ + lead_g, ta.free_time() + t_reach + d_desc + 0.5 * d_close);
+    const Vec3 obj_top = b.top(obj_base);
+    fixate_point(tg - lead_g, obj_top, b.name);
+    ta.hold_until(tg - 0.5 * d_close - d_desc - t_reach);
+    ta.move(hover, t_reach, 0.0, rng_.normal(0.0, 0.2));
+    ta.move(grasp_tip, d_desc);
+    const double tga = ta.grip(0.35, d_close);
+    ta.move(hover, d_lift);
+    ta.move(hand, std::clamp(0.55 + 1.1 * dist_xy(hover, hand), 0.8, 1.6) * speed_, 0.02);
+    const double t_meet = ta.free_time();
+    // The receiving arm comes in from its own side and closes next to the giving fingers.
+    const Vec3 hand_b = hand + Vec3{b_arm == kRightArm ? 0.03 : -0.03, 0.0, 0.0};
+    tb.hold_until(std::max(tb.free_time(), t_meet - 1.0 * speed_));
+    tb.move(hand_b + Vec3{b_arm == kRightArm ? 0.08 : -0.08, 0, 0}, 0.8 * speed_, 0.0, 0.0);
+    tb.hold_until(t_meet);
+    tb.move(hand_b, 0.35 * speed_);
+    const double tgb = tb.grip(0.35, d_close);
+    ta.hold_until(tgb + 0.5 * d_close);
+    const double tra = ta.grip(1.0, d_open);
+    ta.move(hand + Vec3{a == kRightArm ? 0.10 : -0.10, -0.05, 0.02}, 0.5 * speed_);
+    const Vec3 place_tip = place_base + Vec3{0, 0, 0.6 * b.height};
+    const Vec3 place_hover = place_tip + Vec3{0, 0, 0.10};
+    tb.hold_until(tra);
+    double t_transport = std::clamp(0.55 + 1.1 * dist_xy(hand_b, place_hover), 0.8, 1.8) * speed_;
+    double trb = tb.free_time() + t_transport + 0.4 * speed_ + 0.5 * d_open;
+    if (trb - lead_r < tgb + 0.35) t_transport += (tgb + 0.35) - (trb - lead_r);
+    tb.move(place_hover, t_transport, 0.02);
+    tb.move(place_tip, 0.4 * speed_);
+    trb = tb.grip(1.0, d_open);
+    tb.move(place_hover, d_lift);
+    b.carries.push_back({tga, tgb, a, {}});
+    b.carries.push_back({tgb, trb, b_arm, place_base});
+    pursue_until_near(tga + 0.1, trb - lead_r, pursue_body(i), place_anchor, b.name + " (carried)");
+    fixate_point(trb - lead_r, place_anchor, place_label);
+    plan_.events.push_back({"grasp", a, tga, obj_top, lead_g, b.name});
+    plan_.events.push_back({"grasp", b_arm, tgb, hand, -1.0, b.name + " (handoff)"});
+    plan_.events.push_back({"release", a, tra, hand, -1.0, b.name + " (handoff)"});
+    plan_.events.push_back({"release", b_arm, trb, place_anchor, lead_r, place_label});
+    gaze_free_ = trb + rng_.uniform(0.1, 0.25);
+    go_rest(a);
+    go_rest(b_arm);
+  }
+
   void go_rest(int a, double after = 0.0) {
     ArmTrack& tr = arm(a);
     tr.hold_until(after);
@@ -356,13 +416,22 @@ void plan_t2(TaskPlan& plan, Operator& op) {
   op.record_placements();
   plan.placements.push_back({"ring", ring});
   op.fixate_point(0.0, ring, "ring");
+  // A cube on the other side of the ring from its arm is handed over between the arms.
+  int handoffs = 0;
   for (int i = 0; i < 2; ++i) {
     const Vec3 place{ring.x, ring.y, i * 2 * hs};
     const int a = arm_for((*op.bodies)[i].pos);
-    op.pick_place(a, i, place, place, i == 0 ? "ring" : "ring (on yellow)", op.opt_.leads.other_grasp,
-                  op.opt_.leads.other_release);
-    op.go_rest(a);
+    const std::string label = i == 0 ? "ring" : "ring (on yellow)";
+    const bool far_side = std::abs(ring.x) > 0.08 && arm_for(ring) != a;
+    if (far_side) {
+      op.handoff_place(a, i, place, place, label, op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+      ++handoffs;
+    } else {
+      op.pick_place(a, i, place, place, label, op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+      op.go_rest(a);
+    }
   }
+  plan.params["handoffs"] = handoffs;
   op.set_draw([ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
   op.finish(rng.uniform(0.8, 1.5));
 }
@@ -739,7 +808,7 @@ void plan_t6(TaskPlan& plan, Operator& op) {
 TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options) {
   TaskPlan plan;
   // Planners' closures hold only shared state (bodies, arms, towel), never the Operator.
-  const double tempo = task == TaskId::kT4 ? 1.45 : (task == TaskId::kT1 || task == TaskId::kT2) ? 1.2 : 1.0;
+  const double tempo = task == TaskId::kT4 ? 1.45 : task == TaskId::kT1 ? 1.2 : task == TaskId::kT2 ? 1.08 : 1.0;
   auto op = std::make_unique<Operator>(plan, rng, options, tempo);
   switch (task) {
     case TaskId::kT1: plan_t1(plan, *op, rng.index(2)); break;
