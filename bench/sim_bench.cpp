@@ -1,8 +1,8 @@
 // Suite "sim": synthetic episode generation speed (planning + gaze, rendering, whole dataset).
 #include <chrono>
 #include <cmath>
-#include <string>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "bench/harness.h"
@@ -18,7 +18,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 const bool registered = gp::bench::register_suite(
-    "sim", "synthetic suite: plan, render and write frames/s", [](gp::bench::Reporter& r, const std::vector<std::string>&) {
+    "sim", "synthetic suite: plan, render and write frames/s",
+    [](gp::bench::Reporter& r, const std::vector<std::string>&) {
       const int reps = r.options().repetitions > 0 ? r.options().repetitions : 3;
       if (r.selected("sim_plan_t3")) {
         std::vector<double> fps;
@@ -35,14 +36,15 @@ const bool registered = gp::bench::register_suite(
           long long frames = 0;
           const auto t0 = std::chrono::steady_clock::now();
           for (auto task : gp::sim::all_tasks()) {
-            const auto d = gp::sim::generate_episode(task, 2000 + k, {}, [](int, const gp::sim::FrameImages& im) {
-              gp::bench::do_not_optimize(im.head.data[0]);
-            });
+            const auto d = gp::sim::generate_episode(
+                task, 2000 + k, {},
+                [](int, const gp::sim::FrameImages& im) { gp::bench::do_not_optimize(im.head.data[0]); });
             frames += d.length;
           }
           fps.push_back(frames / seconds_since(t0));
         }
-        r.record("sim_render_all_tasks", "frames/s", fps, {{"what", "one episode per task, 224 head + 2 wrist views"}});
+        r.record("sim_render_all_tasks", "frames/s", fps,
+                 {{"what", "one episode per task, 224 head + 2 wrist views"}});
       }
       // Not a timing: how far the recorded gaze is from the trivial baselines the predictor must
       // beat, next to the noise floor (filtered gaze vs where the eye pointed), per task.
@@ -68,8 +70,10 @@ const bool registered = gp::bench::register_suite(
           }
         r.record(name, "px@224", {floor / n},
                  {{"what", "mean |filtered gaze - true eye| (noise floor); baselines alongside"},
-                  {"centre_baseline_px", centre / n}, {"mean_gaze_baseline_px", mean / n},
-                  {"episodes", 8}, {"frames", n}});
+                  {"centre_baseline_px", centre / n},
+                  {"mean_gaze_baseline_px", mean / n},
+                  {"episodes", 8},
+                  {"frames", n}});
       }
 #ifdef GP_SIM_HAVE_IO
       if (r.selected("sim_write_suite")) {
@@ -84,7 +88,8 @@ const bool registered = gp::bench::register_suite(
           fps.push_back(s.frames / s.seconds);
           std::filesystem::remove_all(so.out);
         }
-        r.record("sim_write_suite", "frames/s", fps, {{"what", "6 tasks x 1 episode, AV1, whole dataset written"}});
+        r.record("sim_write_suite", "frames/s", fps,
+                 {{"what", "6 tasks x 1 episode, AV1, whole dataset written"}});
       }
 #endif
     });

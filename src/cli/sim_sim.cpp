@@ -34,7 +34,7 @@ const bool registered = gp::cli::register_command(
       app.add_option("--fps", o->fps, "frames per second")->default_val(15);
       app.add_option("--codec", o->codec, "av1 or h264")->default_val("av1");
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
-      return [o] {
+      return [o]() -> int {
 #ifdef GP_SIM_HAVE_IO
         gp::sim::SuiteOptions so;
         so.out = o->out;
@@ -43,14 +43,18 @@ const bool registered = gp::cli::register_command(
         so.seed = o->seed;
         so.sim.head_size = o->size;
         so.sim.fps = o->fps;
-        if (o->codec == "av1") so.codec = gp::io::VideoCodec::kAv1;
-        else if (o->codec == "h264") so.codec = gp::io::VideoCodec::kH264;
-        else throw gp::UserError("--codec: expected av1 or h264, got '" + o->codec + "'");
+        if (o->codec == "av1")
+          so.codec = gp::io::VideoCodec::kAv1;
+        else if (o->codec == "h264")
+          so.codec = gp::io::VideoCodec::kH264;
+        else
+          throw gp::UserError("--codec: expected av1 or h264, got '" + o->codec + "'");
         const auto summary = gp::sim::write_suite(so, [o](const std::string& line) {
           if (!o->quiet) std::printf("%s\n", line.c_str());
         });
-        std::printf("wrote %s: %d episodes, %lld frames in %.1f s (%.0f frames/s)\n", o->out.c_str(), summary.episodes,
-                    static_cast<long long>(summary.frames), summary.seconds, summary.frames / summary.seconds);
+        std::printf("wrote %s: %d episodes, %lld frames in %.1f s (%.0f frames/s)\n", o->out.c_str(),
+                    summary.episodes, static_cast<long long>(summary.frames), summary.seconds,
+                    summary.frames / summary.seconds);
         return 0;
 #else
         throw gp::UserError("this build has no gp_io: cannot write datasets");

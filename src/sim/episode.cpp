@@ -52,13 +52,20 @@ TaskId parse_task(const std::string& key) {
 
 std::vector<std::string> task_instructions(TaskId task) {
   switch (task) {
-    case TaskId::kT1: return {"stack red bowls", "stack yellow bowls"};
-    case TaskId::kT2: return {"stack cubes in order: yellow first, then purple"};
+    case TaskId::kT1:
+      return {"stack red bowls", "stack yellow bowls"};
+    case TaskId::kT2:
+      return {"stack cubes in order: yellow first, then purple"};
     case TaskId::kT3:
-      return {"bus the table: place dishes, bowls, and cups into the bussing bin, and place trash into the trash bin"};
-    case TaskId::kT4: return {"fold the towel"};
-    case TaskId::kT5: return {"insert the toilet paper roll onto the spindle"};
-    case TaskId::kT6: return {"catch the rolling ping-pong ball and place it into the bin"};
+      return {
+          "bus the table: place dishes, bowls, and cups into the bussing bin, and place trash into the trash "
+          "bin"};
+    case TaskId::kT4:
+      return {"fold the towel"};
+    case TaskId::kT5:
+      return {"insert the toilet paper roll onto the spindle"};
+    case TaskId::kT6:
+      return {"catch the rolling ping-pong ball and place it into the bin"};
   }
   return {};
 }
@@ -67,11 +74,13 @@ std::uint64_t episode_seed(std::uint64_t suite_seed, TaskId task, int index) {
   return derive_seed(suite_seed, task_key(task), static_cast<std::uint64_t>(index));
 }
 
-int detect_movement_onset(const std::vector<std::array<double, 14>>& state, int fps, double threshold, int arm) {
+int detect_movement_onset(const std::vector<std::array<double, 14>>& state, int fps, double threshold,
+                          int arm) {
   const int n = static_cast<int>(state.size());
   auto speed = [&](int i) {
     double m = 0.0;
-    for (int j = 0; j < 6; ++j) m = std::max(m, std::abs(state[i][arm * 7 + j] - state[i - 1][arm * 7 + j]) * fps);
+    for (int j = 0; j < 6; ++j)
+      m = std::max(m, std::abs(state[i][arm * 7 + j] - state[i - 1][arm * 7 + j]) * fps);
     return m;
   };
   for (int i = 1; i + 2 < n; ++i)
@@ -198,11 +207,13 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   truth["placements_px"] = placements;
   nlohmann::json fix = nlohmann::json::array();
   std::vector<Fixation> fs = plan.fixations;
-  std::stable_sort(fs.begin(), fs.end(), [](const Fixation& a, const Fixation& b) { return a.t_arrive < b.t_arrive; });
+  std::stable_sort(fs.begin(), fs.end(),
+                   [](const Fixation& a, const Fixation& b) { return a.t_arrive < b.t_arrive; });
   for (const Fixation& f : fs) fix.push_back({{"t_arrive_s", r3(f.t_arrive)}, {"label", f.label}});
   truth["fixations"] = fix;
   nlohmann::json raw = nlohmann::json::array();
-  for (int i = 0; i < d.length; ++i) raw.push_back(d.gaze_valid[i] ? px_json(d.gaze_raw[i]) : nlohmann::json(nullptr));
+  for (int i = 0; i < d.length; ++i)
+    raw.push_back(d.gaze_valid[i] ? px_json(d.gaze_raw[i]) : nlohmann::json(nullptr));
   truth["gaze_raw"] = raw;
   nlohmann::json blinks = nlohmann::json::array();
   for (const auto& [b0, b1] : trace.blinks) blinks.push_back({r3(b0), r3(b1)});
@@ -230,7 +241,8 @@ std::vector<Prim> EpisodeGenerator::world_at(int frame) const {
     poses[arm] = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
   std::vector<Prim> prims;
   // The table is the background; the floor shows beyond its far edge (y > 0.55 m).
-  prims.push_back(make_polygon({{-3.0, 0.55, 0.0}, {3.0, 0.55, 0.0}, {3.0, 4.0, 0.0}, {-3.0, 4.0, 0.0}}, kFloorColour, -1.0));
+  prims.push_back(make_polygon({{-3.0, 0.55, 0.0}, {3.0, 0.55, 0.0}, {3.0, 4.0, 0.0}, {-3.0, 4.0, 0.0}},
+                               kFloorColour, -1.0));
   impl_->plan.draw(static_cast<double>(frame) / d.fps, poses, prims);
   for (int arm = 0; arm < 2; ++arm) draw_arm(poses[arm], arm, prims);
   return prims;
@@ -250,12 +262,14 @@ void EpisodeGenerator::render(int frame, FrameImages& out) const {
   for (int arm = 0; arm < 2; ++arm) {
     const ArmPose pose = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
     ImageRGB8& img = arm == kRightArm ? out.right_wrist : out.left_wrist;
-    render_view(prims, WristCamera(o.wrist_width, o.wrist_height, pose.tip, pose.yaw, arm), kTableColour, img.view());
+    render_view(prims, WristCamera(o.wrist_width, o.wrist_height, pose.tip, pose.yaw, arm), kTableColour,
+                img.view());
     draw_wrist_fingers(pose.gripper, img.view());
   }
 }
 
-EpisodeData generate_episode(TaskId task, std::uint64_t seed, const SimOptions& options, const FrameCallback& on_frame) {
+EpisodeData generate_episode(TaskId task, std::uint64_t seed, const SimOptions& options,
+                             const FrameCallback& on_frame) {
   EpisodeGenerator gen(task, seed, options);
   if (on_frame) {
     FrameImages images;

@@ -17,12 +17,11 @@
 // Thread-safety: an EpisodeGenerator is immutable after construction; render() may be called
 // from several threads on distinct output images.
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -49,10 +48,10 @@ struct LeadDistribution {
 };
 
 struct GazeLeads {
-  LeadDistribution t6_onset{0.95, 0.20, 0.45, 1.6};     // dwell onset -> right-arm movement onset
-  LeadDistribution t3_grasp{1.70, 0.35, 0.8, 2.8};      // dwell on next object -> gripper closure
-  LeadDistribution t3_release{0.90, 0.18, 0.6, 1.4};    // dwell on placement -> gripper opening
-  LeadDistribution other_grasp{1.20, 0.30, 0.6, 2.2};   // t1, t2, t4, t5 (and t6's ball pickup)
+  LeadDistribution t6_onset{0.95, 0.20, 0.45, 1.6};    // dwell onset -> right-arm movement onset
+  LeadDistribution t3_grasp{1.70, 0.35, 0.8, 2.8};     // dwell on next object -> gripper closure
+  LeadDistribution t3_release{0.90, 0.18, 0.6, 1.4};   // dwell on placement -> gripper opening
+  LeadDistribution other_grasp{1.20, 0.30, 0.6, 2.2};  // t1, t2, t4, t5 (and t6's ball pickup)
   LeadDistribution other_release{0.85, 0.18, 0.6, 1.4};
 };
 
@@ -61,13 +60,13 @@ struct GazeModel {
   double fixation_offset_sd = 0.006;  // constant per-fixation aiming error
   double drift_sd = 0.004;            // fixational drift (Ornstein-Uhlenbeck), stationary sd
   double drift_tau_s = 0.4;
-  double tracker_noise_sd = 0.010;    // white measurement noise per sample
-  double blink_rate_hz = 0.25;        // Poisson blink onsets
+  double tracker_noise_sd = 0.010;  // white measurement noise per sample
+  double blink_rate_hz = 0.25;      // Poisson blink onsets
   double blink_min_s = 0.10, blink_max_s = 0.30;
-  double dropout_prob = 0.01;         // isolated missing samples
-  double saccade_base_s = 0.025;      // saccade duration = base + per_deg * amplitude
+  double dropout_prob = 0.01;     // isolated missing samples
+  double saccade_base_s = 0.025;  // saccade duration = base + per_deg * amplitude
   double saccade_per_deg_s = 0.0022;
-  double field_of_view_deg = 90.0;    // of the head image width (for saccade amplitudes)
+  double field_of_view_deg = 90.0;  // of the head image width (for saccade amplitudes)
 };
 
 // Kalman smoothing of the recorded trace (gp::ConstantVelocityKalman). Pixel quantities are
@@ -96,11 +95,11 @@ struct EpisodeData {
   int fps = 15;
   int length = 0;  // frames
   std::vector<std::array<double, 14>> state, action;
-  std::vector<Vec2> gaze;           // filtered
-  std::vector<Vec2> gaze_raw;       // recorded samples (valid where gaze_valid)
+  std::vector<Vec2> gaze;      // filtered
+  std::vector<Vec2> gaze_raw;  // recorded samples (valid where gaze_valid)
   std::vector<std::uint8_t> gaze_valid;
-  std::vector<Vec2> gaze_true;      // where the eye actually pointed (before tracker noise)
-  nlohmann::json truth;             // the episode's meta/sim_truth.json entry
+  std::vector<Vec2> gaze_true;  // where the eye actually pointed (before tracker noise)
+  nlohmann::json truth;         // the episode's meta/sim_truth.json entry
 };
 
 struct FrameImages {

@@ -29,7 +29,8 @@ GazeTrace simulate_gaze(std::vector<PixelFixation> fixations, int frames, int fp
   std::vector<Vec2> offset(n);
   std::vector<double> sacc_start(n, -1e9);
   for (std::size_t k = 0; k < n; ++k)
-    offset[k] = {rng.normal(0.0, model.fixation_offset_sd * width), rng.normal(0.0, model.fixation_offset_sd * width)};
+    offset[k] = {rng.normal(0.0, model.fixation_offset_sd * width),
+                 rng.normal(0.0, model.fixation_offset_sd * width)};
   for (std::size_t k = 1; k < n; ++k) {
     const double a = fixations[k].t_arrive;
     const Vec2 from = add(fixations[k - 1].target(a), offset[k - 1]);
@@ -71,7 +72,8 @@ GazeTrace simulate_gaze(std::vector<PixelFixation> fixations, int frames, int fp
     while (blink < out.blinks.size() && out.blinks[blink].second <= t) ++blink;
     const bool in_blink = blink < out.blinks.size() && out.blinks[blink].first <= t;
     const bool dropout = rng.chance(model.dropout_prob);
-    const Vec2 noise{rng.normal(0.0, model.tracker_noise_sd * width), rng.normal(0.0, model.tracker_noise_sd * width)};
+    const Vec2 noise{rng.normal(0.0, model.tracker_noise_sd * width),
+                     rng.normal(0.0, model.tracker_noise_sd * width)};
     out.eye.push_back(eye);
     out.valid.push_back(in_blink || dropout ? 0 : 1);
     out.measured.push_back(add(eye, noise));
@@ -79,8 +81,8 @@ GazeTrace simulate_gaze(std::vector<PixelFixation> fixations, int frames, int fp
   return out;
 }
 
-std::vector<Vec2> filter_gaze(const std::vector<Vec2>& measured, const std::vector<std::uint8_t>& valid, int fps,
-                              int width, const GazeFilter& config) {
+std::vector<Vec2> filter_gaze(const std::vector<Vec2>& measured, const std::vector<std::uint8_t>& valid,
+                              int fps, int width, const GazeFilter& config) {
   KalmanConfig kc;
   const double r = config.measurement_sd * width;
   kc.r_x = kc.r_y = r * r;

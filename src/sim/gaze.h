@@ -38,7 +38,7 @@ struct GazeTrace {
 GazeTrace simulate_gaze(std::vector<PixelFixation> fixations, int frames, int fps, int width,
                         const GazeModel& model, Rng& rng);
 
-std::vector<Vec2> filter_gaze(const std::vector<Vec2>& measured, const std::vector<std::uint8_t>& valid, int fps,
-                              int width, const GazeFilter& config);
+std::vector<Vec2> filter_gaze(const std::vector<Vec2>& measured, const std::vector<std::uint8_t>& valid,
+                              int fps, int width, const GazeFilter& config);
 
 }  // namespace gp::sim

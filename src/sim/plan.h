@@ -3,11 +3,10 @@
 // carries, gaze fixations, events). Built by plan_task() (tasks.cpp), consumed by the
 // episode generator (episode.cpp). Not part of the public API.
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
@@ -76,8 +75,8 @@ struct PlanEvent {
   std::string type;  // "grasp", "release"
   int arm = kRightArm;
   double t = 0.0;
-  Vec3 anchor;                // world point the gaze dwells on before the event
-  double planted_lead = -1;   // seconds; < 0 when no lead was planted
+  Vec3 anchor;               // world point the gaze dwells on before the event
+  double planted_lead = -1;  // seconds; < 0 when no lead was planted
   std::string target;
 };
 

@@ -13,8 +13,8 @@ const Rgb kFingerColour{25, 25, 28};
 }  // namespace
 
 std::vector<std::string> joint_names() {
-  static const char* kJoints[7] = {"waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate",
-                                   "gripper"};
+  static const char* kJoints[7] = {"waist",       "shoulder",     "elbow",  "forearm_roll",
+                                   "wrist_angle", "wrist_rotate", "gripper"};
   std::vector<std::string> names;
   for (const char* side : {"right", "left"})
     for (const char* j : kJoints) names.push_back(std::string(side) + "_" + j);
@@ -36,7 +36,8 @@ ArmJoints inverse_kinematics(const ArmGeometry& g, Vec3 tip, double yaw, double 
   double d = (r * r + h * h - g.l1 * g.l1 - g.l2 * g.l2) / (2.0 * g.l1 * g.l2);
   d = std::clamp(d, -1.0, 1.0);
   const double theta2 = -std::acos(d);
-  const double theta1 = std::atan2(h, r) - std::atan2(g.l2 * std::sin(theta2), g.l1 + g.l2 * std::cos(theta2));
+  const double theta1 =
+      std::atan2(h, r) - std::atan2(g.l2 * std::sin(theta2), g.l1 + g.l2 * std::cos(theta2));
   ArmJoints j;
   j.q[0] = phi;
   j.q[1] = kPi / 2 - theta1;
@@ -60,8 +61,10 @@ ArmPose forward_kinematics(const ArmGeometry& g, const ArmJoints& j) {
   const Vec3 u{-std::sin(phi), std::cos(phi), 0.0};
   ArmPose p;
   p.shoulder = g.base;
-  p.elbow = g.base + Vec3{g.l1 * std::cos(theta1) * u.x, g.l1 * std::cos(theta1) * u.y, g.l1 * std::sin(theta1)};
-  p.wrist = p.elbow + Vec3{g.l2 * std::cos(alpha) * u.x, g.l2 * std::cos(alpha) * u.y, g.l2 * std::sin(alpha)};
+  p.elbow =
+      g.base + Vec3{g.l1 * std::cos(theta1) * u.x, g.l1 * std::cos(theta1) * u.y, g.l1 * std::sin(theta1)};
+  p.wrist =
+      p.elbow + Vec3{g.l2 * std::cos(alpha) * u.x, g.l2 * std::cos(alpha) * u.y, g.l2 * std::sin(alpha)};
   p.tip = p.wrist + Vec3{g.l3 * std::cos(pitch) * u.x, g.l3 * std::cos(pitch) * u.y, g.l3 * std::sin(pitch)};
   p.yaw = phi + j.q[5];
   p.gripper = j.gripper;
@@ -97,7 +100,8 @@ void draw_arm(const ArmPose& pose, int arm, std::vector<Prim>& out) {
   const double spread = 0.012 + 0.035 * std::clamp(pose.gripper, 0.0, 1.0);
   for (double sign : {-1.0, 1.0}) {
     const Vec3 base = pose.tip + Vec3{0, 0, 0.03} + (sign * spread) * side;
-    out.push_back(make_capsule(base - 0.018 * fwd, base + 0.018 * fwd, 0.009, kFingerColour, layer + 0.04, arm));
+    out.push_back(
+        make_capsule(base - 0.018 * fwd, base + 0.018 * fwd, 0.009, kFingerColour, layer + 0.04, arm));
   }
 }
 

@@ -73,8 +73,13 @@ bool HeadCamera::project(Vec3 p, Vec2& out) const {
 double HeadCamera::scale_at(Vec3 p) const { return f_ / std::max(0.05, kHeadHeight - p.z); }
 
 WristCamera::WristCamera(int width, int height, Vec3 tip, double yaw, int arm)
-    : w_(width), h_(height), eye_(tip + Vec3{0.0, 0.0, 0.12}), cos_(std::cos(yaw)), sin_(std::sin(yaw)),
-      f_(0.5 * width / std::tan(0.5 * 1.5)), arm_(arm) {}
+    : w_(width),
+      h_(height),
+      eye_(tip + Vec3{0.0, 0.0, 0.12}),
+      cos_(std::cos(yaw)),
+      sin_(std::sin(yaw)),
+      f_(0.5 * width / std::tan(0.5 * 1.5)),
+      arm_(arm) {}
 
 bool WristCamera::project(Vec3 p, Vec2& out) const {
   const double depth = eye_.z - p.z;

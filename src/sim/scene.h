@@ -31,8 +31,8 @@ struct Prim {
   Rgb colour;
   double alpha = 1.0;
   double layer = 0.0;
-  int owner_arm = -1;  // 0 right, 1 left: skipped by that arm's own wrist camera
-  Vec3 a, b;           // circle/ring centre = a; capsule from a to b
+  int owner_arm = -1;       // 0 right, 1 left: skipped by that arm's own wrist camera
+  Vec3 a, b;                // circle/ring centre = a; capsule from a to b
   double radius = 0.0;      // metres
   double half_width = 0.0;  // ring, metres
   double grow_px = 0.0;     // polygon widening in pixels (mesh seams)

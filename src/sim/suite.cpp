@@ -68,14 +68,22 @@ SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(c
                      {"other_grasp", lead(so.leads.other_grasp)},
                      {"other_release", lead(so.leads.other_release)}};
   const GazeModel& g = so.gaze;
-  params["gaze_model"] = {{"fixation_offset_sd", g.fixation_offset_sd}, {"drift_sd", g.drift_sd},
-                          {"drift_tau_s", g.drift_tau_s}, {"tracker_noise_sd", g.tracker_noise_sd},
-                          {"blink_rate_hz", g.blink_rate_hz}, {"blink_s", {g.blink_min_s, g.blink_max_s}},
-                          {"dropout_prob", g.dropout_prob}, {"saccade_base_s", g.saccade_base_s},
-                          {"saccade_per_deg_s", g.saccade_per_deg_s}, {"units", "fractions of head width"}};
+  params["gaze_model"] = {{"fixation_offset_sd", g.fixation_offset_sd},
+                          {"drift_sd", g.drift_sd},
+                          {"drift_tau_s", g.drift_tau_s},
+                          {"tracker_noise_sd", g.tracker_noise_sd},
+                          {"blink_rate_hz", g.blink_rate_hz},
+                          {"blink_s", {g.blink_min_s, g.blink_max_s}},
+                          {"dropout_prob", g.dropout_prob},
+                          {"saccade_base_s", g.saccade_base_s},
+                          {"saccade_per_deg_s", g.saccade_per_deg_s},
+                          {"units", "fractions of head width"}};
   const GazeFilter& f = so.filter;
-  params["kalman"] = {{"measurement_sd", f.measurement_sd}, {"accel_sd", f.accel_sd}, {"gate", f.gate},
-                      {"max_coast_frames", f.max_coast}, {"units", "fractions of head width (per s^2 for accel)"}};
+  params["kalman"] = {{"measurement_sd", f.measurement_sd},
+                      {"accel_sd", f.accel_sd},
+                      {"gate", f.gate},
+                      {"max_coast_frames", f.max_coast},
+                      {"units", "fractions of head width (per s^2 for accel)"}};
   truth["params"] = params;
   truth["episodes"] = nlohmann::json::array();
 

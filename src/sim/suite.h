@@ -39,6 +39,7 @@ struct SuiteSummary {
 std::vector<TaskId> parse_task_list(const std::string& list);
 
 // Throws gp::UserError for bad options (existing output, non-positive sizes...).
-SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(const std::string&)>& log = nullptr);
+SuiteSummary write_suite(const SuiteOptions& options,
+                         const std::function<void(const std::string&)>& log = nullptr);
 
 }  // namespace gp::sim

@@ -27,7 +27,9 @@ const Rgb kWhite{238, 238, 232};
 const std::array<double, 2> kRestX = {0.26, -0.26};
 Vec3 rest_tip(int arm) { return {kRestX[arm], -0.17, 0.22}; }
 
-double sample_lead(Rng& rng, const LeadDistribution& d) { return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s); }
+double sample_lead(Rng& rng, const LeadDistribution& d) {
+  return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s);
+}
 
 double dist_xy(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -35,14 +37,14 @@ double dist_xy(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 struct Carry {
   double t0 = 0.0, t1 = 0.0;  // grasp, release
   int arm = 0;
-  Vec3 rest_after;            // base position after the release
+  Vec3 rest_after;  // base position after the release
 };
 
 struct Body {
   std::string name;
   std::string kind;  // bowl, cube, plate, cup, trash, roll, ball
   Rgb colour;
-  Vec3 pos;          // base centre (bottom) before any carry
+  Vec3 pos;  // base centre (bottom) before any carry
   double height = 0.05;
   double size = 0.05;  // radius or half side
   double yaw = 0.0;
@@ -135,7 +137,8 @@ void add_pursuit(std::vector<Fixation>& fixations, int head_size, double t_from,
       break;
     }
   }
-  fixations.push_back({t_from, [moving, t_freeze](double t) { return moving(std::min(t, t_freeze)); }, label});
+  fixations.push_back(
+      {t_from, [moving, t_freeze](double t) { return moving(std::min(t, t_freeze)); }, label});
 }
 
 // Shared state of a planner: the arms, the objects, and the operator's eye schedule.
@@ -143,7 +146,8 @@ class Operator {
  public:
   // `tempo` scales every motion duration (task-specific pace, so episode lengths follow the
   // paper's `tab:dataset_stats`); the operator's own pace varies on top of it.
-  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt, double tempo) : plan_(plan), rng_(rng), opt_(opt) {
+  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt, double tempo)
+      : plan_(plan), rng_(rng), opt_(opt) {
     (*plan_.arms)[kRightArm] = ArmTrack(rest_tip(kRightArm), 0.0);
     (*plan_.arms)[kLeftArm] = ArmTrack(rest_tip(kLeftArm), 0.0);
     speed_ = rng_.uniform(0.9, 1.25) * tempo;
@@ -162,7 +166,8 @@ class Operator {
     plan_.fixations.push_back({t_arrive, std::move(target), std::move(label)});
   }
   void fixate_point(double t_arrive, Vec3 p, std::string label) {
-    fixate(t_arrive, [p](double) { return p; }, std::move(label));
+    fixate(
+        t_arrive, [p](double) { return p; }, std::move(label));
   }
 
   // Planned (not rendered) top of body `i` at time t.
@@ -224,7 +229,8 @@ class Operator {
     tr.move(place_hover, d_lift);
     b.carries.push_back({r.grasp_t, r.release_t, a, place_base});
 
-    pursue_until_near(r.grasp_t + 0.1, r.release_t - r.release_lead, pursue_body(i), place_anchor, b.name + " (carried)");
+    pursue_until_near(r.grasp_t + 0.1, r.release_t - r.release_lead, pursue_body(i), place_anchor,
+                      b.name + " (carried)");
     fixate_point(r.release_t - r.release_lead, place_anchor, place_label);
     plan_.events.push_back({"grasp", a, r.grasp_t, obj_top, r.grasp_lead, b.name});
     plan_.events.push_back({"release", a, r.release_t, place_anchor, r.release_lead, place_label});
@@ -295,7 +301,8 @@ class Operator {
   void go_rest(int a, double after = 0.0) {
     ArmTrack& tr = arm(a);
     tr.hold_until(after);
-    tr.move(rest_tip(a), std::clamp(0.5 + dist_xy(tr.end_position(), rest_tip(a)), 0.8, 1.6) * speed_, 0.0, 0.0);
+    tr.move(rest_tip(a), std::clamp(0.5 + dist_xy(tr.end_position(), rest_tip(a)), 0.8, 1.6) * speed_, 0.0,
+            0.0);
   }
 
   void finish(double tail_s) {
@@ -367,8 +374,10 @@ void plan_t1(TaskPlan& plan, Operator& op, int variant) {
   int nred = 0, nyellow = 0;
   for (int i = 0; i < 4; ++i) {
     const Vec3 p{-0.30 + 0.20 * i + rng.normal(0, 0.012), row_y + rng.normal(0, 0.02), 0};
-    if (colours[i] == 0) add("red_bowl_far_" + std::to_string(++nred), kRed, p);
-    else add("yellow_bowl_far_" + std::to_string(++nyellow), kYellow, p);
+    if (colours[i] == 0)
+      add("red_bowl_far_" + std::to_string(++nred), kRed, p);
+    else
+      add("yellow_bowl_far_" + std::to_string(++nyellow), kYellow, p);
   }
   op.record_placements();
   plan.params["instructed_colour"] = red ? "red" : "yellow";
@@ -388,7 +397,8 @@ void plan_t1(TaskPlan& plan, Operator& op, int variant) {
     const Vec3 place{nb.pos.x, nb.pos.y, stack_z};
     const Vec3 anchor = place + Vec3{0, 0, h};
     const int a = arm_for((*op.bodies)[i].pos);
-    op.pick_place(a, i, place, anchor, nb.name + " (stack)", op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+    op.pick_place(a, i, place, anchor, nb.name + " (stack)", op.opt_.leads.other_grasp,
+                  op.opt_.leads.other_release);
     op.go_rest(a);
   }
   op.set_draw(nullptr);
@@ -432,7 +442,8 @@ void plan_t2(TaskPlan& plan, Operator& op) {
     }
   }
   plan.params["handoffs"] = handoffs;
-  op.set_draw([ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
+  op.set_draw(
+      [ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -449,8 +460,10 @@ void plan_t3(TaskPlan& plan, Operator& op) {
   std::vector<std::string> kinds;
   const int ntrash = 2 + rng.index(n - 3);
   for (int i = 0; i < n; ++i) {
-    if (i < ntrash) kinds.push_back("trash");
-    else kinds.push_back(std::array<const char*, 3>{"plate", "bowl", "cup"}[(i - ntrash) % 3]);
+    if (i < ntrash)
+      kinds.push_back("trash");
+    else
+      kinds.push_back(std::array<const char*, 3>{"plate", "bowl", "cup"}[(i - ntrash) % 3]);
   }
   for (int i = n - 1; i > 0; --i) std::swap(kinds[i], kinds[rng.index(i + 1)]);
   int counts[4] = {0, 0, 0, 0};
@@ -658,14 +671,19 @@ void plan_t4(TaskPlan& plan, Operator& op) {
       const double tga = tr_a.grip(0.0, d_close);
       tr_a.hold_until(t0);
       auto tw = towel;
-      tr_a.follow([tw, nd, t0, t1](double u) { return tw->point(nd.first, nd.second, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012}; },
-                  t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
+      tr_a.follow(
+          [tw, nd, t0, t1](double u) {
+            return tw->point(nd.first, nd.second, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012};
+          },
+          t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
       tr_a.hold_until(tr - 0.5 * d_open);
       const double tra = tr_a.grip(1.0, d_open);
       tr_a.move(tr_a.end_position() + Vec3{0, 0, 0.10}, 0.5 * s);
       const bool anchored = fold || a == kRightArm;
-      plan.events.push_back({"grasp", a, tga, g_anchor, anchored ? lead_g : -1.0, fold ? "towel far edge" : "towel side"});
-      plan.events.push_back({"release", a, tra, r_anchor, anchored ? lead_r : -1.0, fold ? "towel near edge" : "towel side (rotated)"});
+      plan.events.push_back(
+          {"grasp", a, tga, g_anchor, anchored ? lead_g : -1.0, fold ? "towel far edge" : "towel side"});
+      plan.events.push_back({"release", a, tra, r_anchor, anchored ? lead_r : -1.0,
+                             fold ? "towel near edge" : "towel side (rotated)"});
     }
     op.fixate_point(tg - lead_g, g_anchor, fold ? "towel far edge" : "towel side");
     auto tw = towel;
@@ -693,7 +711,9 @@ void plan_t4(TaskPlan& plan, Operator& op) {
   op.go_rest(kRightArm);
   op.go_rest(kLeftArm);
   plan.params["towel_size_m"] = {towel->w, towel->h};
-  plan.draw = [towel](double t, const std::array<ArmPose, 2>&, std::vector<Prim>& out) { towel->draw(t, out); };
+  plan.draw = [towel](double t, const std::array<ArmPose, 2>&, std::vector<Prim>& out) {
+    towel->draw(t, out);
+  };
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -770,7 +790,8 @@ void plan_t6(TaskPlan& plan, Operator& op) {
   arm.hold_until(std::max(arm.free_time(), tg + 0.35 + lead_r - 0.1));
   const double tr = arm.grip(1.0, 0.2);
   (*op.bodies)[0].carries.back().t1 = tr;
-  (*op.bodies)[0].carries.back().rest_after = bin + Vec3{rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0};
+  (*op.bodies)[0].carries.back().rest_after =
+      bin + Vec3{rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0};
   op.go_rest(kRightArm, tr + 0.1);
   plan.events.push_back({"grasp", kRightArm, tg, p_catch + Vec3{0, 0, 2 * r}, -1.0, "ball"});
   plan.events.push_back({"release", kRightArm, tr, bin + Vec3{0, 0, 0.06}, lead_r, "bin"});
@@ -808,15 +829,30 @@ void plan_t6(TaskPlan& plan, Operator& op) {
 TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options) {
   TaskPlan plan;
   // Planners' closures hold only shared state (bodies, arms, towel), never the Operator.
-  const double tempo = task == TaskId::kT4 ? 1.45 : task == TaskId::kT1 ? 1.2 : task == TaskId::kT2 ? 1.08 : 1.0;
+  const double tempo = task == TaskId::kT4   ? 1.45
+                       : task == TaskId::kT1 ? 1.2
+                       : task == TaskId::kT2 ? 1.08
+                                             : 1.0;
   auto op = std::make_unique<Operator>(plan, rng, options, tempo);
   switch (task) {
-    case TaskId::kT1: plan_t1(plan, *op, rng.index(2)); break;
-    case TaskId::kT2: plan_t2(plan, *op); break;
-    case TaskId::kT3: plan_t3(plan, *op); break;
-    case TaskId::kT4: plan_t4(plan, *op); break;
-    case TaskId::kT5: plan_t5(plan, *op); break;
-    case TaskId::kT6: plan_t6(plan, *op); break;
+    case TaskId::kT1:
+      plan_t1(plan, *op, rng.index(2));
+      break;
+    case TaskId::kT2:
+      plan_t2(plan, *op);
+      break;
+    case TaskId::kT3:
+      plan_t3(plan, *op);
+      break;
+    case TaskId::kT4:
+      plan_t4(plan, *op);
+      break;
+    case TaskId::kT5:
+      plan_t5(plan, *op);
+      break;
+    case TaskId::kT6:
+      plan_t6(plan, *op);
+      break;
   }
   return plan;
 }

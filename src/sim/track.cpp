@@ -71,7 +71,8 @@ ArmTrack::Sample ArmTrack::at(double t) const {
     return out;
   }
   // Segments are contiguous or separated by holds; find the last one starting at or before t.
-  auto it = std::upper_bound(segs_.begin(), segs_.end(), t, [](double v, const Segment& s) { return v < s.t0; });
+  auto it =
+      std::upper_bound(segs_.begin(), segs_.end(), t, [](double v, const Segment& s) { return v < s.t0; });
   if (it == segs_.begin()) {
     const Segment& s = segs_.front();
     out.tip = s.p0;

@@ -19,7 +19,8 @@ std::uint64_t hash_bytes(const std::vector<std::uint8_t>& v) {
 
 double max_arm_speed(const EpisodeData& d, int i, int arm) {
   double m = 0.0;
-  for (int j = 0; j < 6; ++j) m = std::max(m, std::abs(d.state[i][arm * 7 + j] - d.state[i - 1][arm * 7 + j]) * d.fps);
+  for (int j = 0; j < 6; ++j)
+    m = std::max(m, std::abs(d.state[i][arm * 7 + j] - d.state[i - 1][arm * 7 + j]) * d.fps);
   return m;
 }
 
@@ -110,7 +111,8 @@ TEST(SimGenerator, GazeIsFiniteWithBlinksAndTracksTheEye) {
       int valid = 0;
       std::vector<double> err;
       for (int i = 0; i < d.length; ++i) {
-        ASSERT_TRUE(std::isfinite(d.gaze[i].x) && std::isfinite(d.gaze[i].y)) << task_key(task) << " frame " << i;
+        ASSERT_TRUE(std::isfinite(d.gaze[i].x) && std::isfinite(d.gaze[i].y))
+            << task_key(task) << " frame " << i;
         valid += d.gaze_valid[i];
         if (i > 0 && !d.gaze_valid[i] && d.gaze_valid[i - 1]) ++invalid_runs;
         err.push_back(std::hypot(d.gaze[i].x - d.gaze_true[i].x, d.gaze[i].y - d.gaze_true[i].y));
@@ -183,7 +185,8 @@ TEST(SimGenerator, T1GazeFollowsTheInstructedColourBeforeTheFirstGrasp) {
       std::string nearest;
       double best = 1e9;
       for (const auto& [name, p] : d.truth["placements_px"].items()) {
-        const double dist = std::hypot(d.gaze_true[i].x - p[0].get<double>(), d.gaze_true[i].y - p[1].get<double>());
+        const double dist =
+            std::hypot(d.gaze_true[i].x - p[0].get<double>(), d.gaze_true[i].y - p[1].get<double>());
         if (dist < best) {
           best = dist;
           nearest = name;

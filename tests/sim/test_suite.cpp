@@ -34,8 +34,9 @@ SuiteOptions small(const fs::path& out) {
 class SimSuite : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("gp_sim_suite_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                                        "_" + std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    dir_ = fs::temp_directory_path() /
+           ("gp_sim_suite_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+            std::to_string(reinterpret_cast<std::uintptr_t>(this)));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
