@@ -27,7 +27,9 @@ const Rgb kWhite{238, 238, 232};
 const std::array<double, 2> kRestX = {0.26, -0.26};
 Vec3 rest_tip(int arm) { return {kRestX[arm], -0.17, 0.22}; }
 
-double sample_lead(Rng& rng, const LeadDistribution& d) { return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s); }
+double sample_lead(Rng& rng, const LeadDistribution& d) {
+  return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s);
+}
 
 double dist_xy(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -35,14 +37,14 @@ double dist_xy(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 struct Carry {
   double t0 = 0.0, t1 = 0.0;  // grasp, release
   int arm = 0;
-  Vec3 rest_after;            // base position after the release
+  Vec3 rest_after;  // base position after the release
 };
 
 struct Body {
   std::string name;
   std::string kind;  // bowl, cube, plate, cup, trash, roll, ball
   Rgb colour;
-  Vec3 pos;          // base centre (bottom) before any carry
+  Vec3 pos;  // base centre (bottom) before any carry
   double height = 0.05;
   double size = 0.05;  // radius or half side
   double yaw = 0.0;
@@ -135,16 +137,20 @@ void add_pursuit(std::vector<Fixation>& fixations, int head_size, double t_from,
       break;
     }
   }
-  fixations.push_back({t_from, [moving, t_freeze](double t) { return moving(std::min(t, t_freeze)); }, label});
+  fixations.push_back(
+      {t_from, [moving, t_freeze](double t) { return moving(std::min(t, t_freeze)); }, label});
 }
 
 // Shared state of a planner: the arms, the objects, and the operator's eye schedule.
 class Operator {
  public:
-  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt) : plan_(plan), rng_(rng), opt_(opt) {
+  // `tempo` scales every motion duration (task-specific pace, so episode lengths follow the
+  // paper's `tab:dataset_stats`); the operator's own pace varies on top of it.
+  Operator(TaskPlan& plan, Rng& rng, const SimOptions& opt, double tempo)
+      : plan_(plan), rng_(rng), opt_(opt) {
     (*plan_.arms)[kRightArm] = ArmTrack(rest_tip(kRightArm), 0.0);
     (*plan_.arms)[kLeftArm] = ArmTrack(rest_tip(kLeftArm), 0.0);
-    speed_ = rng_.uniform(0.9, 1.25);
+    speed_ = rng_.uniform(0.9, 1.25) * tempo;
     gaze_free_ = rng_.uniform(0.3, 0.8);
     plan_.params["operator_slowness"] = speed_;
   }
@@ -160,7 +166,8 @@ class Operator {
     plan_.fixations.push_back({t_arrive, std::move(target), std::move(label)});
   }
   void fixate_point(double t_arrive, Vec3 p, std::string label) {
-    fixate(t_arrive, [p](double) { return p; }, std::move(label));
+    fixate(
+        t_arrive, [p](double) { return p; }, std::move(label));
   }
 
   // Planned (not rendered) top of body `i` at time t.
@@ -222,7 +229,8 @@ class Operator {
     tr.move(place_hover, d_lift);
     b.carries.push_back({r.grasp_t, r.release_t, a, place_base});
 
-    pursue_until_near(r.grasp_t + 0.1, r.release_t - r.release_lead, pursue_body(i), place_anchor, b.name + " (carried)");
+    pursue_until_near(r.grasp_t + 0.1, r.release_t - r.release_lead, pursue_body(i), place_anchor,
+                      b.name + " (carried)");
     fixate_point(r.release_t - r.release_lead, place_anchor, place_label);
     plan_.events.push_back({"grasp", a, r.grasp_t, obj_top, r.grasp_lead, b.name});
     plan_.events.push_back({"release", a, r.release_t, place_anchor, r.release_lead, place_label});
@@ -230,10 +238,71 @@ class Operator {
     return r;
   }
 
+  // Picks body `i` with arm `a`, hands it over to the other arm in front of the robot, which
+  // places it. Gaze: the object (a grasp lead before a's closure), pursuit through the handoff,
+  // the site (a release lead before the final opening). The handoff's own grasp and release
+  // carry no planted lead (the eyes are already on the object there).
+  void handoff_place(int a, int i, Vec3 place_base, Vec3 place_anchor, const std::string& place_label,
+                     const LeadDistribution& lg, const LeadDistribution& lr) {
+    const int b_arm = 1 - a;
+    Body& b = (*bodies)[i];
+    ArmTrack& ta = arm(a);
+    ArmTrack& tb = arm(b_arm);
+    const Vec3 obj_base = b.base_at(ta.free_time(), [&](int k) { return arm(k).at(ta.free_time()).tip; });
+    const Vec3 grasp_tip = obj_base + Vec3{0, 0, 0.6 * b.height};
+    const Vec3 hover = grasp_tip + Vec3{0, 0, 0.10};
+    const Vec3 hand{0.0, 0.5 * (obj_base.y + place_base.y) - 0.05, 0.16};
+    const double t_reach = std::clamp(0.55 + 1.1 * dist_xy(ta.end_position(), hover), 0.8, 1.8) * speed_;
+    const double d_desc = 0.45 * speed_, d_close = 0.3, d_lift = 0.4 * speed_, d_open = 0.25;
+    const double lead_g = sample_lead(rng_, lg), lead_r = sample_lead(rng_, lr);
+    const double tg = std::max(gaze_free_ + lead_g, ta.free_time() + t_reach + d_desc + 0.5 * d_close);
+    const Vec3 obj_top = b.top(obj_base);
+    fixate_point(tg - lead_g, obj_top, b.name);
+    ta.hold_until(tg - 0.5 * d_close - d_desc - t_reach);
+    ta.move(hover, t_reach, 0.0, rng_.normal(0.0, 0.2));
+    ta.move(grasp_tip, d_desc);
+    const double tga = ta.grip(0.35, d_close);
+    ta.move(hover, d_lift);
+    ta.move(hand, std::clamp(0.55 + 1.1 * dist_xy(hover, hand), 0.8, 1.6) * speed_, 0.02);
+    const double t_meet = ta.free_time();
+    // The receiving arm comes in from its own side and closes next to the giving fingers.
+    const Vec3 hand_b = hand + Vec3{b_arm == kRightArm ? 0.03 : -0.03, 0.0, 0.0};
+    tb.hold_until(std::max(tb.free_time(), t_meet - 1.0 * speed_));
+    tb.move(hand_b + Vec3{b_arm == kRightArm ? 0.08 : -0.08, 0, 0}, 0.8 * speed_, 0.0, 0.0);
+    tb.hold_until(t_meet);
+    tb.move(hand_b, 0.35 * speed_);
+    const double tgb = tb.grip(0.35, d_close);
+    ta.hold_until(tgb + 0.5 * d_close);
+    const double tra = ta.grip(1.0, d_open);
+    ta.move(hand + Vec3{a == kRightArm ? 0.10 : -0.10, -0.05, 0.02}, 0.5 * speed_);
+    const Vec3 place_tip = place_base + Vec3{0, 0, 0.6 * b.height};
+    const Vec3 place_hover = place_tip + Vec3{0, 0, 0.10};
+    tb.hold_until(tra);
+    double t_transport = std::clamp(0.55 + 1.1 * dist_xy(hand_b, place_hover), 0.8, 1.8) * speed_;
+    double trb = tb.free_time() + t_transport + 0.4 * speed_ + 0.5 * d_open;
+    if (trb - lead_r < tgb + 0.35) t_transport += (tgb + 0.35) - (trb - lead_r);
+    tb.move(place_hover, t_transport, 0.02);
+    tb.move(place_tip, 0.4 * speed_);
+    trb = tb.grip(1.0, d_open);
+    tb.move(place_hover, d_lift);
+    b.carries.push_back({tga, tgb, a, {}});
+    b.carries.push_back({tgb, trb, b_arm, place_base});
+    pursue_until_near(tga + 0.1, trb - lead_r, pursue_body(i), place_anchor, b.name + " (carried)");
+    fixate_point(trb - lead_r, place_anchor, place_label);
+    plan_.events.push_back({"grasp", a, tga, obj_top, lead_g, b.name});
+    plan_.events.push_back({"grasp", b_arm, tgb, hand, -1.0, b.name + " (handoff)"});
+    plan_.events.push_back({"release", a, tra, hand, -1.0, b.name + " (handoff)"});
+    plan_.events.push_back({"release", b_arm, trb, place_anchor, lead_r, place_label});
+    gaze_free_ = trb + rng_.uniform(0.1, 0.25);
+    go_rest(a);
+    go_rest(b_arm);
+  }
+
   void go_rest(int a, double after = 0.0) {
     ArmTrack& tr = arm(a);
     tr.hold_until(after);
-    tr.move(rest_tip(a), std::clamp(0.5 + dist_xy(tr.end_position(), rest_tip(a)), 0.8, 1.6) * speed_, 0.0, 0.0);
+    tr.move(rest_tip(a), std::clamp(0.5 + dist_xy(tr.end_position(), rest_tip(a)), 0.8, 1.6) * speed_, 0.0,
+            0.0);
   }
 
   void finish(double tail_s) {
@@ -305,8 +374,10 @@ void plan_t1(TaskPlan& plan, Operator& op, int variant) {
   int nred = 0, nyellow = 0;
   for (int i = 0; i < 4; ++i) {
     const Vec3 p{-0.30 + 0.20 * i + rng.normal(0, 0.012), row_y + rng.normal(0, 0.02), 0};
-    if (colours[i] == 0) add("red_bowl_far_" + std::to_string(++nred), kRed, p);
-    else add("yellow_bowl_far_" + std::to_string(++nyellow), kYellow, p);
+    if (colours[i] == 0)
+      add("red_bowl_far_" + std::to_string(++nred), kRed, p);
+    else
+      add("yellow_bowl_far_" + std::to_string(++nyellow), kYellow, p);
   }
   op.record_placements();
   plan.params["instructed_colour"] = red ? "red" : "yellow";
@@ -326,7 +397,8 @@ void plan_t1(TaskPlan& plan, Operator& op, int variant) {
     const Vec3 place{nb.pos.x, nb.pos.y, stack_z};
     const Vec3 anchor = place + Vec3{0, 0, h};
     const int a = arm_for((*op.bodies)[i].pos);
-    op.pick_place(a, i, place, anchor, nb.name + " (stack)", op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+    op.pick_place(a, i, place, anchor, nb.name + " (stack)", op.opt_.leads.other_grasp,
+                  op.opt_.leads.other_release);
     op.go_rest(a);
   }
   op.set_draw(nullptr);
@@ -354,14 +426,24 @@ void plan_t2(TaskPlan& plan, Operator& op) {
   op.record_placements();
   plan.placements.push_back({"ring", ring});
   op.fixate_point(0.0, ring, "ring");
+  // A cube on the other side of the ring from its arm is handed over between the arms.
+  int handoffs = 0;
   for (int i = 0; i < 2; ++i) {
     const Vec3 place{ring.x, ring.y, i * 2 * hs};
     const int a = arm_for((*op.bodies)[i].pos);
-    op.pick_place(a, i, place, place, i == 0 ? "ring" : "ring (on yellow)", op.opt_.leads.other_grasp,
-                  op.opt_.leads.other_release);
-    op.go_rest(a);
+    const std::string label = i == 0 ? "ring" : "ring (on yellow)";
+    const bool far_side = std::abs(ring.x) > 0.08 && arm_for(ring) != a;
+    if (far_side) {
+      op.handoff_place(a, i, place, place, label, op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+      ++handoffs;
+    } else {
+      op.pick_place(a, i, place, place, label, op.opt_.leads.other_grasp, op.opt_.leads.other_release);
+      op.go_rest(a);
+    }
   }
-  op.set_draw([ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
+  plan.params["handoffs"] = handoffs;
+  op.set_draw(
+      [ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -378,8 +460,10 @@ void plan_t3(TaskPlan& plan, Operator& op) {
   std::vector<std::string> kinds;
   const int ntrash = 2 + rng.index(n - 3);
   for (int i = 0; i < n; ++i) {
-    if (i < ntrash) kinds.push_back("trash");
-    else kinds.push_back(std::array<const char*, 3>{"plate", "bowl", "cup"}[(i - ntrash) % 3]);
+    if (i < ntrash)
+      kinds.push_back("trash");
+    else
+      kinds.push_back(std::array<const char*, 3>{"plate", "bowl", "cup"}[(i - ntrash) % 3]);
   }
   for (int i = n - 1; i > 0; --i) std::swap(kinds[i], kinds[rng.index(i + 1)]);
   int counts[4] = {0, 0, 0, 0};
@@ -587,14 +671,19 @@ void plan_t4(TaskPlan& plan, Operator& op) {
       const double tga = tr_a.grip(0.0, d_close);
       tr_a.hold_until(t0);
       auto tw = towel;
-      tr_a.follow([tw, nd, t0, t1](double u) { return tw->point(nd.first, nd.second, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012}; },
-                  t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
+      tr_a.follow(
+          [tw, nd, t0, t1](double u) {
+            return tw->point(nd.first, nd.second, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012};
+          },
+          t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
       tr_a.hold_until(tr - 0.5 * d_open);
       const double tra = tr_a.grip(1.0, d_open);
       tr_a.move(tr_a.end_position() + Vec3{0, 0, 0.10}, 0.5 * s);
       const bool anchored = fold || a == kRightArm;
-      plan.events.push_back({"grasp", a, tga, g_anchor, anchored ? lead_g : -1.0, fold ? "towel far edge" : "towel side"});
-      plan.events.push_back({"release", a, tra, r_anchor, anchored ? lead_r : -1.0, fold ? "towel near edge" : "towel side (rotated)"});
+      plan.events.push_back(
+          {"grasp", a, tga, g_anchor, anchored ? lead_g : -1.0, fold ? "towel far edge" : "towel side"});
+      plan.events.push_back({"release", a, tra, r_anchor, anchored ? lead_r : -1.0,
+                             fold ? "towel near edge" : "towel side (rotated)"});
     }
     op.fixate_point(tg - lead_g, g_anchor, fold ? "towel far edge" : "towel side");
     auto tw = towel;
@@ -622,7 +711,9 @@ void plan_t4(TaskPlan& plan, Operator& op) {
   op.go_rest(kRightArm);
   op.go_rest(kLeftArm);
   plan.params["towel_size_m"] = {towel->w, towel->h};
-  plan.draw = [towel](double t, const std::array<ArmPose, 2>&, std::vector<Prim>& out) { towel->draw(t, out); };
+  plan.draw = [towel](double t, const std::array<ArmPose, 2>&, std::vector<Prim>& out) {
+    towel->draw(t, out);
+  };
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -699,7 +790,8 @@ void plan_t6(TaskPlan& plan, Operator& op) {
   arm.hold_until(std::max(arm.free_time(), tg + 0.35 + lead_r - 0.1));
   const double tr = arm.grip(1.0, 0.2);
   (*op.bodies)[0].carries.back().t1 = tr;
-  (*op.bodies)[0].carries.back().rest_after = bin + Vec3{rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0};
+  (*op.bodies)[0].carries.back().rest_after =
+      bin + Vec3{rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0};
   op.go_rest(kRightArm, tr + 0.1);
   plan.events.push_back({"grasp", kRightArm, tg, p_catch + Vec3{0, 0, 2 * r}, -1.0, "ball"});
   plan.events.push_back({"release", kRightArm, tr, bin + Vec3{0, 0, 0.06}, lead_r, "bin"});
@@ -737,14 +829,30 @@ void plan_t6(TaskPlan& plan, Operator& op) {
 TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options) {
   TaskPlan plan;
   // Planners' closures hold only shared state (bodies, arms, towel), never the Operator.
-  auto op = std::make_unique<Operator>(plan, rng, options);
+  const double tempo = task == TaskId::kT4   ? 1.45
+                       : task == TaskId::kT1 ? 1.2
+                       : task == TaskId::kT2 ? 1.08
+                                             : 1.0;
+  auto op = std::make_unique<Operator>(plan, rng, options, tempo);
   switch (task) {
-    case TaskId::kT1: plan_t1(plan, *op, rng.index(2)); break;
-    case TaskId::kT2: plan_t2(plan, *op); break;
-    case TaskId::kT3: plan_t3(plan, *op); break;
-    case TaskId::kT4: plan_t4(plan, *op); break;
-    case TaskId::kT5: plan_t5(plan, *op); break;
-    case TaskId::kT6: plan_t6(plan, *op); break;
+    case TaskId::kT1:
+      plan_t1(plan, *op, rng.index(2));
+      break;
+    case TaskId::kT2:
+      plan_t2(plan, *op);
+      break;
+    case TaskId::kT3:
+      plan_t3(plan, *op);
+      break;
+    case TaskId::kT4:
+      plan_t4(plan, *op);
+      break;
+    case TaskId::kT5:
+      plan_t5(plan, *op);
+      break;
+    case TaskId::kT6:
+      plan_t6(plan, *op);
+      break;
   }
   return plan;
 }
