@@ -1,0 +1,570 @@
+#include "prompt/export.h"
+
+#include <arrow/api.h>
+#include <arrow/io/file.h>
+#include <parquet/arrow/reader.h>
+#include <parquet/arrow/writer.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <exception>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "core/crosshair.h"
+#include "core/cue.h"
+#include "core/error.h"
+#include "io/lerobot.h"
+#include "io/video.h"
+#include "prompt/json_util.h"
+
+namespace gp::prompt {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::array<double, 5> kQuantiles = {0.01, 0.10, 0.50, 0.90, 0.99};
+constexpr std::array<const char*, 5> kQuantileNames = {"q01", "q10", "q50", "q90", "q99"};
+
+// A bounded FIFO between pipeline stages; close() wakes everyone and ends pop().
+template <class T>
+class BoundedQueue {
+ public:
+  explicit BoundedQueue(std::size_t capacity) : capacity_(capacity) {}
+  bool push(T v) {
+    std::unique_lock lock(m_);
+    not_full_.wait(lock, [&] { return closed_ || q_.size() < capacity_; });
+    if (closed_) return false;
+    q_.push_back(std::move(v));
+    not_empty_.notify_one();
+    return true;
+  }
+  std::optional<T> pop() {
+    std::unique_lock lock(m_);
+    not_empty_.wait(lock, [&] { return closed_ || !q_.empty(); });
+    if (q_.empty()) return std::nullopt;
+    T v = std::move(q_.front());
+    q_.pop_front();
+    not_full_.notify_one();
+    return v;
+  }
+  void close() {
+    std::lock_guard lock(m_);
+    closed_ = true;
+    not_empty_.notify_all();
+    not_full_.notify_all();
+  }
+
+ private:
+  std::size_t capacity_;
+  std::mutex m_;
+  std::condition_variable not_empty_, not_full_;
+  std::deque<T> q_;
+  bool closed_ = false;
+};
+
+// Per-channel histogram of 8-bit images, stats in [0, 1] like LeRobot's image stats.
+struct ImageHist {
+  std::array<std::array<std::int64_t, 256>, 3> bins{};
+  void add(ConstImageView img) {
+    for (int y = 0; y < img.height; ++y) {
+      const std::uint8_t* row = img.data + y * img.stride;
+      for (int x = 0; x < img.width; ++x) {
+        ++bins[0][row[3 * x]];
+        ++bins[1][row[3 * x + 1]];
+        ++bins[2][row[3 * x + 2]];
+      }
+    }
+  }
+  void merge(const ImageHist& o) {
+    for (int c = 0; c < 3; ++c)
+      for (int v = 0; v < 256; ++v) bins[c][v] += o.bins[c][v];
+  }
+  // {"min","max","mean","std","q01".."q99"}: each [[[c0]], [[c1]], [[c2]]] (shape [3,1,1]).
+  nlohmann::json stats() const {
+    std::map<std::string, std::array<double, 3>> s;
+    for (int c = 0; c < 3; ++c) {
+      std::int64_t n = 0;
+      double sum = 0, sum2 = 0;
+      int lo = 255, hi = 0;
+      for (int v = 0; v < 256; ++v) {
+        if (!bins[c][v]) continue;
+        n += bins[c][v];
+        sum += static_cast<double>(bins[c][v]) * v;
+        sum2 += static_cast<double>(bins[c][v]) * v * v;
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+      const double mean = n ? sum / n : 0.0;
+      s["mean"][c] = mean / 255.0;
+      s["std"][c] = n ? std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / 255.0 : 0.0;
+      s["min"][c] = n ? lo / 255.0 : 0.0;
+      s["max"][c] = n ? hi / 255.0 : 0.0;
+      for (std::size_t qi = 0; qi < kQuantiles.size(); ++qi) {
+        const double target = kQuantiles[qi] * (n - 1);
+        std::int64_t acc = 0;
+        int v = 0;
+        for (; v < 255; ++v) {
+          acc += bins[c][v];
+          if (static_cast<double>(acc) > target) break;
+        }
+        s[kQuantileNames[qi]][c] = n ? v / 255.0 : 0.0;
+      }
+    }
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [k, v] : s) {
+      j[k] = nlohmann::json::array();
+      for (double x : v) j[k].push_back(nlohmann::json::array({nlohmann::json::array({x})}));
+    }
+    return j;
+  }
+};
+
+void arrow_ok(const arrow::Status& st, const std::string& what) {
+  if (!st.ok()) throw UserError(what + ": " + st.ToString());
+}
+
+template <class T>
+T arrow_value(arrow::Result<T> r, const std::string& what) {
+  if (!r.ok()) throw UserError(what + ": " + r.status().ToString());
+  return std::move(r).ValueOrDie();
+}
+
+std::shared_ptr<arrow::Table> read_parquet(const fs::path& path) {
+  auto file = arrow_value(arrow::io::ReadableFile::Open(path.string()), path.string());
+  auto reader = arrow_value(parquet::arrow::OpenFile(file, arrow::default_memory_pool()), path.string());
+  std::shared_ptr<arrow::Table> table;
+  arrow_ok(reader->ReadTable(&table), path.string());
+  return arrow_value(table->CombineChunks(), path.string());
+}
+
+void write_parquet(const fs::path& path, const arrow::Table& table) {
+  auto out = arrow_value(arrow::io::FileOutputStream::Open(path.string()), path.string());
+  auto props = parquet::WriterProperties::Builder().compression(parquet::Compression::SNAPPY)->build();
+  auto aprops = parquet::ArrowWriterProperties::Builder().store_schema()->build();
+  arrow_ok(parquet::arrow::WriteTable(table, arrow::default_memory_pool(), out, std::max<std::int64_t>(1, table.num_rows()),
+                                      props, aprops),
+           path.string());
+  arrow_ok(out->Close(), path.string());
+}
+
+// Appends a JSON value to a builder of a (nested) list / floating / integer type.
+void append_json(arrow::ArrayBuilder* b, const nlohmann::json& v, const std::string& what) {
+  switch (b->type()->id()) {
+    case arrow::Type::LIST: {
+      auto* lb = static_cast<arrow::ListBuilder*>(b);
+      arrow_ok(lb->Append(), what);
+      for (const auto& x : v) append_json(lb->value_builder(), x, what);
+      return;
+    }
+    case arrow::Type::LARGE_LIST: {
+      auto* lb = static_cast<arrow::LargeListBuilder*>(b);
+      arrow_ok(lb->Append(), what);
+      for (const auto& x : v) append_json(lb->value_builder(), x, what);
+      return;
+    }
+    case arrow::Type::FIXED_SIZE_LIST: {
+      auto* lb = static_cast<arrow::FixedSizeListBuilder*>(b);
+      arrow_ok(lb->Append(), what);
+      for (const auto& x : v) append_json(lb->value_builder(), x, what);
+      return;
+    }
+    case arrow::Type::DOUBLE:
+      arrow_ok(static_cast<arrow::DoubleBuilder*>(b)->Append(v.get<double>()), what);
+      return;
+    case arrow::Type::FLOAT:
+      arrow_ok(static_cast<arrow::FloatBuilder*>(b)->Append(v.get<float>()), what);
+      return;
+    case arrow::Type::INT64:
+      arrow_ok(static_cast<arrow::Int64Builder*>(b)->Append(static_cast<std::int64_t>(std::lround(v.get<double>()))), what);
+      return;
+    default:
+      throw UserError(what + ": unsupported stats column type " + b->type()->ToString());
+  }
+}
+
+std::string format_video_path(std::string tmpl, const std::string& key, std::int64_t chunk, std::int64_t file) {
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const auto pos = tmpl.find(from);
+    if (pos != std::string::npos) tmpl.replace(pos, from.size(), to);
+  };
+  char buf[16];
+  replace("{video_key}", key);
+  std::snprintf(buf, sizeof buf, "%03lld", static_cast<long long>(chunk));
+  replace("{chunk_index:03d}", buf);
+  std::snprintf(buf, sizeof buf, "%03lld", static_cast<long long>(file));
+  replace("{file_index:03d}", buf);
+  return tmpl;
+}
+
+struct EpisodeVideo {
+  std::int64_t episode = 0;
+  std::int64_t chunk = 0, file = 0;
+  double from_ts = 0.0;
+};
+
+std::vector<fs::path> episode_meta_files(const fs::path& root) {
+  std::vector<fs::path> files;
+  const fs::path dir = root / "meta" / "episodes";
+  if (!fs::exists(dir)) throw UserError(dir.string() + ": missing (a v3.0 dataset has meta/episodes/)");
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".parquet") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+std::vector<double> numeric_column(const arrow::Table& t, const std::string& name, const std::string& what) {
+  auto col = t.GetColumnByName(name);
+  if (!col) throw UserError(what + ": column '" + name + "' is missing");
+  std::vector<double> out;
+  for (const auto& chunk : col->chunks()) {
+    for (std::int64_t i = 0; i < chunk->length(); ++i) {
+      auto s = arrow_value(chunk->GetScalar(i), what);
+      auto d = arrow_value(s->CastTo(arrow::float64()), what + ": column '" + name + "'");
+      out.push_back(std::static_pointer_cast<arrow::DoubleScalar>(d)->value);
+    }
+  }
+  return out;
+}
+
+struct Frame {
+  std::size_t group = 0;  // output video file
+  std::int64_t episode = 0;
+  std::int64_t index = 0;  // frame within the episode
+  ImageRGB8 image;
+};
+
+nlohmann::json point_json(const std::optional<Vec2>& p) {
+  if (!p) return nullptr;
+  return nlohmann::json::array({p->x, p->y});
+}
+
+}  // namespace
+
+const std::vector<std::string>& export_cue_names() {
+  static const std::vector<std::string> names = {"gaze", "kalman-future", "current", "random", "none"};
+  return names;
+}
+
+ExportSummary export_dataset(const ExportOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (std::find(export_cue_names().begin(), export_cue_names().end(), o.cue) == export_cue_names().end())
+    throw UserError("--cue: expected gaze, kalman-future, current, random or none, got '" + o.cue + "'");
+  const io::LeRobotDataset ds = io::LeRobotDataset::open(o.in);
+  if (ds.codebase_version() != "v3.0")
+    throw UserError(o.in.string() + ": codebase_version is " + ds.codebase_version() + "; export writes v3.0 from v3.0");
+  if (fs::exists(o.out)) throw UserError(o.out.string() + ": already exists; not overwritten");
+  if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out)) throw UserError("--out must differ from --dataset");
+
+  ExportSummary summary;
+  std::string head = o.head_key;
+  if (head.empty()) {
+    for (const auto& c : ds.cameras())
+      if (c.key == "observation.images.cam_high") head = c.key;
+    if (head.empty() && !ds.cameras().empty()) head = ds.cameras().front().key;
+  }
+  const io::CameraInfo* cam = nullptr;
+  for (const auto& c : ds.cameras())
+    if (c.key == head) cam = &c;
+  if (!cam) throw UserError(o.in.string() + ": no video feature '" + head + "' (--head-key)");
+  summary.head_key = head;
+  if (o.cue == "gaze" && !ds.has_feature("observation.gaze"))
+    throw UserError(o.in.string() + ": --cue gaze needs the observation.gaze feature");
+
+  // Where each episode's head frames live (meta/episodes), grouped into output video files.
+  std::vector<EpisodeVideo> videos;
+  for (const fs::path& f : episode_meta_files(o.in)) {
+    const auto t = read_parquet(f);
+    const auto ep = numeric_column(*t, "episode_index", f.string());
+    const auto ch = numeric_column(*t, "videos/" + head + "/chunk_index", f.string());
+    const auto fi = numeric_column(*t, "videos/" + head + "/file_index", f.string());
+    const auto from = numeric_column(*t, "videos/" + head + "/from_timestamp", f.string());
+    for (std::size_t i = 0; i < ep.size(); ++i)
+      videos.push_back({static_cast<std::int64_t>(ep[i]), static_cast<std::int64_t>(ch[i]),
+                        static_cast<std::int64_t>(fi[i]), from[i]});
+  }
+  std::sort(videos.begin(), videos.end(), [](const EpisodeVideo& a, const EpisodeVideo& b) {
+    return std::tie(a.chunk, a.file, a.from_ts) < std::tie(b.chunk, b.file, b.from_ts);
+  });
+  std::vector<std::string> group_paths;
+  std::vector<std::size_t> group_of(videos.size());
+  {
+    double expect_from = 0.0;
+    for (std::size_t i = 0; i < videos.size(); ++i) {
+      const std::string p = format_video_path(ds.info().value("video_path", std::string()), head, videos[i].chunk,
+                                              videos[i].file);
+      if (group_paths.empty() || group_paths.back() != p) {
+        group_paths.push_back(p);
+        expect_from = 0.0;
+      }
+      group_of[i] = group_paths.size() - 1;
+      // The re-encoded file puts frame k at k / fps: the input must be laid out that way too.
+      if (std::abs(videos[i].from_ts - expect_from) > 0.5 / ds.fps())
+        throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " starts at " +
+                        std::to_string(videos[i].from_ts) + " s in " + p + ", expected " + std::to_string(expect_from) +
+                        " s (frames not contiguous at 1/fps)");
+      expect_from += static_cast<double>(ds.episode(videos[i].episode).length) / ds.fps();
+    }
+  }
+
+  const fs::path tmp = o.out.string() + ".partial";
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  try {
+    // 1. Copy everything that does not change, byte for byte.
+    const fs::path head_dir = fs::path("videos") / head;
+    for (const auto& e : fs::recursive_directory_iterator(o.in)) {
+      const fs::path rel = fs::relative(e.path(), o.in);
+      const std::string rs = rel.generic_string();
+      if (rs.rfind(head_dir.generic_string() + "/", 0) == 0 || rs == head_dir.generic_string()) continue;
+      if (rs == "meta/stats.json" || rs == "meta/gazeprompt_cues.json") continue;
+      if (rs.rfind("meta/episodes/", 0) == 0 && e.path().extension() == ".parquet") continue;
+      if (e.is_directory()) {
+        fs::create_directories(tmp / rel);
+      } else if (e.is_regular_file()) {
+        fs::create_directories((tmp / rel).parent_path());
+        fs::copy_file(e.path(), tmp / rel);
+        ++summary.files_copied;
+      }
+    }
+
+    // 2. Decode -> cue + draw -> encode.
+    io::VideoOptions vopts;
+    vopts.codec = cam->codec == "h264" ? io::VideoCodec::kH264 : io::VideoCodec::kAv1;
+    const auto& finfo = ds.features()[head].value("info", nlohmann::json::object());
+    if (finfo.contains("video.crf") && finfo["video.crf"].is_number_integer()) vopts.crf = finfo["video.crf"].get<int>();
+    if (finfo.contains("video.g") && finfo["video.g"].is_number_integer()) vopts.gop = finfo["video.g"].get<int>();
+    if (finfo.contains("video.preset") && finfo["video.preset"].is_number_integer())
+      vopts.preset = finfo["video.preset"].get<int>();
+    if (finfo.contains("video.pix_fmt") && finfo["video.pix_fmt"].is_string())
+      vopts.pix_fmt = finfo["video.pix_fmt"].get<std::string>();
+    vopts.threads = o.encoder_threads;
+
+    const std::size_t depth = static_cast<std::size_t>(std::max(1, o.queue_depth));
+    BoundedQueue<Frame> decoded(depth), drawn(depth);
+    std::exception_ptr decode_error, encode_error;
+    std::int64_t total_frames = 0;
+    for (const auto& v : videos) total_frames += ds.episode(v.episode).length;
+
+    std::thread decoder([&] {
+      try {
+        for (std::size_t i = 0; i < videos.size(); ++i) {
+          auto reader = ds.open_video(videos[i].episode, head);
+          std::int64_t k = 0;
+          ImageRGB8 img;
+          while (reader->next(img)) {
+            if (!decoded.push({group_of[i], videos[i].episode, k++, std::move(img)})) return;
+            img = ImageRGB8();
+          }
+          if (k != ds.episode(videos[i].episode).length)
+            throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " has " +
+                            std::to_string(k) + " head frames, meta says " +
+                            std::to_string(ds.episode(videos[i].episode).length));
+        }
+      } catch (...) {
+        decode_error = std::current_exception();
+      }
+      decoded.close();
+    });
+    std::thread encoder([&] {
+      try {
+        std::unique_ptr<io::VideoEncoder> enc;
+        std::size_t current = static_cast<std::size_t>(-1);
+        while (auto f = drawn.pop()) {
+          if (f->group != current) {
+            if (enc) enc->finish();
+            current = f->group;
+            const fs::path p = tmp / group_paths[current];
+            fs::create_directories(p.parent_path());
+            enc = std::make_unique<io::VideoEncoder>(p, f->image.width, f->image.height, ds.fps(), vopts);
+            if (summary.encoder.empty()) summary.encoder = enc->encoder_name();
+            ++summary.videos_encoded;
+          }
+          enc->add_frame(f->image.view());
+        }
+        if (enc) enc->finish();
+      } catch (...) {
+        encode_error = std::current_exception();
+        drawn.close();
+        decoded.close();
+      }
+    });
+
+    nlohmann::json cue_episodes = nlohmann::json::array();
+    std::map<std::int64_t, ImageHist> hists;
+    std::map<std::int64_t, std::size_t> cue_slot;
+    std::unique_ptr<CueSource> source;
+    io::Column timestamps, gaze, gaze_valid;
+    bool has_valid = false;
+    std::int64_t current_episode = -1;
+    auto last_print = std::chrono::steady_clock::now();
+    try {
+      while (auto f = decoded.pop()) {
+        if (f->episode != current_episode) {
+          current_episode = f->episode;
+          timestamps = ds.read_column(current_episode, "timestamp");
+          if (o.cue == "gaze") {
+            gaze = ds.read_column(current_episode, "observation.gaze");
+            has_valid = ds.has_feature("observation.gaze_valid");
+            if (has_valid) gaze_valid = ds.read_column(current_episode, "observation.gaze_valid");
+          } else {
+            CueOptions co;
+            co.seed = o.seed + static_cast<unsigned long long>(current_episode);
+            co.horizon_s = o.horizon_s;
+            source = make_position_cue(o.cue, co);
+          }
+          cue_slot[current_episode] = cue_episodes.size();
+          cue_episodes.push_back({{"episode_index", current_episode}, {"points", nlohmann::json::array()}});
+          ++summary.episodes;
+        }
+        std::optional<Vec2> point;
+        if (o.cue == "gaze") {
+          if (has_valid && gaze_valid.at(f->index) == 0.0) {
+            ++summary.invalid_gaze;
+          } else {
+            point = Vec2{gaze.at(f->index, 0), gaze.at(f->index, 1)};
+          }
+        } else {
+          point = source->next(f->image.view(), timestamps.at(f->index)).point;
+          if (!point && o.cue != "none") ++summary.no_cue;
+        }
+        if (point) {
+          if (draw_crosshair(f->image.view(), *point)) {
+            ++summary.drawn;
+          } else {
+            ++summary.outside;
+          }
+        }
+        cue_episodes[cue_slot[current_episode]]["points"].push_back(point_json(point));
+        hists[current_episode].add(f->image.view());
+        ++summary.frames;
+        if (o.progress) {
+          const auto now = std::chrono::steady_clock::now();
+          if (now - last_print > std::chrono::milliseconds(250) || summary.frames == total_frames) {
+            last_print = now;
+            const double s = std::chrono::duration<double>(now - t0).count();
+            const int bar = static_cast<int>(30.0 * summary.frames / std::max<std::int64_t>(1, total_frames));
+            std::fprintf(stderr, "\rexport [%-30s] %lld/%lld frames  %.1f fps", std::string(bar, '#').c_str(),
+                         static_cast<long long>(summary.frames), static_cast<long long>(total_frames),
+                         summary.frames / std::max(1e-9, s));
+          }
+        }
+        if (!drawn.push(std::move(*f))) break;
+      }
+    } catch (...) {
+      decoded.close();
+      drawn.close();
+      decoder.join();
+      encoder.join();
+      throw;
+    }
+    drawn.close();
+    decoder.join();
+    encoder.join();
+    if (o.progress) std::fprintf(stderr, "\n");
+    if (decode_error) std::rethrow_exception(decode_error);
+    if (encode_error) std::rethrow_exception(encode_error);
+    if (summary.frames != total_frames)
+      throw UserError(o.in.string() + ": exported " + std::to_string(summary.frames) + " of " +
+                      std::to_string(total_frames) + " head frames");
+
+    // 3. Stats of the changed camera: meta/episodes columns and meta/stats.json.
+    const std::array<const char*, 9> changed = {"min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"};
+    for (const fs::path& f : episode_meta_files(o.in)) {
+      auto t = read_parquet(f);
+      const auto ep = numeric_column(*t, "episode_index", f.string());
+      for (const char* stat : changed) {
+        const std::string name = "stats/" + head + "/" + stat;
+        const int idx = t->schema()->GetFieldIndex(name);
+        if (idx < 0) continue;
+        std::unique_ptr<arrow::ArrayBuilder> b;
+        b = arrow_value(arrow::MakeBuilder(t->schema()->field(idx)->type(), arrow::default_memory_pool()), name);
+        for (double e : ep) append_json(b.get(), hists.at(static_cast<std::int64_t>(e)).stats()[stat], f.string() + ": " + name);
+        std::shared_ptr<arrow::Array> arr;
+        arrow_ok(b->Finish(&arr), name);
+        t = arrow_value(t->SetColumn(idx, t->schema()->field(idx), std::make_shared<arrow::ChunkedArray>(arr)), name);
+      }
+      const fs::path dst = tmp / fs::relative(f, o.in);
+      fs::create_directories(dst.parent_path());
+      write_parquet(dst, *t);
+    }
+    {
+      const fs::path sp = o.in / "meta" / "stats.json";
+      nlohmann::ordered_json stats = nlohmann::ordered_json::object();
+      if (fs::exists(sp)) {
+        std::ifstream in(sp);
+        stats = nlohmann::ordered_json::parse(in);
+      }
+      ImageHist total;
+      for (const auto& [e, h] : hists) total.merge(h);
+      const nlohmann::json s = total.stats();
+      auto& entry = stats[head];
+      for (const char* stat : changed) entry[stat] = s[stat];
+      if (!entry.contains("count")) entry["count"] = nlohmann::json::array({summary.frames});
+      detail::write_text_atomic(tmp / "meta" / "stats.json", stats.dump(4) + "\n");
+    }
+
+    // 4. The cue sidecar.
+    nlohmann::json side = {{"format", "gazeprompt-cues"},
+                           {"version", 1},
+                           {"cue", o.cue},
+                           {"head_key", head},
+                           {"source", fs::absolute(o.in).lexically_normal().string()},
+                           {"seed", o.seed},
+                           {"horizon_s", o.horizon_s},
+                           {"seed_rule", "random: seed + episode_index"},
+                           {"summary",
+                            {{"frames", summary.frames},
+                             {"drawn", summary.drawn},
+                             {"invalid_gaze", summary.invalid_gaze},
+                             {"no_cue", summary.no_cue},
+                             {"outside", summary.outside}}},
+                           {"episodes", cue_episodes}};
+    detail::write_text_atomic(tmp / "meta" / "gazeprompt_cues.json", side.dump() + "\n");
+
+    std::error_code ec;
+    if (fs::exists(o.out)) throw UserError(o.out.string() + ": appeared while exporting; not replaced");
+    fs::rename(tmp, o.out, ec);
+    if (ec) throw UserError(o.out.string() + ": cannot move the export into place: " + ec.message());
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+CueSidecar read_cue_sidecar(const fs::path& dataset) {
+  const fs::path p = dataset / "meta" / "gazeprompt_cues.json";
+  const nlohmann::json j = detail::read_json_file(p);
+  if (j.value("format", "") != "gazeprompt-cues") throw UserError(p.string() + ": field 'format' must be gazeprompt-cues");
+  CueSidecar s;
+  s.cue = detail::field(j, "cue", p.string()).get<std::string>();
+  s.head_key = detail::field(j, "head_key", p.string()).get<std::string>();
+  s.source = detail::field(j, "source", p.string()).get<std::string>();
+  s.seed = j.value("seed", 0ULL);
+  s.horizon_s = j.value("horizon_s", 0.541);
+  for (const auto& e : detail::field(j, "episodes", p.string())) {
+    s.episode_index.push_back(e.at("episode_index").get<std::int64_t>());
+    std::vector<std::optional<Vec2>> pts;
+    for (const auto& q : e.at("points")) {
+      if (q.is_null()) pts.emplace_back();
+      else pts.push_back(Vec2{q.at(0).get<double>(), q.at(1).get<double>()});
+    }
+    s.points.push_back(std::move(pts));
+  }
+  return s;
+}
+
+}  // namespace gp::prompt

@@ -1,0 +1,80 @@
+#pragma once
+// `gazeprompt export`: the prompted dataset pi0 is fine-tuned on (paper `app:crosshair`,
+// `app:cue_baselines`). The output is a v3.0 LeRobot dataset identical to the input except:
+//   videos/<head_key>/**   re-encoded (same codec, fps, frame count, timestamps) with the
+//                          crosshair drawn on every frame that has a cue;
+//   meta/stats.json        the head key's entry recomputed from the new frames;
+//   meta/episodes/**       the head key's per-episode image stats columns recomputed;
+//   meta/gazeprompt_cues.json  (new) the cue position used on every frame.
+// Everything else (data/*.parquet, wrist videos, info.json, tasks.parquet, other meta files)
+// is copied byte for byte.
+//
+// Cues (per frame, in the head image's own pixels):
+//   gaze           the recorded observation.gaze; frames with observation.gaze_valid false get
+//                  no crosshair (counted);
+//   kalman-future, current, random, none
+//                  core's CueSource (make_position_cue) fed the decoded head frames in order
+//                  with their dataset timestamps, exactly as serving feeds it; one fresh source
+//                  per episode, seeded seed + episode_index (random).
+// Pipeline: a decode thread, the cue + draw stage on the calling thread, an encode thread,
+// joined by bounded queues. Atomic: everything is written under OUT.partial and renamed to OUT
+// at the end; an interrupted export leaves no OUT.
+//
+// Errors: gp::UserError naming the file or value. Not thread-safe (one export per call).
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+
+namespace gp::prompt {
+
+struct ExportOptions {
+  std::filesystem::path in;
+  std::filesystem::path out;
+  std::string cue = "gaze";  // gaze | kalman-future | current | random | none
+  std::string head_key;      // "" picks observation.images.cam_high, else the first camera
+  unsigned long long seed = 0;
+  double horizon_s = 0.541;  // kalman-future
+  int queue_depth = 8;       // frames in flight between stages
+  int encoder_threads = 0;   // 0: the encoder chooses
+  bool progress = false;
+};
+
+struct ExportSummary {
+  std::int64_t episodes = 0;
+  std::int64_t frames = 0;
+  std::int64_t drawn = 0;        // frames that carry a crosshair
+  std::int64_t no_cue = 0;       // frames whose cue was empty (cue source gave no point)
+  std::int64_t invalid_gaze = 0; // cue gaze: frames skipped because gaze_valid was false
+  std::int64_t outside = 0;      // cue point outside the image (not drawn)
+  std::int64_t files_copied = 0;
+  std::int64_t videos_encoded = 0;
+  double seconds = 0.0;
+  std::string head_key;
+  std::string encoder;
+};
+
+ExportSummary export_dataset(const ExportOptions& options);
+
+// Names accepted by --cue.
+const std::vector<std::string>& export_cue_names();
+
+// The per-frame cue positions of an exported dataset's sidecar: points[episode][frame].
+struct CueSidecar {
+  std::string cue;
+  std::string head_key;
+  std::filesystem::path source;
+  unsigned long long seed = 0;
+  double horizon_s = 0.541;
+  std::vector<std::int64_t> episode_index;
+  std::vector<std::vector<std::optional<Vec2>>> points;
+};
+CueSidecar read_cue_sidecar(const std::filesystem::path& dataset);
+
+}  // namespace gp::prompt

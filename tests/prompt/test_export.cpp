@@ -1,0 +1,153 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "core/error.h"
+#include "io/lerobot.h"
+#include "prompt/cue_check.h"
+#include "prompt/export.h"
+#include "prompt/json_util.h"
+#include "test_support.h"
+
+namespace gp::prompt {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::TempDir;
+using testing::write_tiny_dataset;
+
+std::string bytes(const fs::path& p) {
+  std::string out(fs::file_size(p), '\0');
+  std::ifstream in(p, std::ios::binary);
+  in.read(out.data(), static_cast<std::streamsize>(out.size()));
+  return out;
+}
+
+int cyan_pixels_near(const ImageRGB8& img, Vec2 c, int radius) {
+  int n = 0;
+  for (int y = std::max(0, int(c.y) - radius); y < std::min(img.height, int(c.y) + radius); ++y)
+    for (int x = std::max(0, int(c.x) - radius); x < std::min(img.width, int(c.x) + radius); ++x) {
+      const std::uint8_t* p = img.view().pixel(x, y);
+      if (p[1] - p[0] > 60 && p[2] - p[0] > 60) ++n;
+    }
+  return n;
+}
+
+struct Exported {
+  TempDir tmp;
+  std::vector<testing::TinyEpisode> truth;
+  Exported() { truth = write_tiny_dataset(tmp.path / "in", 2, 12, 224, 21); }
+  ExportSummary run(const std::string& cue, const std::string& name, unsigned long long seed = 0) {
+    ExportOptions o;
+    o.in = tmp.path / "in";
+    o.out = tmp.path / name;
+    o.cue = cue;
+    o.seed = seed;
+    return export_dataset(o);
+  }
+};
+
+TEST(Export, GazeCueDrawsOnlyTheHeadViewAndCopiesTheRest) {
+  Exported x;
+  const ExportSummary s = x.run("gaze", "out");
+  EXPECT_EQ(s.frames, 24);
+  EXPECT_EQ(s.invalid_gaze, 4);  // frames 3 and 10 of each episode
+  EXPECT_EQ(s.drawn, 20);
+  EXPECT_EQ(s.videos_encoded, 1);
+  const fs::path in = x.tmp.path / "in", out = x.tmp.path / "out";
+  EXPECT_FALSE(fs::exists(x.tmp.path / "out.partial"));
+  // Every parquet data file, the wrist video, info.json and tasks are byte-identical.
+  int compared = 0;
+  for (const auto& e : fs::recursive_directory_iterator(in)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), in).generic_string();
+    if (rel.rfind("data/", 0) == 0 || rel.rfind("videos/observation.images.cam_left_wrist/", 0) == 0 ||
+        rel == "meta/info.json" || rel == "meta/tasks.parquet") {
+      EXPECT_EQ(bytes(e.path()), bytes(out / rel)) << rel;
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 4);
+
+  const auto src = io::LeRobotDataset::open(in);
+  const auto dst = io::LeRobotDataset::open(out);
+  ASSERT_EQ(dst.num_episodes(), 2);
+  for (int e = 0; e < 2; ++e) {
+    for (int i : {2, 3, 9}) {
+      const ImageRGB8 a = src.read_frame(e, "observation.images.cam_high", i);
+      const ImageRGB8 b = dst.read_frame(e, "observation.images.cam_high", i);
+      const Vec2 g = x.truth[e].gaze_raw[i];
+      if (x.truth[e].gaze_valid[i]) {
+        EXPECT_GT(cyan_pixels_near(b, g, 12), 15) << e << " " << i;
+        EXPECT_LT(cyan_pixels_near(a, g, 12), 3);
+      } else {
+        EXPECT_LT(cyan_pixels_near(b, g, 12), 3) << "no crosshair without valid gaze";
+      }
+    }
+  }
+  // Stats: the head entry recomputed, the others untouched.
+  const auto si = detail::read_json_file(in / "meta/stats.json");
+  const auto so = detail::read_json_file(out / "meta/stats.json");
+  EXPECT_EQ(si["observation.state"], so["observation.state"]);
+  EXPECT_EQ(si["observation.images.cam_left_wrist"], so["observation.images.cam_left_wrist"]);
+  EXPECT_NE(si["observation.images.cam_high"]["mean"], so["observation.images.cam_high"]["mean"]);
+  // Sidecar: the recorded gaze, null where invalid.
+  const CueSidecar side = read_cue_sidecar(out);
+  ASSERT_EQ(side.points.size(), 2u);
+  EXPECT_FALSE(side.points[0][3].has_value());
+  ASSERT_TRUE(side.points[1][4].has_value());
+  EXPECT_NEAR(side.points[1][4]->x, x.truth[1].gaze_raw[4].x, 1e-4);
+  const CueCheckResult r = cue_check(out, "gaze");
+  EXPECT_EQ(r.max_diff_px, 0.0);
+  EXPECT_EQ(r.presence_mismatch, 0);
+}
+
+TEST(Export, OnlineCuePathMatchesTheExportExactly) {
+  Exported x;
+  for (const std::string cue : {"random", "kalman-future", "current"}) {
+    x.run(cue, cue, 5);
+    const CueCheckResult r = cue_check(x.tmp.path / cue, cue);
+    EXPECT_EQ(r.frames, 24) << cue;
+    EXPECT_EQ(r.max_diff_px, 0.0) << cue;
+    EXPECT_EQ(r.presence_mismatch, 0) << cue;
+    if (cue == "random") {
+      EXPECT_EQ(r.with_cue, 24);
+    }
+    EXPECT_NO_THROW(io::LeRobotDataset::open(x.tmp.path / cue));
+  }
+  // The check can fail: a different seed gives different random points.
+  const CueSidecar a = read_cue_sidecar(x.tmp.path / "random");
+  x.run("random", "random2", 6);
+  const CueSidecar b = read_cue_sidecar(x.tmp.path / "random2");
+  EXPECT_NE(a.points[0][0]->x, b.points[0][0]->x);
+}
+
+TEST(Export, NoneCueLeavesFramesUnmarked) {
+  Exported x;
+  const ExportSummary s = x.run("none", "none");
+  EXPECT_EQ(s.drawn, 0);
+  const auto dst = io::LeRobotDataset::open(x.tmp.path / "none");
+  const ImageRGB8 b = dst.read_frame(0, "observation.images.cam_high", 2);
+  EXPECT_LT(cyan_pixels_near(b, x.truth[0].gaze_raw[2], 12), 3);
+}
+
+TEST(Export, BadInputLeavesNoOutput) {
+  Exported x;
+  ExportOptions o;
+  o.in = x.tmp.path / "in";
+  o.out = x.tmp.path / "out";
+  o.head_key = "observation.images.nope";
+  EXPECT_THROW(export_dataset(o), UserError);
+  o.head_key.clear();
+  o.cue = "predicted";
+  EXPECT_THROW(export_dataset(o), UserError);
+  EXPECT_FALSE(fs::exists(o.out));
+  EXPECT_FALSE(fs::exists(x.tmp.path / "out.partial"));
+  fs::create_directories(o.out);
+  o.cue = "gaze";
+  EXPECT_THROW(export_dataset(o), UserError);  // never overwrites
+}
+
+}  // namespace
+}  // namespace gp::prompt
