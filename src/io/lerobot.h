@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "io/video.h"
 
 namespace gp::io {
 
@@ -74,6 +75,9 @@ class LeRobotDataset {
   bool has_feature(const std::string& name) const;
 
   std::int64_t num_episodes() const;
+  // Episode index of the i-th episode in increasing order (i in [0, num_episodes())); episode
+  // indices are usually 0..N-1 but need not be.
+  std::int64_t episode_index_at(std::int64_t i) const;
   const EpisodeMeta& episode(std::int64_t episode_index) const;
 
   // All numeric columns of one episode (default columns included: timestamp, frame_index, ...).
@@ -96,16 +100,6 @@ class LeRobotDataset {
   struct Impl;
   explicit LeRobotDataset(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
-};
-
-enum class VideoCodec { kAv1, kH264 };
-
-struct VideoOptions {
-  VideoCodec codec = VideoCodec::kAv1;  // AV1 through SVT-AV1, like LeRobot
-  int crf = 30;
-  int gop = 2;
-  int preset = 12;  // SVT-AV1 preset (H.264: mapped to an x264 preset)
-  std::string pix_fmt = "yuv420p";
 };
 
 // A numeric feature to write. Shape [dim]; names as info.json "names" (null allowed).

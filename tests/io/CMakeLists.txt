@@ -1,0 +1,7 @@
+if(NOT TARGET gp_io)
+  return()
+endif()
+gp_add_gtest(NAME io_lerobot_test SOURCES test_lerobot.cpp LIBS gp_io LABELS unit)
+add_executable(io_tool io_tool.cpp)
+target_link_libraries(io_tool PRIVATE gp_io gp_warnings)
+gp_add_pytest(NAME io_interop_lerobot SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_interop_lerobot.py LABELS interop)
