@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <numbers>
 
 #include "core/error.h"
@@ -217,8 +218,23 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
                     " but " + head_key + " frames are " + std::to_string(head->width) + "x" + std::to_string(head->height));
   if (calib.raw_width % 2 || calib.raw_height % 2)
     throw UserError("calibration: raw size must be even for the H.264 head video");
-  const std::string gaze_col = ds.has_feature("observation.gaze_raw") ? "observation.gaze_raw" : "observation.gaze";
-  if (!ds.has_feature(gaze_col)) throw UserError(ds.root().string() + ": no observation.gaze_raw or observation.gaze feature");
+  // The unfiltered gaze: a gaze_raw column, else the simulator's meta/sim_truth.json
+  // episodes[].gaze_raw ([x, y] or null per frame), else the (filtered) observation.gaze.
+  std::string gaze_col = "observation.gaze_raw";
+  std::map<std::int64_t, nlohmann::json> truth_raw;
+  if (!ds.has_feature(gaze_col)) {
+    const fs::path tp = ds.root() / "meta" / "sim_truth.json";
+    if (fs::exists(tp)) {
+      const nlohmann::json truth = detail::read_json_file(tp);
+      if (truth.contains("episodes") && truth["episodes"].is_array())
+        for (const auto& e : truth["episodes"])
+          if (e.contains("episode_index") && e.contains("gaze_raw") && e["gaze_raw"].is_array())
+            truth_raw[e["episode_index"].get<std::int64_t>()] = e["gaze_raw"];
+    }
+    gaze_col = truth_raw.empty() ? "observation.gaze" : "meta/sim_truth.json:gaze_raw";
+  }
+  if (truth_raw.empty() && !ds.has_feature(gaze_col))
+    throw UserError(ds.root().string() + ": no observation.gaze_raw or observation.gaze feature");
 
   const fs::path tmp = out.string() + ".partial";
   fs::remove_all(tmp);
@@ -261,15 +277,28 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
 
       const auto cols = ds.read_columns(ep);
       const io::Column& ts = cols.at("timestamp");
-      const io::Column& gz = cols.at(gaze_col);
+      const io::Column* gz = truth_raw.empty() ? &cols.at(gaze_col) : nullptr;
       const io::Column* valid = cols.count("observation.gaze_valid") ? &cols.at("observation.gaze_valid") : nullptr;
+      const nlohmann::json* traw = nullptr;
+      if (!truth_raw.empty()) {
+        auto it = truth_raw.find(em.episode_index);
+        if (it == truth_raw.end() || static_cast<std::int64_t>(it->second.size()) != em.length)
+          throw UserError(ds.root().string() + "/meta/sim_truth.json: no gaze_raw of " + std::to_string(em.length) +
+                          " frames for episode " + std::to_string(em.episode_index));
+        traw = &it->second;
+      }
       {
         std::ofstream g(dir / "gaze.jsonl");
         for (std::int64_t i = 0; i < em.length; ++i) {
-          const Vec2 q{gz.at(i, 0), gz.at(i, 1)};
+          std::optional<Vec2> q;
+          if (traw) {
+            const auto& v = (*traw)[i];
+            if (v.is_array() && v.size() == 2) q = Vec2{v[0].get<double>(), v[1].get<double>()};
+          } else if (!valid || valid->at(i) != 0.0) {
+            q = Vec2{gz->at(i, 0), gz->at(i, 1)};
+          }
           std::optional<GazeRay> ray;
-          if ((!valid || valid->at(i) != 0.0) && std::isfinite(q.x) && std::isfinite(q.y))
-            ray = view_to_gaze_ray(calib, q, options.eye);
+          if (q && std::isfinite(q->x) && std::isfinite(q->y)) ray = view_to_gaze_ray(calib, *q, options.eye);
           g << "{\"frame\": " << i << ", \"t\": " << json_number(ts.at(i)) << ", \"valid\": " << (ray ? "true" : "false");
           if (ray) {
             g << ", \"origin\": [" << json_number(ray->origin.x) << ", " << json_number(ray->origin.y) << ", "

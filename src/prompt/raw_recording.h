@@ -111,7 +111,8 @@ Calibration sim_calibration(int view_size);
 // raw_to_view(pixel centre) (bilinear); the right eye repeats the left (no disparity); pixels
 // outside the crop are black. Gaze rays: the forward chain view_to_gaze_ray() from
 // options.eye at the simulator's unfiltered gaze (column observation.gaze_raw when present,
-// else observation.gaze), valid where observation.gaze_valid (when present) and the chain
+// else meta/sim_truth.json episodes[].gaze_raw as `gazeprompt sim` writes it, else the
+// filtered observation.gaze), valid where the sample exists (gaze_valid) and the chain
 // succeeds. The calibration's view size must equal the head camera's size.
 RawWriteSummary write_raw_recording(const io::LeRobotDataset& sim_dataset, const Calibration& calibration,
                                     const std::filesystem::path& out, const RawWriteOptions& options = {});
