@@ -1,7 +1,7 @@
-// `gazeprompt bench prompt [--dataset DIR] [--cue NAME]`: export throughput (head frames per
+// `gazeprompt bench prompt [dataset=DIR] [cue=NAME]`: export throughput (head frames per
 // second through decode -> cue -> crosshair -> encode) against a bare `ffmpeg` transcode of
 // the same head video files with the same codec settings, measured in one run.
-// Without --dataset a synthetic dataset (2 episodes x 150 frames, 224x224 AV1) is written first.
+// Without dataset= a synthetic dataset (2 episodes x 150 frames, 224x224 AV1) is written first.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -54,13 +54,13 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 const bool registered = gp::bench::register_suite(
-    "prompt", "export throughput vs a bare ffmpeg transcode of the same head video ([--dataset DIR] [--cue NAME])",
+    "prompt", "export throughput vs a bare ffmpeg transcode of the same head video ([dataset=DIR] [cue=NAME])",
     [](gp::bench::Reporter& r, const std::vector<std::string>& args) {
       fs::path dataset;
       std::string cue = "gaze";
-      for (std::size_t i = 0; i + 1 < args.size(); ++i) {
-        if (args[i] == "--dataset") dataset = args[i + 1];
-        if (args[i] == "--cue") cue = args[i + 1];
+      for (const std::string& a : args) {
+        if (a.rfind("dataset=", 0) == 0) dataset = a.substr(8);
+        if (a.rfind("cue=", 0) == 0) cue = a.substr(4);
       }
       const fs::path tmp = fs::temp_directory_path() / ("gp_prompt_bench_" + std::to_string(::getpid()));
       fs::remove_all(tmp);
