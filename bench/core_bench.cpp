@@ -100,6 +100,19 @@ void run_core(gp::bench::Reporter& rep, const std::vector<std::string>& /*args*/
                 do_not_optimize(gp::draw_crosshair(img.view(), {1073.2, 941.7}));
               },
               {{"image", "2160x2160"}});
+    // The 224-px crosshair's absolute size (12.4 px half-arm) on the 2160-px image: the cost
+    // should match core/crosshair_224, since only the bounding box is touched.
+    gp::CrosshairStyle small;
+    const double k = 224.0 / 2160.0;
+    small.half_arm *= k;
+    small.arm_thickness *= k;
+    small.ring_radius *= k;
+    small.ring_thickness *= k;
+    time_both(rep, "core/crosshair_224px_on_2160",
+              [&] {
+                do_not_optimize(gp::draw_crosshair(img.view(), {1073.2, 941.7}, small));
+              },
+              {{"image", "2160x2160"}, {"crosshair", "224-px geometry"}});
   }
   {
     const gp::ImageRGB8 frame = t6_like_frame(224, {131.4, 77.6}, 2);
