@@ -41,6 +41,10 @@ if(GP_TORCH_DIR)
       "-Wl,--as-needed")
     target_compile_definitions(gp_torch INTERFACE GP_TORCH_HAS_CUDA=1)
   endif()
+  # libtorch.so exports its own copies of std::filesystem symbols, which crash when called from
+  # our code (seen in remove_all); with libstdc++ first in DT_NEEDED every binary that links
+  # libtorch resolves them to libstdc++.
+  target_link_options(gp_torch INTERFACE "LINKER:--push-state,--no-as-needed" "-lstdc++" "LINKER:--pop-state")
   list(APPEND CMAKE_BUILD_RPATH ${GP_TORCH_LIB_DIR})
   set(Torch_FOUND ON)
 endif()
