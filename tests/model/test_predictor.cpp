@@ -99,3 +99,38 @@ TEST(Predictor, ConfigJson) {
 
 }  // namespace
 }  // namespace gp::model
+
+#include "model/predictor_run.h"
+
+namespace gp::model {
+namespace {
+
+TEST(PredictorRun, ClipParameterCountMatchesBuiltModules) {
+  auto c = FrozenEncoders::tiny_config();
+  auto clip = make_random_clip(c, 1, false);
+  std::int64_t n = 0;
+  for (const auto& p : clip.vision->parameters()) n += p.numel();
+  for (const auto& p : clip.text->parameters()) n += p.numel();
+  EXPECT_EQ(clip_parameter_count(c), n);
+  // ViT-B/16 towers: 85.8M vision + 63.2M text (+0.66M projections not counted).
+  EXPECT_NEAR(static_cast<double>(clip_parameter_count(vit_b16_config())), 148.97e6, 0.05e6);
+}
+
+TEST(PredictorRun, TinyEncodersShapesAndIdentity) {
+  auto a = FrozenEncoders::make_tiny(5, torch::kCPU);
+  auto b = FrozenEncoders::make_tiny(5, torch::kCPU);
+  auto c = FrozenEncoders::make_tiny(6, torch::kCPU);
+  EXPECT_EQ(a.identity(), b.identity());
+  EXPECT_NE(a.identity(), c.identity());
+  ImageRGB8 img(100, 80);
+  auto v = a.encode_images({img, img});
+  EXPECT_EQ(v.sizes(), (std::vector<int64_t>{2, 196, 64}));
+  auto t = a.encode_text("stack red bowls");
+  EXPECT_EQ(t.tokens.size(0), 1);
+  EXPECT_EQ(t.tokens.size(2), 64);
+  EXPECT_EQ(t.mask.size(1), t.tokens.size(1));
+  EXPECT_FALSE(torch::allclose(t.tokens, a.encode_text("stack yellow bowls").tokens));
+}
+
+}  // namespace
+}  // namespace gp::model

@@ -1,0 +1,182 @@
+#include "model/predictor_run.h"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+#include "model/checkpoint.h"
+#include "model/predictor_tokenizer.h"
+
+namespace gp::model {
+namespace {
+
+constexpr std::uint64_t kFnvOffset = 1469598103934665603ull;
+constexpr std::uint64_t kFnvPrime = 1099511628211ull;
+
+std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
+  const auto* p = static_cast<const std::uint8_t*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * kFnvPrime;
+  return h;
+}
+
+std::string hex16(std::uint64_t h) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+}  // namespace
+
+std::string clip_identity(const ClipEncoders& clip) {
+  const auto cfg = clip_config_to_json(clip.config);
+  std::uint64_t h = fnv1a(kFnvOffset, cfg.data(), cfg.size());
+  for (const auto& [name, t] : clip.named_tensors()) {
+    h = fnv1a(h, name.data(), name.size());
+    auto c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+    h = fnv1a(h, c.data_ptr(), static_cast<std::size_t>(c.numel()) * sizeof(float));
+  }
+  return hex16(h);
+}
+
+std::int64_t clip_parameter_count(const ClipConfig& config) {
+  // Closed form of the HF module shapes (checked against built modules in the tests).
+  auto layers = [](std::int64_t n, std::int64_t d, std::int64_t i) {
+    return n * (4 * (d * d + d) + 4 * d + (d * i + i) + (i * d + d));
+  };
+  std::int64_t total = 0;
+  if (config.has_vision) {
+    const auto& v = config.vision;
+    const auto d = v.hidden_size;
+    total += d * v.num_channels * v.patch_size * v.patch_size + d + v.num_positions() * d + 2 * d +
+             layers(v.num_hidden_layers, d, v.intermediate_size) + 2 * d;
+  }
+  if (config.has_text) {
+    const auto& t = config.text;
+    const auto d = t.hidden_size;
+    total += t.vocab_size * d + t.max_position_embeddings * d + layers(t.num_hidden_layers, d, t.intermediate_size) +
+             2 * d;
+  }
+  return total;
+}
+
+FrozenEncoders::FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string identity,
+                               torch::Device device)
+    : clip_(std::move(clip)), tokenizer_(std::move(tokenizer)), identity_(std::move(identity)), device_(device) {
+  GP_CHECK(clip_.vision && clip_.text, "FrozenEncoders needs both CLIP towers");
+  GP_CHECK(clip_.config.vision.num_patches() == 196, "FrozenEncoders expects 196 patches (14x14)");
+  clip_.to(device_, torch::kFloat32);
+  clip_.eval();
+  for (auto& p : clip_.vision->parameters()) p.set_requires_grad(false);
+  for (auto& p : clip_.text->parameters()) p.set_requires_grad(false);
+}
+
+ClipConfig FrozenEncoders::tiny_config() {
+  ClipConfig c;
+  c.vision.hidden_size = 64;
+  c.vision.intermediate_size = 128;
+  c.vision.num_hidden_layers = 2;
+  c.vision.num_attention_heads = 4;
+  c.vision.image_size = 224;
+  c.vision.patch_size = 16;
+  c.text.hidden_size = 64;
+  c.text.intermediate_size = 128;
+  c.text.num_hidden_layers = 2;
+  c.text.num_attention_heads = 4;
+  c.projection_dim = 64;
+  return c;
+}
+
+FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device device) {
+  auto clip = make_random_clip(tiny_config(), seed, true);
+  auto id = clip_identity(clip);
+  return FrozenEncoders(std::move(clip), make_instruction_tokenizer({}), id, device);
+}
+
+FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch::Device device) {
+  auto snapshot = find_clip_snapshot(clip_dir);
+  auto clip = load_clip(snapshot, torch::kCPU, torch::kFloat32);
+  if (!clip.vision || !clip.text)
+    throw UserError(snapshot.string() + ": the predictor needs a CLIP checkpoint with both vision and text towers");
+  if (clip.config.vision.num_patches() != 196)
+    throw UserError(snapshot.string() + ": vision tower gives " + std::to_string(clip.config.vision.num_patches()) +
+                    " patches; the predictor needs 196 (14x14, e.g. ViT-B/16 at 224)");
+  auto id = clip_identity(clip);
+  return FrozenEncoders(std::move(clip), make_instruction_tokenizer(snapshot), id, device);
+}
+
+torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames) {
+  GP_CHECK(!frames.empty(), "encode_images: no frames");
+  torch::InferenceMode guard;
+  const auto s = clip_.config.vision.image_size;
+  std::vector<torch::Tensor> batch;
+  batch.reserve(frames.size());
+  for (const auto& f : frames) {
+    auto t = torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
+    auto x = t.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
+    if (f.height != s || f.width != s)
+      x = torch::nn::functional::interpolate(
+          x, torch::nn::functional::InterpolateFuncOptions()
+                 .size(std::vector<int64_t>{s, s})
+                 .mode(torch::kBilinear)
+                 .align_corners(false)
+                 .antialias(true));
+    batch.push_back(x);
+  }
+  auto x = torch::cat(batch, 0).to(device_);  // [B,3,224,224]
+  const auto mean = torch::tensor({0.48145466f, 0.4578275f, 0.40821073f}, x.options()).view({1, 3, 1, 1});
+  const auto stdv = torch::tensor({0.26862954f, 0.26130258f, 0.27577711f}, x.options()).view({1, 3, 1, 1});
+  auto out = clip_.vision->forward((x - mean) / stdv);
+  return out.last_hidden_state.slice(1, 1).clone();  // [B,196,Dv]
+}
+
+TextTokens FrozenEncoders::encode_text(const std::string& instruction) {
+  torch::InferenceMode guard;
+  auto ids = tokenizer_(instruction);
+  GP_CHECK(!ids.empty(), "tokenizer returned no ids");
+  auto t = torch::tensor(ids, torch::kInt64).view({1, -1}).to(device_);
+  auto out = clip_.text->forward(t);
+  TextTokens r;
+  r.tokens = out.last_hidden_state.clone();  // [1,T,Dt]
+  r.mask = torch::ones({1, t.size(1)}, torch::TensorOptions().dtype(torch::kBool).device(device_));
+  return r;
+}
+
+PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Device device) {
+  const auto run_json = run_dir / "run.json";
+  std::ifstream in(run_json);
+  if (!in) throw UserError(run_json.string() + ": cannot open (is " + run_dir.string() + " a predictor run?)");
+  nlohmann::json run;
+  try {
+    run = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw UserError(run_json.string() + ": invalid JSON: " + e.what());
+  }
+  if (!run.contains("encoder") || !run["encoder"].is_object() || !run.contains("predictor"))
+    throw UserError(run_json.string() + ": missing 'encoder' or 'predictor'");
+  const auto& enc = run["encoder"];
+  const std::string kind = enc.value("kind", "");
+  const std::string want_id = enc.value("identity", "");
+  std::filesystem::path enc_dir;
+  if (kind == "tiny") {
+    enc_dir = run_dir / "encoder";
+  } else if (kind == "clip") {
+    enc_dir = enc.value("clip_dir", "");
+  } else {
+    throw UserError(run_json.string() + ": field 'encoder.kind' must be \"tiny\" or \"clip\", got " +
+                    enc.value("kind", nlohmann::json()).dump());
+  }
+  auto encoders = FrozenEncoders::load(enc_dir, device);
+  if (!want_id.empty() && encoders.identity() != want_id)
+    throw UserError(enc_dir.string() + ": encoder weights differ from the ones the run was trained with (identity " +
+                    encoders.identity() + ", run.json says " + want_id + ")");
+  auto cfg = PredictorConfig::from_json(run["predictor"]);
+  GazePredictor head(cfg);
+  load_predictor_weights(head, run_dir / "model.pt");
+  head->to(device);
+  head->eval();
+  const double sigma = run.value("sigma", 16.0);
+  return PredictorRun{run_dir, run, cfg, std::move(encoders), head, sigma};
+}
+
+}  // namespace gp::model

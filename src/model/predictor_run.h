@@ -1,0 +1,97 @@
+#pragma once
+// Frozen CLIP encoders as the predictor sees them, and a trained predictor run bundled for use.
+//
+// A run directory (written by `gazeprompt train`, read by eval / serve / the runtime):
+//   run.json          {"encoder": {"kind": "clip"|"tiny", "clip_dir": "...", "identity": "..."},
+//                      "predictor": PredictorConfig JSON, "sigma", "seed", "split": {...}, ...}
+//   model.pt          best (lowest validation loss) head weights (save_predictor_weights)
+//   encoder/          only for kind "tiny": config.json + model.safetensors of the random
+//                     tiny CLIP (HF layout, model/checkpoint.h), so every later user gets the
+//                     same encoder bit for bit
+//   metrics.jsonl, checkpoint/, eval.json, ...: see docs/predictor.md
+//
+// Typical use by the streaming runtime:
+//   auto run = gp::model::load_predictor_run(dir, torch::kCUDA);
+//   auto text = run.encoders.encode_text(instruction);            // once per instruction
+//   auto tokens = run.encoders.encode_images({frame});             // [1,196,Dv], per frame
+//   auto cond = run.head->condition_frame(tokens, text.tokens, text.mask);  // [1,196,256], cache it
+//   auto logits = run.head->fuse_and_decode(torch::stack({c0, c1, c2}, 1)); // [1,224,224]
+//
+// Image preprocessing (encode_images): the whole stored frame is resized to 224x224 (bilinear,
+// antialiased; no crop, so gaze maps by a plain scale of each axis, as the project's
+// coordinate convention requires), scaled to [0,1] and normalised with CLIP's mean/std.
+// Thread-safety: FrozenEncoders and PredictorRun are used from one thread at a time.
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "model/clip.h"
+#include "model/predictor.h"
+
+namespace gp::model {
+
+struct TextTokens {
+  torch::Tensor tokens;  // [1,T,Dt] float32, text last_hidden_state
+  torch::Tensor mask;    // [1,T] bool, true for real tokens
+};
+
+// Token ids of an instruction with BOS/EOS, as the CLIP text tower expects ([T] int64).
+using InstructionTokenizer = std::function<std::vector<std::int64_t>(const std::string&)>;
+
+class FrozenEncoders {
+ public:
+  FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string identity, torch::Device device);
+
+  // A CLIP snapshot directory (config.json + weights, see model/checkpoint.h); the tokenizer
+  // is read from the same directory (vocab.json + merges.txt) or the packaged BPE file.
+  static FrozenEncoders load(const std::filesystem::path& clip_dir, torch::Device device);
+  // The "tiny" encoder: random weights from a fixed seed (vision width 64, 2 layers, patch 16
+  // at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary).
+  static FrozenEncoders make_tiny(std::uint64_t seed, torch::Device device);
+  static ClipConfig tiny_config();
+
+  // frames at any stored size -> [B,196,Dv] float32 on the encoder device (CLS dropped).
+  torch::Tensor encode_images(const std::vector<ImageRGB8>& frames);
+  TextTokens encode_text(const std::string& instruction);
+
+  const ClipEncoders& clip() const { return clip_; }
+  std::int64_t vision_width() const { return clip_.config.vision.hidden_size; }
+  std::int64_t text_width() const { return clip_.config.text.hidden_size; }
+  // Content hash of config + weights (hex); keys the feature cache.
+  const std::string& identity() const { return identity_; }
+  torch::Device device() const { return device_; }
+
+ private:
+  ClipEncoders clip_;
+  InstructionTokenizer tokenizer_;
+  std::string identity_;
+  torch::Device device_;
+};
+
+// FNV-1a 64-bit over config JSON + every named tensor's bytes, as 16 hex digits.
+std::string clip_identity(const ClipEncoders& clip);
+
+// Frozen-parameter count of a CLIP configuration (both towers, no projections); closed form,
+// nothing is allocated.
+std::int64_t clip_parameter_count(const ClipConfig& config);
+
+struct PredictorRun {
+  std::filesystem::path dir;
+  nlohmann::json run;  // run.json as read
+  PredictorConfig config;
+  FrozenEncoders encoders;
+  GazePredictor head{nullptr};  // eval mode, on the device
+  double sigma = 16.0;
+};
+
+// Reads run.json, rebuilds the encoders (tiny: from RUN/encoder; clip: run.json's clip_dir,
+// whose identity must match), loads model.pt. UserError naming the file on any mismatch.
+PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Device device);
+
+}  // namespace gp::model

@@ -1,0 +1,162 @@
+#include "train/demo.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "core/error.h"
+#include "train/encoder_choice.h"
+#include "train/evaluate.h"
+#include "train/run_files.h"
+#include "train/trainer.h"
+
+namespace gp::train {
+namespace {
+
+std::string swap_colour(const std::string& instruction) {
+  auto s = instruction;
+  const auto r = s.find("red"), y = s.find("yellow");
+  if (r != std::string::npos) return s.replace(r, 3, "yellow");
+  if (y != std::string::npos) return s.replace(y, 6, "red");
+  return s;
+}
+
+}  // namespace
+
+model::PredictorConfig demo_predictor_config() {
+  model::PredictorConfig c;
+  c.fusion_dim = 64;
+  c.cond_ffn = 128;
+  c.fusion_ffn = 128;
+  c.upsampler_channels = {32, 16, 8, 8};
+  return c;
+}
+
+std::pair<double, std::int64_t> t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
+                                             const std::filesystem::path& cache_dir) {
+  auto source = open_lerobot_gaze(dataset);
+  auto run = model::load_predictor_run(run_dir, default_device());
+  FeatureCache cache(cache_dir, run.encoders, *source);
+  const auto split = Split::from_json(run.run.at("split"));
+  std::int64_t hits = 0, frames = 0;
+  for (auto e : split.val) {
+    const auto& ep = source->episode(e);
+    if (ep.task != "t1") continue;
+    const auto& truth = ep.truth;
+    if (!truth.contains("placements_px") || !truth.contains("events"))
+      throw UserError(dataset.string() + ": sim_truth for episode " + std::to_string(e) +
+                      " lacks placements_px/events (needed for the swap check)");
+    std::int64_t first_grasp = ep.length;
+    for (const auto& ev : truth["events"])
+      if (ev.value("type", "") == "grasp" && ev.contains("frame"))
+        first_grasp = std::min<std::int64_t>(first_grasp, ev["frame"].get<std::int64_t>());
+    struct Bowl {
+      Vec2 p;
+      bool red;
+    };
+    std::vector<Bowl> bowls;
+    for (const auto& [name, p] : truth["placements_px"].items()) {
+      if (name.find("bowl") == std::string::npos || !p.is_array() || p.size() < 2) continue;
+      bowls.push_back({{p[0].get<double>(), p[1].get<double>()}, name.rfind("red", 0) == 0});
+    }
+    if (bowls.empty()) continue;
+    const auto swapped = swap_colour(ep.instruction);
+    const bool want_red = swapped.find("red") != std::string::npos;
+    auto pred = predict_episode(run, cache, *source, e, swapped);
+    for (std::int64_t f = 0; f < first_grasp; ++f) {
+      const auto g = pred.ema[static_cast<std::size_t>(f)];
+      double best = std::numeric_limits<double>::infinity();
+      bool red = false;
+      for (const auto& b : bowls) {
+        const double d = std::hypot(b.p.x - g.x, b.p.y - g.y);
+        if (d < best) {
+          best = d;
+          red = b.red;
+        }
+      }
+      hits += red == want_red;
+      ++frames;
+    }
+  }
+  return {frames ? static_cast<double>(hits) / static_cast<double>(frames) : 0.0, frames};
+}
+
+nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::filesystem::create_directories(o.out);
+  const auto dataset = o.out / "dataset";
+  const auto run_dir = o.out / "run";
+  const auto cache_dir = o.out / "feature-cache";
+  if (!std::filesystem::exists(dataset / "meta" / "info.json")) {
+    std::fprintf(stderr, "demo: generating the synthetic suite (%d episodes per task) in %s\n", o.episodes_per_task,
+                 dataset.c_str());
+    make_suite(dataset, o.episodes_per_task, o.seed);
+  }
+  auto source = open_lerobot_gaze(dataset);
+  TrainOptions to;
+  to.out = run_dir;
+  to.cache_dir = cache_dir;
+  to.dataset = std::filesystem::absolute(dataset).string();
+  to.seed = o.seed;
+  to.progress = o.progress;
+  if (o.clip_dir.empty()) {
+    to.predictor = demo_predictor_config();
+    to.epochs = o.epochs;
+    to.patience = o.patience;
+    to.lr = o.lr;
+    to.warmup_steps = o.warmup_steps;
+    to.batch_size = o.batch_size;
+  }
+  std::unique_ptr<model::FrozenEncoders> enc;
+  to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, default_device(), enc);
+  std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
+  auto tr = train_predictor(*source, *enc, to);
+  enc.reset();
+  std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
+  auto run = model::load_predictor_run(run_dir, default_device());
+  EvalOptions eo;
+  eo.cache_dir = cache_dir;
+  eo.dataset = to.dataset;
+  auto ev = evaluate_predictor(run, *source, eo);
+  auto [swap, swap_frames] = t1_swap_rate(run_dir, dataset, cache_dir);
+
+  nlohmann::json tasks = nlohmann::json::object();
+  nlohmann::json checks = nlohmann::json::array();
+  bool all_pass = true;
+  std::ostringstream txt;
+  txt << "gazeprompt demo: predictor on held-out synthetic episodes (L2 in 2160-px units, EMA readout)\n";
+  char line[256];
+  std::snprintf(line, sizeof line, "%-6s %10s %10s %10s  %s\n", "task", "predictor", "centre", "mean-gaze", "check");
+  txt << line;
+  for (const auto& [task, t] : ev["tasks"].items()) {
+    const double l2 = t["l2_2160"], bc = t["baseline_center_l2_2160"], bm = t["baseline_mean_l2_2160"];
+    tasks[task] = {{"l2_2160", l2}, {"baseline_center_l2_2160", bc}, {"baseline_mean_l2_2160", bm}};
+    const bool pass = l2 < 0.5 * std::min(bc, bm);
+    all_pass = all_pass && pass;
+    std::snprintf(line, sizeof line, "%-6s %10.1f %10.1f %10.1f  %s (< half of %.1f)\n", task.c_str(), l2, bc, bm,
+                  pass ? "PASS" : "FAIL", std::min(bc, bm));
+    txt << line;
+    checks.push_back({{"name", "l2_below_half_baseline_" + task}, {"pass", pass}, {"detail", line}});
+  }
+  const bool swap_pass = swap_frames > 0 && swap >= 0.8;
+  all_pass = all_pass && swap_pass;
+  std::snprintf(line, sizeof line, "t1 instruction swap: gaze on the other colour's bowls on %.1f%% of %lld frames before the first grasp: %s (>= 80%%)\n",
+                100.0 * swap, static_cast<long long>(swap_frames), swap_pass ? "PASS" : "FAIL");
+  txt << line;
+  checks.push_back({{"name", "t1_swap_rate"}, {"pass", swap_pass}, {"detail", line}});
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::snprintf(line, sizeof line, "overall: %s in %.0f s (run: %s)\n", all_pass ? "PASS" : "FAIL", secs,
+                run_dir.c_str());
+  txt << line;
+  nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap}, {"t1_swap_frames", swap_frames},
+                            {"checks", checks},   {"pass", all_pass},     {"seconds", secs},
+                            {"epochs", tr.epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
+  write_json_atomic(o.out / "summary.json", summary);
+  write_text_atomic(o.out / "summary.txt", txt.str());
+  std::fputs(txt.str().c_str(), stdout);
+  return summary;
+}
+
+}  // namespace gp::train

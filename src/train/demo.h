@@ -1,0 +1,56 @@
+#pragma once
+// `gazeprompt demo`: synthetic suite -> predictor training (tiny random CLIP unless a real one
+// is given) -> evaluation -> the instruction-swap check -> summary.json + summary.txt.
+//
+// OUT/dataset      the synthetic LeRobot suite (made by the caller's SuiteMaker; reused if present)
+// OUT/run          the predictor run (run.json, model.pt, metrics.jsonl, eval.json, eval_samples/)
+// OUT/feature-cache
+// OUT/summary.json {"tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"},
+//                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "checks": [{"name","pass","detail"}],
+//                   "pass": bool, "seconds": s}
+// OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
+//
+// Checks (held-out episodes, EMA readout): (1) on every task the predictor's L2 is below half
+// of the better of the two baselines; (2) on t1, with the instruction swapped ("red" <->
+// "yellow") on the same frames, the predicted gaze lies nearest to a bowl of the swapped colour
+// on >= 80% of the frames before the episode's first grasp (bowl positions: sim_truth
+// placements_px; first grasp: the earliest "grasp" event).
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "model/predictor.h"
+
+namespace gp::train {
+
+struct DemoOptions {
+  std::filesystem::path out = "gazeprompt-demo";
+  std::string clip_dir;  // empty: tiny random encoder
+  int episodes_per_task = 6;
+  std::uint64_t seed = 0;
+  int epochs = 40;
+  int patience = 10;
+  double lr = 2e-3;
+  int warmup_steps = 30;
+  int batch_size = 32;
+  bool progress = false;
+};
+
+// The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
+// width 64, FFN 128, upsampler 32-16-8-8, so it trains in minutes on 2 CPU cores.
+model::PredictorConfig demo_predictor_config();
+
+using SuiteMaker = std::function<void(const std::filesystem::path& dataset, int episodes_per_task, std::uint64_t seed)>;
+
+// Returns the summary JSON; "pass" says whether every check passed.
+nlohmann::json run_demo(const DemoOptions& options, const SuiteMaker& make_suite);
+
+// The t1 swap rate of a run on the given t1 episodes; returns {rate, frames}.
+std::pair<double, std::int64_t> t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
+                                             const std::filesystem::path& cache_dir);
+
+}  // namespace gp::train

@@ -1,0 +1,29 @@
+#pragma once
+// The frozen encoder a training run uses, chosen on the command line, and its run.json record.
+//   --clip DIR      real CLIP weights (HF snapshot / cache dir); run.json {"kind":"clip","clip_dir":abs}
+//   --encoder tiny  random tiny CLIP from a fixed seed; saved to RUN/encoder/ (config.json +
+//                   model.safetensors) so eval and serve rebuild exactly the same encoder.
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "model/predictor_run.h"
+
+namespace gp::train {
+
+inline constexpr std::uint64_t kTinyEncoderSeed = 20240611;
+
+struct EncoderChoice {
+  std::string clip_dir;
+  std::string encoder = "tiny";  // used when clip_dir is empty
+};
+
+// Builds the encoders and writes RUN/encoder for tiny. Returns the run.json "encoder" record.
+nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir,
+                                torch::Device device, std::unique_ptr<model::FrozenEncoders>& out);
+
+// CUDA when available, else CPU.
+torch::Device default_device();
+
+}  // namespace gp::train

@@ -1,0 +1,170 @@
+#include "train/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/error.h"
+#include "core/heatmap.h"
+#include "train/run_files.h"
+#include "train/sample_images.h"
+
+namespace gp::train {
+namespace {
+
+double dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+}  // namespace
+
+EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache, const GazeDataSource& source,
+                                  std::int64_t episode_index, const std::string& instruction,
+                                  const std::vector<std::int64_t>& keep_heatmaps, double ema_alpha) {
+  torch::NoGradGuard ng;
+  const auto& ep = source.episode(episode_index);
+  const auto device = run.encoders.device();
+  const int n = run.config.num_frames;
+  const int s = run.config.output_size();
+  std::vector<std::int64_t> all(static_cast<std::size_t>(ep.length));
+  for (std::int64_t f = 0; f < ep.length; ++f) all[static_cast<std::size_t>(f)] = f;
+  auto text = run.encoders.encode_text(instruction);
+  // Per-frame conditioning once (the streaming runtime's cache), then a window per frame.
+  std::vector<torch::Tensor> cond_parts;
+  constexpr std::int64_t kChunk = 32;
+  for (std::int64_t f0 = 0; f0 < ep.length; f0 += kChunk) {
+    std::vector<std::int64_t> fr(all.begin() + f0, all.begin() + std::min(ep.length, f0 + kChunk));
+    auto vis = cache.get(episode_index, fr).to(device);  // [c,196,Dv]
+    const auto c = vis.size(0);
+    cond_parts.push_back(run.head->condition_frame(vis, text.tokens.expand({c, -1, -1}), text.mask.expand({c, -1})));
+  }
+  auto cond = torch::cat(cond_parts, 0);  // [L,196,D]
+  std::set<std::int64_t> keep(keep_heatmaps.begin(), keep_heatmaps.end());
+  EpisodePrediction out;
+  Ema ema(ema_alpha);
+  const double sx = static_cast<double>(source.width()) / s, sy = static_cast<double>(source.height()) / s;
+  for (std::int64_t f0 = 0; f0 < ep.length; f0 += kChunk) {
+    const auto f1 = std::min(ep.length, f0 + kChunk);
+    std::vector<torch::Tensor> windows;
+    for (std::int64_t t = f0; t < f1; ++t) {
+      auto idx = torch::tensor(window_frames(t, n), torch::kInt64).to(device);
+      windows.push_back(cond.index_select(0, idx));  // [N,196,D]
+    }
+    auto logits = run.head->fuse_and_decode(torch::stack(windows, 0));                      // [c,224,224]
+    auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1).to(torch::kCPU).contiguous();  // [c,224*224]
+    for (std::int64_t i = 0; i < f1 - f0; ++i) {
+      std::span<const float> p(probs[i].data_ptr<float>(), static_cast<std::size_t>(s) * s);
+      const Vec2 g = soft_argmax_3x3(p, s, s);
+      const Vec2 raw{g.x * sx, g.y * sy};
+      out.raw.push_back(raw);
+      out.ema.push_back(ema.update(raw));
+      if (keep.count(f0 + i)) out.heatmaps.emplace_back(p.begin(), p.end());
+    }
+  }
+  return out;
+}
+
+nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source, const EvalOptions& o) {
+  const auto split = Split::from_json(run.run.at("split"));
+  FeatureCache cache(o.cache_dir, run.encoders, source);
+  // Training-set mean gaze (stored pixels).
+  Vec2 mean{0, 0};
+  double count = 0;
+  for (auto e : split.train)
+    for (const auto& g : source.episode(e).gaze) {
+      mean.x += g.x;
+      mean.y += g.y;
+      count += 1;
+    }
+  if (count > 0) mean = {mean.x / count, mean.y / count};
+  const Vec2 center{source.width() / 2.0, source.height() / 2.0};
+  const double to2160 = 2160.0 / source.width();
+  const double to224 = 224.0 / source.width();
+
+  struct Acc {
+    std::int64_t n = 0;
+    double ema = 0, raw = 0, center = 0, mean = 0;
+  };
+  std::map<std::string, Acc> acc;
+  nlohmann::json samples = nlohmann::json::array();
+  std::set<std::string> sampled_tasks;
+  const auto sample_dir = run.dir / "eval_samples";
+  if (o.write_samples) std::filesystem::create_directories(sample_dir);
+  for (auto e : split.val) {
+    const auto& ep = source.episode(e);
+    std::vector<std::int64_t> keep;
+    const bool take = o.write_samples && !sampled_tasks.count(ep.task);
+    if (take) {
+      const auto start = std::max<std::int64_t>(0, ep.length / 2 - o.sample_strip / 2);
+      for (std::int64_t f = start; f < std::min(ep.length, start + o.sample_strip); ++f) keep.push_back(f);
+    }
+    auto pred = predict_episode(run, cache, source, e, ep.instruction, keep);
+    auto& a = acc[ep.task];
+    for (std::int64_t f = 0; f < ep.length; ++f) {
+      const auto& g = ep.gaze[static_cast<std::size_t>(f)];
+      a.ema += dist(pred.ema[static_cast<std::size_t>(f)], g);
+      a.raw += dist(pred.raw[static_cast<std::size_t>(f)], g);
+      a.center += dist(center, g);
+      a.mean += dist(mean, g);
+      ++a.n;
+    }
+    if (take) {
+      sampled_tasks.insert(ep.task);
+      auto frames = source.read_frames(e, keep);
+      for (std::size_t i = 0; i < keep.size(); ++i) {
+        const auto f = keep[i];
+        std::string safe_task;
+        for (char c : ep.task) safe_task += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+        const std::string stem = safe_task.substr(0, 24) + "_ep" + std::to_string(e) + "_f" + std::to_string(f);
+        write_sample_png(sample_dir / (stem + ".png"), frames[i]);
+        write_heatmap_png(sample_dir / (stem + "_heat.png"), pred.heatmaps[i], run.config.output_size());
+        const auto& g = ep.gaze[static_cast<std::size_t>(f)];
+        const auto& p = pred.ema[static_cast<std::size_t>(f)];
+        samples.push_back({{"task", ep.task},
+                           {"episode", e},
+                           {"frame_index", f},
+                           {"image", "eval_samples/" + stem + ".png"},
+                           {"heatmap", "eval_samples/" + stem + "_heat.png"},
+                           {"gaze_true", {g.x, g.y}},
+                           {"gaze_pred", {p.x, p.y}}});
+      }
+    }
+  }
+  nlohmann::json tasks = nlohmann::json::object();
+  Acc total;
+  double sum_ema = 0, sum_raw = 0, sum_c = 0, sum_m = 0;
+  for (const auto& [task, a] : acc) {
+    const double n = static_cast<double>(std::max<std::int64_t>(1, a.n));
+    tasks[task] = {{"n_frames", a.n},
+                   {"l2_2160", a.ema / n * to2160},
+                   {"l2_224", a.ema / n * to224},
+                   {"l2_2160_raw", a.raw / n * to2160},
+                   {"l2_224_raw", a.raw / n * to224},
+                   {"baseline_center_l2_2160", a.center / n * to2160},
+                   {"baseline_mean_l2_2160", a.mean / n * to2160}};
+    total.n += a.n;
+    sum_ema += a.ema / n;
+    sum_raw += a.raw / n;
+    sum_c += a.center / n;
+    sum_m += a.mean / n;
+  }
+  const double k = static_cast<double>(std::max<std::size_t>(1, acc.size()));
+  nlohmann::json result = {
+      {"tasks", tasks},
+      {"mean",
+       {{"n_frames", total.n},
+        {"l2_2160", sum_ema / k * to2160},
+        {"l2_224", sum_ema / k * to224},
+        {"l2_2160_raw", sum_raw / k * to2160},
+        {"l2_224_raw", sum_raw / k * to224},
+        {"baseline_center_l2_2160", sum_c / k * to2160},
+        {"baseline_mean_l2_2160", sum_m / k * to2160}}},
+      {"episodes", split.val},
+      {"run", run.dir.string()},
+      {"dataset", o.dataset},
+      {"image_size", {source.width(), source.height()}}};
+  write_json_atomic(o.out_json.empty() ? run.dir / "eval.json" : o.out_json, result);
+  if (o.write_samples) write_json_atomic(run.dir / "eval_samples.json", samples);
+  return result;
+}
+
+}  // namespace gp::train

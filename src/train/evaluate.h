@@ -1,0 +1,51 @@
+#pragma once
+// Evaluation of a trained predictor the way the paper reports it (app:sigma): every frame of the
+// validation episodes in order, a rolling N-frame window (the first frames repeat frame 0), the
+// 3x3 soft-argmax readout of softmax(logits) (core/heatmap.h) and a causal EMA (alpha 0.2, reset
+// per episode). Pixel-L2 per task and mean, in 2160-px head-crop units (error in stored pixels
+// x 2160 / stored width) and at 224, with ("l2_*") and without ("l2_*_raw") EMA, next to two
+// baselines on the same frames: the image centre and the mean gaze over the training split.
+//
+// eval.json:
+//   {"tasks": {"t1": {"n_frames", "l2_2160", "l2_224", "l2_2160_raw", "l2_224_raw",
+//                     "baseline_center_l2_2160", "baseline_mean_l2_2160"}, ...},
+//    "mean": {same fields; n_frames summed, errors = unweighted mean over tasks},
+//    "episodes": [episode indices], "run": "...", "dataset": "..."}
+// eval_samples.json: [{"task","episode","frame_index","image","heatmap","gaze_true":[x,y],
+//   "gaze_pred":[x,y]}] with gaze in stored pixels (EMA'd prediction); images are PNGs under
+//   eval_samples/ (head frame as stored; heatmap grayscale 224x224, probability / max * 255).
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "model/predictor_run.h"
+#include "train/data.h"
+#include "train/feature_cache.h"
+
+namespace gp::train {
+
+struct EpisodePrediction {
+  std::vector<Vec2> raw;  // soft-argmax readout, stored pixels
+  std::vector<Vec2> ema;  // after causal EMA, stored pixels
+  std::vector<std::vector<float>> heatmaps;  // probabilities [224*224] for frames in keep_heatmaps
+};
+
+// Predicts every frame of one episode with `instruction` (not necessarily the episode's own).
+EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache, const GazeDataSource& source,
+                                  std::int64_t episode_index, const std::string& instruction,
+                                  const std::vector<std::int64_t>& keep_heatmaps = {}, double ema_alpha = 0.2);
+
+struct EvalOptions {
+  std::filesystem::path cache_dir;  // shared feature cache; empty: in memory
+  std::filesystem::path out_json;   // default RUN/eval.json
+  bool write_samples = true;        // RUN/eval_samples/ + RUN/eval_samples.json
+  int sample_strip = 4;             // consecutive frames per task
+  std::string dataset;              // recorded
+};
+
+nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source, const EvalOptions& options);
+
+}  // namespace gp::train

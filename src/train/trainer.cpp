@@ -1,0 +1,347 @@
+#include "train/trainer.h"
+
+#include <unistd.h>
+
+#include <ATen/autocast_mode.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/heatmap.h"
+#include "core/version.h"
+#include "model/predictor_tokenizer.h"
+#include "train/feature_cache.h"
+#include "train/progress.h"
+#include "train/run_files.h"
+
+namespace gp::train {
+
+double learning_rate(std::int64_t step, std::int64_t total_steps, double lr, double min_lr, int warmup_steps) {
+  if (step < warmup_steps) return lr * static_cast<double>(step + 1) / warmup_steps;
+  const double span = std::max<double>(1.0, static_cast<double>(total_steps - warmup_steps));
+  const double t = std::min(1.0, static_cast<double>(step - warmup_steps) / span);
+  return min_lr + 0.5 * (lr - min_lr) * (1.0 + std::cos(std::numbers::pi * t));
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Enables bf16 autocast on CUDA for its lifetime.
+class CudaAutocast {
+ public:
+  explicit CudaAutocast(bool on) : on_(on) {
+    if (!on_) return;
+    at::autocast::set_autocast_enabled(at::kCUDA, true);
+    at::autocast::set_autocast_dtype(at::kCUDA, at::kBFloat16);
+  }
+  ~CudaAutocast() {
+    if (!on_) return;
+    at::autocast::set_autocast_enabled(at::kCUDA, false);
+    at::autocast::clear_cache();
+  }
+
+ private:
+  bool on_;
+};
+
+struct Batcher {
+  const GazeDataSource& source;
+  model::FrozenEncoders& encoders;
+  FeatureCache& cache;
+  bool recompute;
+  int num_frames;
+  double sigma;
+  torch::Device device;
+  std::map<std::string, model::TextTokens> text;  // CPU
+
+  const model::TextTokens& text_for(const std::string& instruction) {
+    auto it = text.find(instruction);
+    if (it == text.end()) {
+      auto t = encoders.encode_text(instruction);
+      it = text.emplace(instruction, model::TextTokens{t.tokens.to(torch::kCPU), t.mask.to(torch::kCPU)}).first;
+    }
+    return it->second;
+  }
+
+  // vision [B,N,196,Dv], text [B,T,Dt], mask [B,T], target [B,224*224]
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor, torch::Tensor> make(const std::vector<Sample>& batch) {
+    std::vector<torch::Tensor> vis;
+    std::vector<const model::TextTokens*> txt;
+    std::vector<float> targets(batch.size() * kHeatmapSize * kHeatmapSize);
+    const double sx = static_cast<double>(kHeatmapSize) / source.width();
+    const double sy = static_cast<double>(kHeatmapSize) / source.height();
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      const auto& s = batch[i];
+      const auto& ep = source.episode(s.episode_index);
+      auto frames = window_frames(s.frame, num_frames);
+      vis.push_back(recompute ? encode_frames_uncached(encoders, source, s.episode_index, frames)
+                              : cache.get(s.episode_index, frames));  // [N,196,Dv]
+      txt.push_back(&text_for(ep.instruction));
+      const Vec2 g = ep.gaze[static_cast<std::size_t>(s.frame)];
+      gaussian_target({g.x * sx, g.y * sy}, sigma, kHeatmapSize, kHeatmapSize,
+                      std::span<float>(targets.data() + i * kHeatmapSize * kHeatmapSize, kHeatmapSize * kHeatmapSize));
+    }
+    std::int64_t t_max = 0;
+    for (auto* t : txt) t_max = std::max(t_max, t->tokens.size(1));
+    const auto b = static_cast<std::int64_t>(batch.size());
+    auto tokens = torch::zeros({b, t_max, txt[0]->tokens.size(2)});
+    auto mask = torch::zeros({b, t_max}, torch::kBool);
+    for (std::int64_t i = 0; i < b; ++i) {
+      const auto t = txt[static_cast<std::size_t>(i)]->tokens.size(1);
+      tokens[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->tokens[0]);
+      mask[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->mask[0]);
+    }
+    auto target = torch::from_blob(targets.data(), {b, kHeatmapSize * kHeatmapSize}, torch::kFloat32).clone();
+    return {torch::stack(vis, 0).to(device), tokens.to(device), mask.to(device), target.to(device)};
+  }
+};
+
+torch::Tensor loss_of(const torch::Tensor& logits, const torch::Tensor& target) {
+  auto logp = torch::log_softmax(logits.flatten(1).to(torch::kFloat32), 1);  // [B,224*224]
+  return -(target * logp).sum(1).mean();
+}
+
+struct State {
+  int epochs_done = 0;
+  std::int64_t step = 0;
+  double best_val = std::numeric_limits<double>::infinity();
+  int best_epoch = -1;
+  int bad_epochs = 0;
+};
+
+void save_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt,
+                     const State& st) {
+  const auto tmp = out / "checkpoint.tmp";
+  const auto dst = out / "checkpoint";
+  const auto old = out / "checkpoint.old";
+  std::filesystem::remove_all(tmp);
+  std::filesystem::create_directories(tmp);
+  model::save_predictor_weights(head, tmp / "head.pt");
+  torch::save(opt, (tmp / "optim.pt").string());
+  torch::save(at::detail::getDefaultCPUGenerator().get_state(), (tmp / "rng.pt").string());
+  nlohmann::json j = {{"epochs_done", st.epochs_done}, {"step", st.step},         {"best_val_loss", st.best_val},
+                      {"best_epoch", st.best_epoch},   {"bad_epochs", st.bad_epochs}, {"commit", git_commit()}};
+  write_json_atomic(tmp / "state.json", j);
+  std::filesystem::remove_all(old);
+  if (std::filesystem::exists(dst)) std::filesystem::rename(dst, old);
+  std::filesystem::rename(tmp, dst);
+  std::filesystem::remove_all(old);
+}
+
+State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt) {
+  auto dir = out / "checkpoint";
+  if (!std::filesystem::exists(dir / "state.json") && std::filesystem::exists(out / "checkpoint.old" / "state.json"))
+    dir = out / "checkpoint.old";
+  if (!std::filesystem::exists(dir / "state.json"))
+    throw UserError((out / "checkpoint").string() + ": no checkpoint to resume from");
+  auto j = read_json(dir / "state.json");
+  State st;
+  st.epochs_done = j.at("epochs_done").get<int>();
+  st.step = j.at("step").get<std::int64_t>();
+  st.best_val = j.at("best_val_loss").is_number() ? j.at("best_val_loss").get<double>()
+                                                  : std::numeric_limits<double>::infinity();
+  st.best_epoch = j.at("best_epoch").get<int>();
+  st.bad_epochs = j.at("bad_epochs").get<int>();
+  model::load_predictor_weights(head, dir / "head.pt");
+  torch::load(opt, (dir / "optim.pt").string());
+  torch::Tensor rng;
+  torch::load(rng, (dir / "rng.pt").string());
+  auto gen = at::detail::getDefaultCPUGenerator();
+  gen.set_state(rng);
+  return st;
+}
+
+// Keeps the metrics lines written up to the checkpoint (a killed epoch's lines are dropped).
+void truncate_metrics(const std::filesystem::path& path, int epochs_done, std::int64_t steps) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::vector<std::string> keep;
+  std::string line;
+  while (std::getline(in, line)) {
+    try {
+      auto j = nlohmann::json::parse(line);
+      const auto kind = j.value("kind", "");
+      if ((kind == "step" && j.value("step", std::int64_t{0}) < steps) ||
+          (kind == "epoch" && j.value("epoch", 0) < epochs_done))
+        keep.push_back(line);
+    } catch (const std::exception&) {
+    }
+  }
+  in.close();
+  std::string all;
+  for (const auto& l : keep) all += l + "\n";
+  write_text_atomic(path, all);
+}
+
+}  // namespace
+
+TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders& encoders, const TrainOptions& o) {
+  const auto t_start = Clock::now();
+  TrainResult result;
+  std::filesystem::create_directories(o.out);
+  const auto run_json = o.out / "run.json";
+
+  // --- data: split, sampled timesteps (all recorded) ---
+  Split split;
+  if (o.resume && std::filesystem::exists(run_json)) {
+    split = Split::from_json(read_json(run_json).at("split"));
+  } else {
+    split = split_episodes(source.episodes(), o.val_fraction, o.seed);
+  }
+  if (split.train.empty() || split.val.empty())
+    throw UserError("dataset " + o.dataset + ": need at least 2 episodes of some task for a train/validation split, got " +
+                    std::to_string(source.episodes().size()) + " episodes");
+  result.split = split;
+  const auto train_samples = sample_timesteps(source.episodes(), split.train, o.seed);
+  const auto val_samples = sample_timesteps(source.episodes(), split.val, o.seed + 1);
+  std::vector<std::string> tasks;
+  for (const auto& s : train_samples) tasks.push_back(source.episode(s.episode_index).task);
+  TaskBalancedSampler sampler(train_samples, tasks, o.seed);
+
+  auto cfg = o.predictor;
+  cfg.vision_width = static_cast<int>(encoders.vision_width());
+  cfg.text_width = static_cast<int>(encoders.text_width());
+
+  // --- features: fill the cache once for every frame any window reads ---
+  const auto device = encoders.device();
+  FeatureCache cache(o.cache_dir, encoders, source);
+  const auto t_feat = Clock::now();
+  if (!o.recompute_features) {
+    std::map<std::int64_t, std::set<std::int64_t>> need;
+    for (const auto* list : {&train_samples, &val_samples})
+      for (const auto& s : *list)
+        for (auto f : window_frames(s.frame, cfg.num_frames)) need[s.episode_index].insert(f);
+    for (const auto& [ep, frames] : need) cache.ensure(ep, {frames.begin(), frames.end()});
+  }
+  result.feature_seconds = since(t_feat);
+
+  torch::manual_seed(o.seed);
+  model::GazePredictor head(cfg);
+  head->to(device);
+  torch::optim::AdamW opt(head->parameters(), torch::optim::AdamWOptions(o.lr)
+                                                  .betas(std::make_tuple(0.9, 0.999))
+                                                  .weight_decay(o.weight_decay));
+  State st;
+  const auto metrics_path = o.out / "metrics.jsonl";
+  if (o.resume && std::filesystem::exists(o.out / "checkpoint" / "state.json")) {
+    st = load_checkpoint(o.out, head, opt);
+    truncate_metrics(metrics_path, st.epochs_done, st.step);
+  } else {
+    if (o.resume) std::fprintf(stderr, "train: --resume given but no checkpoint in %s: starting fresh\n", o.out.c_str());
+    std::filesystem::remove(metrics_path);
+    std::filesystem::remove_all(o.out / "checkpoint");
+    nlohmann::json run = {{"encoder", o.encoder_json},
+                          {"predictor", cfg.to_json()},
+                          {"tokenizer", model::kInstructionTokenizerName},
+                          {"sigma", o.sigma},
+                          {"seed", o.seed},
+                          {"dataset", o.dataset},
+                          {"image_size", {source.width(), source.height()}},
+                          {"split", split.to_json()},
+                          {"samples", {{"train", train_samples.size()}, {"val", val_samples.size()}}},
+                          {"optim",
+                           {{"lr", o.lr},
+                            {"min_lr", o.min_lr},
+                            {"warmup_steps", o.warmup_steps},
+                            {"weight_decay", o.weight_decay},
+                            {"batch_size", o.batch_size},
+                            {"epochs", o.epochs},
+                            {"patience", o.patience}}},
+                          {"commit", git_commit()}};
+    write_json_atomic(run_json, run);
+  }
+
+  Batcher batcher{source, encoders, cache, o.recompute_features, cfg.num_frames, o.sigma, device, {}};
+  const auto n_train = train_samples.size();
+  const auto steps_per_epoch = static_cast<std::int64_t>((n_train + o.batch_size - 1) / o.batch_size);
+  const auto total_steps = steps_per_epoch * o.epochs;
+  const bool autocast = device.is_cuda();
+  std::ofstream metrics(metrics_path, std::ios::app);
+  ProgressBar bar(o.progress || ::isatty(2));
+  int epochs_this_call = 0;
+
+  while (st.epochs_done < o.epochs && st.bad_epochs < o.patience) {
+    const int epoch = st.epochs_done;
+    const auto t_epoch = Clock::now();
+    head->train();
+    auto order = sampler.epoch_order(epoch, n_train);
+    double loss_sum = 0.0;
+    std::int64_t loss_n = 0;
+    bar.start("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), steps_per_epoch);
+    for (std::int64_t b = 0; b < steps_per_epoch; ++b) {
+      std::vector<Sample> batch;
+      for (std::size_t i = static_cast<std::size_t>(b) * o.batch_size; i < std::min(n_train, (b + 1) * static_cast<std::size_t>(o.batch_size)); ++i)
+        batch.push_back(train_samples[order[i]]);
+      auto [vis, txt, msk, target] = batcher.make(batch);
+      const double lr = learning_rate(st.step, total_steps, o.lr, o.min_lr, o.warmup_steps);
+      for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+      opt.zero_grad();
+      torch::Tensor loss;
+      {
+        CudaAutocast ac(autocast);
+        loss = loss_of(head->forward(vis, txt, msk), target);
+      }
+      loss.backward();
+      opt.step();
+      const double l = loss.item<double>();
+      loss_sum += l * static_cast<double>(batch.size());
+      loss_n += static_cast<std::int64_t>(batch.size());
+      metrics << nlohmann::json{{"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}}.dump()
+              << "\n";
+      ++st.step;
+      ++result.steps;
+      bar.update(b + 1, "loss " + std::to_string(l).substr(0, 6));
+    }
+    // validation
+    head->eval();
+    double val_sum = 0.0;
+    {
+      torch::NoGradGuard ng;
+      for (std::size_t i = 0; i < val_samples.size(); i += static_cast<std::size_t>(o.batch_size)) {
+        std::vector<Sample> batch(val_samples.begin() + static_cast<std::ptrdiff_t>(i),
+                                  val_samples.begin() + static_cast<std::ptrdiff_t>(std::min(val_samples.size(), i + o.batch_size)));
+        auto [vis, txt, msk, target] = batcher.make(batch);
+        CudaAutocast ac(autocast);
+        val_sum += loss_of(head->forward(vis, txt, msk), target).item<double>() * static_cast<double>(batch.size());
+      }
+    }
+    const double val_loss = val_sum / static_cast<double>(val_samples.size());
+    const double train_loss = loss_sum / static_cast<double>(std::max<std::int64_t>(1, loss_n));
+    st.epochs_done = epoch + 1;
+    if (val_loss < st.best_val) {
+      st.best_val = val_loss;
+      st.best_epoch = epoch;
+      st.bad_epochs = 0;
+      model::save_predictor_weights(head, o.out / "model.pt");
+    } else {
+      ++st.bad_epochs;
+    }
+    const double secs = since(t_epoch);
+    bar.finish("train " + std::to_string(train_loss).substr(0, 6) + " val " + std::to_string(val_loss).substr(0, 6));
+    metrics << nlohmann::json{{"kind", "epoch"}, {"epoch", epoch}, {"train_loss", train_loss},
+                              {"val_loss", val_loss}, {"seconds", secs}}.dump()
+            << "\n";
+    metrics.flush();
+    save_checkpoint(o.out, head, opt, st);
+    ++epochs_this_call;
+    if (o.stop_after_epochs > 0 && epochs_this_call >= o.stop_after_epochs) break;
+  }
+  result.epochs_done = st.epochs_done;
+  result.best_epoch = st.best_epoch;
+  result.best_val_loss = st.best_val;
+  result.early_stopped = st.bad_epochs >= o.patience;
+  result.frames_computed = cache.frames_computed();
+  result.frames_loaded = cache.frames_loaded();
+  result.seconds = since(t_start);
+  return result;
+}
+
+}  // namespace gp::train

@@ -1,0 +1,186 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "model/predictor_run.h"
+#include "train/synthetic_source.h"
+#include "train/data.h"
+#include "train/feature_cache.h"
+#include "train/run_files.h"
+#include "train/trainer.h"
+
+namespace gp::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path fresh_dir(const std::string& name) {
+  auto d = fs::temp_directory_path() / ("gp_test_train_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TrainOptions small_options(const fs::path& out, const fs::path& cache) {
+  TrainOptions o;
+  o.out = out;
+  o.cache_dir = cache;
+  o.epochs = 3;
+  o.batch_size = 16;
+  o.lr = 2e-3;
+  o.warmup_steps = 2;
+  o.sigma = 16;
+  o.seed = 7;
+  o.predictor.fusion_dim = 32;
+  o.predictor.cond_ffn = 64;
+  o.predictor.fusion_ffn = 64;
+  o.predictor.upsampler_channels = {16, 8, 8, 4};
+  o.encoder_json = {{"kind", "tiny"}};
+  return o;
+}
+
+std::vector<nlohmann::json> epoch_lines(const fs::path& metrics) {
+  std::ifstream in(metrics);
+  std::vector<nlohmann::json> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    auto j = nlohmann::json::parse(line);
+    if (j["kind"] == "epoch") out.push_back(j);
+  }
+  return out;
+}
+
+TEST(TrainData, SplitIsStratifiedSeededAndDisjoint) {
+  SyntheticSource src(5, 30, 64);
+  auto a = split_episodes(src.episodes(), 0.2, 1);
+  auto b = split_episodes(src.episodes(), 0.2, 1);
+  EXPECT_EQ(a.train, b.train);
+  EXPECT_EQ(a.val.size(), 2u);  // one per task
+  std::map<std::string, int> val_tasks;
+  for (auto v : a.val) ++val_tasks[src.episode(v).task];
+  EXPECT_EQ(val_tasks["a"], 1);
+  EXPECT_EQ(val_tasks["b"], 1);
+  for (auto v : a.val) EXPECT_EQ(std::count(a.train.begin(), a.train.end(), v), 0);
+  EXPECT_EQ(a.train.size() + a.val.size(), 10u);
+}
+
+TEST(TrainData, TimestepsScaleWithLength) {
+  EXPECT_EQ(timesteps_for_length(10), 10);
+  EXPECT_EQ(timesteps_for_length(225), 25);
+  EXPECT_EQ(timesteps_for_length(600), 40);
+  EXPECT_EQ(timesteps_for_length(2000), 80);
+  EXPECT_EQ(window_frames(1, 3), (std::vector<std::int64_t>{0, 0, 1}));
+  EXPECT_EQ(window_frames(5, 3), (std::vector<std::int64_t>{3, 4, 5}));
+}
+
+TEST(TrainData, SamplerBalancesTasks) {
+  // Task "a" has 4x the samples of task "b"; draws should still be ~50/50.
+  std::vector<Sample> samples;
+  std::vector<std::string> tasks;
+  for (int i = 0; i < 400; ++i) {
+    samples.push_back({0, i});
+    tasks.push_back("a");
+  }
+  for (int i = 0; i < 100; ++i) {
+    samples.push_back({1, i});
+    tasks.push_back("b");
+  }
+  TaskBalancedSampler s(samples, tasks, 3);
+  auto order = s.epoch_order(0, 20000);
+  int b = 0;
+  for (auto i : order) b += tasks[i] == "b";
+  EXPECT_NEAR(b / 20000.0, 0.5, 0.02);
+  EXPECT_EQ(order, s.epoch_order(0, 20000));
+  EXPECT_NE(order, s.epoch_order(1, 20000));
+}
+
+TEST(FeatureCache, ReusedAcrossInstancesAndInvalidatedOnChange) {
+  auto dir = fresh_dir("cache");
+  auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
+  SyntheticSource src(1, 20, 64);
+  torch::Tensor first;
+  {
+    FeatureCache c(dir, enc, src);
+    first = c.get(0, {0, 3, 3, 7});
+    EXPECT_EQ(first.sizes(), (std::vector<int64_t>{4, 196, 64}));
+    EXPECT_EQ(c.frames_computed(), 3);
+    EXPECT_TRUE(torch::equal(first[1], first[2]));
+    EXPECT_TRUE(torch::allclose(first, encode_frames_uncached(enc, src, 0, {0, 3, 3, 7}), 1e-2, 1e-2));
+  }
+  {
+    FeatureCache c(dir, enc, src);
+    const int reads_before = src.reads;
+    auto again = c.get(0, {7, 0});
+    EXPECT_EQ(c.frames_computed(), 0);
+    EXPECT_EQ(c.frames_loaded(), 3);
+    EXPECT_EQ(src.reads, reads_before);
+    EXPECT_TRUE(torch::equal(again[0], first[3]));
+    c.get(0, {1});  // grows the file
+    EXPECT_EQ(c.frames_computed(), 1);
+  }
+  SyntheticSource changed(1, 20, 64, "synthetic-v2");
+  {
+    FeatureCache c(dir, enc, changed);
+    c.get(0, {0, 3});
+    EXPECT_EQ(c.frames_computed(), 2);  // dataset identity changed -> recomputed
+  }
+  auto other_enc = model::FrozenEncoders::make_tiny(2, torch::kCPU);
+  {
+    FeatureCache c(dir, other_enc, src);
+    c.get(0, {0});
+    EXPECT_EQ(c.frames_computed(), 1);  // encoder changed -> recomputed
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, LossDecreasesOnSyntheticData) {
+  auto dir = fresh_dir("loss");
+  auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
+  SyntheticSource src(4, 30, 112);
+  auto o = small_options(dir / "run", dir / "cache");
+  o.epochs = 6;
+  auto r = train_predictor(src, enc, o);
+  EXPECT_EQ(r.epochs_done, 6);
+  auto lines = epoch_lines(dir / "run" / "metrics.jsonl");
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_LT(lines.back()["train_loss"].get<double>(), lines.front()["train_loss"].get<double>() - 0.05);
+  EXPECT_TRUE(fs::exists(dir / "run" / "model.pt"));
+  auto run = read_json(dir / "run" / "run.json");
+  EXPECT_EQ(run["split"]["val"].size(), 2u);
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, ResumeEqualsUninterrupted) {
+  auto dir = fresh_dir("resume");
+  auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
+  SyntheticSource src(3, 26, 64);
+  auto full = small_options(dir / "full", dir / "cache");
+  train_predictor(src, enc, full);
+  auto part = small_options(dir / "part", dir / "cache");
+  part.stop_after_epochs = 1;
+  auto r1 = train_predictor(src, enc, part);
+  EXPECT_EQ(r1.epochs_done, 1);
+  part.stop_after_epochs = 0;
+  part.resume = true;
+  auto r2 = train_predictor(src, enc, part);
+  EXPECT_EQ(r2.epochs_done, 3);
+  EXPECT_EQ(r2.frames_computed, 0);  // all features came from the cache
+  for (const char* f : {"model.pt", "checkpoint/head.pt"}) {
+    model::GazePredictor a(model::PredictorConfig::from_json(read_json(dir / "full" / "run.json")["predictor"]));
+    model::GazePredictor b(model::PredictorConfig::from_json(read_json(dir / "part" / "run.json")["predictor"]));
+    model::load_predictor_weights(a, dir / "full" / f);
+    model::load_predictor_weights(b, dir / "part" / f);
+    auto pa = a->parameters(), pb = b->parameters();
+    for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << f << " param " << i;
+  }
+  auto la = epoch_lines(dir / "full" / "metrics.jsonl"), lb = epoch_lines(dir / "part" / "metrics.jsonl");
+  ASSERT_EQ(la.size(), lb.size());
+  for (std::size_t i = 0; i < la.size(); ++i) EXPECT_EQ(la[i]["val_loss"], lb[i]["val_loss"]);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace gp::train
