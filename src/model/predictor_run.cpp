@@ -29,8 +29,16 @@ std::string hex16(std::uint64_t h) {
 }  // namespace
 
 std::string clip_identity(const ClipEncoders& clip) {
-  const auto cfg = clip_config_to_json(clip.config);
-  std::uint64_t h = fnv1a(kFnvOffset, cfg.data(), cfg.size());
+  // The architecture fields that change the tokens (not ids/metadata that may not round-trip).
+  const auto& v = clip.config.vision;
+  const auto& t = clip.config.text;
+  std::ostringstream cfg;
+  cfg << v.hidden_size << ' ' << v.intermediate_size << ' ' << v.num_hidden_layers << ' ' << v.num_attention_heads << ' '
+      << v.image_size << ' ' << v.patch_size << ' ' << v.hidden_act << ' ' << v.layer_norm_eps << '|' << t.hidden_size
+      << ' ' << t.intermediate_size << ' ' << t.num_hidden_layers << ' ' << t.num_attention_heads << ' ' << t.vocab_size
+      << ' ' << t.hidden_act << ' ' << t.layer_norm_eps;
+  const auto cs = cfg.str();
+  std::uint64_t h = fnv1a(kFnvOffset, cs.data(), cs.size());
   for (const auto& [name, t] : clip.named_tensors()) {
     h = fnv1a(h, name.data(), name.size());
     auto c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();

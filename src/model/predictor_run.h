@@ -74,7 +74,7 @@ class FrozenEncoders {
   torch::Device device_;
 };
 
-// FNV-1a 64-bit over config JSON + every named tensor's bytes, as 16 hex digits.
+// FNV-1a 64-bit over the architecture fields of the config + every named tensor (fp32 bytes), 16 hex digits.
 std::string clip_identity(const ClipEncoders& clip);
 
 // Frozen-parameter count of a CLIP configuration (both towers, no projections); closed form,

@@ -1,5 +1,6 @@
 #include "train/demo.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>

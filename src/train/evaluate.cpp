@@ -1,6 +1,7 @@
 #include "train/evaluate.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <map>
 #include <set>
@@ -27,6 +28,7 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
   const int s = run.config.output_size();
   std::vector<std::int64_t> all(static_cast<std::size_t>(ep.length));
   for (std::int64_t f = 0; f < ep.length; ++f) all[static_cast<std::size_t>(f)] = f;
+  cache.ensure(episode_index, all);
   auto text = run.encoders.encode_text(instruction);
   // Per-frame conditioning once (the streaming runtime's cache), then a window per frame.
   std::vector<torch::Tensor> cond_parts;

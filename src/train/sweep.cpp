@@ -1,5 +1,6 @@
 #include "train/sweep.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>

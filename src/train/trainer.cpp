@@ -5,6 +5,7 @@
 #include <ATen/autocast_mode.h>
 
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
