@@ -39,9 +39,9 @@ std::string clip_identity(const ClipEncoders& clip) {
       << ' ' << t.hidden_act << ' ' << t.layer_norm_eps;
   const auto cs = cfg.str();
   std::uint64_t h = fnv1a(kFnvOffset, cs.data(), cs.size());
-  for (const auto& [name, t] : clip.named_tensors()) {
+  for (const auto& [name, tensor] : clip.named_tensors()) {
     h = fnv1a(h, name.data(), name.size());
-    auto c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+    auto c = tensor.detach().to(torch::kCPU, torch::kFloat32).contiguous();
     h = fnv1a(h, c.data_ptr(), static_cast<std::size_t>(c.numel()) * sizeof(float));
   }
   return hex16(h);
