@@ -1,3 +1,4 @@
+// labels: unit;model
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
