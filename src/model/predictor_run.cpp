@@ -68,9 +68,13 @@ std::int64_t clip_parameter_count(const ClipConfig& config) {
   return total;
 }
 
-FrozenEncoders::FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string identity,
-                               torch::Device device)
-    : clip_(std::move(clip)), tokenizer_(std::move(tokenizer)), identity_(std::move(identity)), device_(device) {
+FrozenEncoders::FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string tokenizer_name,
+                               std::string identity, torch::Device device)
+    : clip_(std::move(clip)),
+      tokenizer_(std::move(tokenizer)),
+      tokenizer_name_(std::move(tokenizer_name)),
+      identity_(std::move(identity)),
+      device_(device) {
   GP_CHECK(clip_.vision && clip_.text, "FrozenEncoders needs both CLIP towers");
   GP_CHECK(clip_.config.vision.num_patches() == 196, "FrozenEncoders expects 196 patches (14x14)");
   clip_.to(device_, torch::kFloat32);
@@ -95,10 +99,12 @@ ClipConfig FrozenEncoders::tiny_config() {
   return c;
 }
 
-FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device device) {
+FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device device,
+                                         const std::filesystem::path& tokenizer_dir) {
   auto clip = make_random_clip(tiny_config(), seed, true);
   auto id = clip_identity(clip);
-  return FrozenEncoders(std::move(clip), make_instruction_tokenizer({}), id, device);
+  auto tok = make_instruction_tokenizer(tokenizer_dir);
+  return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, id, device);
 }
 
 FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch::Device device) {
@@ -110,7 +116,8 @@ FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch
     throw UserError(snapshot.string() + ": vision tower gives " + std::to_string(clip.config.vision.num_patches()) +
                     " patches; the predictor needs 196 (14x14, e.g. ViT-B/16 at 224)");
   auto id = clip_identity(clip);
-  return FrozenEncoders(std::move(clip), make_instruction_tokenizer(snapshot), id, device);
+  auto tok = make_instruction_tokenizer(snapshot);
+  return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, id, device);
 }
 
 torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames) {

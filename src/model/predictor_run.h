@@ -46,14 +46,17 @@ using InstructionTokenizer = std::function<std::vector<std::int64_t>(const std::
 
 class FrozenEncoders {
  public:
-  FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string identity, torch::Device device);
+  FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string tokenizer_name, std::string identity,
+                 torch::Device device);
 
   // A CLIP snapshot directory (config.json + weights, see model/checkpoint.h); the tokenizer
-  // is read from the same directory (vocab.json + merges.txt) or the packaged BPE file.
+  // is read from the same directory (see model/predictor_tokenizer.h).
   static FrozenEncoders load(const std::filesystem::path& clip_dir, torch::Device device);
   // The "tiny" encoder: random weights from a fixed seed (vision width 64, 2 layers, patch 16
-  // at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary).
-  static FrozenEncoders make_tiny(std::uint64_t seed, torch::Device device);
+  // at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary); tokenizer from
+  // `tokenizer_dir` (empty: the word-level stand-in).
+  static FrozenEncoders make_tiny(std::uint64_t seed, torch::Device device,
+                                  const std::filesystem::path& tokenizer_dir = {});
   static ClipConfig tiny_config();
 
   // frames at any stored size -> [B,196,Dv] float32 on the encoder device (CLS dropped).
@@ -65,11 +68,13 @@ class FrozenEncoders {
   std::int64_t text_width() const { return clip_.config.text.hidden_size; }
   // Content hash of config + weights (hex); keys the feature cache.
   const std::string& identity() const { return identity_; }
+  const std::string& tokenizer_name() const { return tokenizer_name_; }
   torch::Device device() const { return device_; }
 
  private:
   ClipEncoders clip_;
   InstructionTokenizer tokenizer_;
+  std::string tokenizer_name_;
   std::string identity_;
   torch::Device device_;
 };

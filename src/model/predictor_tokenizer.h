@@ -1,13 +1,13 @@
 #pragma once
-// The instruction tokenizer the predictor's text tower uses.
+// The instruction tokenizer of the predictor's text tower.
 //
-// INTERIM: until the project's CLIP BPE tokenizer (model/tokenizer.h, engineer "model") is on
-// main, this is a word-level stand-in: lower-case, split into runs of letters/digits and single
-// punctuation characters, each word mapped by FNV-1a to an id in [1, 49405], wrapped in
-// BOS 49406 / EOS 49407. Same words -> same ids, so random-weight (tiny) encoders train and
-// evaluate consistently; it does NOT reproduce real CLIP ids, so real ViT-B/16 weights need the
-// BPE tokenizer. `dir` (a CLIP snapshot with vocab.json + merges.txt) is accepted for the BPE
-// switch-over and ignored until then. run.json records "tokenizer" so runs are not mixed.
+// make_instruction_tokenizer(dir): the CLIP BPE tokenizer (model/tokenizer.h) read from `dir`
+// (vocab.json + merges.txt, tokenizer.json, or bpe_simple_vocab_16e6.txt.gz), ids
+// [BOS] + BPE + [EOS] without padding. When `dir` holds none of these (only allowed for
+// random-weight encoders, which need consistent ids, not CLIP's), a word-level stand-in is used:
+// lower-case runs of letters/digits and single punctuation characters, each mapped by FNV-1a to
+// [1, 49405], wrapped in 49406 / 49407. `name` says which ("clip-bpe" or "word-fnv"); run.json
+// records it.
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -17,8 +17,11 @@
 
 namespace gp::model {
 
-inline constexpr const char* kInstructionTokenizerName = "interim-word-fnv";
+struct NamedTokenizer {
+  InstructionTokenizer tokenize;
+  std::string name;
+};
 
-InstructionTokenizer make_instruction_tokenizer(const std::filesystem::path& dir);
+NamedTokenizer make_instruction_tokenizer(const std::filesystem::path& dir);
 
 }  // namespace gp::model

@@ -1,11 +1,21 @@
 #include "train/encoder_choice.h"
 
+#include <cstdlib>
+
 #include "core/error.h"
 #include "model/checkpoint.h"
 
 namespace gp::train {
 
 torch::Device default_device() { return torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU); }
+
+std::filesystem::path packaged_bpe_file() {
+  if (const char* env = std::getenv("GAZEPROMPT_CLIP_BPE"); env && *env) return env;
+#ifdef GP_OPEN_CLIP_BPE
+  if (std::filesystem::is_regular_file(GP_OPEN_CLIP_BPE)) return GP_OPEN_CLIP_BPE;
+#endif
+  return {};
+}
 
 nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir, torch::Device device,
                                 std::unique_ptr<model::FrozenEncoders>& out) {
@@ -24,6 +34,9 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
     const auto tmp = run_dir / "encoder.tmp";
     std::filesystem::remove_all(tmp);
     model::save_clip(tmp, enc.clip());
+    // The tokenizer travels with the run so eval/serve rebuild the same ids.
+    if (const auto bpe = packaged_bpe_file(); !bpe.empty())
+      std::filesystem::copy_file(bpe, tmp / "bpe_simple_vocab_16e6.txt.gz");
     std::filesystem::remove_all(dir);
     std::filesystem::rename(tmp, dir);
   }

@@ -23,6 +23,10 @@ struct EncoderChoice {
 nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir,
                                 torch::Device device, std::unique_ptr<model::FrozenEncoders>& out);
 
+// The CLIP BPE file packaged with open_clip in the build's Python environment (or
+// $GAZEPROMPT_CLIP_BPE); empty when neither exists.
+std::filesystem::path packaged_bpe_file();
+
 // CUDA when available, else CPU.
 torch::Device default_device();
 

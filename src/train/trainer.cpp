@@ -16,7 +16,6 @@
 #include "core/error.h"
 #include "core/heatmap.h"
 #include "core/version.h"
-#include "model/predictor_tokenizer.h"
 #include "train/feature_cache.h"
 #include "train/progress.h"
 #include "train/run_files.h"
@@ -241,7 +240,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     std::filesystem::remove_all(o.out / "checkpoint");
     nlohmann::json run = {{"encoder", o.encoder_json},
                           {"predictor", cfg.to_json()},
-                          {"tokenizer", model::kInstructionTokenizerName},
+                          {"tokenizer", encoders.tokenizer_name()},
                           {"sigma", o.sigma},
                           {"seed", o.seed},
                           {"dataset", o.dataset},
