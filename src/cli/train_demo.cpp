@@ -6,6 +6,14 @@
 #include "core/error.h"
 #include "train/demo.h"
 
+#if __has_include("analysis/report.h")
+#include "analysis/report.h"
+#define GP_DEMO_HAVE_REPORT 1
+#ifdef GP_ANALYSIS_HAVE_IO
+#include "analysis/anticipation_dataset.h"
+#endif
+#endif
+
 #if __has_include("sim/suite.h")
 #include "sim/suite.h"
 #define GP_DEMO_HAVE_SIM 1
@@ -28,6 +36,18 @@ int run_demo_cmd(const gp::train::DemoOptions& o) {
 #endif
   };
   auto summary = gp::train::run_demo(o, maker);
+#ifdef GP_DEMO_HAVE_REPORT
+  gp::analysis::ReportInputs in;
+  in.run = o.out / "run";
+  in.dataset_label = (o.out / "dataset").string();
+  in.samples_per_task = 4;
+#ifdef GP_ANALYSIS_HAVE_IO
+  in.leads = gp::analysis::dataset_leads(o.out / "dataset", gp::analysis::DatasetLeadOptions{});
+#endif
+  if (in.leads.empty()) in.anticipation_note = "No anticipation events were measured on this dataset.";
+  gp::analysis::write_text_file_atomic(o.out / "report.html", gp::analysis::render_report(in));
+  std::printf("report: %s\n", (o.out / "report.html").c_str());
+#endif
   return summary.value("pass", false) ? 0 : 2;
 }
 
