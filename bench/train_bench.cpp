@@ -47,7 +47,7 @@ const bool registered = gp::bench::register_suite(
       const int per_task = args.size() > 0 ? std::stoi(args[0]) : 3;
       const int length = args.size() > 1 ? std::stoi(args[1]) : 60;
       auto demo = gp::train::demo_predictor_config();
-      demo.vision_width = demo.text_width = 64;
+      demo.vision_width = demo.text_width = 64;  // tiny encoder widths
       step_bench(r, "train.step.demo_head.b32", demo, 32);
       gp::model::PredictorConfig paper;  // ViT-B/16 widths, 2.87M params
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);

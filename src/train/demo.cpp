@@ -28,10 +28,10 @@ std::string swap_colour(const std::string& instruction) {
 
 model::PredictorConfig demo_predictor_config() {
   model::PredictorConfig c;
-  c.fusion_dim = 64;
-  c.cond_ffn = 128;
-  c.fusion_ffn = 128;
-  c.upsampler_channels = {32, 16, 8, 8};
+  c.fusion_dim = 32;
+  c.cond_ffn = 64;
+  c.fusion_ffn = 64;
+  c.upsampler_channels = {16, 8, 8, 4};
   return c;
 }
 

@@ -32,16 +32,17 @@ struct DemoOptions {
   std::string clip_dir;  // empty: tiny random encoder
   int episodes_per_task = 6;
   std::uint64_t seed = 0;
-  int epochs = 40;
-  int patience = 10;
-  double lr = 2e-3;
-  int warmup_steps = 30;
+  int epochs = 15;
+  int patience = 5;
+  double lr = 3e-3;
+  int warmup_steps = 20;
   int batch_size = 32;
   bool progress = false;
 };
 
 // The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
-// width 64, FFN 128, upsampler 32-16-8-8, so it trains in minutes on 2 CPU cores.
+// width 32, FFN 64, upsampler 16-8-8-4 (same structure, 4 heads, 2 fusion layers), small
+// enough to train on 2 CPU cores.
 model::PredictorConfig demo_predictor_config();
 
 using SuiteMaker = std::function<void(const std::filesystem::path& dataset, int episodes_per_task, std::uint64_t seed)>;
