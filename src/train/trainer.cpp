@@ -59,6 +59,7 @@ struct Batcher {
   bool recompute;
   int num_frames;
   double sigma;
+  int grid;  // output grid side (224 for the paper's head)
   torch::Device device;
   std::map<std::string, model::TextTokens> text;  // CPU
 
@@ -75,9 +76,10 @@ struct Batcher {
   std::tuple<torch::Tensor, torch::Tensor, torch::Tensor, torch::Tensor> make(const std::vector<Sample>& batch) {
     std::vector<torch::Tensor> vis;
     std::vector<const model::TextTokens*> txt;
-    std::vector<float> targets(batch.size() * kHeatmapSize * kHeatmapSize);
-    const double sx = static_cast<double>(kHeatmapSize) / source.width();
-    const double sy = static_cast<double>(kHeatmapSize) / source.height();
+    const std::size_t cells = static_cast<std::size_t>(grid) * grid;
+    std::vector<float> targets(batch.size() * cells);
+    const double sx = static_cast<double>(grid) / source.width();
+    const double sy = static_cast<double>(grid) / source.height();
     for (std::size_t i = 0; i < batch.size(); ++i) {
       const auto& s = batch[i];
       const auto& ep = source.episode(s.episode_index);
@@ -86,8 +88,7 @@ struct Batcher {
                               : cache.get(s.episode_index, frames));  // [N,196,Dv]
       txt.push_back(&text_for(ep.instruction));
       const Vec2 g = ep.gaze[static_cast<std::size_t>(s.frame)];
-      gaussian_target({g.x * sx, g.y * sy}, sigma, kHeatmapSize, kHeatmapSize,
-                      std::span<float>(targets.data() + i * kHeatmapSize * kHeatmapSize, kHeatmapSize * kHeatmapSize));
+      gaussian_target({g.x * sx, g.y * sy}, sigma, grid, grid, std::span<float>(targets.data() + i * cells, cells));
     }
     std::int64_t t_max = 0;
     for (auto* t : txt) t_max = std::max(t_max, t->tokens.size(1));
@@ -99,7 +100,7 @@ struct Batcher {
       tokens[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->tokens[0]);
       mask[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->mask[0]);
     }
-    auto target = torch::from_blob(targets.data(), {b, kHeatmapSize * kHeatmapSize}, torch::kFloat32).clone();
+    auto target = torch::from_blob(targets.data(), {b, static_cast<std::int64_t>(cells)}, torch::kFloat32).clone();
     return {torch::stack(vis, 0).to(device), tokens.to(device), mask.to(device), target.to(device)};
   }
 };
@@ -259,7 +260,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     write_json_atomic(run_json, run);
   }
 
-  Batcher batcher{source, encoders, cache, o.recompute_features, cfg.num_frames, o.sigma, device, {}};
+  Batcher batcher{source, encoders, cache, o.recompute_features, cfg.num_frames, o.sigma, cfg.output_size(), device, {}};
   const auto n_train = train_samples.size();
   const auto steps_per_epoch = static_cast<std::int64_t>((n_train + o.batch_size - 1) / o.batch_size);
   const auto total_steps = steps_per_epoch * o.epochs;

@@ -1,8 +1,9 @@
 #pragma once
 // Training the gaze predictor head on frozen, cached CLIP features (paper tab:impl).
 //
-// Loss: per-sample cross-entropy -sum(G* log softmax(logits)) over the 224x224 grid against
-// gp::gaussian_target (core/heatmap.h) at the gaze scaled to 224 (x * 224 / width,
+// Loss: per-sample cross-entropy -sum(G* log softmax(logits)) over the output grid (224x224
+// for the paper's head; PredictorConfig::output_size() in general) against
+// gp::gaussian_target (core/heatmap.h) at the gaze scaled to the grid (x * 224 / width,
 // y * 224 / height), sigma in grid cells. AdamW(0.9, 0.999), weight decay 0.01; lr: linear
 // warm-up over `warmup_steps`, then cosine from `lr` to `min_lr` over the remaining steps of
 // `epochs` epochs. An epoch draws as many task-balanced samples (with replacement) as there are

@@ -34,10 +34,12 @@ TrainOptions small_options(const fs::path& out, const fs::path& cache) {
   o.warmup_steps = 2;
   o.sigma = 16;
   o.seed = 7;
-  o.predictor.fusion_dim = 32;
-  o.predictor.cond_ffn = 64;
-  o.predictor.fusion_ffn = 64;
-  o.predictor.upsampler_channels = {16, 8, 8, 4};
+  // A small head with a 56x56 output grid keeps the test fast; sigma is in its cells.
+  o.sigma = 4;
+  o.predictor.fusion_dim = 16;
+  o.predictor.cond_ffn = 32;
+  o.predictor.fusion_ffn = 32;
+  o.predictor.upsampler_channels = {8, 4};
   o.encoder_json = {{"kind", "tiny"}};
   return o;
 }
@@ -139,13 +141,13 @@ TEST(FeatureCache, ReusedAcrossInstancesAndInvalidatedOnChange) {
 TEST(Trainer, LossDecreasesOnSyntheticData) {
   auto dir = fresh_dir("loss");
   auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
-  SyntheticSource src(4, 30, 112);
+  SyntheticSource src(3, 26, 112);
   auto o = small_options(dir / "run", dir / "cache");
-  o.epochs = 6;
+  o.epochs = 5;
   auto r = train_predictor(src, enc, o);
-  EXPECT_EQ(r.epochs_done, 6);
+  EXPECT_EQ(r.epochs_done, 5);
   auto lines = epoch_lines(dir / "run" / "metrics.jsonl");
-  ASSERT_EQ(lines.size(), 6u);
+  ASSERT_EQ(lines.size(), 5u);
   EXPECT_LT(lines.back()["train_loss"].get<double>(), lines.front()["train_loss"].get<double>() - 0.05);
   EXPECT_TRUE(fs::exists(dir / "run" / "model.pt"));
   auto run = read_json(dir / "run" / "run.json");
@@ -156,7 +158,7 @@ TEST(Trainer, LossDecreasesOnSyntheticData) {
 TEST(Trainer, ResumeEqualsUninterrupted) {
   auto dir = fresh_dir("resume");
   auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
-  SyntheticSource src(3, 26, 64);
+  SyntheticSource src(2, 26, 64);
   auto full = small_options(dir / "full", dir / "cache");
   train_predictor(src, enc, full);
   auto part = small_options(dir / "part", dir / "cache");
