@@ -93,7 +93,7 @@ struct Batcher {
     std::int64_t t_max = 0;
     for (auto* t : txt) t_max = std::max(t_max, t->tokens.size(1));
     const auto b = static_cast<std::int64_t>(batch.size());
-    auto tokens = torch::zeros({b, t_max, txt[0]->tokens.size(2)});
+    auto tokens = torch::zeros({b, t_max, encoders.text_width()});
     auto mask = torch::zeros({b, t_max}, torch::kBool);
     for (std::int64_t i = 0; i < b; ++i) {
       const auto t = txt[static_cast<std::size_t>(i)]->tokens.size(1);
@@ -281,6 +281,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       std::vector<Sample> batch;
       for (std::size_t i = static_cast<std::size_t>(b) * o.batch_size; i < std::min(n_train, (b + 1) * static_cast<std::size_t>(o.batch_size)); ++i)
         batch.push_back(train_samples[order[i]]);
+      const auto batch_n = static_cast<std::int64_t>(batch.size());
       auto [vis, txt, msk, target] = batcher.make(batch);
       const double lr = learning_rate(st.step, total_steps, o.lr, o.min_lr, o.warmup_steps);
       for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
@@ -293,8 +294,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       loss.backward();
       opt.step();
       const double l = loss.item<double>();
-      loss_sum += l * static_cast<double>(batch.size());
-      loss_n += static_cast<std::int64_t>(batch.size());
+      loss_sum += l * static_cast<double>(batch_n);
+      loss_n += batch_n;
       metrics << nlohmann::json{{"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}}.dump()
               << "\n";
       ++st.step;
