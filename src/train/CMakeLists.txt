@@ -20,3 +20,6 @@ target_link_libraries(gp_train PRIVATE PNG::PNG)
 if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/open_clip/bpe_simple_vocab_16e6.txt.gz)
   target_compile_definitions(gp_train PRIVATE GP_OPEN_CLIP_BPE="${GP_SITE_PACKAGES}/open_clip/bpe_simple_vocab_16e6.txt.gz")
 endif()
+# libtorch.so from the wheel exports its own (broken for us) copies of std::filesystem symbols;
+# put libstdc++ first in DT_NEEDED so every binary using gp_train resolves them to libstdc++.
+target_link_options(gp_train INTERFACE "LINKER:--push-state,--no-as-needed" "-lstdc++" "LINKER:--pop-state")
