@@ -17,7 +17,7 @@ int run_eval(const Options& o) {
   auto source = gp::train::open_lerobot_gaze(o.dataset, o.camera);
   auto run = gp::model::load_predictor_run(o.predictor, gp::train::default_device());
   gp::train::EvalOptions eo;
-  eo.cache_dir = o.cache.empty() ? std::filesystem::path(o.predictor).parent_path() / "feature-cache" : o.cache;
+  eo.cache_dir = o.cache.empty() ? std::filesystem::path(o.predictor).parent_path() / "feature-cache" : std::filesystem::path(o.cache);
   eo.out_json = o.json;
   eo.write_samples = !o.no_samples;
   eo.dataset = std::filesystem::absolute(o.dataset).string();
