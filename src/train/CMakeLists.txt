@@ -1,0 +1,25 @@
+# gp_train: feature cache, samplers, trainer, evaluation of the gaze predictor (needs gp_model).
+# The LeRobot data source (lerobot_source.cpp) and everything reading datasets need gp_io.
+if(NOT TARGET gp_model)
+  return()
+endif()
+file(GLOB GP_TRAIN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT TARGET gp_io)
+  message(WARNING "gp_io not built: gp_train has no LeRobot data source")
+  list(FILTER GP_TRAIN_SOURCES EXCLUDE REGEX "(lerobot_source|demo|sweep)\\.cpp$")
+endif()
+add_library(gp_train STATIC ${GP_TRAIN_SOURCES})
+target_include_directories(gp_train PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(gp_train PUBLIC gp_model gp_core gp_version PRIVATE gp_warnings)
+if(TARGET gp_io)
+  target_link_libraries(gp_train PUBLIC gp_io)
+  target_compile_definitions(gp_train PUBLIC GP_TRAIN_HAVE_IO=1)
+endif()
+find_package(PNG REQUIRED)
+target_link_libraries(gp_train PRIVATE PNG::PNG)
+if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/open_clip/bpe_simple_vocab_16e6.txt.gz)
+  target_compile_definitions(gp_train PRIVATE GP_OPEN_CLIP_BPE="${GP_SITE_PACKAGES}/open_clip/bpe_simple_vocab_16e6.txt.gz")
+endif()
+# libtorch.so from the wheel exports its own (broken for us) copies of std::filesystem symbols;
+# put libstdc++ first in DT_NEEDED so every binary using gp_train resolves them to libstdc++.
+target_link_options(gp_train INTERFACE "LINKER:--push-state,--no-as-needed" "-lstdc++" "LINKER:--pop-state")
