@@ -1,0 +1,98 @@
+// `gazeprompt serve`: the openpi-protocol proxy (serve/proxy.h, docs/serve.md).
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "cli/command.h"
+#include "core/error.h"
+#include "serve/proxy.h"
+#if defined(GP_HAVE_RUNTIME)
+#include "runtime/cue_factory.h"
+#endif
+
+namespace {
+
+struct Options {
+  std::string upstream;
+  std::string predictor;
+  std::string head_key;
+  std::string host = "127.0.0.1";
+  int port = 8000;
+  std::string cue = "gaze";
+  unsigned long long seed = 0;
+  std::size_t max_message_bytes = 64u << 20;
+  double upstream_timeout_s = 60.0;
+  double episode_gap_s = 5.0;
+  std::string layout = "auto";
+  std::string device = "cpu";
+  int threads = 0;
+};
+
+int run_serve(const Options& o) {
+  gp::serve::ProxyOptions p;
+  p.upstream = o.upstream;
+  p.host = o.host;
+  if (o.port < 0 || o.port > 65535) throw gp::UserError("--port " + std::to_string(o.port) + ": out of range");
+  p.port = static_cast<unsigned short>(o.port);
+  p.max_message_bytes = o.max_message_bytes;
+  p.upstream_timeout_s = o.upstream_timeout_s;
+  p.threads = o.threads;
+  p.processor.head_key = o.head_key;
+  p.processor.layout = gp::serve::parse_layout(o.layout);
+  p.processor.episode_gap_s = o.episode_gap_s;
+  gp::CueOptions cue_options;
+  cue_options.seed = o.seed;
+  if (o.cue == "gaze") {
+#if defined(GP_HAVE_RUNTIME)
+    if (o.predictor.empty()) throw gp::UserError("--cue gaze needs --predictor RUN");
+    auto factory = gp::runtime::make_cue_factory(o.cue, cue_options, o.predictor, o.device);
+    p.make_cue = [factory] { return factory(); };
+#else
+    throw gp::UserError("--cue gaze: this build has no gp_runtime (libtorch); use a position cue");
+#endif
+  } else {
+    gp::make_position_cue(o.cue, cue_options);  // validates the name before listening
+    // Each connection gets its own source; seeds differ per connection so that two robots do
+    // not see the same random sequence, yet stay reproducible from --seed.
+    auto counter = std::make_shared<std::atomic<unsigned long long>>(0);
+    p.make_cue = [name = o.cue, cue_options, counter] {
+      gp::CueOptions c = cue_options;
+      c.seed = cue_options.seed + counter->fetch_add(1);
+      return gp::make_position_cue(name, c);
+    };
+  }
+  gp::serve::ProxyServer server(std::move(p));
+  std::printf("gazeprompt serve: listening on ws://%s:%u (upstream %s, cue %s, head key %s)\n", o.host.c_str(),
+              server.port(), o.upstream.c_str(), o.cue.c_str(), o.head_key.c_str());
+  std::fflush(stdout);
+  server.run(/*handle_signals=*/true);
+  const auto& s = server.stats();
+  std::printf("gazeprompt serve: stopped after %ld connections, %ld replies, %ld errors\n", s.connections.load(),
+              s.requests.load(), s.errors.load());
+  return 0;
+}
+
+const bool registered = gp::cli::register_command(
+    "serve", "openpi websocket proxy that draws gaze prompts on the head image", [](CLI::App& app) {
+      auto o = std::make_shared<Options>();
+      app.add_option("--upstream", o->upstream, "policy server, ws://HOST:PORT")->required();
+      app.add_option("--head-key", o->head_key, "observation key of the head image, '/' for nesting")->required();
+      app.add_option("--predictor", o->predictor, "predictor run directory (required for --cue gaze)");
+      app.add_option("--cue", o->cue, "gaze | kalman-future | current | random | none")->capture_default_str();
+      app.add_option("--host", o->host, "bind address")->capture_default_str();
+      app.add_option("--port", o->port, "listen port (0: any free port)")->capture_default_str();
+      app.add_option("--seed", o->seed, "seed of the random cue")->capture_default_str();
+      app.add_option("--max-message-bytes", o->max_message_bytes, "largest request frame accepted")
+          ->capture_default_str();
+      app.add_option("--upstream-timeout", o->upstream_timeout_s, "seconds to wait for the upstream")
+          ->capture_default_str();
+      app.add_option("--episode-gap", o->episode_gap_s, "a pause longer than this starts a new episode (s)")
+          ->capture_default_str();
+      app.add_option("--layout", o->layout, "head image layout: auto | hwc | chw")->capture_default_str();
+      app.add_option("--device", o->device, "predictor device: cpu | cuda")->capture_default_str();
+      app.add_option("--threads", o->threads, "I/O threads (0: max(2, cores))")->capture_default_str();
+      return [o] { return run_serve(*o); };
+    });
+
+}  // namespace

@@ -1,0 +1,503 @@
+#include "serve/proxy.h"
+
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "core/error.h"
+
+namespace gp::serve {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+using error_code = beast::error_code;
+
+constexpr std::size_t kMaxQueued = 16;
+constexpr std::size_t kReadChunk = 1u << 20;
+
+double seconds_since_epoch(Clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
+}
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+struct Shared {
+  ProxyOptions options;
+  UpstreamUrl upstream;
+  ProxyStats stats;
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket socket, std::shared_ptr<Shared> shared)
+      : shared_(std::move(shared)),
+        client_tcp_(std::move(socket)),
+        resolver_(client_tcp_.get_executor()),
+        upstream_ws_(client_tcp_.get_executor()),
+        timer_(client_tcp_.get_executor()) {
+    error_code ec;
+    const auto ep = client_tcp_.socket().remote_endpoint(ec);
+    peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
+  }
+
+  ~Session() {
+    if (accepted_) shared_->stats.active.fetch_sub(1);
+  }
+
+  void start() {
+    asio::dispatch(client_tcp_.get_executor(), [self = shared_from_this()] { self->read_http(); });
+  }
+
+ private:
+  const ProxyOptions& opts() const { return shared_->options; }
+  std::chrono::milliseconds upstream_timeout() const {
+    return std::chrono::milliseconds(static_cast<long long>(opts().upstream_timeout_s * 1000.0));
+  }
+
+  void log(const std::string& what) const {
+    std::fprintf(stderr, "gazeprompt serve: client %s: %s\n", peer_.c_str(), what.c_str());
+  }
+
+  // ---- HTTP phase ----
+  void read_http() {
+    parser_.emplace();
+    parser_->header_limit(16 * 1024);
+    parser_->body_limit(64 * 1024);
+    client_tcp_.expires_after(std::chrono::seconds(30));
+    http::async_read(client_tcp_, http_buffer_, *parser_,
+                     [self = shared_from_this()](error_code ec, std::size_t) { self->on_http(ec); });
+  }
+
+  void on_http(error_code ec) {
+    if (ec) return;  // not even a request: nothing to answer
+    request_ = parser_->release();
+    if (request_.target() == "/healthz") {
+      send_http(http::status::ok, "OK\n");
+    } else if (!websocket::is_upgrade(request_)) {
+      send_http(http::status::upgrade_required, "gazeprompt serve: this is an openpi websocket endpoint\n");
+    } else {
+      connect_upstream();
+    }
+  }
+
+  void send_http(http::status status, std::string body) {
+    auto res = std::make_shared<http::response<http::string_body>>(status, request_.version());
+    res->set(http::field::content_type, "text/plain; charset=utf-8");
+    res->keep_alive(false);
+    res->body() = std::move(body);
+    res->prepare_payload();
+    client_tcp_.expires_after(std::chrono::seconds(10));
+    http::async_write(client_tcp_, *res, [self = shared_from_this(), res](error_code, std::size_t) {
+      error_code ignored;
+      self->client_tcp_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    });
+  }
+
+  // ---- upstream connection ----
+  void connect_upstream() {
+    upstream_deadline_ = Clock::now() + upstream_timeout();
+    resolver_.async_resolve(shared_->upstream.host, shared_->upstream.port,
+                            [self = shared_from_this()](error_code ec, tcp::resolver::results_type results) {
+                              self->on_resolve(ec, std::move(results));
+                            });
+  }
+
+  void upstream_failed(const std::string& stage, error_code ec) {
+    const std::string msg = "gazeprompt serve: cannot reach upstream " + shared_->upstream.text + " (" + stage +
+                            ": " + ec.message() + ")\n";
+    log(msg.substr(0, msg.size() - 1));
+    send_http(http::status::bad_gateway, msg);
+  }
+
+  void on_resolve(error_code ec, tcp::resolver::results_type results) {
+    if (ec) return upstream_failed("resolve", ec);
+    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
+    beast::get_lowest_layer(upstream_ws_)
+        .async_connect(results, [self = shared_from_this()](error_code e, const tcp::endpoint&) {
+          self->on_upstream_connect(e);
+        });
+  }
+
+  void on_upstream_connect(error_code ec) {
+    if (ec) return upstream_failed("connect", ec);
+    beast::get_lowest_layer(upstream_ws_).socket().set_option(tcp::no_delay(true), ec);
+    upstream_ws_.read_message_max(0);  // openpi: max_size=None
+    upstream_ws_.auto_fragment(false);
+    const std::string host = shared_->upstream.host + ":" + shared_->upstream.port;
+    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
+    upstream_ws_.async_handshake(host, shared_->upstream.target,
+                                 [self = shared_from_this()](error_code e) { self->on_upstream_handshake(e); });
+  }
+
+  void on_upstream_handshake(error_code ec) {
+    if (ec) return upstream_failed("websocket handshake", ec);
+    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
+    upstream_ws_.async_read(upstream_buffer_, [self = shared_from_this()](error_code e, std::size_t) {
+      self->on_upstream_metadata(e);
+    });
+  }
+
+  void on_upstream_metadata(error_code ec) {
+    if (ec) return upstream_failed("metadata frame", ec);
+    if (upstream_ws_.got_text()) {
+      return upstream_failed("metadata frame", asio::error::make_error_code(asio::error::invalid_argument));
+    }
+    metadata_ = beast::buffers_to_string(upstream_buffer_.data());
+    upstream_buffer_.consume(upstream_buffer_.size());
+    beast::get_lowest_layer(upstream_ws_).expires_never();  // replies are timed by timer_
+    try {
+      processor_.emplace(opts().processor, opts().make_cue());
+    } catch (const std::exception& e) {
+      log(std::string("cannot create the cue source: ") + e.what());
+      send_http(http::status::internal_server_error, std::string("gazeprompt serve: ") + e.what() + "\n");
+      return;
+    }
+    client_ws_.emplace(std::move(client_tcp_));
+    beast::get_lowest_layer(*client_ws_).expires_never();
+    client_ws_->set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    client_ws_->read_message_max(0);  // the limit is enforced in on_client_read, with a message
+    client_ws_->auto_fragment(false);
+    error_code ignored;
+    beast::get_lowest_layer(*client_ws_).socket().set_option(tcp::no_delay(true), ignored);
+    client_ws_->async_accept(request_, [self = shared_from_this()](error_code e) { self->on_accept(e); });
+  }
+
+  void on_accept(error_code ec) {
+    if (ec) {
+      log("websocket handshake failed: " + ec.message());
+      close_upstream();
+      return;
+    }
+    accepted_ = true;
+    shared_->stats.connections.fetch_add(1);
+    shared_->stats.active.fetch_add(1);
+    client_ws_->binary(true);
+    writing_ = true;
+    client_ws_->async_write(asio::buffer(metadata_), [self = shared_from_this()](error_code e, std::size_t) {
+      self->writing_ = false;
+      if (e) return self->end_session();
+      self->read_client();
+      self->read_upstream();
+    });
+  }
+
+  // ---- steady state ----
+  void read_client() {
+    if (closing_) return;
+    const std::size_t limit = opts().max_message_bytes;
+    const std::size_t have = client_buffer_.size();
+    const std::size_t room = have <= limit ? limit - have + 1 : 1;
+    client_ws_->async_read_some(client_buffer_, std::min(kReadChunk, room),
+                                [self = shared_from_this()](error_code ec, std::size_t) { self->on_client_read(ec); });
+  }
+
+  void on_client_read(error_code ec) {
+    if (closing_) return;
+    if (ec) {
+      if (ec != websocket::error::closed && ec != asio::error::eof && ec != asio::error::connection_reset) {
+        log("read failed: " + ec.message());
+      }
+      return end_session();
+    }
+    if (client_buffer_.size() > opts().max_message_bytes) {
+      return fail("request frame exceeds --max-message-bytes " + std::to_string(opts().max_message_bytes) +
+                  " (received " + std::to_string(client_buffer_.size()) + " bytes so far)");
+    }
+    if (!client_ws_->is_message_done()) return read_client();
+    if (client_ws_->got_text()) {
+      return fail("request: expected a binary msgpack frame, got a text frame");
+    }
+    if (pending_.size() >= kMaxQueued) {
+      return fail("more than " + std::to_string(kMaxQueued) + " requests sent without waiting for replies");
+    }
+    pending_.push_back(Pending{std::move(client_buffer_), Clock::now()});
+    client_buffer_ = beast::flat_buffer();
+    process_next();
+    read_client();
+  }
+
+  void process_next() {
+    if (closing_ || in_flight_ || pending_.empty()) return;
+    current_ = std::move(pending_.front());
+    pending_.pop_front();
+    in_flight_ = true;
+    auto bytes = current_.buffer.data();
+    try {
+      step_ = processor_->process_request(static_cast<char*>(bytes.data()), bytes.size(),
+                                          seconds_since_epoch(current_.received));
+    } catch (const std::exception& e) {
+      return fail(e.what());
+    }
+    sent_upstream_ = Clock::now();
+    const unsigned long long id = ++request_id_;
+    timer_.expires_after(upstream_timeout());
+    timer_.async_wait([self = shared_from_this(), id](error_code e) { self->on_timer(e, id); });
+    upstream_ws_.binary(true);
+    upstream_ws_.async_write(current_.buffer.data(), [self = shared_from_this()](error_code e, std::size_t) {
+      if (e && !self->closing_) self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
+    });
+  }
+
+  void on_timer(error_code ec, unsigned long long id) {
+    if (ec || closing_ || !in_flight_ || id != request_id_ || replied_id_ == id) return;
+    fail("upstream " + shared_->upstream.text + " did not reply within " + std::to_string(opts().upstream_timeout_s) +
+         " s");
+  }
+
+  void read_upstream() {
+    if (closing_) return;
+    upstream_ws_.async_read(upstream_buffer_,
+                            [self = shared_from_this()](error_code ec, std::size_t) { self->on_upstream_read(ec); });
+  }
+
+  void on_upstream_read(error_code ec) {
+    if (closing_) return;
+    if (ec) {
+      return fail("upstream " + shared_->upstream.text + " closed the connection (" + ec.message() + ")");
+    }
+    if (!in_flight_ || replied_id_ == request_id_) {
+      return fail("upstream " + shared_->upstream.text + " sent a frame with no request outstanding");
+    }
+    replied_id_ = request_id_;
+    timer_.cancel();
+    const auto got = Clock::now();
+    std::string frame = beast::buffers_to_string(upstream_buffer_.data());
+    upstream_buffer_.consume(upstream_buffer_.size());
+    if (upstream_ws_.got_text()) {
+      return fail("upstream policy server error:\n" + frame);
+    }
+    try {
+      response_ = processor_->process_response(frame, step_, ms_between(sent_upstream_, got),
+                                               ms_between(current_.received, Clock::now()));
+    } catch (const std::exception& e) {
+      return fail(e.what());
+    }
+    read_upstream();
+    writing_ = true;
+    client_ws_->binary(true);
+    client_ws_->async_write(asio::buffer(response_), [self = shared_from_this()](error_code e, std::size_t) {
+      self->on_client_write(e);
+    });
+  }
+
+  void on_client_write(error_code ec) {
+    writing_ = false;
+    if (ec) {
+      log("write failed: " + ec.message());
+      return end_session();
+    }
+    shared_->stats.requests.fetch_add(1);
+    in_flight_ = false;
+    current_ = Pending{};
+    if (error_pending_) return send_error();
+    process_next();
+  }
+
+  // ---- endings ----
+  void fail(const std::string& message) {
+    if (closing_) return;
+    closing_ = true;
+    shared_->stats.errors.fetch_add(1);
+    log("error: " + message);
+    error_text_ = "gazeprompt serve: " + message;
+    timer_.cancel();
+    close_upstream();
+    if (writing_) {
+      error_pending_ = true;
+    } else {
+      send_error();
+    }
+  }
+
+  void send_error() {
+    error_pending_ = false;
+    writing_ = true;
+    client_ws_->text(true);
+    client_ws_->async_write(asio::buffer(error_text_), [self = shared_from_this()](error_code ec, std::size_t) {
+      self->writing_ = false;
+      if (ec) return self->shutdown_client();
+      self->client_ws_->async_close(
+          websocket::close_reason(websocket::close_code::internal_error,
+                                  "Internal server error. Traceback included in previous frame."),
+          [self](error_code) { self->shutdown_client(); });
+    });
+  }
+
+  void end_session() {
+    closing_ = true;
+    timer_.cancel();
+    close_upstream();
+    shutdown_client();
+  }
+
+  void close_upstream() {
+    error_code ignored;
+    auto& sock = beast::get_lowest_layer(upstream_ws_).socket();
+    if (sock.is_open()) {
+      sock.shutdown(tcp::socket::shutdown_both, ignored);
+      sock.close(ignored);
+    }
+  }
+
+  void shutdown_client() {
+    if (!client_ws_) return;
+    error_code ignored;
+    auto& sock = beast::get_lowest_layer(*client_ws_).socket();
+    if (sock.is_open()) {
+      sock.shutdown(tcp::socket::shutdown_both, ignored);
+      sock.close(ignored);
+    }
+  }
+
+  struct Pending {
+    beast::flat_buffer buffer;
+    Clock::time_point received{};
+  };
+
+  std::shared_ptr<Shared> shared_;
+  beast::tcp_stream client_tcp_;
+  tcp::resolver resolver_;
+  websocket::stream<beast::tcp_stream> upstream_ws_;
+  asio::steady_timer timer_;
+  std::optional<websocket::stream<beast::tcp_stream>> client_ws_;
+  std::string peer_;
+
+  beast::flat_buffer http_buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  http::request<http::string_body> request_;
+  Clock::time_point upstream_deadline_{};
+  std::string metadata_;
+
+  std::optional<RequestProcessor> processor_;
+  beast::flat_buffer client_buffer_;
+  beast::flat_buffer upstream_buffer_;
+  std::deque<Pending> pending_;
+  Pending current_;
+  StepInfo step_;
+  std::string response_;
+  Clock::time_point sent_upstream_{};
+  unsigned long long request_id_ = 0;
+  unsigned long long replied_id_ = 0;
+  bool in_flight_ = false;
+  bool writing_ = false;
+  bool closing_ = false;
+  bool accepted_ = false;
+  bool error_pending_ = false;
+  std::string error_text_;
+};
+
+}  // namespace
+
+UpstreamUrl parse_upstream_url(const std::string& url) {
+  const std::string scheme = "ws://";
+  if (url.rfind("wss://", 0) == 0) throw UserError("--upstream '" + url + "': wss:// is not supported, use ws://");
+  if (url.rfind(scheme, 0) != 0) throw UserError("--upstream '" + url + "': expected ws://HOST:PORT");
+  UpstreamUrl out;
+  out.text = url;
+  std::string rest = url.substr(scheme.size());
+  const std::size_t slash = rest.find('/');
+  out.target = slash == std::string::npos ? "/" : rest.substr(slash);
+  rest = rest.substr(0, slash);
+  const std::size_t colon = rest.rfind(':');
+  if (colon != std::string::npos && rest.find(']') == std::string::npos) {
+    out.host = rest.substr(0, colon);
+    out.port = rest.substr(colon + 1);
+  } else {
+    out.host = rest;
+    out.port = "80";
+  }
+  if (out.host.empty()) throw UserError("--upstream '" + url + "': missing host");
+  if (out.port.empty() || out.port.size() > 5 || out.port.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoi(out.port) < 1 || std::stoi(out.port) > 65535) {
+    throw UserError("--upstream '" + url + "': bad port '" + out.port + "'");
+  }
+  return out;
+}
+
+struct ProxyServer::Impl {
+  explicit Impl(ProxyOptions options) : acceptor(ioc), retry(ioc) {
+    shared = std::make_shared<Shared>();
+    shared->upstream = parse_upstream_url(options.upstream);
+    if (!options.make_cue) throw UserError("serve: no cue source configured");
+    if (options.max_message_bytes == 0) throw UserError("--max-message-bytes: must be positive");
+    if (!(options.upstream_timeout_s > 0.0)) throw UserError("--upstream-timeout: must be positive");
+    shared->options = std::move(options);
+    error_code ec;
+    const auto address = asio::ip::make_address(shared->options.host, ec);
+    if (ec) throw UserError("--host '" + shared->options.host + "': not an IP address");
+    const tcp::endpoint endpoint(address, shared->options.port);
+    acceptor.open(endpoint.protocol(), ec);
+    if (!ec) acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+    if (!ec) acceptor.bind(endpoint, ec);
+    if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
+    if (ec) {
+      throw UserError("cannot listen on " + shared->options.host + ":" + std::to_string(shared->options.port) + ": " +
+                      ec.message());
+    }
+  }
+
+  void accept() {
+    acceptor.async_accept(asio::make_strand(ioc), [this](error_code ec, tcp::socket socket) {
+      if (!acceptor.is_open()) return;
+      if (ec) {
+        std::fprintf(stderr, "gazeprompt serve: accept failed: %s\n", ec.message().c_str());
+        retry.expires_after(std::chrono::milliseconds(50));
+        retry.async_wait([this](error_code) { accept(); });
+        return;
+      }
+      std::make_shared<Session>(std::move(socket), shared)->start();
+      accept();
+    });
+  }
+
+  asio::io_context ioc;
+  tcp::acceptor acceptor;
+  asio::steady_timer retry;
+  std::shared_ptr<Shared> shared;
+};
+
+ProxyServer::ProxyServer(ProxyOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+
+ProxyServer::~ProxyServer() { stop(); }
+
+unsigned short ProxyServer::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+const ProxyStats& ProxyServer::stats() const { return impl_->shared->stats; }
+
+void ProxyServer::run(bool handle_signals) {
+  std::optional<asio::signal_set> signals;
+  if (handle_signals) {
+    signals.emplace(impl_->ioc, SIGINT, SIGTERM);
+    signals->async_wait([this](error_code ec, int) {
+      if (!ec) stop();
+    });
+  }
+  impl_->accept();
+  int n = impl_->shared->options.threads;
+  if (n <= 0) n = std::max(2, static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int i = 1; i < n; ++i) pool.emplace_back([this] { impl_->ioc.run(); });
+  impl_->ioc.run();
+  for (auto& t : pool) t.join();
+}
+
+void ProxyServer::stop() { impl_->ioc.stop(); }
+
+}  // namespace gp::serve
