@@ -154,3 +154,135 @@ def wait_until(cond, timeout=5.0):
             return True
         time.sleep(0.01)
     return cond()
+
+
+def run_load(clients, requests, soak_frames):
+    """`clients` openpi clients x `requests` each (three 224x224x3 images) through the proxy,
+    with `soak_frames` malformed/truncated frames from other connections mixed in. Returns a
+    report dict; the caller asserts on it."""
+    import collections
+    import hashlib
+
+    from openpi_client.websocket_client_policy import WebsocketClientPolicy
+
+    seen = collections.Counter()
+    seen_lock = threading.Lock()
+    digest_errors = []
+
+    def respond(obs):
+        state = obs["observation/state"]
+        digest = hashlib.sha1(obs["observation/wrist_image_left"].tobytes() + obs["observation/extra_image"].tobytes())
+        if digest.hexdigest() != obs["digest"]:
+            digest_errors.append((float(state[0]), float(state[1])))
+        with seen_lock:
+            seen[(int(state[0]), int(state[1]))] += 1
+        return {"actions": np.tile(state[None, :], (10, 1)), "policy_timing": {"infer_ms": 0.0}}
+
+    up = RecordingUpstream(respond=respond, record=False)
+    proxy = Proxy(up.url, "observation/exterior_image_1_left", cue="random", extra=("--seed", "5"))
+    mismatched, failures = [], []
+    replies = collections.Counter()
+
+    def client_main(cid):
+        rng = np.random.default_rng(cid)
+        head, wrist, extra = (rng.integers(0, 256, (224, 224, 3), dtype=np.uint8) for _ in range(3))
+        try:
+            client = WebsocketClientPolicy(host=proxy.url)
+            for seq in range(requests):
+                wrist[0, 0, 0] = seq % 256
+                extra[1, 1, 1] = (seq * 7) % 256
+                obs = {
+                    "observation/exterior_image_1_left": head,
+                    "observation/wrist_image_left": wrist,
+                    "observation/extra_image": extra,
+                    "observation/state": np.array([cid, seq], np.float32),
+                    "digest": hashlib.sha1(wrist.tobytes() + extra.tobytes()).hexdigest(),
+                    "prompt": "load",
+                }
+                result = client.infer(obs)
+                got = tuple(int(v) for v in result["actions"][0])
+                with seen_lock:
+                    replies[(cid, seq)] += 1
+                if got != (cid, seq) or result["gazeprompt"]["gaze"] is None:
+                    mismatched.append(((cid, seq), got))
+        except Exception as e:  # noqa: BLE001 - reported below
+            failures.append((cid, repr(e)))
+
+    bad_outcomes = []
+
+    def soak_main():
+        rng = np.random.default_rng(99)
+        good = msgpack_numpy.packb({"observation/exterior_image_1_left": np.zeros((224, 224, 3), np.uint8),
+                                    "observation/state": np.zeros(2, np.float32), "prompt": "x"})
+        for i in range(soak_frames):
+            kind = i % 4
+            if kind == 0:
+                payload = good[: int(rng.integers(1, len(good)))]
+            elif kind == 1:
+                payload = rng.integers(0, 256, int(rng.integers(1, 4096)), dtype=np.uint8).tobytes()
+            elif kind == 2:
+                payload = msgpack_numpy.packb({"observation/exterior_image_1_left": np.zeros((5, 5), np.uint8)})
+            else:
+                payload = "not msgpack"
+            try:
+                with websockets.sync.client.connect(proxy.url, compression=None, max_size=None) as ws:
+                    ws.recv(timeout=10)
+                    ws.send(payload)
+                    text = ws.recv(timeout=10)
+                    try:
+                        ws.recv(timeout=10)
+                        bad_outcomes.append((i, "no close"))
+                    except websockets.ConnectionClosed as closed:
+                        if closed.rcvd is None or closed.rcvd.code != 1011:
+                            bad_outcomes.append((i, "close code", closed.rcvd))
+                    if not isinstance(text, str):
+                        bad_outcomes.append((i, "binary reply to a bad frame"))
+            except Exception as e:  # noqa: BLE001
+                bad_outcomes.append((i, repr(e)))
+
+    t0 = time.time()
+    threads = [threading.Thread(target=client_main, args=(c,)) for c in range(clients)]
+    threads.append(threading.Thread(target=soak_main))
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    elapsed = time.time() - t0
+    health = proxy.healthz()
+    after = WebsocketClientPolicy(host=proxy.url).infer(
+        {"observation/exterior_image_1_left": np.zeros((224, 224, 3), np.uint8),
+         "observation/wrist_image_left": np.zeros((1, 1, 3), np.uint8),
+         "observation/extra_image": np.zeros((1, 1, 3), np.uint8),
+         "observation/state": np.array([-1, -1], np.float32),
+         "digest": hashlib.sha1(b"\x00" * 6).hexdigest()})
+    alive = proxy.close()
+    up.close()
+    expected = {(c, s) for c in range(clients) for s in range(requests)}
+    return {
+        "elapsed_s": elapsed,
+        "failures": failures,
+        "mismatched": mismatched,
+        "lost": sorted(expected - set(replies)),
+        "duplicated_replies": [k for k, n in replies.items() if n != 1],
+        "duplicated_upstream": [k for k, n in seen.items() if n != 1],
+        "upstream_total": sum(seen.values()),
+        "digest_errors": digest_errors,
+        "soak_bad": bad_outcomes,
+        "health": health,
+        "after_ok": tuple(int(v) for v in after["actions"][0]) == (-1, -1),
+        "alive": alive,
+    }
+
+
+def assert_clean(report, clients, requests):
+    assert report["failures"] == []
+    assert report["mismatched"] == []
+    assert report["lost"] == []
+    assert report["duplicated_replies"] == []
+    assert report["duplicated_upstream"] == []
+    assert report["upstream_total"] == clients * requests + 1
+    assert report["digest_errors"] == []
+    assert report["soak_bad"] == []
+    assert report["health"] == (200, "OK\n")
+    assert report["after_ok"]
+    assert report["alive"]
