@@ -139,6 +139,9 @@ class Session : public std::enable_shared_from_this<Session> {
     if (ec) return upstream_failed("connect", ec);
     beast::get_lowest_layer(upstream_ws_).socket().set_option(tcp::no_delay(true), ec);
     upstream_ws_.read_message_max(0);  // openpi: max_size=None
+    // As a websocket client the proxy masks what it sends; Beast masks through this buffer, so
+    // the default 4 KB would split a 450 KB observation into ~110 send() calls.
+    upstream_ws_.write_buffer_bytes(256 * 1024);
     upstream_ws_.auto_fragment(false);
     const std::string host = shared_->upstream.host + ":" + shared_->upstream.port;
     beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
