@@ -27,6 +27,8 @@ struct Options {
   std::string layout = "auto";
   std::string device = "cpu";
   int threads = 0;
+  bool background = false;
+  double min_confidence = 0.0;
 };
 
 int run_serve(const Options& o) {
@@ -43,25 +45,22 @@ int run_serve(const Options& o) {
   p.processor.episode_gap_s = o.episode_gap_s;
   gp::CueOptions cue_options;
   cue_options.seed = o.seed;
-  if (o.cue == "gaze") {
 #if defined(GP_HAVE_RUNTIME)
-    if (o.predictor.empty()) throw gp::UserError("--cue gaze needs --predictor RUN");
-    auto factory = gp::runtime::make_cue_factory(o.cue, cue_options, o.predictor, o.device);
-    p.make_cue = [factory] { return factory(); };
+  auto factory = gp::runtime::make_cue_factory(o.cue, cue_options, o.cue == "gaze" ? o.predictor : std::string(),
+                                               o.device, o.background, o.min_confidence);
+  p.make_cue = [factory] { return factory(); };
 #else
-    throw gp::UserError("--cue gaze: this build has no gp_runtime (libtorch); use a position cue");
+  if (o.cue == "gaze") throw gp::UserError("--cue gaze: this build has no gp_runtime (libtorch); use a position cue");
+  if (o.background) throw gp::UserError("--background: this build has no gp_runtime");
+  gp::make_position_cue(o.cue, cue_options);  // validates the name before listening
+  // Each connection gets its own source; the k-th connection's random cue uses seed + k.
+  auto counter = std::make_shared<std::atomic<unsigned long long>>(0);
+  p.make_cue = [name = o.cue, cue_options, counter] {
+    gp::CueOptions c = cue_options;
+    c.seed = cue_options.seed + counter->fetch_add(1);
+    return gp::make_position_cue(name, c);
+  };
 #endif
-  } else {
-    gp::make_position_cue(o.cue, cue_options);  // validates the name before listening
-    // Each connection gets its own source; seeds differ per connection so that two robots do
-    // not see the same random sequence, yet stay reproducible from --seed.
-    auto counter = std::make_shared<std::atomic<unsigned long long>>(0);
-    p.make_cue = [name = o.cue, cue_options, counter] {
-      gp::CueOptions c = cue_options;
-      c.seed = cue_options.seed + counter->fetch_add(1);
-      return gp::make_position_cue(name, c);
-    };
-  }
   gp::serve::ProxyServer server(std::move(p));
   std::printf("gazeprompt serve: listening on ws://%s:%u (upstream %s, cue %s, head key %s)\n", o.host.c_str(),
               server.port(), o.upstream.c_str(), o.cue.c_str(), o.head_key.c_str());
@@ -92,6 +91,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--layout", o->layout, "head image layout: auto | hwc | chw")->capture_default_str();
       app.add_option("--device", o->device, "predictor device: cpu | cuda")->capture_default_str();
       app.add_option("--threads", o->threads, "I/O threads (0: max(2, cores))")->capture_default_str();
+      app.add_flag("--background", o->background,
+                   "compute cues on a worker thread: frame k gets the cue of the newest finished frame (k-1)");
+      app.add_option("--min-confidence", o->min_confidence, "draw no gaze crosshair below this confidence")
+          ->capture_default_str();
       return [o] { return run_serve(*o); };
     });
 

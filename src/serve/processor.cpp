@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "runtime/prompt_aware.h"
 #include "serve/msgpack_numpy.h"
 
 namespace gp::serve {
@@ -82,6 +83,7 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
   started_ = true;
   last_request_s_ = t_seconds;
   if (prompt) prompt_.assign(prompt->data(), prompt->size());
+  if (auto* prompted = dynamic_cast<runtime::PromptAware*>(cue_.get())) prompted->set_instruction(prompt_);
 
   // The ndarray's bytes live inside `frame`; the view is const only because the decoder is.
   auto* pixels = reinterpret_cast<std::uint8_t*>(frame) + (image.data - reinterpret_cast<const std::uint8_t*>(frame));

@@ -19,7 +19,9 @@
 // Episodes: the cue source is reset (a new episode) on the first request, whenever the str value
 // of "prompt" changes, and after a gap longer than `episode_gap_s` between requests (robots
 // re-home between episodes; openpi's protocol has no reset message). Times passed to the cue
-// are seconds since the episode's first request.
+// are seconds since the episode's first request. Cue sources that implement
+// runtime::PromptAware (the gaze cue) get the latest "prompt" before every next() (an empty
+// instruction until a request carries one).
 //
 // Thread-safety: one RequestProcessor per connection; not thread-safe.
 

@@ -1,0 +1,57 @@
+#include "runtime/cue_factory.h"
+
+#include <atomic>
+
+#include "core/error.h"
+#include "runtime/async_cue.h"
+
+namespace gp::runtime {
+
+torch::Device parse_device(const std::string& device) {
+  if (device == "cpu") return torch::kCPU;
+  if (device.rfind("cuda", 0) == 0) {
+    if (!torch::cuda::is_available()) throw UserError("--device " + device + ": CUDA is not available here");
+    try {
+      return torch::Device(device);
+    } catch (const std::exception&) {
+      throw UserError("--device '" + device + "': expected cpu, cuda or cuda:N");
+    }
+  }
+  throw UserError("--device '" + device + "': expected cpu, cuda or cuda:N");
+}
+
+std::unique_ptr<CueSource> make_cue(const std::string& name, const CueOptions& options,
+                                    std::shared_ptr<model::PredictorRun> predictor_run,
+                                    const GazeCueOptions& gaze_options) {
+  if (name == "gaze") {
+    if (!predictor_run) throw UserError("cue 'gaze' needs a predictor run (--predictor RUN)");
+    return std::make_unique<GazeCue>(std::move(predictor_run), gaze_options);
+  }
+  return make_position_cue(name, options);
+}
+
+std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& name, const CueOptions& options,
+                                                             const std::string& predictor_run_dir,
+                                                             const std::string& device, bool background,
+                                                             double min_confidence) {
+  std::shared_ptr<model::PredictorRun> run;
+  GazeCueOptions gaze;
+  gaze.min_confidence = min_confidence;
+  if (name == "gaze") {
+    if (predictor_run_dir.empty()) throw UserError("cue 'gaze' needs a predictor run (--predictor RUN)");
+    run = std::make_shared<model::PredictorRun>(model::load_predictor_run(predictor_run_dir, parse_device(device)));
+    gaze.model_mutex = std::make_shared<std::mutex>();
+  } else {
+    make_position_cue(name, options);  // validates the name now
+  }
+  auto counter = std::make_shared<std::atomic<unsigned long long>>(0);
+  return [=]() -> std::unique_ptr<CueSource> {
+    CueOptions o = options;
+    o.seed = options.seed + counter->fetch_add(1);
+    auto cue = make_cue(name, o, run, gaze);
+    if (background) return std::make_unique<AsyncCue>(std::move(cue));
+    return cue;
+  };
+}
+
+}  // namespace gp::runtime

@@ -1,0 +1,131 @@
+#include "runtime/streaming_predictor.h"
+
+#include <chrono>
+#include <cstring>
+
+#include "core/error.h"
+
+namespace gp::runtime {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run, StreamingOptions options,
+                                       std::shared_ptr<std::mutex> model_mutex)
+    : run_(std::move(run)),
+      options_(options),
+      mutex_(model_mutex ? std::move(model_mutex) : std::make_shared<std::mutex>()),
+      device_(torch::kCPU),
+      dtype_(torch::kFloat32),
+      ema_(options.ema_alpha) {
+  GP_CHECK(run_ != nullptr && !run_->head.is_empty(), "StreamingPredictor needs a loaded predictor run");
+  device_ = run_->encoders.device();
+  frames_ = run_->config.num_frames;
+  image_size_ = static_cast<int>(run_->encoders.clip().config.vision.image_size);
+  grid_ = run_->config.output_size();
+  if (device_.is_cuda() && options_.bf16) {
+    dtype_ = torch::kBFloat16;
+    std::lock_guard<std::mutex> lock(*mutex_);
+    model::ClipEncoders clip = run_->encoders.clip();  // module holders share the modules
+    clip.to(device_, torch::kBFloat16);
+    run_->head->to(torch::kBFloat16);
+  }
+  const auto f32 = torch::TensorOptions().dtype(torch::kFloat32).device(device_);
+  mean_ = torch::tensor({0.48145466f, 0.4578275f, 0.40821073f}).view({1, 3, 1, 1}).to(f32);
+  std_ = torch::tensor({0.26862954f, 0.26130258f, 0.27577711f}).view({1, 3, 1, 1}).to(f32);
+  probs_.resize(static_cast<std::size_t>(grid_) * grid_);
+}
+
+void StreamingPredictor::set_instruction(std::string_view instruction) {
+  if (instruction == instruction_ && !instruction_dirty_) return;
+  if (instruction != instruction_) instruction_.assign(instruction.data(), instruction.size());
+  instruction_dirty_ = true;
+}
+
+void StreamingPredictor::reset() {
+  cache_.clear();
+  ema_.reset();
+  steps_ = 0;
+}
+
+void StreamingPredictor::encode_instruction_locked() {
+  model::TextTokens text = run_->encoders.encode_text(instruction_);
+  text_tokens_ = text.tokens.to(device_, dtype_);  // [1,T,Dt]
+  text_mask_ = text.mask.to(device_);              // [1,T]
+  instruction_dirty_ = false;
+  ++text_encodings_;
+}
+
+torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
+  // Same arithmetic as FrozenEncoders::encode_images (tests/runtime checks the tokens agree).
+  auto src = torch::from_blob(const_cast<std::uint8_t*>(frame.data), {frame.height, frame.width, 3},
+                              {static_cast<std::int64_t>(frame.stride), 3, 1}, torch::kUInt8);  // [H,W,3]
+  torch::Tensor rgb;
+  if (device_.is_cuda()) {
+    if (!host_rgb_.defined() || host_rgb_.size(0) != frame.height || host_rgb_.size(1) != frame.width) {
+      host_rgb_ = torch::empty({frame.height, frame.width, 3}, torch::TensorOptions().dtype(torch::kUInt8).pinned_memory(true));
+    }
+    host_rgb_.copy_(src);
+    rgb = host_rgb_.to(device_, /*non_blocking=*/true);
+  } else {
+    rgb = src;
+  }
+  auto x = rgb.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
+  if (frame.height != image_size_ || frame.width != image_size_) {
+    x = torch::nn::functional::interpolate(x, torch::nn::functional::InterpolateFuncOptions()
+                                                  .size(std::vector<std::int64_t>{image_size_, image_size_})
+                                                  .mode(torch::kBilinear)
+                                                  .align_corners(false)
+                                                  .antialias(true));
+  }
+  return ((x - mean_) / std_).to(dtype_);  // [1,3,224,224]
+}
+
+GazeStep StreamingPredictor::step(ConstImageView frame) {
+  if (frame.data == nullptr || frame.width <= 0 || frame.height <= 0) {
+    throw UserError("gaze predictor: empty frame (" + std::to_string(frame.width) + "x" + std::to_string(frame.height) + ")");
+  }
+  torch::InferenceMode guard;
+  GazeStep out;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(*mutex_);
+  if (instruction_dirty_) encode_instruction_locked();
+  model::ClipVisionModel vision = run_->encoders.clip().vision;
+  const auto tokens = vision->forward(pixels(frame)).last_hidden_state;                   // [1,197,Dv]
+  const auto conditioned = run_->head->condition_frame(tokens, text_tokens_, text_mask_);  // [1,196,D]
+  if (cache_.empty()) {
+    cache_.assign(static_cast<std::size_t>(frames_), conditioned);
+  } else {
+    cache_.erase(cache_.begin());
+    cache_.push_back(conditioned);
+  }
+  out.encode_ms = ms_since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto logits = run_->head->fuse_and_decode(torch::stack(cache_, 1));  // [1,N,196,D] -> [1,224,224]
+  out.fuse_ms = ms_since(t1);
+  const auto t2 = std::chrono::steady_clock::now();
+  const auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1).to(torch::kCPU).contiguous();  // [1,G*G]
+  lock.unlock();
+  std::memcpy(probs_.data(), probs.data_ptr<float>(), probs_.size() * sizeof(float));
+
+  const Vec2 g = soft_argmax_3x3(probs_, grid_, grid_);  // grid coordinates
+  const GridPeak peak = find_peak(probs_, grid_, grid_);
+  double mass = 0.0;
+  for (int y = std::max(0, peak.y - 1); y <= std::min(grid_ - 1, peak.y + 1); ++y) {
+    for (int x = std::max(0, peak.x - 1); x <= std::min(grid_ - 1, peak.x + 1); ++x) {
+      mass += probs_[static_cast<std::size_t>(y) * grid_ + x];
+    }
+  }
+  out.confidence = mass;
+  out.raw = {g.x * frame.width / grid_, g.y * frame.height / grid_};
+  out.gaze = ema_.update(out.raw);
+  out.step_index = steps_++;
+  out.readout_ms = ms_since(t2);
+  return out;
+}
+
+}  // namespace gp::runtime

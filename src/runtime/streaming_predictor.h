@@ -1,0 +1,102 @@
+#pragma once
+// The streaming gaze predictor (paper `app:latency`): one forward per policy step.
+//
+// Per step, only the newest frame is encoded: CLIP vision tokens (frozen tower) -> the head's
+// condition_frame -> [1,196,256], which goes into a rolling cache of the last N conditioned
+// frames (N = the run's num_frames, 3 by default). fuse_and_decode over the cache gives logits
+// [1,224,224]; softmax, the 3x3 soft-argmax (core/heatmap.h) and a causal EMA (alpha 0.2) give
+// the gaze point. The instruction is encoded once (CLIP text tower) and re-encoded only when it
+// changes; a change re-conditions nothing already cached (cached frames keep the conditioning
+// they were computed with; reset() at a new episode clears them).
+//
+// Episode start: after reset() the first frame fills every cache slot (the window t-N+1..t is
+// clamped at frame 0, as in training and evaluation, train/data.h window_frames), so streaming
+// gives the same logits as the offline window forward for every frame.
+//
+// Output frame: `gaze` and `raw` are in pixels of the frame passed to step() (core/image.h
+// convention); the 224x224 grid maps to the frame by a plain per-axis scale (the encoder resizes
+// the whole frame, no crop). `confidence` is the probability mass in the 3x3 neighbourhood of
+// the heatmap's peak (in (0, 1]; a flat map gives ~9/50176) so callers can suppress unreliable
+// cues.
+//
+// Devices: CPU (float32) and CUDA. On CUDA with `bf16` the shared run's modules are converted to
+// bfloat16 in place by the constructor (so every StreamingPredictor on one run must agree), and
+// the step uses preallocated pinned-host and device buffers with non-blocking copies; softmax
+// and the readout stay float32. CUDA graphs are not used (see docs/runtime.md).
+//
+// Thread-safety: one StreamingPredictor per stream, used from one thread at a time. Several
+// streams may share one PredictorRun: its modules are called under `model_mutex`.
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "core/heatmap.h"
+#include "core/image.h"
+#include "model/predictor_run.h"
+
+namespace gp::runtime {
+
+struct StreamingOptions {
+  double ema_alpha = 0.2;  // core Ema; 1 disables smoothing
+  bool bf16 = true;        // CUDA only; ignored on CPU
+};
+
+struct GazeStep {
+  Vec2 gaze;                // EMA-smoothed, frame pixels
+  Vec2 raw;                 // soft-argmax before the EMA, frame pixels
+  double confidence = 0.0;  // heatmap mass in the 3x3 around the peak
+  double encode_ms = 0.0;   // preprocessing + CLIP vision + condition_frame
+  double fuse_ms = 0.0;     // fuse_and_decode
+  double readout_ms = 0.0;  // softmax + copy + soft-argmax + EMA
+  std::int64_t step_index = 0;  // frames since reset()
+};
+
+class StreamingPredictor {
+ public:
+  StreamingPredictor(std::shared_ptr<model::PredictorRun> run, StreamingOptions options = {},
+                     std::shared_ptr<std::mutex> model_mutex = nullptr);
+
+  void set_instruction(std::string_view instruction);
+  const std::string& instruction() const { return instruction_; }
+  void reset();
+  // One step on an RGB frame of any size. Throws gp::UserError for an empty frame.
+  GazeStep step(ConstImageView frame);
+  // The last step's probabilities [224*224] (row-major, float32, CPU).
+  const std::vector<float>& last_probabilities() const { return probs_; }
+  // How many times the instruction has been run through the text tower (tests, logs).
+  std::int64_t text_encodings() const { return text_encodings_; }
+  torch::Device device() const { return device_; }
+  torch::Dtype dtype() const { return dtype_; }
+
+ private:
+  torch::Tensor pixels(ConstImageView frame);  // [1,3,224,224] normalised, device, dtype_
+  void encode_instruction_locked();
+
+  std::shared_ptr<model::PredictorRun> run_;
+  StreamingOptions options_;
+  std::shared_ptr<std::mutex> mutex_;
+  torch::Device device_;
+  torch::Dtype dtype_;
+  int frames_ = 3;
+  int image_size_ = 224;
+  int grid_ = 224;
+
+  std::string instruction_;
+  bool instruction_dirty_ = true;
+  torch::Tensor text_tokens_;  // [1,T,Dt]
+  torch::Tensor text_mask_;    // [1,T]
+  std::vector<torch::Tensor> cache_;  // N x [1,196,D], oldest first
+  torch::Tensor host_rgb_;     // pinned [H,W,3] uint8 (CUDA) for the newest frame
+  torch::Tensor mean_, std_;  // [1,3,1,1] on device
+  std::vector<float> probs_;
+  Ema ema_;
+  std::int64_t steps_ = 0;
+  std::int64_t text_encodings_ = 0;
+};
+
+}  // namespace gp::runtime

@@ -1,0 +1,5 @@
+if(NOT TARGET gp_runtime)
+  return()
+endif()
+gp_add_gtest(NAME runtime_streaming_test SOURCES test_streaming.cpp LIBS gp_runtime LABELS model)
+gp_add_gtest(NAME runtime_async_cue_test SOURCES test_async_cue.cpp LIBS gp_runtime LABELS unit)

@@ -1,0 +1,139 @@
+// The streaming predictor against the offline window forward on a tiny random-weight run:
+// same probabilities and readout for every frame of an episode, instruction encoded once,
+// reset semantics, and the cue factory.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/error.h"
+#include "core/heatmap.h"
+#include "runtime/cue_factory.h"
+#include "runtime/gaze_cue.h"
+#include "runtime/streaming_predictor.h"
+
+namespace gp::runtime {
+namespace {
+
+std::shared_ptr<model::PredictorRun> tiny_run() {
+  torch::manual_seed(3);
+  auto encoders = model::FrozenEncoders::make_tiny(5, torch::kCPU);
+  model::PredictorConfig config;
+  config.vision_width = static_cast<int>(encoders.vision_width());
+  config.text_width = static_cast<int>(encoders.text_width());
+  model::GazePredictor head(config);
+  head->eval();
+  return std::make_shared<model::PredictorRun>(
+      model::PredictorRun{"", nlohmann::json::object(), config, std::move(encoders), head, 16.0});
+}
+
+std::vector<ImageRGB8> frames(int n, int w, int h) {
+  std::mt19937 rng(11);
+  std::vector<ImageRGB8> out;
+  for (int i = 0; i < n; ++i) {
+    ImageRGB8 f(w, h);
+    for (auto& p : f.data) p = static_cast<std::uint8_t>(rng());
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+TEST(StreamingPredictor, MatchesTheOfflineWindowForwardEveryFrame) {
+  auto run = tiny_run();
+  StreamingPredictor stream(run);
+  const std::string instruction = "pick up the red cup";
+  stream.set_instruction(instruction);
+  const auto episode = frames(6, 96, 64);  // not 224: exercises the resize
+  torch::InferenceMode guard;
+  const auto text = run->encoders.encode_text(instruction);
+  std::vector<torch::Tensor> tokens;
+  Vec2 smoothed{};
+  for (std::size_t k = 0; k < episode.size(); ++k) {
+    const GazeStep step = stream.step(episode[k].view());
+    EXPECT_EQ(step.step_index, static_cast<std::int64_t>(k));
+    tokens.push_back(run->encoders.encode_images({episode[k]}));  // [1,196,Dv]
+    std::vector<torch::Tensor> window;
+    for (int j = static_cast<int>(k) - 2; j <= static_cast<int>(k); ++j) window.push_back(tokens[std::max(j, 0)]);
+    const auto logits = run->head->forward(torch::stack(window, 1), text.tokens, text.mask);  // [1,224,224]
+    const auto probs = torch::softmax(logits.flatten(1), 1).contiguous();
+    std::vector<float> ref(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel());
+    const auto& got = stream.last_probabilities();
+    ASSERT_EQ(got.size(), ref.size());
+    double max_diff = 0.0;
+    for (std::size_t i = 0; i < ref.size(); ++i) max_diff = std::max(max_diff, std::abs(double(got[i]) - ref[i]));
+    EXPECT_LT(max_diff, 1e-6) << "frame " << k;
+    const Vec2 g = soft_argmax_3x3(ref);
+    EXPECT_NEAR(step.raw.x, g.x * 96 / 224, 1e-3);
+    EXPECT_NEAR(step.raw.y, g.y * 64 / 224, 1e-3);
+    smoothed = k == 0 ? step.raw : Vec2{0.2 * step.raw.x + 0.8 * smoothed.x, 0.2 * step.raw.y + 0.8 * smoothed.y};
+    EXPECT_NEAR(step.gaze.x, smoothed.x, 1e-9);
+    EXPECT_NEAR(step.gaze.y, smoothed.y, 1e-9);
+    EXPECT_GT(step.confidence, 0.0);
+    EXPECT_LE(step.confidence, 1.0 + 1e-6);
+  }
+  EXPECT_EQ(stream.text_encodings(), 1);
+}
+
+TEST(StreamingPredictor, InstructionIsEncodedOnlyWhenItChanges) {
+  auto run = tiny_run();
+  StreamingPredictor stream(run);
+  const auto f = frames(1, 224, 224);
+  stream.set_instruction("a");
+  stream.step(f[0].view());
+  stream.set_instruction("a");
+  stream.step(f[0].view());
+  EXPECT_EQ(stream.text_encodings(), 1);
+  const auto before = stream.last_probabilities();
+  stream.set_instruction("open the drawer");
+  stream.reset();
+  stream.step(f[0].view());
+  EXPECT_EQ(stream.text_encodings(), 2);
+  EXPECT_NE(before, stream.last_probabilities());  // the instruction conditions the map
+}
+
+TEST(StreamingPredictor, ResetStartsAFreshEpisode) {
+  auto run = tiny_run();
+  const auto f = frames(4, 224, 224);
+  StreamingPredictor a(run);
+  for (const auto& frame : f) a.step(frame.view());
+  a.reset();
+  const GazeStep after = a.step(f[2].view());
+  StreamingPredictor b(run);
+  const GazeStep fresh = b.step(f[2].view());
+  EXPECT_EQ(after.step_index, 0);
+  EXPECT_EQ(a.last_probabilities(), b.last_probabilities());
+  EXPECT_DOUBLE_EQ(after.gaze.x, fresh.gaze.x);
+  EXPECT_DOUBLE_EQ(after.gaze.y, fresh.gaze.y);
+}
+
+TEST(GazeCue, ReportsConfidenceAndSuppressesBelowThreshold) {
+  auto run = tiny_run();
+  const auto f = frames(1, 224, 224);
+  GazeCue cue(run);
+  EXPECT_EQ(cue.name(), "gaze");
+  const Cue c = cue.next(f[0].view(), 0.0);
+  ASSERT_TRUE(c.point && c.confidence);
+  EXPECT_DOUBLE_EQ(*c.confidence, cue.last_step().confidence);
+  GazeCueOptions strict;
+  strict.min_confidence = 1.1;
+  GazeCue picky(run, strict);
+  const Cue none = picky.next(f[0].view(), 0.0);
+  EXPECT_FALSE(none.point.has_value());
+  EXPECT_TRUE(none.confidence.has_value());
+}
+
+TEST(CueFactory, BuildsEveryCueBehindOneInterface) {
+  auto run = tiny_run();
+  for (const char* name : {"gaze", "kalman-future", "current", "random", "none"}) {
+    auto cue = make_cue(name, {}, run);
+    EXPECT_EQ(cue->name(), name);
+  }
+  EXPECT_THROW(make_cue("gaze", {}, nullptr), UserError);
+  EXPECT_THROW(make_cue("sparkles", {}, run), UserError);
+  EXPECT_THROW(make_cue_factory("gaze", {}, "", "cpu"), UserError);
+  EXPECT_THROW(parse_device("tpu"), UserError);
+  auto factory = make_cue_factory("random", {}, "", "cpu", /*background=*/true);
+  EXPECT_EQ(factory()->name(), "random");
+}
+
+}  // namespace
+}  // namespace gp::runtime
