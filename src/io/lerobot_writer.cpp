@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "io/image_stats.h"
 #include "io/lerobot.h"
 #include "io/lerobot_meta.h"
 #include "io/parquet_util.h"
@@ -66,63 +67,41 @@ NumStats compute_stats(const std::vector<double>& values, std::int64_t dim) {
   return s;
 }
 
-// Per-channel histogram of an image feature (values normalised to [0, 1] like LeRobot's).
-struct ImageHist {
-  std::array<std::array<std::int64_t, 256>, 3> bins{};
-  std::int64_t frames = 0;
-
-  void add(ConstImageView img) {
-    for (int y = 0; y < img.height; ++y) {
-      const std::uint8_t* row = img.data + y * img.stride;
-      for (int x = 0; x < img.width; ++x) {
-        ++bins[0][row[3 * x]];
-        ++bins[1][row[3 * x + 1]];
-        ++bins[2][row[3 * x + 2]];
-      }
+// The numeric statistics of a histogram (values normalised to [0, 1] like LeRobot's).
+NumStats histogram_stats(const ImageHistogram& h) {
+  NumStats s;
+  s.count = h.frames;
+  s.q.assign(5, std::vector<double>(3, 0.0));
+  for (int c = 0; c < 3; ++c) {
+    std::int64_t n = 0;
+    double sum = 0, sum2 = 0;
+    int lo = 255, hi = 0;
+    for (int v = 0; v < 256; ++v) {
+      if (!h.bins[c][v]) continue;
+      n += h.bins[c][v];
+      sum += static_cast<double>(h.bins[c][v]) * v;
+      sum2 += static_cast<double>(h.bins[c][v]) * v * v;
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
     }
-    ++frames;
-  }
-  void merge(const ImageHist& o) {
-    for (int c = 0; c < 3; ++c) {
-      for (int v = 0; v < 256; ++v) bins[c][v] += o.bins[c][v];
-    }
-    frames += o.frames;
-  }
-  NumStats stats() const {
-    NumStats s;
-    s.count = frames;
-    s.q.assign(5, std::vector<double>(3, 0.0));
-    for (int c = 0; c < 3; ++c) {
-      std::int64_t n = 0;
-      double sum = 0, sum2 = 0;
-      int lo = 255, hi = 0;
-      for (int v = 0; v < 256; ++v) {
-        if (!bins[c][v]) continue;
-        n += bins[c][v];
-        sum += static_cast<double>(bins[c][v]) * v;
-        sum2 += static_cast<double>(bins[c][v]) * v * v;
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
+    const double mean = n ? sum / n : 0.0;
+    s.mean.push_back(mean / 255.0);
+    s.std.push_back(n ? std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / 255.0 : 0.0);
+    s.min.push_back(n ? lo / 255.0 : 0.0);
+    s.max.push_back(n ? hi / 255.0 : 0.0);
+    for (int qi = 0; qi < 5 && n; ++qi) {
+      const double target = kQuantiles[qi] * (n - 1);
+      std::int64_t acc = 0;
+      int v = 0;
+      for (; v < 255; ++v) {
+        acc += h.bins[c][v];
+        if (static_cast<double>(acc) > target) break;
       }
-      const double mean = n ? sum / n : 0.0;
-      s.mean.push_back(mean / 255.0);
-      s.std.push_back(n ? std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / 255.0 : 0.0);
-      s.min.push_back(n ? lo / 255.0 : 0.0);
-      s.max.push_back(n ? hi / 255.0 : 0.0);
-      for (int qi = 0; qi < 5 && n; ++qi) {
-        const double target = kQuantiles[qi] * (n - 1);
-        std::int64_t acc = 0;
-        int v = 0;
-        for (; v < 255; ++v) {
-          acc += bins[c][v];
-          if (static_cast<double>(acc) > target) break;
-        }
-        s.q[qi][c] = v / 255.0;
-      }
+      s.q[qi][c] = v / 255.0;
     }
-    return s;
   }
-};
+  return s;
+}
 
 nlohmann::json stats_json(const NumStats& s, const std::string& dtype, bool image) {
   auto vec = [&](const std::vector<double>& v, bool typed) {
@@ -222,6 +201,29 @@ std::string hf_features_metadata(const std::vector<FeatureSpec>& features) {
 
 }  // namespace
 
+void ImageHistogram::add(ConstImageView img) {
+  for (int y = 0; y < img.height; ++y) {
+    const std::uint8_t* row = img.data + y * img.stride;
+    for (int x = 0; x < img.width; ++x) {
+      ++bins[0][row[3 * x]];
+      ++bins[1][row[3 * x + 1]];
+      ++bins[2][row[3 * x + 2]];
+    }
+  }
+  ++frames;
+}
+
+void ImageHistogram::merge(const ImageHistogram& other) {
+  for (int c = 0; c < 3; ++c) {
+    for (int v = 0; v < 256; ++v) bins[c][v] += other.bins[c][v];
+  }
+  frames += other.frames;
+}
+
+nlohmann::json ImageHistogram::stats_json() const {
+  return io::stats_json(histogram_stats(*this), "float32", true);
+}
+
 struct LeRobotWriter::Impl {
   fs::path root;
   fs::path tmp;
@@ -230,7 +232,7 @@ struct LeRobotWriter::Impl {
   std::shared_ptr<arrow::Schema> schema;
   std::unique_ptr<detail::ParquetStreamWriter> data;
   std::vector<std::unique_ptr<VideoEncoder>> encoders;  // per camera
-  std::vector<ImageHist> episode_hist, total_hist;      // per camera
+  std::vector<ImageHistogram> episode_hist, total_hist;      // per camera
   std::map<std::string, std::vector<double>> episode_values, all_values;
   std::vector<std::string> tasks;
   std::int64_t episode_frames = 0;
@@ -434,9 +436,9 @@ void LeRobotWriter::save_episode(const std::string& task) {
   };
   for (const auto& f : w.spec.features) add_stats(f.name, compute_stats(w.episode_values[f.name], f.dim), f.dtype, false);
   for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
-    add_stats(w.spec.cameras[i].key, w.episode_hist[i].stats(), "float32", true);
+    add_stats(w.spec.cameras[i].key, histogram_stats(w.episode_hist[i]), "float32", true);
     w.total_hist[i].merge(w.episode_hist[i]);
-    w.episode_hist[i] = ImageHist{};
+    w.episode_hist[i] = ImageHistogram{};
   }
   for (std::size_t k = w.spec.features.size(); k < w.all_features.size(); ++k) {
     const auto& f = w.all_features[k];
@@ -605,7 +607,7 @@ void LeRobotWriter::finalize() {
     nlohmann::json stats = nlohmann::json::object();
     for (const auto& f : w.all_features) stats[f.name] = stats_json(compute_stats(w.all_values[f.name], f.dim), f.dtype, false);
     for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
-      stats[w.spec.cameras[i].key] = stats_json(w.total_hist[i].stats(), "float32", true);
+      stats[w.spec.cameras[i].key] = w.total_hist[i].stats_json();
     }
     detail::write_json_file(meta / "stats.json", stats);
   }

@@ -23,6 +23,7 @@
 #include "core/crosshair.h"
 #include "core/cue.h"
 #include "core/error.h"
+#include "io/image_stats.h"
 #include "io/lerobot.h"
 #include "io/video.h"
 #include "prompt/json_util.h"
@@ -32,9 +33,6 @@ namespace gp::prompt {
 namespace fs = std::filesystem;
 
 namespace {
-
-constexpr std::array<double, 5> kQuantiles = {0.01, 0.10, 0.50, 0.90, 0.99};
-constexpr std::array<const char*, 5> kQuantileNames = {"q01", "q10", "q50", "q90", "q99"};
 
 // A bounded FIFO between pipeline stages; close() wakes everyone and ends pop().
 template <class T>
@@ -71,63 +69,6 @@ class BoundedQueue {
   std::condition_variable not_empty_, not_full_;
   std::deque<T> q_;
   bool closed_ = false;
-};
-
-// Per-channel histogram of 8-bit images, stats in [0, 1] like LeRobot's image stats.
-struct ImageHist {
-  std::array<std::array<std::int64_t, 256>, 3> bins{};
-  void add(ConstImageView img) {
-    for (int y = 0; y < img.height; ++y) {
-      const std::uint8_t* row = img.data + y * img.stride;
-      for (int x = 0; x < img.width; ++x) {
-        ++bins[0][row[3 * x]];
-        ++bins[1][row[3 * x + 1]];
-        ++bins[2][row[3 * x + 2]];
-      }
-    }
-  }
-  void merge(const ImageHist& o) {
-    for (int c = 0; c < 3; ++c)
-      for (int v = 0; v < 256; ++v) bins[c][v] += o.bins[c][v];
-  }
-  // {"min","max","mean","std","q01".."q99"}: each [[[c0]], [[c1]], [[c2]]] (shape [3,1,1]).
-  nlohmann::json stats() const {
-    std::map<std::string, std::array<double, 3>> s;
-    for (int c = 0; c < 3; ++c) {
-      std::int64_t n = 0;
-      double sum = 0, sum2 = 0;
-      int lo = 255, hi = 0;
-      for (int v = 0; v < 256; ++v) {
-        if (!bins[c][v]) continue;
-        n += bins[c][v];
-        sum += static_cast<double>(bins[c][v]) * v;
-        sum2 += static_cast<double>(bins[c][v]) * v * v;
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
-      }
-      const double mean = n ? sum / n : 0.0;
-      s["mean"][c] = mean / 255.0;
-      s["std"][c] = n ? std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / 255.0 : 0.0;
-      s["min"][c] = n ? lo / 255.0 : 0.0;
-      s["max"][c] = n ? hi / 255.0 : 0.0;
-      for (std::size_t qi = 0; qi < kQuantiles.size(); ++qi) {
-        const double target = kQuantiles[qi] * (n - 1);
-        std::int64_t acc = 0;
-        int v = 0;
-        for (; v < 255; ++v) {
-          acc += bins[c][v];
-          if (static_cast<double>(acc) > target) break;
-        }
-        s[kQuantileNames[qi]][c] = n ? v / 255.0 : 0.0;
-      }
-    }
-    nlohmann::json j = nlohmann::json::object();
-    for (const auto& [k, v] : s) {
-      j[k] = nlohmann::json::array();
-      for (double x : v) j[k].push_back(nlohmann::json::array({nlohmann::json::array({x})}));
-    }
-    return j;
-  }
 };
 
 void arrow_ok(const arrow::Status& st, const std::string& what) {
@@ -401,7 +342,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
     });
 
     nlohmann::json cue_episodes = nlohmann::json::array();
-    std::map<std::int64_t, ImageHist> hists;
+    std::map<std::int64_t, io::ImageHistogram> hists;
     std::map<std::int64_t, std::size_t> cue_slot;
     std::unique_ptr<CueSource> source;
     io::Column timestamps, gaze, gaze_valid;
@@ -489,7 +430,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
         if (idx < 0) continue;
         std::unique_ptr<arrow::ArrayBuilder> b;
         b = arrow_value(arrow::MakeBuilder(t->schema()->field(idx)->type(), arrow::default_memory_pool()), name);
-        for (double e : ep) append_json(b.get(), hists.at(static_cast<std::int64_t>(e)).stats()[stat], f.string() + ": " + name);
+        for (double e : ep) append_json(b.get(), hists.at(static_cast<std::int64_t>(e)).stats_json()[stat], f.string() + ": " + name);
         std::shared_ptr<arrow::Array> arr;
         arrow_ok(b->Finish(&arr), name);
         t = arrow_value(t->SetColumn(idx, t->schema()->field(idx), std::make_shared<arrow::ChunkedArray>(arr)), name);
@@ -505,9 +446,9 @@ ExportSummary export_dataset(const ExportOptions& o) {
         std::ifstream in(sp);
         stats = nlohmann::ordered_json::parse(in);
       }
-      ImageHist total;
+      io::ImageHistogram total;
       for (const auto& [e, h] : hists) total.merge(h);
-      const nlohmann::json s = total.stats();
+      const nlohmann::json s = total.stats_json();
       auto& entry = stats[head];
       for (const char* stat : changed) entry[stat] = s[stat];
       if (!entry.contains("count")) entry["count"] = nlohmann::json::array({summary.frames});
