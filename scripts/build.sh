@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh) and builds gazeprompt into build/ (or $GP_BUILD_DIR).
-# Extra arguments go to CMake's configure step, e.g. -DGP_SANITIZE=ON.
+# Extra arguments go to CMake's configure step, e.g. -DGP_SANITIZE=ON or -DGP_WERROR=ON.
+# -Werror is not on by default: GCC 12 raises false -Wnull-dereference/-Wrestrict warnings inside
+# nlohmann-json and Asio headers (see docs/architecture.md).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv=$(bash "$root/scripts/setup.sh" | sed -n 's/^GAZEPROMPT_VENV=//p' | tail -n 1)
@@ -8,5 +10,5 @@ build=${GP_BUILD_DIR:-$root/build}
 jobs=${GP_JOBS:-$(nproc)}
 export CCACHE_DIR=${CCACHE_DIR:-${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}/ccache}
 export CCACHE_BASEDIR=$root CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
-cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" ${CI:+-DGP_WERROR=ON} "$@" >/dev/null
+cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" "$@" >/dev/null
 cmake --build "$build" -j "$jobs"
