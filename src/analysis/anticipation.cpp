@@ -206,16 +206,50 @@ std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const Image
   return largest_blob_centroid(changed, w, h, options.min_pixels);
 }
 
-std::optional<Vec2> persistent_change_centroid(const ImageRGB8& a0, const ImageRGB8& a1, const ImageRGB8& b0,
-                                               const ImageRGB8& b1, const ChangeOptions& o) {
-  check_same_size(a0, a1);
-  check_same_size(a0, b0);
-  check_same_size(a0, b1);
-  const int w = a0.width, h = a0.height;
+namespace {
+
+// Per-pixel, per-channel median of the frames, and whether each pixel is settled (at least
+// `fraction` of the frames within `tolerance` of the median in every channel).
+void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double fraction, std::vector<std::uint8_t>& median,
+                        std::vector<std::uint8_t>& settled) {
+  const int n = static_cast<int>(frames.size());
+  const int pixels = frames[0].width * frames[0].height;
+  median.assign(static_cast<std::size_t>(pixels) * 3, 0);
+  settled.assign(static_cast<std::size_t>(pixels), 0);
+  std::vector<std::uint8_t> v(static_cast<std::size_t>(n));
+  const int need = static_cast<int>(std::ceil(fraction * n));
+  for (int i = 0; i < pixels; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      for (int k = 0; k < n; ++k) v[k] = frames[k].data[3 * i + c];
+      std::nth_element(v.begin(), v.begin() + n / 2, v.end());
+      median[3 * i + c] = v[n / 2];
+    }
+    int close = 0;
+    for (int k = 0; k < n; ++k) {
+      int d = 0;
+      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(frames[k].data[3 * i + c]) - int(median[3 * i + c])));
+      close += d <= tolerance;
+    }
+    settled[i] = close >= need;
+  }
+}
+
+}  // namespace
+
+std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+                                           const ChangeOptions& o) {
+  if (before.empty() || after.empty()) return std::nullopt;
+  for (const ImageRGB8& f : before) check_same_size(before[0], f);
+  for (const ImageRGB8& f : after) check_same_size(before[0], f);
+  const int w = before[0].width, h = before[0].height;
+  std::vector<std::uint8_t> ma, sa, mb, sb;
+  median_and_settled(before, o.static_threshold, o.stable_fraction, ma, sa);
+  median_and_settled(after, o.static_threshold, o.stable_fraction, mb, sb);
   std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
   for (int i = 0; i < w * h; ++i) {
-    changed[i] = pixel_diff(a0, a1, i) <= o.static_threshold && pixel_diff(b0, b1, i) <= o.static_threshold &&
-                 pixel_diff(a1, b0, i) > o.changed_threshold;
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(ma[3 * i + c]) - int(mb[3 * i + c])));
+    changed[i] = sa[i] && sb[i] && d > o.changed_threshold;
   }
   return largest_blob_centroid(changed, w, h, o.min_pixels);
 }

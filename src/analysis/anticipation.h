@@ -93,22 +93,26 @@ struct DiffOptions {
 // around a release where it was put down.
 std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options = {});
 
-// Persistent change around an event: pixels that are static before it (|A0 - A1| small),
-// static after it (|B0 - B1| small) and differ between before and after (|A1 - B0| large); the
-// centroid of the largest 8-connected such region, or nullopt. A0, A1 are frames at
-// event - before - gap and event - before; B0, B1 at event + after and event + after + gap.
-// Moving things (the arm) fail the static tests; an object that was taken away (grasp) or put
-// down (release) passes them.
+// Persistent change around an event, from two windows of head frames: `before` = frames
+// [event - far, event - near), `after` = frames (event + near, event + far] (near skips the
+// frames where the arm covers the site; far reaches back to before the reach starts and on to
+// after the arm has left). Per pixel and channel the median of each window is its settled
+// appearance; a pixel counts as changed when the two medians differ by more than
+// changed_threshold and, in each window, at least stable_fraction of the frames lie within
+// static_threshold of that window's median (the arm passes through a pixel, an object that was
+// taken away (grasp) or put down (release) stays). Returns the centroid of the largest
+// 8-connected changed region, or nullopt (fewer than min_pixels, or an empty window). All frames
+// must have the same size. Gaze is not used.
 struct ChangeOptions {
-  double before_s = 1.0;
-  double after_s = 1.0;
-  double gap_s = 0.2;
-  int changed_threshold = 40;  // max |channel difference| for "differs"
-  int static_threshold = 20;   // max |channel difference| for "static"
+  double near_s = 0.4;
+  double far_s = 2.0;
+  int changed_threshold = 40;  // max |channel difference| between the medians for "changed"
+  int static_threshold = 20;   // max |channel difference| to the median for "settled"
+  double stable_fraction = 0.6;
   int min_pixels = 4;
 };
-std::optional<Vec2> persistent_change_centroid(const ImageRGB8& a0, const ImageRGB8& a1, const ImageRGB8& b0,
-                                               const ImageRGB8& b1, const ChangeOptions& options = {});
+std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+                                           const ChangeOptions& options = {});
 
 // --- summaries ---------------------------------------------------------------------------
 
@@ -122,6 +126,7 @@ struct LeadSample {
   std::int64_t event_frame = 0;
   std::optional<double> lead_ms;  // empty: excluded
   std::string excluded_reason;    // why, when excluded ("dwell ongoing at start", "no onset", ...)
+  std::optional<Vec2> anchor;     // grasp/release: the image-change anchor (head px), when found
 };
 
 struct LeadSummary {

@@ -65,31 +65,32 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     if (o.movement) {
       const LeadResult r = movement_lead(state.values, state.dim, joints, fps, gaze, valid, r_move, o.onset);
       out.push_back({task, meta.episode_index, LeadKind::kMovement, r.event_frame.value_or(-1),
-                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason});
+                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason, std::nullopt});
     }
     if (!o.events) continue;
     // Gripper events of every selected arm, then the frames their anchors need.
     struct Pending {
       LeadKind kind;
       std::int64_t frame;
-      std::int64_t a0, a1, b0, b1;
+      std::int64_t a0, a1, b0, b1;  // before = [a0, a1), after = (b0, b1]
     };
     std::vector<Pending> pending;
     std::set<std::int64_t> needed;
-    const std::int64_t before = frames_of(o.change.before_s), after = frames_of(o.change.after_s),
-                       gap = std::max<std::int64_t>(1, frames_of(o.change.gap_s));
+    const std::int64_t near = frames_of(o.change.near_s),
+                       far = std::max<std::int64_t>(near + 1, frames_of(o.change.far_s));
     for (int g : o.grippers) {
       if (g < 0 || g >= state.dim) throw UserError("gripper column " + std::to_string(g) + " outside the state's " + std::to_string(state.dim) + " dimensions");
       std::vector<double> grip(static_cast<std::size_t>(length));
       for (std::int64_t t = 0; t < length; ++t) grip[t] = state.at(t, g);
       for (const GripperEvent& ev : gripper_events(grip, o.gripper)) {
         Pending p{ev.kind == GripperEvent::Kind::kGrasp ? LeadKind::kGrasp : LeadKind::kRelease, ev.frame,
-                  ev.frame - before - gap, ev.frame - before, ev.frame + after, ev.frame + after + gap};
+                  ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
-          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends"});
+          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt});
           continue;
         }
-        needed.insert({p.a0, p.a1, p.b0, p.b1});
+        for (std::int64_t t = p.a0; t < p.a1; ++t) needed.insert(t);
+        for (std::int64_t t = p.b0 + 1; t <= p.b1; ++t) needed.insert(t);
         pending.push_back(p);
       }
     }
@@ -106,11 +107,17 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
       }
     }
     std::sort(pending.begin(), pending.end(), [](const Pending& a, const Pending& b) { return a.frame < b.frame; });
+    const auto window = [&frames](std::int64_t from, std::int64_t to) {
+      std::vector<ImageRGB8> w;
+      for (std::int64_t t = from; t < to; ++t) w.push_back(frames.at(t));
+      return w;
+    };
     for (const Pending& p : pending) {
-      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, ""};
+      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", std::nullopt};
       if (!frames.count(p.a0) || !frames.count(p.b1)) {
         s.excluded_reason = "video shorter than the episode";
-      } else if (const auto anchor = persistent_change_centroid(frames[p.a0], frames[p.a1], frames[p.b0], frames[p.b1], o.change)) {
+      } else if (const auto anchor = window_change_centroid(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), o.change)) {
+        s.anchor = anchor;
         const auto onset = final_dwell_onset(gaze, valid, p.frame, *anchor, r_event, o.min_dwell_frames);
         if (!onset) {
           s.excluded_reason = "no sustained dwell near the anchor";

@@ -4,7 +4,7 @@
 //             the start of the final dwell within R_move of the gaze at onset;
 //   grasp     T3 style: every gripper closure (gripper_events on the gripper column of each
 //             selected arm); anchor = where the image changed persistently around the event
-//             (persistent_change_centroid on the head video: the object left that place);
+//             (window_change_centroid on the head video: the object left that place);
 //             lead = event - onset of the final sustained dwell within R_event of the anchor;
 //   release   the same for gripper openings (the object appeared at its placement).
 // Radii are in 2160-px units and scaled to the head camera's stored width. The anchors use

@@ -134,8 +134,8 @@ const bool registered = gp::cli::register_command(
       a->add_option("--camera", l.camera, "head camera feature")->capture_default_str();
       a->add_option("--state-key", l.state_key, "state feature")->capture_default_str();
       a->add_option("--gaze-key", l.gaze_key, "gaze feature")->capture_default_str();
-      a->add_option("--change-before", l.change.before_s, "s before an event for the anchor's 'before' frames")->capture_default_str();
-      a->add_option("--change-after", l.change.after_s, "s after an event for the anchor's 'after' frames")->capture_default_str();
+      a->add_option("--change-near", l.change.near_s, "s around an event skipped by the anchor's frame windows")->capture_default_str();
+      a->add_option("--change-far", l.change.far_s, "s before/after an event where the anchor's frame windows end")->capture_default_str();
       a->add_flag("!--no-movement", l.movement, "skip the movement-onset lead");
       a->add_flag("!--no-events", l.events, "skip the gripper-event leads");
 #endif

@@ -169,11 +169,11 @@ TEST(Anticipation, LargestChangeCentroid) {
 }
 
 TEST(Anticipation, SummaryMeanMedianAndExclusions) {
-  std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, ""},
-                               {"T6", 1, LeadKind::kMovement, 50, 300.0, ""},
-                               {"T6", 2, LeadKind::kMovement, 50, 1100.0, ""},
-                               {"T6", 3, LeadKind::kMovement, 50, std::nullopt, "dwell ongoing at start"},
-                               {"T3", 0, LeadKind::kGrasp, 50, 200.0, ""}};
+  std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, "", std::nullopt},
+                               {"T6", 1, LeadKind::kMovement, 50, 300.0, "", std::nullopt},
+                               {"T6", 2, LeadKind::kMovement, 50, 1100.0, "", std::nullopt},
+                               {"T6", 3, LeadKind::kMovement, 50, std::nullopt, "dwell ongoing at start", std::nullopt},
+                               {"T3", 0, LeadKind::kGrasp, 50, 200.0, "", std::nullopt}};
   const auto out = summarize_leads(s);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].n, 3);

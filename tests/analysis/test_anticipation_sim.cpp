@@ -1,17 +1,19 @@
 // Proof on the synthetic suite (engineer "sim"): the measured leads recover the leads the
 // simulator planted (meta/sim_truth.json) within 2 frames on average, and a gaze trace delayed
-// by 10 frames (negative control) does not. Movement leads pass; grasp/release are disabled
+// by 10 frames (negative control) does not. Movement and grasp leads pass; release is disabled
 // (known gap, below). Runs `gazeprompt sim`; skipped when the binary has
 // no `sim` command.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <vector>
 #include <unistd.h>
 
 #include "analysis/anticipation_dataset.h"
@@ -23,6 +25,7 @@ namespace fs = std::filesystem;
 struct Score {
   std::map<std::string, double> err_sum;  // by kind
   std::map<std::string, int> matched, planted;
+  std::map<std::string, std::vector<double>> anchor_err;  // px from sim_truth's anchor_px, by kind
   double mean(const std::string& k) const { return matched.count(k) && matched.at(k) ? err_sum.at(k) / matched.at(k) : 1e9; }
 };
 
@@ -34,7 +37,8 @@ Score score(const fs::path& ds, const nlohmann::json& truth, int delay) {
   for (const auto& ep : truth["episodes"]) {
     const std::int64_t index = ep["episode_index"];
     const double fps = ep["fps"];
-    auto add = [&](const std::string& kind, LeadKind lk, std::int64_t frame, double planted_s) {
+    auto add = [&](const std::string& kind, LeadKind lk, std::int64_t frame, double planted_s,
+                   const nlohmann::json& anchor_px) {
       ++s.planted[kind];
       const LeadSample* best = nullptr;
       for (const auto& m : samples) {
@@ -45,16 +49,19 @@ Score score(const fs::path& ds, const nlohmann::json& truth, int delay) {
       if (!best) return;
       ++s.matched[kind];
       s.err_sum[kind] += std::abs(*best->lead_ms / 1000.0 - planted_s) * fps;
+      if (best->anchor && anchor_px.is_array()) {
+        s.anchor_err[kind].push_back(std::hypot(best->anchor->x - anchor_px[0].get<double>(), best->anchor->y - anchor_px[1].get<double>()));
+      }
     };
     const auto& mo = ep["movement_onset"];
     if (!mo["planted_lead_s"].is_null() && !mo["frame"].is_null()) {
-      add("movement", LeadKind::kMovement, mo["frame"].get<std::int64_t>(), mo["planted_lead_s"].get<double>());
+      add("movement", LeadKind::kMovement, mo["frame"].get<std::int64_t>(), mo["planted_lead_s"].get<double>(), nullptr);
     }
     for (const auto& ev : ep["events"]) {
       if (ev["planted_lead_s"].is_null()) continue;
       const bool grasp = ev["type"] == "grasp";
       add(grasp ? "grasp" : "release", grasp ? LeadKind::kGrasp : LeadKind::kRelease, ev["frame"].get<std::int64_t>(),
-          ev["planted_lead_s"].get<double>());
+          ev["planted_lead_s"].get<double>(), ev["anchor_px"]);
     }
   }
   return s;
@@ -105,14 +112,25 @@ void check_kind(const std::string& kind) {
       << kind << ": too few events measured";
   EXPECT_LT(good.mean(kind), 2.0) << kind;
   EXPECT_GT(control.mean(kind), 4.0) << kind << ": the control should not recover the planted leads";
+  if (kind != "movement") {
+    // The image-change anchors themselves: their median distance from the planted anchor must
+    // be well inside the event radius (150 px of 2160, scaled to the head width).
+    std::vector<double> e = good.anchor_err.count(kind) ? good.anchor_err.at(kind) : std::vector<double>{};
+    ASSERT_FALSE(e.empty()) << kind << ": no anchors";
+    std::sort(e.begin(), e.end());
+    const double median = e[e.size() / 2];
+    const double radius = 150.0 * s->truth["episodes"][0]["head_size"].get<double>() / 2160.0;
+    std::printf("%-8s anchors: median distance to sim_truth anchor_px %.1f px (event radius %.1f px)\n", kind.c_str(), median, radius);
+    EXPECT_LT(median, 0.5 * radius) << kind;
+  }
 }
 
 TEST(AnticipationSim, RecoversPlantedMovementLeads) { check_kind("movement"); }
 
-// Known gap (see docs/analysis.md): on the synthetic suite the image-change anchors do not yet
-// find the objects reliably; measured at commit time: grasp 13/21 events measured, mean error
-// 13.5 frames; release 8/24, 4.1 frames. Enabled again once the anchors are fixed.
-TEST(AnticipationSim, DISABLED_RecoversPlantedGraspLeads) { check_kind("grasp"); }
+TEST(AnticipationSim, RecoversPlantedGraspLeads) { check_kind("grasp"); }
+
+// Known gap (see docs/analysis.md): release anchors (objects dropped into a bin) are still
+// mostly swamped by the arms' own persistent changes; measured: 7/24 releases, 4.45 frames.
 TEST(AnticipationSim, DISABLED_RecoversPlantedReleaseLeads) { check_kind("release"); }
 
 }  // namespace
