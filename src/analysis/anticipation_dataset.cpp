@@ -76,15 +76,16 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     };
     std::vector<Pending> pending;
     std::set<std::int64_t> needed;
-    const std::int64_t near = frames_of(o.change.near_s),
-                       far = std::max<std::int64_t>(near + 1, frames_of(o.change.far_s));
+    const auto change_of = [&o](LeadKind k) -> const ChangeOptions& { return k == LeadKind::kGrasp ? o.change : o.release_change; };
     for (int g : o.grippers) {
       if (g < 0 || g >= state.dim) throw UserError("gripper column " + std::to_string(g) + " outside the state's " + std::to_string(state.dim) + " dimensions");
       std::vector<double> grip(static_cast<std::size_t>(length));
       for (std::int64_t t = 0; t < length; ++t) grip[t] = state.at(t, g);
       for (const GripperEvent& ev : gripper_events(grip, o.gripper)) {
-        Pending p{ev.kind == GripperEvent::Kind::kGrasp ? LeadKind::kGrasp : LeadKind::kRelease, ev.frame,
-                  ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
+        const LeadKind kind = ev.kind == GripperEvent::Kind::kGrasp ? LeadKind::kGrasp : LeadKind::kRelease;
+        const std::int64_t near = frames_of(change_of(kind).near_s),
+                           far = std::max<std::int64_t>(near + 1, frames_of(change_of(kind).far_s));
+        Pending p{kind, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
           out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt});
           continue;
@@ -112,12 +113,40 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
       for (std::int64_t t = from; t < to; ++t) w.push_back(frames.at(t));
       return w;
     };
-    for (const Pending& p : pending) {
-      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", std::nullopt};
+    std::vector<std::optional<Vec2>> anchors(pending.size());
+    for (std::size_t i = 0; i < pending.size(); ++i) {
+      const Pending& p = pending[i];
+      if (frames.count(p.a0) && frames.count(p.b1)) {
+        anchors[i] = window_change_centroid(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
+      }
+    }
+    // Releases go to shared sites (bins, a stack): an object lands somewhere inside the site, so
+    // each release anchor becomes the per-axis median of the episode's release anchors near it.
+    if (o.pool_release_radius_2160 > 0.0) {
+      const double r_pool = o.pool_release_radius_2160 * scale;
+      std::vector<std::optional<Vec2>> pooled = anchors;
+      for (std::size_t i = 0; i < pending.size(); ++i) {
+        if (pending[i].kind != LeadKind::kRelease || !anchors[i]) continue;
+        std::vector<double> xs, ys;
+        for (std::size_t j = 0; j < pending.size(); ++j) {
+          if (pending[j].kind != LeadKind::kRelease || !anchors[j]) continue;
+          if (std::hypot(anchors[j]->x - anchors[i]->x, anchors[j]->y - anchors[i]->y) > r_pool) continue;
+          xs.push_back(anchors[j]->x);
+          ys.push_back(anchors[j]->y);
+        }
+        const std::size_t m = xs.size() / 2;
+        std::nth_element(xs.begin(), xs.begin() + m, xs.end());
+        std::nth_element(ys.begin(), ys.begin() + m, ys.end());
+        pooled[i] = Vec2{xs[m], ys[m]};
+      }
+      anchors = pooled;
+    }
+    for (std::size_t i = 0; i < pending.size(); ++i) {
+      const Pending& p = pending[i];
+      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", anchors[i]};
       if (!frames.count(p.a0) || !frames.count(p.b1)) {
         s.excluded_reason = "video shorter than the episode";
-      } else if (const auto anchor = window_change_centroid(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), o.change)) {
-        s.anchor = anchor;
+      } else if (const auto& anchor = anchors[i]) {
         const auto onset = final_dwell_onset(gaze, valid, p.frame, *anchor, r_event, o.min_dwell_frames);
         if (!onset) {
           s.excluded_reason = "no sustained dwell near the anchor";

@@ -32,9 +32,11 @@ struct DatasetLeadOptions {
   OnsetOptions onset;
   double movement_radius_2160 = 200.0;
   double event_radius_2160 = 150.0;
+  double pool_release_radius_2160 = 300.0;  // release anchors pooled within this (0: off)
   int min_dwell_frames = 5;
   GripperOptions gripper;
-  ChangeOptions change;
+  ChangeOptions change;          // grasp anchors
+  ChangeOptions release_change{.near_s = 0.3, .far_s = 1.3};  // release anchors
   bool movement = true;
   bool events = true;
   // Negative controls only: the gaze trace is delayed by this many frames before the analysis

@@ -129,8 +129,9 @@ TEST(AnticipationSim, RecoversPlantedMovementLeads) { check_kind("movement"); }
 
 TEST(AnticipationSim, RecoversPlantedGraspLeads) { check_kind("grasp"); }
 
-// Known gap (see docs/analysis.md): release anchors (objects dropped into a bin) are still
-// mostly swamped by the arms' own persistent changes; measured: 7/24 releases, 4.45 frames.
+// Known gap (see docs/analysis.md): release anchors (objects dropped into a bin) are often
+// swamped by the arms' own persistent changes; measured: 11/24 releases measured, mean error
+// 3.16 frames, median anchor distance 8.1 px. Enabled once release anchors are fixed.
 TEST(AnticipationSim, DISABLED_RecoversPlantedReleaseLeads) { check_kind("release"); }
 
 }  // namespace
