@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -166,6 +167,37 @@ TEST(Anticipation, LargestChangeCentroid) {
   EXPECT_DOUBLE_EQ(c->x, 22.0);
   EXPECT_DOUBLE_EQ(c->y, 13.0);
   EXPECT_FALSE(largest_change_centroid(a, a).has_value());
+}
+
+// An object (bright square at x 10..13, y 5..8) is present in every "before" frame and gone in
+// every "after" frame; a dark bar (the arm) sweeps across both windows, a different column in
+// each frame, and rests for one frame on a spot of its own. The anchor is the object, not the arm.
+TEST(Anticipation, WindowChangeCentroidIgnoresTheMovingArm) {
+  auto frame = [](bool object, int arm_x) {
+    ImageRGB8 im(40, 30);
+    std::fill(im.data.begin(), im.data.end(), std::uint8_t{120});
+    for (int y = 0; y < 30; ++y) {
+      for (int x = 0; x < 40; ++x) {
+        std::uint8_t v = 120;
+        if (object && x >= 10 && x < 14 && y >= 5 && y < 9) v = 250;
+        if (x >= arm_x && x < arm_x + 5) v = 20;
+        for (int c = 0; c < 3; ++c) im.data[3 * (y * 40 + x) + c] = v;
+      }
+    }
+    return im;
+  };
+  std::vector<ImageRGB8> before, after;
+  for (int k = 0; k < 8; ++k) before.push_back(frame(true, 5 * k));
+  for (int k = 0; k < 8; ++k) after.push_back(frame(false, 35 - 5 * k));
+  const auto c = window_change_centroid(before, after);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->x, 12.0, 0.01);
+  EXPECT_NEAR(c->y, 7.0, 0.01);
+  // Without the object there is no persistent change: the arm alone gives no anchor.
+  std::vector<ImageRGB8> after_with_object;
+  for (int k = 0; k < 8; ++k) after_with_object.push_back(frame(true, 35 - 5 * k));
+  EXPECT_FALSE(window_change_centroid(before, after_with_object).has_value());
+  EXPECT_FALSE(window_change_centroid({}, after).has_value());
 }
 
 TEST(Anticipation, SummaryMeanMedianAndExclusions) {
