@@ -4,7 +4,7 @@
 //             the start of the final dwell within R_move of the gaze at onset;
 //   grasp     T3 style: every gripper closure (gripper_events on the gripper column of each
 //             selected arm); anchor = where the image changed persistently around the event
-//             (persistent_change_centroid on the head video: the object left that place);
+//             (window_change_centroid on the head video: the object left that place);
 //             lead = event - onset of the final sustained dwell within R_event of the anchor;
 //   release   the same for gripper openings (the object appeared at its placement).
 // Radii are in 2160-px units and scaled to the head camera's stored width. The anchors use
@@ -32,9 +32,11 @@ struct DatasetLeadOptions {
   OnsetOptions onset;
   double movement_radius_2160 = 200.0;
   double event_radius_2160 = 150.0;
+  double pool_release_radius_2160 = 300.0;  // release anchors pooled within this (0: off)
   int min_dwell_frames = 5;
   GripperOptions gripper;
-  ChangeOptions change;
+  ChangeOptions change;          // grasp anchors
+  ChangeOptions release_change{.near_s = 0.3, .far_s = 1.3};  // release anchors
   bool movement = true;
   bool events = true;
   // Negative controls only: the gaze trace is delayed by this many frames before the analysis
