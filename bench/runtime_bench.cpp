@@ -22,8 +22,9 @@ namespace {
 std::shared_ptr<gp::model::PredictorRun> vitb16_run(torch::Device device) {
   torch::manual_seed(0);
   auto clip = gp::model::make_random_clip(gp::model::vit_b16_config(), 1, false);
-  gp::model::FrozenEncoders encoders(std::move(clip), gp::model::make_instruction_tokenizer({}), "bench-random-vitb16",
-                                     device);
+  auto tokenizer = gp::model::make_instruction_tokenizer({});
+  gp::model::FrozenEncoders encoders(std::move(clip), std::move(tokenizer.tokenize), tokenizer.name,
+                                     "bench-random-vitb16", device);
   gp::model::PredictorConfig config;  // Dv 768, Dt 512, D 256, N 3
   gp::model::GazePredictor head(config);
   head->to(device);

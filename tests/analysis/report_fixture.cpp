@@ -147,9 +147,9 @@ std::vector<LeadSample> lead_fixture() {
   std::mt19937 rng(9);
   std::normal_distribution<double> move(949, 300), grasp(1667, 400), release(933, 300);
   for (int e = 0; e < 60; ++e) {
-    v.push_back({"catch", e, LeadKind::kMovement, 100, e % 10 == 0 ? std::nullopt : std::optional<double>(move(rng)), ""});
-    v.push_back({"bus", e, LeadKind::kGrasp, 100, grasp(rng), ""});
-    v.push_back({"bus", e, LeadKind::kRelease, 200, release(rng), ""});
+    v.push_back({"catch", e, LeadKind::kMovement, 100, e % 10 == 0 ? std::nullopt : std::optional<double>(move(rng)), "", std::nullopt});
+    v.push_back({"bus", e, LeadKind::kGrasp, 100, grasp(rng), "", std::nullopt});
+    v.push_back({"bus", e, LeadKind::kRelease, 200, release(rng), "", std::nullopt});
   }
   return v;
 }
