@@ -157,24 +157,29 @@ int pixel_diff(const ImageRGB8& a, const ImageRGB8& b, int i) {
   return d;
 }
 
-// Centroid of the largest 8-connected region of mask == 1 (the mask is consumed).
-std::optional<Vec2> largest_blob_centroid(std::vector<std::uint8_t>& changed, int w, int h, int min_pixels) {
+// The 8-connected regions of mask == 1 with at least min_pixels pixels, largest first (the mask
+// is consumed); colour sums are taken from `before` / `after` (3 bytes per pixel) when given.
+std::vector<ChangeBlob> blobs_of(std::vector<std::uint8_t>& changed, int w, int h, int min_pixels,
+                                 const std::uint8_t* before, const std::uint8_t* after) {
+  std::vector<ChangeBlob> out;
   std::vector<int> stack;
-  std::int64_t best_count = 0;
-  Vec2 best_centroid;
   for (int start = 0; start < w * h; ++start) {
     if (changed[start] != 1) continue;
     changed[start] = 2;
     stack.assign(1, start);
-    std::int64_t count = 0;
+    ChangeBlob b;
     double sx = 0.0, sy = 0.0;
     while (!stack.empty()) {
       const int i = stack.back();
       stack.pop_back();
       const int x = i % w, y = i / w;
-      ++count;
+      ++b.pixels;
       sx += x + 0.5;
       sy += y + 0.5;
+      for (int c = 0; c < 3; ++c) {
+        if (before) b.before_rgb[c] += before[3 * i + c];
+        if (after) b.after_rgb[c] += after[3 * i + c];
+      }
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int nx = x + dx, ny = y + dy;
@@ -187,13 +192,23 @@ std::optional<Vec2> largest_blob_centroid(std::vector<std::uint8_t>& changed, in
         }
       }
     }
-    if (count > best_count) {
-      best_count = count;
-      best_centroid = {sx / count, sy / count};
+    if (b.pixels < min_pixels) continue;
+    const double n = static_cast<double>(b.pixels);
+    b.centroid = {sx / n, sy / n};
+    for (int c = 0; c < 3; ++c) {
+      b.before_rgb[c] /= n;
+      b.after_rgb[c] /= n;
     }
+    out.push_back(b);
   }
-  if (best_count < min_pixels) return std::nullopt;
-  return best_centroid;
+  std::stable_sort(out.begin(), out.end(), [](const ChangeBlob& a, const ChangeBlob& b) { return a.pixels > b.pixels; });
+  return out;
+}
+
+std::optional<Vec2> largest_blob_centroid(std::vector<std::uint8_t>& changed, int w, int h, int min_pixels) {
+  const auto blobs = blobs_of(changed, w, h, std::max(1, min_pixels), nullptr, nullptr);
+  if (blobs.empty()) return std::nullopt;
+  return blobs.front().centroid;
 }
 
 }  // namespace
@@ -236,9 +251,9 @@ void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double
 
 }  // namespace
 
-std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                           const ChangeOptions& o) {
-  if (before.empty() || after.empty()) return std::nullopt;
+std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+                                            const ChangeOptions& o) {
+  if (before.empty() || after.empty()) return {};
   for (const ImageRGB8& f : before) check_same_size(before[0], f);
   for (const ImageRGB8& f : after) check_same_size(before[0], f);
   const int w = before[0].width, h = before[0].height;
@@ -251,7 +266,20 @@ std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, st
     for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(ma[3 * i + c]) - int(mb[3 * i + c])));
     changed[i] = sa[i] && sb[i] && d > o.changed_threshold;
   }
-  return largest_blob_centroid(changed, w, h, o.min_pixels);
+  return blobs_of(changed, w, h, std::max(1, o.min_pixels), ma.data(), mb.data());
+}
+
+std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+                                           const ChangeOptions& o) {
+  const auto blobs = window_change_blobs(before, after, o);
+  if (blobs.empty()) return std::nullopt;
+  return blobs.front().centroid;
+}
+
+double colour_distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  double d = 0.0;
+  for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(a[c] - b[c]));
+  return d;
 }
 
 const char* lead_kind_name(LeadKind kind) {

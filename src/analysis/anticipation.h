@@ -9,6 +9,7 @@
 // paper's 2160-px values by width / 2160). Leads are in frames (>= 0: gaze before the event)
 // and converted to ms as lead * 1000 / fps.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -113,6 +114,19 @@ struct ChangeOptions {
 };
 std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
                                            const ChangeOptions& options = {});
+
+// All changed regions of the same comparison (at least min_pixels each), largest first, with
+// the mean colour of each region in the `before` and `after` medians (RGB, 0..255).
+struct ChangeBlob {
+  Vec2 centroid;
+  std::int64_t pixels = 0;
+  std::array<double, 3> before_rgb{0, 0, 0}, after_rgb{0, 0, 0};
+};
+std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+                                            const ChangeOptions& options = {});
+
+// Largest per-channel absolute difference of two mean colours.
+double colour_distance(const std::array<double, 3>& a, const std::array<double, 3>& b);
 
 // --- summaries ---------------------------------------------------------------------------
 

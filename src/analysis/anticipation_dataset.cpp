@@ -1,6 +1,7 @@
 #include "analysis/anticipation_dataset.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <set>
@@ -71,6 +72,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     // Gripper events of every selected arm, then the frames their anchors need.
     struct Pending {
       LeadKind kind;
+      int gripper;
       std::int64_t frame;
       std::int64_t a0, a1, b0, b1;  // before = [a0, a1), after = (b0, b1]
     };
@@ -85,7 +87,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
         const LeadKind kind = ev.kind == GripperEvent::Kind::kGrasp ? LeadKind::kGrasp : LeadKind::kRelease;
         const std::int64_t near = frames_of(change_of(kind).near_s),
                            far = std::max<std::int64_t>(near + 1, frames_of(change_of(kind).far_s));
-        Pending p{kind, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
+        Pending p{kind, g, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
           out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt});
           continue;
@@ -113,12 +115,31 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
       for (std::int64_t t = from; t < to; ++t) w.push_back(frames.at(t));
       return w;
     };
+    // A grasp's anchor is the largest persistent change (the object left its place); a release's
+    // is the change whose new colour best matches what that gripper last took away (the same
+    // object, put down), so that changes made meanwhile by the other arm are not taken for it.
     std::vector<std::optional<Vec2>> anchors(pending.size());
+    std::map<int, std::array<double, 3>> carried;  // gripper column -> colour of the object taken
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Pending& p = pending[i];
-      if (frames.count(p.a0) && frames.count(p.b1)) {
-        anchors[i] = window_change_centroid(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
+      if (!frames.count(p.a0) || !frames.count(p.b1)) continue;
+      const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
+      if (blobs.empty()) continue;
+      const ChangeBlob* pick = &blobs.front();
+      if (p.kind == LeadKind::kGrasp) {
+        carried[p.gripper] = pick->before_rgb;
+      } else if (const auto it = carried.find(p.gripper); it != carried.end()) {
+        double best = o.release_colour_tolerance;
+        for (const ChangeBlob& b : blobs) {
+          const double d = colour_distance(b.after_rgb, it->second);
+          if (d <= best) {
+            best = d;
+            pick = &b;
+          }
+        }
+        carried.erase(it);
       }
+      anchors[i] = pick->centroid;
     }
     // Releases go to shared sites (bins, a stack): an object lands somewhere inside the site, so
     // each release anchor becomes the per-axis median of the episode's release anchors near it.
@@ -152,6 +173,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
           s.excluded_reason = "no sustained dwell near the anchor";
         } else if (*onset == 0) {
           s.excluded_reason = "dwell ongoing at start";
+        } else if (static_cast<double>(p.frame - *onset) > o.max_event_lead_s * fps) {
+          s.excluded_reason = "dwell began too early (over the maximum event lead)";
         } else {
           s.lead_ms = ms(p.frame - *onset);
         }

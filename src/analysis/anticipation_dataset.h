@@ -6,7 +6,8 @@
 //             selected arm); anchor = where the image changed persistently around the event
 //             (window_change_centroid on the head video: the object left that place);
 //             lead = event - onset of the final sustained dwell within R_event of the anchor;
-//   release   the same for gripper openings (the object appeared at its placement).
+//   release   the same for gripper openings (the object appeared at its placement): among the
+//             persistent changes, the one that looks like what that gripper last grasped.
 // Radii are in 2160-px units and scaled to the head camera's stored width. The anchors use
 // images and proprioception only, never gaze.
 //
@@ -37,6 +38,13 @@ struct DatasetLeadOptions {
   GripperOptions gripper;
   ChangeOptions change;          // grasp anchors
   ChangeOptions release_change{.near_s = 0.3, .far_s = 1.3};  // release anchors
+  // A release anchor is the changed region whose colour after the release is nearest to the
+  // colour of what the same gripper last grasped (within this many levels per channel); the
+  // largest change otherwise.
+  double release_colour_tolerance = 60.0;
+  // A grasp/release dwell that began longer than this before its event is not counted as
+  // anticipating it (excluded, "dwell began too early"): the gaze was resting there already.
+  double max_event_lead_s = 3.0;
   bool movement = true;
   bool events = true;
   // Negative controls only: the gaze trace is delayed by this many frames before the analysis

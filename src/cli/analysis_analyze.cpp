@@ -53,7 +53,8 @@ int run_anticipation(const AnticipationOptions& o) {
         j["samples"].push_back({{"task", s.task}, {"episode", s.episode}, {"kind", gp::analysis::lead_kind_name(s.kind)},
                                 {"event_frame", s.event_frame},
                                 {"lead_ms", s.lead_ms ? nlohmann::json(*s.lead_ms) : nlohmann::json(nullptr)},
-                                {"excluded_reason", s.excluded_reason}});
+                                {"excluded_reason", s.excluded_reason},
+                                {"anchor", s.anchor ? nlohmann::json{s.anchor->x, s.anchor->y} : nlohmann::json(nullptr)}});
       }
     }
     std::printf("%s\n", j.dump(2).c_str());
@@ -131,6 +132,11 @@ const bool registered = gp::cli::register_command(
       a->add_option("--movement-radius", l.movement_radius_2160, "dwell radius, px of a 2160-px image")->capture_default_str();
       a->add_option("--event-radius", l.event_radius_2160, "dwell radius, px of a 2160-px image")->capture_default_str();
       a->add_option("--min-dwell", l.min_dwell_frames, "frames of a sustained dwell")->capture_default_str();
+      a->add_option("--max-event-lead", l.max_event_lead_s,
+                    "s; grasp/release dwells that began earlier are excluded")->capture_default_str();
+      a->add_option("--release-colour-tolerance", l.release_colour_tolerance,
+                    "levels; release anchor = the change that looks like the object the gripper took")
+          ->capture_default_str();
       a->add_option("--camera", l.camera, "head camera feature")->capture_default_str();
       a->add_option("--state-key", l.state_key, "state feature")->capture_default_str();
       a->add_option("--gaze-key", l.gaze_key, "gaze feature")->capture_default_str();

@@ -1,8 +1,7 @@
 // Proof on the synthetic suite (engineer "sim"): the measured leads recover the leads the
 // simulator planted (meta/sim_truth.json) within 2 frames on average, and a gaze trace delayed
-// by 10 frames (negative control) does not. Movement and grasp leads pass; release is disabled
-// (known gap, below). Runs `gazeprompt sim`; skipped when the binary has
-// no `sim` command.
+// by 10 frames (negative control) does not, for movement, grasp and release leads. Runs
+// `gazeprompt sim`; skipped when the binary has no `sim` command.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -129,10 +128,7 @@ TEST(AnticipationSim, RecoversPlantedMovementLeads) { check_kind("movement"); }
 
 TEST(AnticipationSim, RecoversPlantedGraspLeads) { check_kind("grasp"); }
 
-// Known gap (see docs/analysis.md): release anchors (objects dropped into a bin) are often
-// swamped by the arms' own persistent changes; measured: 11/24 releases measured, mean error
-// 3.16 frames, median anchor distance 8.1 px. Enabled once release anchors are fixed.
-TEST(AnticipationSim, DISABLED_RecoversPlantedReleaseLeads) { check_kind("release"); }
+TEST(AnticipationSim, RecoversPlantedReleaseLeads) { check_kind("release"); }
 
 }  // namespace
 }  // namespace gp::analysis
