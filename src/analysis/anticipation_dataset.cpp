@@ -120,8 +120,16 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     // object, put down), so that changes made meanwhile by the other arm are not taken for it.
     std::vector<std::optional<Vec2>> anchors(pending.size());
     std::map<int, std::array<double, 3>> carried;  // gripper column -> colour of the object taken
+    std::map<int, std::int64_t> last_grasp;        // gripper column -> frame of its last closure
+    std::vector<std::optional<std::int64_t>> grasped_at(pending.size());  // releases: that closure
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Pending& p = pending[i];
+      if (p.kind == LeadKind::kGrasp) {
+        last_grasp[p.gripper] = p.frame;
+      } else if (const auto g = last_grasp.find(p.gripper); g != last_grasp.end()) {
+        grasped_at[i] = g->second;
+        last_grasp.erase(g);
+      }
       if (!frames.count(p.a0) || !frames.count(p.b1)) continue;
       const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
       if (blobs.empty()) continue;
@@ -173,8 +181,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
           s.excluded_reason = "no sustained dwell near the anchor";
         } else if (*onset == 0) {
           s.excluded_reason = "dwell ongoing at start";
-        } else if (static_cast<double>(p.frame - *onset) > o.max_event_lead_s * fps) {
-          s.excluded_reason = "dwell began too early (over the maximum event lead)";
+        } else if (grasped_at[i] && *onset < *grasped_at[i]) {
+          s.excluded_reason = "dwell began before the object was grasped";
         } else {
           s.lead_ms = ms(p.frame - *onset);
         }

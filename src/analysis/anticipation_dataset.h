@@ -7,7 +7,9 @@
 //             (window_change_centroid on the head video: the object left that place);
 //             lead = event - onset of the final sustained dwell within R_event of the anchor;
 //   release   the same for gripper openings (the object appeared at its placement): among the
-//             persistent changes, the one that looks like what that gripper last grasped.
+//             persistent changes, the one that looks like what that gripper last grasped; a
+//             dwell that began before that grasp is excluded (the eyes were resting there
+//             already, not anticipating this release).
 // Radii are in 2160-px units and scaled to the head camera's stored width. The anchors use
 // images and proprioception only, never gaze.
 //
@@ -42,9 +44,6 @@ struct DatasetLeadOptions {
   // colour of what the same gripper last grasped (within this many levels per channel); the
   // largest change otherwise.
   double release_colour_tolerance = 60.0;
-  // A grasp/release dwell that began longer than this before its event is not counted as
-  // anticipating it (excluded, "dwell began too early"): the gaze was resting there already.
-  double max_event_lead_s = 3.0;
   bool movement = true;
   bool events = true;
   // Negative controls only: the gaze trace is delayed by this many frames before the analysis

@@ -132,8 +132,6 @@ const bool registered = gp::cli::register_command(
       a->add_option("--movement-radius", l.movement_radius_2160, "dwell radius, px of a 2160-px image")->capture_default_str();
       a->add_option("--event-radius", l.event_radius_2160, "dwell radius, px of a 2160-px image")->capture_default_str();
       a->add_option("--min-dwell", l.min_dwell_frames, "frames of a sustained dwell")->capture_default_str();
-      a->add_option("--max-event-lead", l.max_event_lead_s,
-                    "s; grasp/release dwells that began earlier are excluded")->capture_default_str();
       a->add_option("--release-colour-tolerance", l.release_colour_tolerance,
                     "levels; release anchor = the change that looks like the object the gripper took")
           ->capture_default_str();
