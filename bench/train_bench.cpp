@@ -46,9 +46,10 @@ const bool registered = gp::bench::register_suite(
     [](gp::bench::Reporter& r, const std::vector<std::string>& args) {
       const int per_task = args.size() > 0 ? std::stoi(args[0]) : 3;
       const int length = args.size() > 1 ? std::stoi(args[1]) : 60;
-      auto demo = gp::train::demo_predictor_config();
+      const gp::train::DemoOptions demo_opts;
+      auto demo = gp::train::demo_predictor_config(demo_opts.head_width);
       demo.vision_width = demo.text_width = 64;  // tiny encoder widths
-      step_bench(r, "train.step.demo_head.b32", demo, 32);
+      step_bench(r, "train.step.demo_head.b" + std::to_string(demo_opts.batch_size), demo, demo_opts.batch_size);
       gp::model::PredictorConfig paper;  // ViT-B/16 widths, 2.87M params
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);
 
@@ -59,10 +60,10 @@ const bool registered = gp::bench::register_suite(
       gp::train::TrainOptions o;
       o.cache_dir = dir / "cache";
       o.epochs = 1;
-      o.batch_size = 32;
+      o.batch_size = demo_opts.batch_size;
       o.lr = 1e-3;
       o.warmup_steps = 5;
-      o.predictor = gp::train::demo_predictor_config();
+      o.predictor = gp::train::demo_predictor_config(demo_opts.head_width);
       o.encoder_json = {{"kind", "tiny"}};
       // Cache fill (first run), then epochs with a warm cache vs recomputing every window.
       o.out = dir / "fill";

@@ -60,7 +60,12 @@ const bool registered = gp::cli::register_command(
       app.add_option("--seed", o->seed, "seed of the suite and the training")->capture_default_str();
       app.add_option("--epochs", o->epochs, "maximum training epochs (tiny encoder)")->capture_default_str();
       app.add_option("--lr", o->lr, "peak learning rate (tiny encoder)")->capture_default_str();
+      app.add_option("--patience", o->patience, "early-stopping patience in epochs (tiny encoder)")->capture_default_str();
+      app.add_option("--batch", o->batch_size, "batch size (tiny encoder)")->capture_default_str();
+      app.add_option("--head-width", o->head_width, "fusion width of the demo head, a multiple of 32 (tiny encoder)")
+          ->capture_default_str();
       app.add_flag("--progress", o->progress, "progress bar even without a TTY");
+      app.add_flag("--eval-only", o->eval_only, "evaluate and check the run already in OUT/run (no training)");
       return [o] { return run_demo_cmd(*o); };
     });
 

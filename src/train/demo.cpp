@@ -26,23 +26,27 @@ std::string swap_colour(const std::string& instruction) {
 
 }  // namespace
 
-model::PredictorConfig demo_predictor_config() {
+model::PredictorConfig demo_predictor_config(int width) {
+  if (width < 32 || width % 32 != 0)
+    throw UserError("demo head width must be a positive multiple of 32, got " + std::to_string(width));
   model::PredictorConfig c;
-  c.fusion_dim = 32;
-  c.cond_ffn = 64;
-  c.fusion_ffn = 64;
-  c.upsampler_channels = {16, 8, 8, 4};
+  c.fusion_dim = width;
+  c.cond_ffn = 2 * width;
+  c.fusion_ffn = 2 * width;
+  c.upsampler_channels = {width / 2, width / 4, width / 4, width / 8};
   return c;
 }
 
-std::pair<double, std::int64_t> t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
-                                             const std::filesystem::path& cache_dir) {
+SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
+                        const std::filesystem::path& cache_dir) {
+  SwapResult result;
   auto source = open_lerobot_gaze(dataset);
   auto run = model::load_predictor_run(run_dir, default_device());
   FeatureCache cache(cache_dir, run.encoders, *source);
   const auto split = Split::from_json(run.run.at("split"));
   std::int64_t hits = 0, frames = 0;
   for (auto e : split.val) {
+    std::string trace;
     const auto& ep = source->episode(e);
     if (ep.task != "t1") continue;
     const auto& truth = ep.truth;
@@ -78,18 +82,24 @@ std::pair<double, std::int64_t> t1_swap_rate(const std::filesystem::path& run_di
         }
       }
       hits += red == want_red;
+      trace += red == want_red ? '1' : '0';
       ++frames;
     }
+    result.episodes.push_back({{"episode", e}, {"instruction", swapped}, {"hits", trace}});
   }
-  return {frames ? static_cast<double>(hits) / static_cast<double>(frames) : 0.0, frames};
+  result.rate = frames ? static_cast<double>(hits) / static_cast<double>(frames) : 0.0;
+  result.frames = frames;
+  return result;
 }
 
 nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::filesystem::create_directories(o.out);
   const auto dataset = o.out / "dataset";
   const auto run_dir = o.out / "run";
   const auto cache_dir = o.out / "feature-cache";
+  if (o.eval_only && !std::filesystem::exists(run_dir / "model.pt"))
+    throw UserError((run_dir / "model.pt").string() + ": --eval-only needs a trained run there");
+  std::filesystem::create_directories(o.out);
   if (!std::filesystem::exists(dataset / "meta" / "info.json")) {
     std::fprintf(stderr, "demo: generating the synthetic suite (%d episodes per task) in %s\n", o.episodes_per_task,
                  dataset.c_str());
@@ -103,25 +113,35 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   to.seed = o.seed;
   to.progress = o.progress;
   if (o.clip_dir.empty()) {
-    to.predictor = demo_predictor_config();
+    to.predictor = demo_predictor_config(o.head_width);
     to.epochs = o.epochs;
     to.patience = o.patience;
     to.lr = o.lr;
     to.warmup_steps = o.warmup_steps;
     to.batch_size = o.batch_size;
   }
-  std::unique_ptr<model::FrozenEncoders> enc;
-  to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, default_device(), enc);
-  std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
-  auto tr = train_predictor(*source, *enc, to);
-  enc.reset();
-  std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
+  int epochs_done = 0;
+  if (o.eval_only) {
+    if (std::filesystem::exists(run_dir / "checkpoint" / "state.json"))
+      epochs_done = read_json(run_dir / "checkpoint" / "state.json").value("epochs_done", 0);
+    std::fprintf(stderr, "demo: evaluating the existing run %s\n", run_dir.c_str());
+  } else {
+    std::unique_ptr<model::FrozenEncoders> enc;
+    to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, default_device(), enc);
+    std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
+    auto tr = train_predictor(*source, *enc, to);
+    enc.reset();
+    epochs_done = tr.epochs_done;
+    std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
+  }
   auto run = model::load_predictor_run(run_dir, default_device());
   EvalOptions eo;
   eo.cache_dir = cache_dir;
   eo.dataset = to.dataset;
   auto ev = evaluate_predictor(run, *source, eo);
-  auto [swap, swap_frames] = t1_swap_rate(run_dir, dataset, cache_dir);
+  const auto swap_result = t1_swap_rate(run_dir, dataset, cache_dir);
+  const double swap = swap_result.rate;
+  const std::int64_t swap_frames = swap_result.frames;
 
   nlohmann::json tasks = nlohmann::json::object();
   nlohmann::json checks = nlohmann::json::array();
@@ -152,8 +172,9 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
                 run_dir.c_str());
   txt << line;
   nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap}, {"t1_swap_frames", swap_frames},
+                            {"t1_swap_episodes", swap_result.episodes},
                             {"checks", checks},   {"pass", all_pass},     {"seconds", secs},
-                            {"epochs", tr.epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
+                            {"epochs", epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
   write_json_atomic(o.out / "summary.json", summary);
   write_text_atomic(o.out / "summary.txt", txt.str());
   std::fputs(txt.str().c_str(), stdout);

@@ -6,7 +6,8 @@
 // OUT/run          the predictor run (run.json, model.pt, metrics.jsonl, eval.json, eval_samples/)
 // OUT/feature-cache
 // OUT/summary.json {"tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"},
-//                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "checks": [{"name","pass","detail"}],
+//                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "t1_swap_episodes": [{"episode",
+//                   "instruction", "hits": one 0/1 per frame}], "checks": [{"name","pass","detail"}],
 //                   "pass": bool, "seconds": s}
 // OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
 //
@@ -30,28 +31,36 @@ namespace gp::train {
 struct DemoOptions {
   std::filesystem::path out = "gazeprompt-demo";
   std::string clip_dir;  // empty: tiny random encoder
-  int episodes_per_task = 6;
+  int episodes_per_task = 20;
   std::uint64_t seed = 0;
-  int epochs = 15;
-  int patience = 5;
-  double lr = 3e-3;
+  int epochs = 12;
+  int patience = 4;
+  double lr = 2e-3;
   int warmup_steps = 20;
-  int batch_size = 32;
+  int batch_size = 16;
+  int head_width = 64;  // fusion width of the tiny demo head (see demo_predictor_config)
   bool progress = false;
+  bool eval_only = false;  // evaluate and check OUT/run as it is (no training)
 };
 
 // The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
-// width 32, FFN 64, upsampler 16-8-8-4 (same structure, 4 heads, 2 fusion layers), small
-// enough to train on 2 CPU cores.
-model::PredictorConfig demo_predictor_config();
+// width W, FFNs 2W, upsampler W/2-W/4-W/4-W/8 (the paper's structure: 4 heads, 2 fusion
+// layers, 224x224 logits), small enough to train on 2 CPU cores. W must be a multiple of 32.
+model::PredictorConfig demo_predictor_config(int width = 32);
 
 using SuiteMaker = std::function<void(const std::filesystem::path& dataset, int episodes_per_task, std::uint64_t seed)>;
 
 // Returns the summary JSON; "pass" says whether every check passed.
 nlohmann::json run_demo(const DemoOptions& options, const SuiteMaker& make_suite);
 
-// The t1 swap rate of a run on the given t1 episodes; returns {rate, frames}.
-std::pair<double, std::int64_t> t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
-                                             const std::filesystem::path& cache_dir);
+struct SwapResult {
+  double rate = 0.0;        // fraction of the frames on a bowl of the swapped colour
+  std::int64_t frames = 0;  // frames before the first grasp, over the validation t1 episodes
+  nlohmann::json episodes = nlohmann::json::array();  // [{"episode","instruction","hits": "0110..."}]
+};
+
+// The t1 instruction-swap check of a run on its validation t1 episodes.
+SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
+                        const std::filesystem::path& cache_dir);
 
 }  // namespace gp::train

@@ -6,4 +6,5 @@ set_tests_properties(test_train PROPERTIES ENVIRONMENT "GTEST_FILTER=-Trainer.*"
 add_test(NAME test_train_trainer COMMAND test_train --gtest_filter=Trainer.*)
 set_tests_properties(test_train_trainer PROPERTIES LABELS "model" TIMEOUT 600)
 gp_add_pytest(NAME train_cli SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_cli.py LABELS unit)
+gp_add_pytest(NAME train_demo_smoke SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_demo_smoke.py LABELS interop TIMEOUT 900)
 gp_add_pytest(NAME train_e2e SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_e2e.py LABELS slow)
