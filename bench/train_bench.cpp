@@ -1,6 +1,7 @@
 // `gazeprompt bench train`: predictor training step and epoch time (cached vs recomputed frozen
 // features) and evaluation frames/s, on the synthetic in-memory source with the tiny encoder.
-// Args: [episodes_per_task=3] [length=60].
+// Args: [episodes_per_task=3] [length=60] [vitb16]: with `vitb16` the epoch comparison uses
+// random-weight ViT-B/16 encoders and the paper's head (batch 8, one repetition) and stops there.
 #include <torch/torch.h>
 
 #include <unistd.h>
@@ -12,6 +13,7 @@
 
 #include "bench/harness.h"
 #include "model/predictor_run.h"
+#include "model/predictor_tokenizer.h"
 #include "train/demo.h"
 #include "train/evaluate.h"
 #include "train/feature_cache.h"
@@ -24,6 +26,14 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Random-weight CLIP ViT-B/16 towers (the paper's encoder shape; no download needed).
+gp::model::FrozenEncoders random_vitb16_encoders() {
+  auto clip = gp::model::make_random_clip(gp::model::vit_b16_config(), 1, false);
+  auto tokenizer = gp::model::make_instruction_tokenizer({});
+  return gp::model::FrozenEncoders(std::move(clip), std::move(tokenizer.tokenize), tokenizer.name,
+                                   "bench-random-vitb16", torch::kCPU);
+}
 
 void step_bench(gp::bench::Reporter& r, const std::string& name, gp::model::PredictorConfig cfg, int batch) {
   torch::manual_seed(0);
@@ -53,23 +63,26 @@ const bool registered = gp::bench::register_suite(
       gp::model::PredictorConfig paper;  // ViT-B/16 widths, 2.87M params
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);
 
-      auto enc = gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
+      const bool vitb16 = args.size() > 2 && args[2] == "vitb16";
+      auto enc = vitb16 ? random_vitb16_encoders() : gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
+      const std::string enc_name = vitb16 ? "vitb16-random" : "tiny";
       gp::train::SyntheticSource src(per_task, length, 224);
       const auto dir = fs::temp_directory_path() / ("gp_bench_train_" + std::to_string(::getpid()));
       fs::remove_all(dir);
       gp::train::TrainOptions o;
       o.cache_dir = dir / "cache";
       o.epochs = 1;
-      o.batch_size = demo_opts.batch_size;
+      o.batch_size = vitb16 ? 8 : demo_opts.batch_size;
       o.lr = 1e-3;
       o.warmup_steps = 5;
-      o.predictor = gp::train::demo_predictor_config(demo_opts.head_width);
-      o.encoder_json = {{"kind", "tiny"}};
+      o.predictor = vitb16 ? gp::model::PredictorConfig{} : gp::train::demo_predictor_config(demo_opts.head_width);
+      o.encoder_json = {{"kind", enc_name}};
       // Cache fill (first run), then epochs with a warm cache vs recomputing every window.
       o.out = dir / "fill";
       auto fill = gp::train::train_predictor(src, enc, o);
       std::vector<double> cached, recomputed;
-      for (int rep = 0; rep < 3; ++rep) {
+      const int reps = vitb16 ? 1 : 3;
+      for (int rep = 0; rep < reps; ++rep) {
         o.out = dir / ("cached" + std::to_string(rep));
         o.recompute_features = false;
         auto t0 = Clock::now();
@@ -83,11 +96,16 @@ const bool registered = gp::bench::register_suite(
       }
       std::sort(cached.begin(), cached.end());
       std::sort(recomputed.begin(), recomputed.end());
+      const auto mid = cached.size() / 2;
       const nlohmann::json extra = {{"episodes", src.episodes().size()}, {"steps_per_epoch", fill.steps},
-                                    {"cache_fill_s", fill.feature_seconds}, {"encoder", "tiny"}};
+                                    {"cache_fill_s", fill.feature_seconds}, {"encoder", enc_name}};
       r.record("train.epoch.cached_features", "s", cached, extra);
       r.record("train.epoch.recomputed_features", "s", recomputed,
-               {{"speedup_cached_vs_recomputed", recomputed[1] / cached[1]}, {"encoder", "tiny"}});
+               {{"speedup_cached_vs_recomputed", recomputed[mid] / cached[mid]}, {"encoder", enc_name}});
+      if (vitb16) {
+        fs::remove_all(dir);
+        return;
+      }
 
       // Evaluation: every frame of one episode, features from the (warm) cache.
       fs::create_directories(dir / "evalrun");
