@@ -102,6 +102,11 @@ ClipConfig FrozenEncoders::tiny_config() {
 FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device device,
                                          const std::filesystem::path& tokenizer_dir) {
   auto clip = make_random_clip(tiny_config(), seed, true);
+  {
+    torch::NoGradGuard ng;
+    auto& pos = clip.vision->embeddings->position_embedding->weight;
+    pos.mul_(0.5 / 0.02);
+  }
   auto id = clip_identity(clip);
   auto tok = make_instruction_tokenizer(tokenizer_dir);
   return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, id, device);

@@ -54,7 +54,11 @@ class FrozenEncoders {
   static FrozenEncoders load(const std::filesystem::path& clip_dir, torch::Device device);
   // The "tiny" encoder: random weights from a fixed seed (vision width 64, 2 layers, patch 16
   // at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary); tokenizer from
-  // `tokenizer_dir` (empty: the word-level stand-in).
+  // `tokenizer_dir` (empty: the word-level stand-in). Its patch position embeddings are drawn
+  // at the scale of the patch embeddings (std 0.5 instead of CLIP's 0.02 init), so that, like
+  // a trained CLIP's, its tokens say where they are; at 0.02 a random tower's tokens carry
+  // almost no position and the permutation-equivariant predictor head could not tell
+  // identical objects apart by place.
   static FrozenEncoders make_tiny(std::uint64_t seed, torch::Device device,
                                   const std::filesystem::path& tokenizer_dir = {});
   static ClipConfig tiny_config();
