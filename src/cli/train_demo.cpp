@@ -21,17 +21,19 @@
 
 namespace {
 
-int run_demo_cmd(const gp::train::DemoOptions& o) {
-  gp::train::SuiteMaker maker = [](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
+int run_demo_cmd(const gp::train::DemoOptions& o, int fps) {
+  gp::train::SuiteMaker maker = [fps](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
 #ifdef GP_DEMO_HAVE_SIM
     gp::sim::SuiteOptions so;
     so.out = dataset;
+    so.sim.fps = fps;
     so.episodes_per_task = per_task;
     so.seed = seed;
     gp::sim::write_suite(so, [](const std::string& msg) { std::fprintf(stderr, "sim: %s\n", msg.c_str()); });
 #else
     (void)per_task;
     (void)seed;
+    (void)fps;
     throw gp::UserError("this build has no sim module: cannot generate " + dataset.string());
 #endif
   };
@@ -54,6 +56,7 @@ int run_demo_cmd(const gp::train::DemoOptions& o) {
 const bool registered = gp::cli::register_command(
     "demo", "Synthetic suite -> train the gaze predictor -> evaluate -> checks (PASS/FAIL)", [](CLI::App& app) {
       auto o = std::make_shared<gp::train::DemoOptions>();
+      auto fps = std::make_shared<int>(15);
       app.add_option("--out", o->out, "output directory")->capture_default_str();
       app.add_option("--clip", o->clip_dir, "CLIP ViT-B/16 snapshot directory (default: tiny random encoder)");
       app.add_option("--episodes-per-task", o->episodes_per_task, "synthetic episodes per task")->capture_default_str();
@@ -65,8 +68,11 @@ const bool registered = gp::cli::register_command(
       app.add_option("--head-width", o->head_width, "fusion width of the demo head, a multiple of 32 (tiny encoder)")
           ->capture_default_str();
       app.add_flag("--progress", o->progress, "progress bar even without a TTY");
+      app.add_option("--fps", *fps, "frame rate of the synthetic suite (when it is generated)")
+          ->check(CLI::Range(1, 120))
+          ->capture_default_str();
       app.add_flag("--eval-only", o->eval_only, "evaluate and check the run already in OUT/run (no training)");
-      return [o] { return run_demo_cmd(*o); };
+      return [o, fps] { return run_demo_cmd(*o, *fps); };
     });
 
 }  // namespace
