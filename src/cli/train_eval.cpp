@@ -9,7 +9,7 @@
 namespace {
 
 struct Options {
-  std::string dataset, predictor, json, cache, camera;
+  std::string dataset, predictor, json, cache, camera, per_frame;
   bool no_samples = false;
 };
 
@@ -19,6 +19,7 @@ int run_eval(const Options& o) {
   gp::train::EvalOptions eo;
   eo.cache_dir = o.cache.empty() ? std::filesystem::path(o.predictor).parent_path() / "feature-cache" : std::filesystem::path(o.cache);
   eo.out_json = o.json;
+  eo.per_frame_csv = o.per_frame;
   eo.write_samples = !o.no_samples;
   eo.dataset = std::filesystem::absolute(o.dataset).string();
   auto r = gp::train::evaluate_predictor(run, *source, eo);
@@ -43,6 +44,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--cache", o->cache, "feature cache root (default: <run>/../feature-cache)");
       app.add_option("--camera", o->camera, "head camera key");
       app.add_flag("--no-samples", o->no_samples, "skip RUN/eval_samples");
+      app.add_option("--per-frame", o->per_frame,
+                     "also write one CSV row per frame (episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px)");
       return [o] { return run_eval(*o); };
     });
 

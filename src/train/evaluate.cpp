@@ -5,6 +5,8 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <sstream>
+#include <cstdio>
 
 #include "core/error.h"
 #include "core/heatmap.h"
@@ -15,6 +17,14 @@ namespace gp::train {
 namespace {
 
 double dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+// RFC 4180 quoting when the task name needs it.
+std::string csv_field(const std::string& v) {
+  if (v.find_first_of(",\"\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
 
 }  // namespace
 
@@ -87,6 +97,8 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
     double ema = 0, raw = 0, center = 0, mean = 0;
   };
   std::map<std::string, Acc> acc;
+  std::ostringstream csv;
+  csv << "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px\n";
   nlohmann::json samples = nlohmann::json::array();
   std::set<std::string> sampled_tasks;
   const auto sample_dir = run.dir / "eval_samples";
@@ -108,6 +120,14 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
       a.center += dist(center, g);
       a.mean += dist(mean, g);
       ++a.n;
+      if (!o.per_frame_csv.empty()) {
+        const auto& p = pred.ema[static_cast<std::size_t>(f)];
+        const auto& r = pred.raw[static_cast<std::size_t>(f)];
+        char row[256];
+        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(f), g.x,
+                      g.y, p.x, p.y, r.x, r.y, dist(p, g));
+        csv << e << ',' << csv_field(ep.task) << row;
+      }
     }
     if (take) {
       sampled_tasks.insert(ep.task);
@@ -165,6 +185,7 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
       {"dataset", o.dataset},
       {"image_size", {source.width(), source.height()}}};
   write_json_atomic(o.out_json.empty() ? run.dir / "eval.json" : o.out_json, result);
+  if (!o.per_frame_csv.empty()) write_text_atomic(o.per_frame_csv, csv.str());
   if (o.write_samples) write_json_atomic(run.dir / "eval_samples.json", samples);
   return result;
 }

@@ -44,6 +44,9 @@ struct EvalOptions {
   bool write_samples = true;        // RUN/eval_samples/ + RUN/eval_samples.json
   int sample_strip = 4;             // consecutive frames per task
   std::string dataset;              // recorded
+  // When set, one CSV row per evaluated frame, written atomically:
+  // episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px (stored pixels; err = EMA).
+  std::filesystem::path per_frame_csv;
 };
 
 nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source, const EvalOptions& options);

@@ -38,6 +38,21 @@ def test_demo_small(tmp_path):
     assert s2["tasks"] == s["tasks"] and s2["t1_swap_rate"] == s["t1_swap_rate"]
 
 
+    # Per-frame CSV of `gazeprompt eval`: one row per validation frame, errors averaging to eval.json.
+    csv_path, json_path = tmp_path / "frames.csv", tmp_path / "eval.json"
+    subprocess.run([BIN, "eval", "--dataset", str(out / "dataset"), "--predictor", str(out / "run"), "--no-samples",
+                    "--json", str(json_path), "--per-frame", str(csv_path)], check=True, capture_output=True, timeout=600)
+    ev = json.loads(json_path.read_text())
+    lines = csv_path.read_text().splitlines()
+    assert lines[0] == "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px"
+    rows = [line.split(",") for line in lines[1:]]
+    assert len(rows) == sum(t["n_frames"] for t in ev["tasks"].values())
+    for task, t in ev["tasks"].items():
+        errs = [float(r[9]) for r in rows if r[1] == task]
+        assert len(errs) == t["n_frames"]
+        assert abs(sum(errs) / len(errs) - t["l2_224"]) < 1e-2, task  # the suite is stored at 224
+
+
 def test_demo_eval_only_needs_a_run(tmp_path):
     r = demo(tmp_path / "empty", "--eval-only")
     assert r.returncode != 0 and "--eval-only needs a trained run" in r.stderr
