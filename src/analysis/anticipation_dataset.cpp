@@ -124,11 +124,20 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     std::vector<std::optional<std::int64_t>> grasped_at(pending.size());  // releases: that closure
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Pending& p = pending[i];
+      // What this gripper holds is settled here, whether or not this event gets an anchor.
+      std::optional<std::array<double, 3>> held;
       if (p.kind == LeadKind::kGrasp) {
         last_grasp[p.gripper] = p.frame;
-      } else if (const auto g = last_grasp.find(p.gripper); g != last_grasp.end()) {
-        grasped_at[i] = g->second;
-        last_grasp.erase(g);
+        carried.erase(p.gripper);
+      } else {
+        if (const auto g = last_grasp.find(p.gripper); g != last_grasp.end()) {
+          grasped_at[i] = g->second;
+          last_grasp.erase(g);
+        }
+        if (const auto c = carried.find(p.gripper); c != carried.end()) {
+          held = c->second;
+          carried.erase(c);
+        }
       }
       if (!frames.count(p.a0) || !frames.count(p.b1)) continue;
       const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
@@ -136,16 +145,15 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
       const ChangeBlob* pick = &blobs.front();
       if (p.kind == LeadKind::kGrasp) {
         carried[p.gripper] = pick->before_rgb;
-      } else if (const auto it = carried.find(p.gripper); it != carried.end()) {
+      } else if (held) {
         double best = o.release_colour_tolerance;
         for (const ChangeBlob& b : blobs) {
-          const double d = colour_distance(b.after_rgb, it->second);
+          const double d = colour_distance(b.after_rgb, *held);
           if (d <= best) {
             best = d;
             pick = &b;
           }
         }
-        carried.erase(it);
       }
       anchors[i] = pick->centroid;
     }

@@ -200,6 +200,44 @@ TEST(Anticipation, WindowChangeCentroidIgnoresTheMovingArm) {
   EXPECT_FALSE(window_change_centroid({}, after).has_value());
 }
 
+// Two persistent changes: a large grey patch (an arm now resting there) and a small red one (an
+// object put down). Blobs come largest first with their mean colours before and after, so a
+// release can pick the red one by colour.
+TEST(Anticipation, WindowChangeBlobsSizesAndColours) {
+  auto make = [](bool changed) {
+    ImageRGB8 f(32, 24);
+    for (std::size_t i = 0; i < f.data.size(); i += 3) f.data[i] = f.data[i + 1] = f.data[i + 2] = 200;
+    if (changed) {
+      for (int y = 2; y < 12; ++y)
+        for (int x = 2; x < 14; ++x) {
+          auto* px = &f.data[3 * (static_cast<std::size_t>(y) * 32 + x)];
+          px[0] = px[1] = px[2] = 70;
+        }
+      for (int y = 16; y < 20; ++y)
+        for (int x = 24; x < 28; ++x) {
+          auto* px = &f.data[3 * (static_cast<std::size_t>(y) * 32 + x)];
+          px[0] = 205, px[1] = 40, px[2] = 40;
+        }
+    }
+    return f;
+  };
+  const std::vector<ImageRGB8> before(6, make(false)), after(6, make(true));
+  const auto blobs = window_change_blobs(before, after);
+  ASSERT_EQ(blobs.size(), 2u);
+  EXPECT_EQ(blobs[0].pixels, 120);
+  EXPECT_EQ(blobs[1].pixels, 16);
+  EXPECT_NEAR(blobs[0].centroid.x, 8.0, 1e-9);
+  EXPECT_NEAR(blobs[0].centroid.y, 7.0, 1e-9);
+  EXPECT_NEAR(blobs[1].centroid.x, 26.0, 1e-9);
+  EXPECT_NEAR(blobs[1].centroid.y, 18.0, 1e-9);
+  EXPECT_NEAR(blobs[1].before_rgb[0], 200.0, 1e-9);
+  EXPECT_NEAR(blobs[1].after_rgb[0], 205.0, 1e-9);
+  EXPECT_NEAR(blobs[1].after_rgb[1], 40.0, 1e-9);
+  EXPECT_DOUBLE_EQ(colour_distance(blobs[1].after_rgb, {200.0, 45.0, 35.0}), 5.0);
+  EXPECT_GT(colour_distance(blobs[0].after_rgb, {200.0, 45.0, 35.0}), 100.0);
+  EXPECT_EQ(window_change_centroid(before, after)->x, blobs[0].centroid.x);
+}
+
 TEST(Anticipation, SummaryMeanMedianAndExclusions) {
   std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, "", std::nullopt},
                                {"T6", 1, LeadKind::kMovement, 50, 300.0, "", std::nullopt},
