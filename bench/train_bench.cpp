@@ -58,7 +58,9 @@ const bool registered = gp::bench::register_suite(
       const int length = args.size() > 1 ? std::stoi(args[1]) : 60;
       const gp::train::DemoOptions demo_opts;
       auto demo = gp::train::demo_predictor_config(demo_opts.head_width);
-      demo.vision_width = demo.text_width = 64;  // tiny encoder widths
+      const auto tiny = gp::model::FrozenEncoders::tiny_config();
+      demo.vision_width = static_cast<int>(tiny.vision.hidden_size);
+      demo.text_width = static_cast<int>(tiny.text.hidden_size);
       step_bench(r, "train.step.demo_head.b" + std::to_string(demo_opts.batch_size), demo, demo_opts.batch_size);
       gp::model::PredictorConfig paper;  // ViT-B/16 widths, 2.87M params
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);
@@ -110,7 +112,8 @@ const bool registered = gp::bench::register_suite(
       // Evaluation: every frame of one episode, features from the (warm) cache.
       fs::create_directories(dir / "evalrun");
       auto eval_cfg = o.predictor;
-      eval_cfg.vision_width = eval_cfg.text_width = 64;
+      eval_cfg.vision_width = static_cast<int>(tiny.vision.hidden_size);
+      eval_cfg.text_width = static_cast<int>(tiny.text.hidden_size);
       gp::model::GazePredictor head(eval_cfg);
       head->eval();
       gp::model::PredictorRun run{dir, {}, head->config(), std::move(enc), head, 16.0};

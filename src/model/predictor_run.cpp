@@ -85,8 +85,8 @@ FrozenEncoders::FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer
 
 ClipConfig FrozenEncoders::tiny_config() {
   ClipConfig c;
-  c.vision.hidden_size = 64;
-  c.vision.intermediate_size = 128;
+  c.vision.hidden_size = 128;
+  c.vision.intermediate_size = 256;
   c.vision.num_hidden_layers = 2;
   c.vision.num_attention_heads = 4;
   c.vision.image_size = 224;

@@ -52,8 +52,8 @@ class FrozenEncoders {
   // A CLIP snapshot directory (config.json + weights, see model/checkpoint.h); the tokenizer
   // is read from the same directory (see model/predictor_tokenizer.h).
   static FrozenEncoders load(const std::filesystem::path& clip_dir, torch::Device device);
-  // The "tiny" encoder: random weights from a fixed seed (vision width 64, 2 layers, patch 16
-  // at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary); tokenizer from
+  // The "tiny" encoder: random weights from a fixed seed (vision width 128, 2 layers, patch
+  // 16 at 224, so 196 tokens; text width 64, 2 layers, CLIP vocabulary); tokenizer from
   // `tokenizer_dir` (empty: the word-level stand-in). Its patch position embeddings are drawn
   // at the scale of the patch embeddings (std 0.5 instead of CLIP's 0.02 init), so that, like
   // a trained CLIP's, its tokens say where they are; at 0.02 a random tower's tokens carry

@@ -125,7 +125,7 @@ TEST(PredictorRun, TinyEncodersShapesAndIdentity) {
   EXPECT_NE(a.identity(), c.identity());
   ImageRGB8 img(100, 80);
   auto v = a.encode_images({img, img});
-  EXPECT_EQ(v.sizes(), (std::vector<int64_t>{2, 196, 64}));
+  EXPECT_EQ(v.sizes(), (std::vector<int64_t>{2, 196, 128}));
   auto t = a.encode_text("stack red bowls");
   EXPECT_EQ(t.tokens.size(0), 1);
   EXPECT_EQ(t.tokens.size(2), 64);

@@ -110,7 +110,7 @@ TEST(FeatureCache, ReusedAcrossInstancesAndInvalidatedOnChange) {
   {
     FeatureCache c(dir, enc, src);
     first = c.get(0, {0, 3, 3, 7});
-    EXPECT_EQ(first.sizes(), (std::vector<int64_t>{4, 196, 64}));
+    EXPECT_EQ(first.sizes(), (std::vector<int64_t>{4, 196, 128}));
     EXPECT_EQ(c.frames_computed(), 3);
     EXPECT_TRUE(torch::equal(first[1], first[2]));
     EXPECT_TRUE(torch::allclose(first, encode_frames_uncached(enc, src, 0, {0, 3, 3, 7}), 1e-2, 1e-2));

@@ -23,7 +23,7 @@ def test_model_info_vitb16_counts():
 
 def test_model_info_tiny_and_bad_encoder():
     tiny = json.loads(run("model-info", "--encoder", "tiny", "--json").stdout)
-    assert tiny["predictor"]["vision_width"] == 64
+    assert tiny["predictor"]["vision_width"] == 128 and tiny["predictor"]["text_width"] == 64
     assert tiny["trainable_params"] < 2873729
     bad = subprocess.run([BIN, "model-info", "--encoder", "nope"], capture_output=True, text=True)
     assert bad.returncode == 1 and "nope" in bad.stderr
