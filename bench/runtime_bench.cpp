@@ -12,7 +12,6 @@
 #include <random>
 
 #include "bench/harness.h"
-#include "model/predictor_tokenizer.h"
 #include "runtime/async_cue.h"
 #include "runtime/gaze_cue.h"
 #include "runtime/streaming_predictor.h"
@@ -21,10 +20,7 @@ namespace {
 
 std::shared_ptr<gp::model::PredictorRun> vitb16_run(torch::Device device) {
   torch::manual_seed(0);
-  auto clip = gp::model::make_random_clip(gp::model::vit_b16_config(), 1, false);
-  auto tokenizer = gp::model::make_instruction_tokenizer({});
-  gp::model::FrozenEncoders encoders(std::move(clip), std::move(tokenizer.tokenize), tokenizer.name,
-                                     "bench-random-vitb16", device);
+  auto encoders = gp::model::FrozenEncoders::make_random_vitb16(1, device);
   gp::model::PredictorConfig config;  // Dv 768, Dt 512, D 256, N 3
   gp::model::GazePredictor head(config);
   head->to(device);

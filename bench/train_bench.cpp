@@ -13,7 +13,6 @@
 
 #include "bench/harness.h"
 #include "model/predictor_run.h"
-#include "model/predictor_tokenizer.h"
 #include "train/demo.h"
 #include "train/evaluate.h"
 #include "train/feature_cache.h"
@@ -26,14 +25,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-// Random-weight CLIP ViT-B/16 towers (the paper's encoder shape; no download needed).
-gp::model::FrozenEncoders random_vitb16_encoders() {
-  auto clip = gp::model::make_random_clip(gp::model::vit_b16_config(), 1, false);
-  auto tokenizer = gp::model::make_instruction_tokenizer({});
-  return gp::model::FrozenEncoders(std::move(clip), std::move(tokenizer.tokenize), tokenizer.name,
-                                   "bench-random-vitb16", torch::kCPU);
-}
 
 void step_bench(gp::bench::Reporter& r, const std::string& name, gp::model::PredictorConfig cfg, int batch) {
   torch::manual_seed(0);
@@ -66,7 +57,7 @@ const bool registered = gp::bench::register_suite(
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);
 
       const bool vitb16 = args.size() > 2 && args[2] == "vitb16";
-      auto enc = vitb16 ? random_vitb16_encoders() : gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
+      auto enc = vitb16 ? gp::model::FrozenEncoders::make_random_vitb16(1, torch::kCPU) : gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
       const std::string enc_name = vitb16 ? "vitb16-random" : "tiny";
       gp::train::SyntheticSource src(per_task, length, 224);
       const auto dir = fs::temp_directory_path() / ("gp_bench_train_" + std::to_string(::getpid()));

@@ -112,6 +112,12 @@ FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device devic
   return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, id, device);
 }
 
+FrozenEncoders FrozenEncoders::make_random_vitb16(std::uint64_t seed, torch::Device device) {
+  auto clip = make_random_clip(vit_b16_config(), seed, false);
+  auto tok = make_instruction_tokenizer({});
+  return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, "random-vitb16-seed" + std::to_string(seed), device);
+}
+
 FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch::Device device) {
   auto snapshot = find_clip_snapshot(clip_dir);
   auto clip = load_clip(snapshot, torch::kCPU, torch::kFloat32);

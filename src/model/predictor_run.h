@@ -62,6 +62,10 @@ class FrozenEncoders {
   static FrozenEncoders make_tiny(std::uint64_t seed, torch::Device device,
                                   const std::filesystem::path& tokenizer_dir = {});
   static ClipConfig tiny_config();
+  // Random-weight towers of the ViT-B/16 shape (benchmarks; no download), word-level stand-in
+  // tokenizer, no projections. Identity "random-vitb16-seed<seed>" (the weights are a pure
+  // function of the seed, so no hash over the ~150M weights is taken).
+  static FrozenEncoders make_random_vitb16(std::uint64_t seed, torch::Device device);
 
   // frames at any stored size -> [B,196,Dv] float32 on the encoder device (CLS dropped).
   torch::Tensor encode_images(const std::vector<ImageRGB8>& frames);
