@@ -67,24 +67,33 @@ NdArrayView as_ndarray(const msgpack::object& obj, std::string_view path);
 // then shorter ones. nullptr when nothing matches.
 const msgpack::object* find_path(const msgpack::object& root, std::string_view path);
 
+namespace detail {
+// openpi-client's Packer writes the ndarray/npgeneric map keys as msgpack bin (Python bytes).
+template <class Stream>
+void pack_bin_key(msgpack::packer<Stream>& pk, std::string_view key) {
+  pk.pack_bin(static_cast<std::uint32_t>(key.size()));
+  pk.pack_bin_body(key.data(), static_cast<std::uint32_t>(key.size()));
+}
+template <class Stream>
+void pack_str(msgpack::packer<Stream>& pk, std::string_view v) {
+  pk.pack_str(static_cast<std::uint32_t>(v.size()));
+  pk.pack_str_body(v.data(), static_cast<std::uint32_t>(v.size()));
+}
+}  // namespace detail
+
 // Encoders producing byte-for-byte what openpi-client's Packer produces for the same value.
 template <class Stream>
 void pack_ndarray(msgpack::packer<Stream>& pk, std::string_view dtype, std::span<const std::int64_t> shape,
                   const void* data, std::size_t size) {
   pk.pack_map(4);
-  pk.pack_bin(11);
-  pk.pack_bin_body("__ndarray__", 11);
+  detail::pack_bin_key(pk, "__ndarray__");
   pk.pack_true();
-  pk.pack_bin(4);
-  pk.pack_bin_body("data", 4);
+  detail::pack_bin_key(pk, "data");
   pk.pack_bin(static_cast<std::uint32_t>(size));
   pk.pack_bin_body(static_cast<const char*>(data), static_cast<std::uint32_t>(size));
-  pk.pack_bin(5);
-  pk.pack_bin_body("dtype", 5);
-  pk.pack_str(static_cast<std::uint32_t>(dtype.size()));
-  pk.pack_str_body(dtype.data(), static_cast<std::uint32_t>(dtype.size()));
-  pk.pack_bin(5);
-  pk.pack_bin_body("shape", 5);
+  detail::pack_bin_key(pk, "dtype");
+  detail::pack_str(pk, dtype);
+  detail::pack_bin_key(pk, "shape");
   pk.pack_array(static_cast<std::uint32_t>(shape.size()));
   for (std::int64_t d : shape) pk.pack(d);
 }
@@ -93,16 +102,12 @@ void pack_ndarray(msgpack::packer<Stream>& pk, std::string_view dtype, std::span
 template <class Stream, class T>
 void pack_npgeneric(msgpack::packer<Stream>& pk, std::string_view dtype, T value) {
   pk.pack_map(3);
-  pk.pack_bin(13);
-  pk.pack_bin_body("__npgeneric__", 13);
+  detail::pack_bin_key(pk, "__npgeneric__");
   pk.pack_true();
-  pk.pack_bin(4);
-  pk.pack_bin_body("data", 4);
+  detail::pack_bin_key(pk, "data");
   pk.pack(value);
-  pk.pack_bin(5);
-  pk.pack_bin_body("dtype", 5);
-  pk.pack_str(static_cast<std::uint32_t>(dtype.size()));
-  pk.pack_str_body(dtype.data(), static_cast<std::uint32_t>(dtype.size()));
+  detail::pack_bin_key(pk, "dtype");
+  detail::pack_str(pk, dtype);
 }
 
 // Convenience: the str value of a msgpack object, or nullopt if it is not a str.
