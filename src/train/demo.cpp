@@ -139,9 +139,7 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   eo.cache_dir = cache_dir;
   eo.dataset = to.dataset;
   auto ev = evaluate_predictor(run, *source, eo);
-  const auto swap_result = t1_swap_rate(run_dir, dataset, cache_dir);
-  const double swap = swap_result.rate;
-  const std::int64_t swap_frames = swap_result.frames;
+  const auto swap = t1_swap_rate(run_dir, dataset, cache_dir);
 
   nlohmann::json tasks = nlohmann::json::object();
   nlohmann::json checks = nlohmann::json::array();
@@ -161,18 +159,18 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
     txt << line;
     checks.push_back({{"name", "l2_below_half_baseline_" + task}, {"pass", pass}, {"detail", line}});
   }
-  const bool swap_pass = swap_frames > 0 && swap >= 0.8;
+  const bool swap_pass = swap.frames > 0 && swap.rate >= 0.8;
   all_pass = all_pass && swap_pass;
   std::snprintf(line, sizeof line, "t1 instruction swap: gaze on the other colour's bowls on %.1f%% of %lld frames before the first grasp: %s (>= 80%%)\n",
-                100.0 * swap, static_cast<long long>(swap_frames), swap_pass ? "PASS" : "FAIL");
+                100.0 * swap.rate, static_cast<long long>(swap.frames), swap_pass ? "PASS" : "FAIL");
   txt << line;
   checks.push_back({{"name", "t1_swap_rate"}, {"pass", swap_pass}, {"detail", line}});
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::snprintf(line, sizeof line, "overall: %s in %.0f s (run: %s)\n", all_pass ? "PASS" : "FAIL", secs,
                 run_dir.c_str());
   txt << line;
-  nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap}, {"t1_swap_frames", swap_frames},
-                            {"t1_swap_episodes", swap_result.episodes},
+  nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap.rate}, {"t1_swap_frames", swap.frames},
+                            {"t1_swap_episodes", swap.episodes},
                             {"checks", checks},   {"pass", all_pass},     {"seconds", secs},
                             {"epochs", epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
   write_json_atomic(o.out / "summary.json", summary);

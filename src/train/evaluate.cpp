@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 #include <sstream>
-#include <cstdio>
 
 #include "core/error.h"
 #include "core/heatmap.h"
