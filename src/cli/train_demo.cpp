@@ -67,6 +67,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--batch", o->batch_size, "batch size (tiny encoder)")->capture_default_str();
       app.add_option("--head-width", o->head_width, "fusion width of the demo head, a multiple of 32 (tiny encoder)")
           ->capture_default_str();
+      app.add_option("--instruction-contrast", o->instruction_contrast,
+                     "weight of the counterfactual-instruction term (train --instruction-contrast; 0: the paper's loss alone)")
+          ->check(CLI::NonNegativeNumber)
+          ->capture_default_str();
       app.add_flag("--progress", o->progress, "progress bar even without a TTY");
       app.add_option("--fps", *fps, "frame rate of the synthetic suite (when it is generated)")
           ->check(CLI::Range(1, 120))

@@ -48,6 +48,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--batch", o->train.batch_size, "batch size")->capture_default_str();
       app.add_option("--lr", o->train.lr, "peak learning rate")->capture_default_str();
       app.add_option("--warmup", o->train.warmup_steps, "warm-up steps")->capture_default_str();
+      app.add_option("--instruction-contrast", o->train.instruction_contrast,
+                     "weight of the counterfactual-instruction term for tasks with several instructions (0: off, the paper's loss)")
+          ->check(CLI::NonNegativeNumber)
+          ->capture_default_str();
       app.add_flag("--resume", o->train.resume, "continue from RUN/checkpoint");
       app.add_flag("--progress", o->train.progress, "show the progress bar even when stderr is not a TTY");
       return [o] { return run_train(*o); };

@@ -112,6 +112,7 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   to.dataset = std::filesystem::absolute(dataset).string();
   to.seed = o.seed;
   to.progress = o.progress;
+  to.instruction_contrast = o.instruction_contrast;
   if (o.clip_dir.empty()) {
     to.predictor = demo_predictor_config(o.head_width);
     to.epochs = o.epochs;

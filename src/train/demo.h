@@ -39,6 +39,7 @@ struct DemoOptions {
   int warmup_steps = 20;
   int batch_size = 16;
   int head_width = 64;  // fusion width of the tiny demo head (see demo_predictor_config)
+  double instruction_contrast = 1.0;  // TrainOptions::instruction_contrast (tiny and --clip)
   bool progress = false;
   bool eval_only = false;  // evaluate and check OUT/run as it is (no training)
 };

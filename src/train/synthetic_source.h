@@ -1,6 +1,7 @@
 #pragma once
 // An in-memory GazeDataSource for tests and benchmarks: each frame is a dark image with a bright square at the
-// gaze point, which wanders per episode; task "a" and "b" use different instructions.
+// gaze point, which wanders per episode; task "a" and "b" use different instructions. With
+// `two_instructions`, task "a"'s odd episodes say "look at the yellow square" instead.
 #include <cmath>
 #include <string>
 #include <vector>
@@ -12,7 +13,8 @@ namespace gp::train {
 
 class SyntheticSource : public GazeDataSource {
  public:
-  SyntheticSource(int episodes_per_task, int length, int size, std::string identity = "synthetic-v1")
+  SyntheticSource(int episodes_per_task, int length, int size, std::string identity = "synthetic-v1",
+                  bool two_instructions = false)
       : size_(size), identity_(std::move(identity)) {
     std::int64_t idx = 0;
     for (int t = 0; t < 2; ++t)
@@ -20,7 +22,8 @@ class SyntheticSource : public GazeDataSource {
         GazeEpisode ep;
         ep.episode_index = idx;
         ep.task = t == 0 ? "a" : "b";
-        ep.instruction = t == 0 ? "look at the square" : "watch the block";
+        ep.instruction = t == 0 ? (two_instructions && e % 2 ? "look at the yellow square" : "look at the square")
+                                : "watch the block";
         ep.length = length + static_cast<int>(idx % 3) * 5;
         for (std::int64_t f = 0; f < ep.length; ++f) {
           const double ph = 0.1 * static_cast<double>(f) + static_cast<double>(idx);

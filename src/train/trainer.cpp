@@ -29,6 +29,13 @@ double learning_rate(std::int64_t step, std::int64_t total_steps, double lr, dou
   return min_lr + 0.5 * (lr - min_lr) * (1.0 + std::cos(std::numbers::pi * t));
 }
 
+torch::Tensor counterfactual_instruction_loss(const torch::Tensor& logits, const torch::Tensor& target) {
+  auto p = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);
+  auto k = target / std::get<0>(target.max(1, true)).clamp_min(1e-12);
+  auto q = (p * k).sum(1).clamp_max(1.0 - 1e-6);
+  return -torch::log1p(-q).mean();
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -90,9 +97,24 @@ struct Batcher {
       const Vec2 g = ep.gaze[static_cast<std::size_t>(s.frame)];
       gaussian_target({g.x * sx, g.y * sy}, sigma, grid, grid, std::span<float>(targets.data() + i * cells, cells));
     }
+    auto [tokens, mask] = pad_text(txt);
+    const auto b = static_cast<std::int64_t>(batch.size());
+    auto target = torch::from_blob(targets.data(), {b, static_cast<std::int64_t>(cells)}, torch::kFloat32).clone();
+    return {torch::stack(vis, 0).to(device), tokens.to(device), mask.to(device), target.to(device)};
+  }
+
+  // Text tokens [B,T,Dt] and mask [B,T] of `instructions`, padded to the longest.
+  std::pair<torch::Tensor, torch::Tensor> text_batch(const std::vector<std::string>& instructions) {
+    std::vector<const model::TextTokens*> txt;
+    for (const auto& s : instructions) txt.push_back(&text_for(s));
+    auto [tokens, mask] = pad_text(txt);
+    return {tokens.to(device), mask.to(device)};
+  }
+
+  std::pair<torch::Tensor, torch::Tensor> pad_text(const std::vector<const model::TextTokens*>& txt) const {
     std::int64_t t_max = 0;
     for (auto* t : txt) t_max = std::max(t_max, t->tokens.size(1));
-    const auto b = static_cast<std::int64_t>(batch.size());
+    const auto b = static_cast<std::int64_t>(txt.size());
     auto tokens = torch::zeros({b, t_max, encoders.text_width()});
     auto mask = torch::zeros({b, t_max}, torch::kBool);
     for (std::int64_t i = 0; i < b; ++i) {
@@ -100,8 +122,7 @@ struct Batcher {
       tokens[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->tokens[0]);
       mask[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->mask[0]);
     }
-    auto target = torch::from_blob(targets.data(), {b, static_cast<std::int64_t>(cells)}, torch::kFloat32).clone();
-    return {torch::stack(vis, 0).to(device), tokens.to(device), mask.to(device), target.to(device)};
+    return {tokens, mask};
   }
 };
 
@@ -206,6 +227,13 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
   std::vector<std::string> tasks;
   for (const auto& s : train_samples) tasks.push_back(source.episode(s.episode_index).task);
   TaskBalancedSampler sampler(train_samples, tasks, o.seed);
+  std::map<std::string, std::vector<std::string>> task_instructions;  // sorted, distinct, >= 2 only
+  if (o.instruction_contrast > 0.0) {
+    std::map<std::string, std::set<std::string>> seen;
+    for (auto e : split.train) seen[source.episode(e).task].insert(source.episode(e).instruction);
+    for (const auto& [task, set] : seen)
+      if (set.size() >= 2) task_instructions[task] = {set.begin(), set.end()};
+  }
 
   auto cfg = o.predictor;
   cfg.vision_width = static_cast<int>(encoders.vision_width());
@@ -255,7 +283,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
                             {"weight_decay", o.weight_decay},
                             {"batch_size", o.batch_size},
                             {"epochs", o.epochs},
-                            {"patience", o.patience}}},
+                            {"patience", o.patience},
+                            {"instruction_contrast", o.instruction_contrast}}},
                           {"commit", git_commit()}};
     write_json_atomic(run_json, run);
   }
@@ -286,18 +315,38 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       const double lr = learning_rate(st.step, total_steps, o.lr, o.min_lr, o.warmup_steps);
       for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
       opt.zero_grad();
-      torch::Tensor loss;
+      torch::Tensor loss, contrast;
       {
         CudaAutocast ac(autocast);
         loss = loss_of(head->forward(vis, txt, msk), target);
+        std::vector<std::int64_t> rows;
+        std::vector<std::string> others;
+        for (std::size_t i = 0; i < batch.size(); ++i) {
+          const auto& ep = source.episode(batch[i].episode_index);
+          auto it = task_instructions.find(ep.task);
+          if (it == task_instructions.end()) continue;
+          std::vector<std::string> alt;
+          for (const auto& s : it->second)
+            if (s != ep.instruction) alt.push_back(s);
+          if (alt.empty()) continue;
+          rows.push_back(static_cast<std::int64_t>(i));
+          others.push_back(alt[static_cast<std::size_t>(st.step + static_cast<std::int64_t>(i)) % alt.size()]);
+        }
+        if (!rows.empty()) {
+          auto idx = torch::tensor(rows, torch::kLong).to(device);
+          auto [ct, cm] = batcher.text_batch(others);
+          contrast = counterfactual_instruction_loss(head->forward(vis.index_select(0, idx), ct, cm), target.index_select(0, idx));
+        }
       }
+      const double l = loss.item<double>();
+      if (contrast.defined()) loss = loss + o.instruction_contrast * contrast;
       loss.backward();
       opt.step();
-      const double l = loss.item<double>();
       loss_sum += l * static_cast<double>(batch_n);
       loss_n += batch_n;
-      metrics << nlohmann::json{{"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}}.dump()
-              << "\n";
+      nlohmann::json step_row = {{"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}};
+      if (contrast.defined()) step_row["contrast"] = contrast.item<double>();
+      metrics << step_row.dump() << "\n";
       ++st.step;
       ++result.steps;
       bar.update(b + 1, "loss " + std::to_string(l).substr(0, 6));

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -184,6 +185,67 @@ TEST(Trainer, ResumeEqualsUninterrupted) {
   auto la = epoch_lines(dir / "full" / "metrics.jsonl"), lb = epoch_lines(dir / "part" / "metrics.jsonl");
   ASSERT_EQ(la.size(), lb.size());
   for (std::size_t i = 0; i < la.size(); ++i) EXPECT_EQ(la[i]["val_loss"], lb[i]["val_loss"]);
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, CounterfactualInstructionLoss) {
+  const int n = 8;
+  auto target = torch::zeros({2, n * n});
+  target[0][3 * n + 3] = 1.0;
+  target[1][5 * n + 1] = 1.0;
+  auto on = torch::full({2, n, n}, -30.0);
+  on[0][3][3] = 30.0;
+  on[1][5][1] = 30.0;
+  EXPECT_GT(counterfactual_instruction_loss(on, target).item<double>(), 10.0);
+  auto off = torch::full({2, n, n}, -30.0);
+  off[0][6][6] = 30.0;
+  off[1][0][0] = 30.0;
+  EXPECT_LT(counterfactual_instruction_loss(off, target).item<double>(), 1e-6);
+  const double uniform = counterfactual_instruction_loss(torch::zeros({2, n, n}), target).item<double>();
+  EXPECT_NEAR(uniform, -std::log1p(-1.0 / (n * n)), 1e-6);
+}
+
+TEST(Trainer, InstructionContrastIsLoggedAndResumable) {
+  auto dir = fresh_dir("contrast");
+  auto enc = model::FrozenEncoders::make_tiny(1, torch::kCPU);
+  SyntheticSource src(4, 26, 64, "synthetic-two-instructions", true);
+  auto full = small_options(dir / "full", dir / "cache");
+  full.instruction_contrast = 1.0;
+  train_predictor(src, enc, full);
+  std::ifstream in(dir / "full" / "metrics.jsonl");
+  std::string line;
+  int steps = 0, with_contrast = 0;
+  while (std::getline(in, line)) {
+    auto j = nlohmann::json::parse(line);
+    if (j["kind"] != "step") continue;
+    ++steps;
+    if (j.contains("contrast")) {
+      ++with_contrast;
+      EXPECT_GE(j["contrast"].get<double>(), 0.0);
+    }
+  }
+  EXPECT_GT(steps, 0);
+  EXPECT_GT(with_contrast, steps / 2);  // task "a" is half of every balanced batch
+  EXPECT_EQ(read_json(dir / "full" / "run.json")["optim"]["instruction_contrast"], 1.0);
+
+  auto part = small_options(dir / "part", dir / "cache");
+  part.instruction_contrast = 1.0;
+  part.stop_after_epochs = 1;
+  train_predictor(src, enc, part);
+  part.stop_after_epochs = 0;
+  part.resume = true;
+  train_predictor(src, enc, part);
+  model::GazePredictor a(model::PredictorConfig::from_json(read_json(dir / "full" / "run.json")["predictor"]));
+  model::GazePredictor b(model::PredictorConfig::from_json(read_json(dir / "part" / "run.json")["predictor"]));
+  model::load_predictor_weights(a, dir / "full" / "model.pt");
+  model::load_predictor_weights(b, dir / "part" / "model.pt");
+  auto pa = a->parameters(), pb = b->parameters();
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << "param " << i;
+
+  auto plain = small_options(dir / "plain", dir / "cache");
+  train_predictor(src, enc, plain);
+  std::ifstream pin(dir / "plain" / "metrics.jsonl");
+  while (std::getline(pin, line)) EXPECT_FALSE(nlohmann::json::parse(line).contains("contrast"));
   fs::remove_all(dir);
 }
 
