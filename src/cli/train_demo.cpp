@@ -21,12 +21,14 @@
 
 namespace {
 
-int run_demo_cmd(const gp::train::DemoOptions& o, int fps) {
-  gp::train::SuiteMaker maker = [fps](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
+int run_demo_cmd(const gp::train::DemoOptions& o, int fps, const std::string& codec) {
+  if (codec != "av1" && codec != "h264") throw gp::UserError("--codec must be av1 or h264, got '" + codec + "'");
+  gp::train::SuiteMaker maker = [fps, codec](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
 #ifdef GP_DEMO_HAVE_SIM
     gp::sim::SuiteOptions so;
     so.out = dataset;
     so.sim.fps = fps;
+    so.codec = codec == "av1" ? gp::io::VideoCodec::kAv1 : gp::io::VideoCodec::kH264;
     so.episodes_per_task = per_task;
     so.seed = seed;
     gp::sim::write_suite(so, [](const std::string& msg) { std::fprintf(stderr, "sim: %s\n", msg.c_str()); });
@@ -34,6 +36,7 @@ int run_demo_cmd(const gp::train::DemoOptions& o, int fps) {
     (void)per_task;
     (void)seed;
     (void)fps;
+    (void)codec;
     throw gp::UserError("this build has no sim module: cannot generate " + dataset.string());
 #endif
   };
@@ -57,6 +60,7 @@ const bool registered = gp::cli::register_command(
     "demo", "Synthetic suite -> train the gaze predictor -> evaluate -> checks (PASS/FAIL)", [](CLI::App& app) {
       auto o = std::make_shared<gp::train::DemoOptions>();
       auto fps = std::make_shared<int>(15);
+      auto codec = std::make_shared<std::string>("h264");
       app.add_option("--out", o->out, "output directory")->capture_default_str();
       app.add_option("--clip", o->clip_dir, "CLIP ViT-B/16 snapshot directory (default: tiny random encoder)");
       app.add_option("--episodes-per-task", o->episodes_per_task, "synthetic episodes per task")->capture_default_str();
@@ -75,8 +79,11 @@ const bool registered = gp::cli::register_command(
       app.add_option("--fps", *fps, "frame rate of the synthetic suite (when it is generated)")
           ->check(CLI::Range(1, 120))
           ->capture_default_str();
+      app.add_option("--codec", *codec,
+                     "video codec of the synthetic suite: h264 (fast to write) or av1 (LeRobot's default)")
+          ->capture_default_str();
       app.add_flag("--eval-only", o->eval_only, "evaluate and check the run already in OUT/run (no training)");
-      return [o, fps] { return run_demo_cmd(*o, *fps); };
+      return [o, fps, codec] { return run_demo_cmd(*o, *fps, *codec); };
     });
 
 }  // namespace

@@ -488,7 +488,7 @@ void plan_t3(TaskPlan& plan, Operator& op) {
       b.height = 0.08;
       b.name = "cup_" + std::to_string(++counts[2]);
     } else {
-      static const Rgb kTrash[3] = {{140, 118, 92}, {120, 125, 135}, {60, 140, 55}};
+      static const Rgb kTrash[3] = {{140, 118, 92}, {200, 70, 45}, {60, 140, 55}};
       b.colour = kTrash[rng.index(3)];
       b.size = 0.035;
       b.height = 0.03;
@@ -741,7 +741,7 @@ void plan_t5(TaskPlan& plan, Operator& op) {
   op.go_rest(a);
   op.set_draw([spindle](std::vector<Prim>& out) {
     out.push_back(make_box(spindle + Vec3{0, 0, 0.012}, 0.045, 0.045, 0.0, {60, 60, 66}, 0.012));
-    out.push_back(make_circle(spindle + Vec3{0, 0, 0.13}, 0.014, {200, 200, 210}, 0.13));
+    out.push_back(make_circle(spindle + Vec3{0, 0, 0.13}, 0.014, {30, 30, 34}, 0.13));  // black post
   });
   op.finish(rng.uniform(0.6, 1.0));
 }

@@ -105,6 +105,7 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
                  dataset.c_str());
     make_suite(dataset, o.episodes_per_task, o.seed);
   }
+  nlohmann::json stages = {{"suite", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   auto source = open_lerobot_gaze(dataset);
   TrainOptions to;
   to.out = run_dir;
@@ -133,14 +134,18 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
     auto tr = train_predictor(*source, *enc, to);
     enc.reset();
     epochs_done = tr.epochs_done;
+    stages["features"] = tr.feature_seconds;
+    stages["training"] = tr.seconds - tr.feature_seconds;
     std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
   }
+  const auto t_eval = std::chrono::steady_clock::now();
   auto run = model::load_predictor_run(run_dir, default_device());
   EvalOptions eo;
   eo.cache_dir = cache_dir;
   eo.dataset = to.dataset;
   auto ev = evaluate_predictor(run, *source, eo);
   const auto swap = t1_swap_rate(run_dir, dataset, cache_dir);
+  stages["evaluation"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_eval).count();
 
   nlohmann::json tasks = nlohmann::json::object();
   nlohmann::json checks = nlohmann::json::array();
@@ -173,6 +178,7 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap.rate}, {"t1_swap_frames", swap.frames},
                             {"t1_swap_episodes", swap.episodes},
                             {"checks", checks},   {"pass", all_pass},     {"seconds", secs},
+                            {"stage_seconds", stages},
                             {"epochs", epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
   write_json_atomic(o.out / "summary.json", summary);
   write_text_atomic(o.out / "summary.txt", txt.str());

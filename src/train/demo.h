@@ -8,7 +8,9 @@
 // OUT/summary.json {"tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"},
 //                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "t1_swap_episodes": [{"episode",
 //                   "instruction", "hits": one 0/1 per frame}], "checks": [{"name","pass","detail"}],
-//                   "pass": bool, "seconds": s}
+//                   "pass": bool, "seconds": s, "stage_seconds": {"suite", "features", "training",
+//                   "evaluation"} (suite: generation or the check that it exists; features and
+//                   training only when this call trained)}
 // OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
 //
 // Checks (held-out episodes, EMA readout): (1) on every task the predictor's L2 is below half
@@ -39,7 +41,7 @@ struct DemoOptions {
   int warmup_steps = 20;
   int batch_size = 16;
   int head_width = 64;  // fusion width of the tiny demo head (see demo_predictor_config)
-  double instruction_contrast = 1.0;  // TrainOptions::instruction_contrast (tiny and --clip)
+  double instruction_contrast = 2.0;  // TrainOptions::instruction_contrast (tiny and --clip)
   bool progress = false;
   bool eval_only = false;  // evaluate and check OUT/run as it is (no training)
 };

@@ -30,6 +30,12 @@ def test_demo_small(tmp_path):
     assert s["pass"] == all(c["pass"] for c in s["checks"])
     assert (r.returncode == 0) == s["pass"]
     assert "overall: " + ("PASS" if s["pass"] else "FAIL") in r.stdout
+    assert set(s["stage_seconds"]) == {"suite", "features", "training", "evaluation"}
+    assert all(v >= 0 for v in s["stage_seconds"].values())
+    run = json.loads((out / "run" / "run.json").read_text())
+    assert run["optim"]["instruction_contrast"] == 2.0
+    info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
+    assert info["features"]["observation.images.cam_high"]["info"]["video.codec"] == "h264"
     html = (out / "report.html").read_text()
     assert html.startswith("<!DOCTYPE html>") and "<svg" in html
     again = demo(out, "--eval-only")
@@ -51,6 +57,12 @@ def test_demo_small(tmp_path):
         errs = [float(r[9]) for r in rows if r[1] == task]
         assert len(errs) == t["n_frames"]
         assert abs(sum(errs) / len(errs) - t["l2_224"]) < 1e-2, task  # the suite is stored at 224
+
+
+def test_demo_rejects_an_unknown_codec(tmp_path):
+    r = demo(tmp_path / "codec", "--codec", "vp9")
+    assert r.returncode != 0 and "--codec must be av1 or h264, got 'vp9'" in r.stderr
+    assert not (tmp_path / "codec" / "dataset").exists()
 
 
 def test_demo_eval_only_needs_a_run(tmp_path):
