@@ -76,7 +76,10 @@ const bool registered = gp::bench::register_suite(
                   {"frames", n}});
       }
 #ifdef GP_SIM_HAVE_IO
-      if (r.selected("sim_write_suite")) {
+      for (const auto codec : {gp::io::VideoCodec::kAv1, gp::io::VideoCodec::kH264}) {
+        const bool av1 = codec == gp::io::VideoCodec::kAv1;
+        const std::string name = av1 ? "sim_write_suite" : "sim_write_suite_h264";
+        if (!r.selected(name)) continue;
         std::vector<double> fps;
         for (int k = 0; k < reps; ++k) {
           gp::sim::SuiteOptions so;
@@ -84,12 +87,13 @@ const bool registered = gp::bench::register_suite(
           std::filesystem::remove_all(so.out);
           so.episodes_per_task = 1;
           so.seed = 3000 + k;
+          so.codec = codec;
           const auto s = gp::sim::write_suite(so);
           fps.push_back(s.frames / s.seconds);
           std::filesystem::remove_all(so.out);
         }
-        r.record("sim_write_suite", "frames/s", fps,
-                 {{"what", "6 tasks x 1 episode, AV1, whole dataset written"}});
+        r.record(name, "frames/s", fps,
+                 {{"what", std::string("6 tasks x 1 episode, ") + (av1 ? "AV1" : "H.264") + ", whole dataset written"}});
       }
 #endif
     });

@@ -33,9 +33,9 @@ namespace gp::train {
 struct DemoOptions {
   std::filesystem::path out = "gazeprompt-demo";
   std::string clip_dir;  // empty: tiny random encoder
-  int episodes_per_task = 20;
+  int episodes_per_task = 30;
   std::uint64_t seed = 0;
-  int epochs = 12;
+  int epochs = 8;
   int patience = 4;
   double lr = 2e-3;
   int warmup_steps = 20;
