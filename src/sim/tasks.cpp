@@ -505,9 +505,11 @@ void plan_t3(TaskPlan& plan, Operator& op) {
   op.record_placements();
   plan.placements.push_back({"bussing_bin", bus_bin});
   plan.placements.push_back({"trash_bin", trash_bin});
+  // The operator sweeps the table from one side to the other (the side drawn per episode).
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
-  for (int i = n - 1; i > 0; --i) std::swap(order[i], order[rng.index(i + 1)]);
+  const double sweep = rng.chance(0.5) ? 1.0 : -1.0;
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sweep * pts[a].x < sweep * pts[b].x; });
   op.fixate_point(0.0, op.planned_top(order[0], 0.0), (*op.bodies)[order[0]].name);
   const Vec3 bin_top{0, 0, 0.06};
   for (int i : order) {
