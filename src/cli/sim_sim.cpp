@@ -68,12 +68,7 @@ const bool registered = gp::cli::register_command(
         so.seed = o->seed;
         so.sim.head_size = o->size;
         so.sim.fps = o->fps;
-        if (o->codec == "av1")
-          so.codec = gp::io::VideoCodec::kAv1;
-        else if (o->codec == "h264")
-          so.codec = gp::io::VideoCodec::kH264;
-        else
-          throw gp::UserError("--codec: expected av1 or h264, got '" + o->codec + "'");
+        so.codec = gp::io::parse_video_codec(o->codec);
         // --raw inputs are checked before the suite is generated, so a bad one costs nothing.
         const std::filesystem::path raw_out = o->raw_out.empty() ? default_raw_out(o->out) : std::filesystem::path(o->raw_out);
         gp::Calibration calib;

@@ -21,25 +21,25 @@
 
 namespace {
 
-int run_demo_cmd(const gp::train::DemoOptions& o, int fps, const std::string& codec) {
-  if (codec != "av1" && codec != "h264") throw gp::UserError("--codec must be av1 or h264, got '" + codec + "'");
-  gp::train::SuiteMaker maker = [fps, codec](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
+int run_demo_cmd(const gp::train::DemoOptions& o, int fps, const std::string& codec_name) {
 #ifdef GP_DEMO_HAVE_SIM
+  const auto codec = gp::io::parse_video_codec(codec_name);
+  gp::train::SuiteMaker maker = [fps, codec](const std::filesystem::path& dataset, int per_task, std::uint64_t seed) {
     gp::sim::SuiteOptions so;
     so.out = dataset;
     so.sim.fps = fps;
-    so.codec = codec == "av1" ? gp::io::VideoCodec::kAv1 : gp::io::VideoCodec::kH264;
+    so.codec = codec;
     so.episodes_per_task = per_task;
     so.seed = seed;
     gp::sim::write_suite(so, [](const std::string& msg) { std::fprintf(stderr, "sim: %s\n", msg.c_str()); });
-#else
-    (void)per_task;
-    (void)seed;
-    (void)fps;
-    (void)codec;
-    throw gp::UserError("this build has no sim module: cannot generate " + dataset.string());
-#endif
   };
+#else
+  (void)fps;
+  (void)codec_name;
+  gp::train::SuiteMaker maker = [](const std::filesystem::path& dataset, int, std::uint64_t) {
+    throw gp::UserError("this build has no sim module: cannot generate " + dataset.string());
+  };
+#endif
   auto summary = gp::train::run_demo(o, maker);
 #ifdef GP_DEMO_HAVE_REPORT
   gp::analysis::ReportInputs in;

@@ -17,6 +17,13 @@ extern "C" {
 #include "core/error.h"
 
 namespace gp::io {
+
+VideoCodec parse_video_codec(const std::string& name) {
+  if (name == "av1") return VideoCodec::kAv1;
+  if (name == "h264") return VideoCodec::kH264;
+  throw UserError("--codec must be av1 or h264, got '" + name + "'");
+}
+
 namespace {
 
 std::string av_error(int code) {

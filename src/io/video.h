@@ -29,6 +29,9 @@ namespace gp::io {
 
 enum class VideoCodec { kAv1, kH264 };
 
+// "av1" or "h264" (a command-line --codec value); throws gp::UserError naming the value otherwise.
+VideoCodec parse_video_codec(const std::string& name);
+
 struct VideoOptions {
   VideoCodec codec = VideoCodec::kAv1;  // AV1 through SVT-AV1, like LeRobot
   int crf = 30;
