@@ -227,12 +227,16 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
   std::vector<std::string> tasks;
   for (const auto& s : train_samples) tasks.push_back(source.episode(s.episode_index).task);
   TaskBalancedSampler sampler(train_samples, tasks, o.seed);
-  std::map<std::string, std::vector<std::string>> task_instructions;  // sorted, distinct, >= 2 only
+  // For the counterfactual-instruction term: (task, instruction) -> the task's other
+  // instructions in the training split (sorted); only tasks with several instructions appear.
+  std::map<std::pair<std::string, std::string>, std::vector<std::string>> other_instructions;
   if (o.instruction_contrast > 0.0) {
     std::map<std::string, std::set<std::string>> seen;
     for (auto e : split.train) seen[source.episode(e).task].insert(source.episode(e).instruction);
     for (const auto& [task, set] : seen)
-      if (set.size() >= 2) task_instructions[task] = {set.begin(), set.end()};
+      for (const auto& own : set)
+        for (const auto& other : set)
+          if (other != own) other_instructions[{task, own}].push_back(other);
   }
 
   auto cfg = o.predictor;
@@ -323,14 +327,10 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
         std::vector<std::string> others;
         for (std::size_t i = 0; i < batch.size(); ++i) {
           const auto& ep = source.episode(batch[i].episode_index);
-          auto it = task_instructions.find(ep.task);
-          if (it == task_instructions.end()) continue;
-          std::vector<std::string> alt;
-          for (const auto& s : it->second)
-            if (s != ep.instruction) alt.push_back(s);
-          if (alt.empty()) continue;
+          const auto it = other_instructions.find({ep.task, ep.instruction});
+          if (it == other_instructions.end()) continue;
           rows.push_back(static_cast<std::int64_t>(i));
-          others.push_back(alt[static_cast<std::size_t>(st.step + static_cast<std::int64_t>(i)) % alt.size()]);
+          others.push_back(it->second[static_cast<std::size_t>(st.step + static_cast<std::int64_t>(i)) % it->second.size()]);
         }
         if (!rows.empty()) {
           auto idx = torch::tensor(rows, torch::kLong).to(device);
