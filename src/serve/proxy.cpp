@@ -252,9 +252,30 @@ class Session : public std::enable_shared_from_this<Session> {
     const unsigned long long id = ++request_id_;
     timer_.expires_after(upstream_timeout());
     timer_.async_wait([self = shared_from_this(), id](error_code e) { self->on_timer(e, id); });
+    forward_upstream();
+  }
+
+  // A fast upstream can reply before the completion handler of the write that carried the request
+  // has run; Beast allows one write in flight per stream until that handler runs, so the next
+  // request waits for it (forward_pending_), and the finished request's bytes are kept alive
+  // (retired_) until then.
+  void forward_upstream() {
+    if (upstream_writing_) {
+      forward_pending_ = true;
+      return;
+    }
+    upstream_writing_ = true;
     upstream_ws_.binary(true);
     upstream_ws_.async_write(current_.buffer.data(), [self = shared_from_this()](error_code e, std::size_t) {
-      if (e && !self->closing_) self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
+      self->upstream_writing_ = false;
+      self->retired_ = beast::flat_buffer();
+      if (e && !self->closing_) {
+        return self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
+      }
+      if (self->forward_pending_ && !self->closing_) {
+        self->forward_pending_ = false;
+        self->forward_upstream();
+      }
     });
   }
 
@@ -308,6 +329,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     shared_->stats.requests.fetch_add(1);
     in_flight_ = false;
+    if (upstream_writing_) retired_ = std::move(current_.buffer);
     current_ = Pending{};
     if (error_pending_) return send_error();
     process_next();
@@ -400,6 +422,9 @@ class Session : public std::enable_shared_from_this<Session> {
   unsigned long long replied_id_ = 0;
   bool in_flight_ = false;
   bool writing_ = false;
+  bool upstream_writing_ = false;  // an async_write on upstream_ws_ has not completed yet
+  bool forward_pending_ = false;   // the current request waits for that write
+  beast::flat_buffer retired_;     // bytes of a request whose forwarding write is still completing
   bool closing_ = false;
   bool accepted_ = false;
   bool error_pending_ = false;
