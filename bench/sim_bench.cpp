@@ -7,6 +7,7 @@
 
 #include "bench/harness.h"
 #include "sim/episode.h"
+#include "sim/world.h"
 #ifdef GP_SIM_HAVE_IO
 #include "sim/suite.h"
 #endif
@@ -29,6 +30,27 @@ const bool registered = gp::bench::register_suite(
           fps.push_back(d.length / seconds_since(t0));
         }
         r.record("sim_plan_t3", "frames/s", fps, {{"what", "plan + state + gaze + Kalman, no images"}});
+      }
+      // The closed-loop world: one step of dynamics plus rendering the three views, per task.
+      if (r.selected("sim_env_step")) {
+        for (auto task : gp::sim::all_tasks()) {
+          std::vector<double> sps;
+          for (int k = 0; k < reps; ++k) {
+            const std::uint64_t seed = gp::sim::episode_seed(gp::sim::kFirstEvalSeed, task, k);
+            const gp::sim::Expert expert(task, seed);
+            gp::sim::World world(task, seed);
+            gp::sim::FrameImages images;
+            const auto t0 = std::chrono::steady_clock::now();
+            while (!world.done()) {
+              world.step(expert.action(world.steps()));
+              world.render(images);
+              gp::bench::do_not_optimize(images.head.data[0]);
+            }
+            sps.push_back(world.steps() / seconds_since(t0));
+          }
+          r.record("sim_env_step_" + gp::sim::task_key(task), "steps/s", sps,
+                   {{"what", "World::step + render (224 head, 2x 128x96 wrist), one thread"}});
+        }
       }
       if (r.selected("sim_render_all_tasks")) {
         std::vector<double> fps;

@@ -20,12 +20,47 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-std::vector<std::string> split_commas(const std::string& line) {
+// Splits one CSV line: fields separated by commas, a field may be double-quoted (a comma inside
+// it is data, "" is a quote). Unquoted fields are trimmed. Throws on an unterminated quote.
+std::vector<std::string> split_fields(const std::string& line, const std::string& where) {
   std::vector<std::string> out;
-  std::string field;
-  std::istringstream in(line);
-  while (std::getline(in, field, ',')) out.push_back(trim(field));
-  if (!line.empty() && line.back() == ',') out.emplace_back();
+  std::size_t i = 0;
+  const std::size_t n = line.size();
+  while (true) {
+    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string field;
+    if (i < n && line[i] == '"') {
+      ++i;
+      bool closed = false;
+      while (i < n) {
+        if (line[i] == '"') {
+          if (i + 1 < n && line[i + 1] == '"') {
+            field += '"';
+            i += 2;
+            continue;
+          }
+          ++i;
+          closed = true;
+          break;
+        }
+        field += line[i++];
+      }
+      if (!closed) throw UserError(where + ": unterminated quoted field");
+      while (i < n && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+      if (i < n && line[i] != ',') throw UserError(where + ": text after a quoted field");
+    } else {
+      const std::size_t e = line.find(',', i);
+      field = trim(line.substr(i, e == std::string::npos ? std::string::npos : e - i));
+      i = e == std::string::npos ? n : e;
+    }
+    out.push_back(std::move(field));
+    if (i >= n) break;
+    ++i;  // the comma
+    if (i == n) {
+      out.emplace_back();
+      break;
+    }
+  }
   return out;
 }
 
@@ -55,25 +90,32 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
   std::string line;
   int line_no = 0;
   std::vector<std::string> header;
-  int col_method = -1, col_task = -1, col_success = -1, col_stage = -1;
+  int col_method = -1, col_task = -1, col_success = -1, col_stage = -1, col_error = -1;
   std::vector<Rollout> out;
   while (std::getline(in, line)) {
     ++line_no;
     const std::string t = trim(line);
     if (t.empty() || t[0] == '#') continue;
-    const auto fields = split_commas(t);
     const std::string where = source + ":" + std::to_string(line_no);
+    const auto fields = split_fields(t, where);
     if (header.empty()) {
       header = fields;
       for (int i = 0; i < static_cast<int>(fields.size()); ++i) {
         const std::string& name = fields[i];
+        int ignored = -1;
+        const bool informational = std::find(kInformationalColumns.begin(), kInformationalColumns.end(), name) !=
+                                   kInformationalColumns.end();
         int* slot = name == "method"    ? &col_method
                     : name == "task"    ? &col_task
                     : name == "success" ? &col_success
                     : name == "stage"   ? &col_stage
+                    : name == "error"   ? &col_error
+                    : informational     ? &ignored
                                         : nullptr;
         if (slot == nullptr) {
-          throw UserError(where + ": unknown column '" + name + "' in header (expected method,task,success[,stage])");
+          throw UserError(where + ": unknown column '" + name +
+                          "' in header (expected method,task,success[,stage][,error] and any of "
+                          "episode,seed,instruction,progress,steps,seconds)");
         }
         if (*slot >= 0) throw UserError(where + ": column '" + name + "' appears twice in the header");
         *slot = i;
@@ -87,6 +129,7 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
       throw UserError(where + ": expected " + std::to_string(header.size()) + " columns, got " +
                       std::to_string(fields.size()));
     }
+    if (col_error >= 0 && !fields[col_error].empty()) continue;  // an error is not a failure: not counted
     Rollout r;
     r.method = fields[col_method];
     r.task = fields[col_task];
@@ -117,8 +160,44 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
     out.push_back(std::move(r));
   }
   if (header.empty()) throw UserError(source + ": empty file (no header line)");
-  if (out.empty()) throw UserError(source + ": no rollouts after the header");
+  if (out.empty()) throw UserError(source + ": no rollouts after the header (rows with an error do not count)");
   return out;
+}
+
+CsvTable parse_csv_table(const std::string& text, const std::string& source) {
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  CsvTable t;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string l = trim(line);
+    if (l.empty() || l[0] == '#') continue;
+    const std::string where = source + ":" + std::to_string(line_no);
+    auto fields = split_fields(l, where);
+    if (t.header.empty()) {
+      t.header = std::move(fields);
+      continue;
+    }
+    if (fields.size() != t.header.size())
+      throw UserError(where + ": expected " + std::to_string(t.header.size()) + " columns, got " +
+                      std::to_string(fields.size()));
+    t.rows.push_back(std::move(fields));
+  }
+  return t;
+}
+
+std::string csv_field(const std::string& value) {
+  const bool quote = value.find_first_of(",\"\n") != std::string::npos ||
+                     (!value.empty() && (value.front() == ' ' || value.back() == ' ' || value.front() == '#'));
+  if (!quote) return value;
+  std::string out = "\"";
+  for (char c : value) {
+    if (c == '\n') throw UserError("csv field: a newline cannot be written ('" + value + "')");
+    out += c;
+    if (c == '"') out += '"';
+  }
+  return out + "\"";
 }
 
 std::vector<Rollout> read_rollouts_csv(const std::filesystem::path& path) {

@@ -2,10 +2,14 @@
 // Policy-rollout statistics: the paper's result tables (tab:main_results, tab:cue_ablation,
 // fig:multitask, fig:stagewise, app:robustness) from a CSV of individual rollouts.
 //
-// CSV format (RFC-4180-lite: comma separated, no quoting, '#' lines and blank lines ignored):
+// CSV format (RFC-4180-lite: comma separated, a field may be double-quoted to hold commas, ""
+// inside quotes is a quote; one record per line; '#' lines and blank lines ignored):
 //   method,task,success[,stage]
 //   vanilla,T1,0,2
 //   gaze-prompt,T1,1,6
+// `gazeprompt rollout` writes the same format with informational columns, which are accepted and
+// ignored (kInformationalColumns), and an `error` column: a row whose error is non-empty is an
+// episode that could not be run (not a failure) and is left out of every count.
 // success is 0 or 1. stage (optional column; a row may leave it empty) is the highest stage the
 // rollout reached, an integer >= 0 (0 = none). The stage-wise curve of a
 // method on a task gives, for each k = 1..max stage, the percentage of rollouts that reached
@@ -17,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -37,6 +42,19 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
 std::vector<Rollout> read_rollouts_csv(const std::filesystem::path& path);
 
 inline constexpr const char* kPooledTask = "pooled";
+inline constexpr std::array<const char*, 6> kInformationalColumns = {"episode", "seed",  "instruction",
+                                                                     "progress", "steps", "seconds"};
+// A CSV file in the same dialect, split into its header and records (every record has the
+// header's field count, else gp::UserError naming SOURCE:LINE).
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+};
+CsvTable parse_csv_table(const std::string& text, const std::string& source);
+
+// One CSV field as parse_rollouts_csv reads it back: quoted when it holds a comma, quote or
+// leading/trailing space.
+std::string csv_field(const std::string& value);
 
 struct RateRow {
   std::string method;

@@ -8,27 +8,15 @@
 #include "sim/gaze.h"
 #include "sim/plan.h"
 #include "sim/robot.h"
+#include "sim/world.h"
 
 namespace gp::sim {
 
 namespace {
 
-constexpr double kStateLag = 0.04;  // follower arm lags the operator's command (s)
-const Rgb kTableColour{176, 178, 170};
-const Rgb kFloorColour{88, 86, 92};
-
 double r3(double v) { return std::round(v * 1000.0) / 1000.0; }
 
 nlohmann::json px_json(Vec2 p) { return nlohmann::json::array({r3(p.x), r3(p.y)}); }
-
-struct Tremor {
-  std::array<double, 3> amp{}, freq{}, phase{};
-  double at(double t) const {
-    double v = 0.0;
-    for (int k = 0; k < 3; ++k) v += amp[k] * std::sin(6.283185307179586 * freq[k] * t + phase[k]);
-    return v;
-  }
-};
 
 }  // namespace
 
@@ -92,6 +80,8 @@ struct EpisodeGenerator::Impl {
   SimOptions opt;
   TaskPlan plan;
   EpisodeData data;
+  std::unique_ptr<World> world;
+  std::vector<WorldState> frames;  // the world at each recorded frame
 };
 
 EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOptions& options)
@@ -99,41 +89,31 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   GP_CHECK(options.fps > 0 && options.head_size >= 16, "invalid sim options");
   impl_->opt = options;
   Rng rng(seed);
+  // The recorded demonstration is the scripted operator (the expert, open loop on its plan)
+  // acting in the world; the eyes then follow the same plan.
+  Expert expert(plan_task(task, rng, options), rng, options);
   TaskPlan& plan = impl_->plan;
-  plan = plan_task(task, rng, options);
+  plan = expert.plan();
+  impl_->world.reset(new World(task, seed, options, plan.instruction, plan.scene, Perturbations{}));
+  World& world = *impl_->world;
   EpisodeData& d = impl_->data;
   d.task = task;
   d.seed = seed;
   d.instruction = plan.instruction;
   d.fps = options.fps;
-  d.length = static_cast<int>(std::ceil(plan.duration * options.fps));
-  const double dt = 1.0 / options.fps;
-
-  std::array<std::array<Tremor, 6>, 2> tremor;
-  for (auto& arm : tremor)
-    for (Tremor& tr : arm)
-      for (int k = 0; k < 3; ++k) {
-        tr.amp[k] = rng.uniform(0.0004, 0.0012);
-        tr.freq[k] = rng.uniform(0.4, 2.5);
-        tr.phase[k] = rng.uniform(0.0, 6.283185307179586);
-      }
-  auto joints_at = [&](double t, int arm) {
-    const ArmTrack::Sample s = (*plan.arms)[arm].at(t);
-    ArmJoints j = inverse_kinematics(arm_geometry(arm), s.tip, s.yaw, s.gripper);
-    for (int k = 0; k < 6; ++k) j.q[k] += tremor[arm][k].at(t);
-    return j;
-  };
-  d.state.resize(d.length);
-  d.action.resize(d.length);
-  for (int i = 0; i < d.length; ++i) {
-    const double t = i * dt;
-    for (int arm = 0; arm < 2; ++arm) {
-      joints_to_state(joints_at(t, arm), arm, d.action[i]);
-      ArmJoints js = joints_at(t - kStateLag, arm);
-      for (int k = 0; k < 6; ++k) js.q[k] += rng.normal(0.0, 0.0002);
-      joints_to_state(js, arm, d.state[i]);
-    }
+  while (!world.done()) {
+    const int i = world.steps();
+    impl_->frames.push_back(world.world_state());
+    d.state.push_back(world.state());
+    State14 a = expert.action(i);
+    for (double& v : a) v = static_cast<float>(v);
+    d.action.push_back(a);
+    world.step(a);
   }
+  d.length = static_cast<int>(d.state.size());
+  d.success = world.success();
+  d.progress = world.progress();
+  const double dt = 1.0 / options.fps;
   // Movement onset: the right arm's (the paper's T6 definition), else the left arm's when the
   // right one never moves.
   int onset_arm = kRightArm;
@@ -174,6 +154,8 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   truth["fps"] = options.fps;
   truth["length"] = d.length;
   truth["head_size"] = options.head_size;
+  truth["expert_success"] = d.success;
+  truth["expert_progress"] = r3(d.progress);
   nlohmann::json mo;
   mo["arm"] = onset_arm == kRightArm ? "right" : "left";
   mo["threshold_rad_s"] = 0.5;
@@ -191,6 +173,7 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   std::vector<PlanEvent> evs = plan.events;
   std::stable_sort(evs.begin(), evs.end(), [](const PlanEvent& a, const PlanEvent& b) { return a.t < b.t; });
   for (const PlanEvent& e : evs) {
+    if (e.t * options.fps >= d.length) continue;
     nlohmann::json j;
     j["type"] = e.type;
     j["arm"] = e.arm == kRightArm ? "right" : "left";
@@ -234,38 +217,13 @@ const EpisodeData& EpisodeGenerator::data() const { return impl_->data; }
 const SimOptions& EpisodeGenerator::options() const { return impl_->opt; }
 
 std::vector<Prim> EpisodeGenerator::world_at(int frame) const {
-  const EpisodeData& d = impl_->data;
-  GP_CHECK(frame >= 0 && frame < d.length, "frame out of range");
-  std::array<ArmPose, 2> poses;
-  for (int arm = 0; arm < 2; ++arm)
-    poses[arm] = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
-  std::vector<Prim> prims;
-  // The table is the background; the floor shows beyond its far edge (y > 0.55 m).
-  prims.push_back(make_polygon({{-3.0, 0.55, 0.0}, {3.0, 0.55, 0.0}, {3.0, 4.0, 0.0}, {-3.0, 4.0, 0.0}},
-                               kFloorColour, -1.0));
-  impl_->plan.draw(static_cast<double>(frame) / d.fps, poses, prims);
-  for (int arm = 0; arm < 2; ++arm) draw_arm(poses[arm], arm, prims);
-  return prims;
+  GP_CHECK(frame >= 0 && frame < impl_->data.length, "frame out of range");
+  return impl_->world->prims(impl_->frames[frame]);
 }
 
 void EpisodeGenerator::render(int frame, FrameImages& out) const {
-  const SimOptions& o = impl_->opt;
-  const EpisodeData& d = impl_->data;
-  const std::vector<Prim> prims = world_at(frame);
-  auto ensure = [](ImageRGB8& img, int w, int h) {
-    if (img.width != w || img.height != h) img = ImageRGB8(w, h);
-  };
-  ensure(out.head, o.head_size, o.head_size);
-  ensure(out.left_wrist, o.wrist_width, o.wrist_height);
-  ensure(out.right_wrist, o.wrist_width, o.wrist_height);
-  render_view(prims, HeadCamera(o.head_size), kTableColour, out.head.view());
-  for (int arm = 0; arm < 2; ++arm) {
-    const ArmPose pose = forward_kinematics(arm_geometry(arm), joints_from_state(d.state[frame], arm));
-    ImageRGB8& img = arm == kRightArm ? out.right_wrist : out.left_wrist;
-    render_view(prims, WristCamera(o.wrist_width, o.wrist_height, pose.tip, pose.yaw, arm), kTableColour,
-                img.view());
-    draw_wrist_fingers(pose.gripper, img.view());
-  }
+  GP_CHECK(frame >= 0 && frame < impl_->data.length, "frame out of range");
+  impl_->world->render(impl_->frames[frame], out);
 }
 
 EpisodeData generate_episode(TaskId task, std::uint64_t seed, const SimOptions& options,

@@ -99,6 +99,8 @@ struct EpisodeData {
   std::vector<Vec2> gaze_raw;  // recorded samples (valid where gaze_valid)
   std::vector<std::uint8_t> gaze_valid;
   std::vector<Vec2> gaze_true;  // where the eye actually pointed (before tracker noise)
+  bool success = false;         // the world's success predicate at the end (world.h)
+  double progress = 0.0;
   nlohmann::json truth;         // the episode's meta/sim_truth.json entry
 };
 
@@ -130,6 +132,10 @@ using FrameCallback = std::function<void(int frame, const FrameImages& images)>;
 // Plans the episode and, when `on_frame` is set, renders and hands over each frame in order.
 EpisodeData generate_episode(TaskId task, std::uint64_t seed, const SimOptions& options = {},
                              const FrameCallback& on_frame = nullptr);
+
+// Seed convention: suites that make training data use suite seeds below kFirstEvalSeed (2^31);
+// closed-loop evaluation uses seeds at and above it, so no evaluated episode was trained on.
+inline constexpr std::uint64_t kFirstEvalSeed = 1ull << 31;
 
 // Per-episode seed used by the suite writer: derived from the suite seed, task and index.
 std::uint64_t episode_seed(std::uint64_t suite_seed, TaskId task, int index);

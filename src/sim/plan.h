@@ -15,6 +15,7 @@
 #include "sim/rng.h"
 #include "sim/robot.h"
 #include "sim/scene.h"
+#include "sim/world.h"
 
 namespace gp::sim {
 
@@ -80,15 +81,13 @@ struct PlanEvent {
   std::string target;
 };
 
-using DrawFn = std::function<void(double t, const std::array<ArmPose, 2>& arms, std::vector<Prim>& out)>;
-
 struct TaskPlan {
   std::string instruction;
   double duration = 0.0;  // seconds
   std::shared_ptr<Arms> arms = std::make_shared<Arms>();
   std::vector<PlanEvent> events;
   std::vector<Fixation> fixations;
-  DrawFn draw;  // table objects at time t (arms excluded), given the rendered arm poses
+  SceneSpec scene;  // what the world lays out (objects, fixtures, towel, ball)
   std::vector<std::pair<std::string, Vec3>> placements;  // initial object positions
   // Called with the detected movement-onset time (t6 plants its gaze lead on it).
   std::function<void(TaskPlan&, double onset_t, Rng&)> on_onset;
@@ -100,6 +99,8 @@ struct TaskPlan {
   Vec3 onset_anchor;
 };
 
-TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options);
+// `instruction`: empty = the one the seed draws; otherwise one of task_instructions(task) (throws
+// gp::UserError if not). The layout does not depend on it.
+TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options, const std::string& instruction = "");
 
 }  // namespace gp::sim

@@ -111,11 +111,67 @@ void Canvas::convex_polygon(const std::vector<Vec2>& pts, Rgb colour, double alp
     const double nx = sign * ey / len, ny = -sign * ex / len;
     edges.push_back({nx, ny, nx * p.x + ny * p.y});
   }
-  shade(x0, y0, x1, y1, colour, alpha, grow, [&](double x, double y) {
+  auto distance = [&](double x, double y) {
     double d = -1e30;
     for (const Edge& e : edges) d = std::max(d, e.nx * x + e.ny * y - e.c);
     return d;
-  });
+  };
+  // Per row, only the pixels whose centres can be covered are shaded (the intersection of the
+  // edges' half-planes widened to coverage > 0), and those certainly fully covered are filled
+  // without evaluating the distance; pixels near the boundary take the exact path of shade(), so
+  // the result equals shading the whole bounding box. Spans are padded by 1e-6 px for rounding.
+  const int c_lo = std::max(0, static_cast<int>(std::floor(x0 - 1.0 - grow)));
+  const int r0 = std::max(0, static_cast<int>(std::floor(y0 - 1.0 - grow)));
+  const int c_hi = std::min(img_.width - 1, static_cast<int>(std::ceil(x1 + 1.0 + grow)));
+  const int r1 = std::min(img_.height - 1, static_cast<int>(std::ceil(y1 + 1.0 + grow)));
+  const bool opaque = alpha >= 1.0;
+  auto span = [&](double y, double limit, double pad, double& lo, double& hi) {
+    lo = -1e30;
+    hi = 1e30;
+    for (const Edge& e : edges) {
+      const double rest = e.c + limit - e.ny * y;  // nx * x <= rest
+      if (e.nx > 1e-12) {
+        hi = std::min(hi, rest / e.nx + pad);
+      } else if (e.nx < -1e-12) {
+        lo = std::max(lo, rest / e.nx - pad);
+      } else if (rest < -pad) {
+        lo = 1e30;
+      }
+    }
+  };
+  for (int r = r0; r <= r1; ++r) {
+    const double y = r + 0.5;
+    double lo, hi, flo, fhi;
+    span(y, 0.5 + grow, 1e-6, lo, hi);                // any coverage
+    span(y, grow - 0.5, -1e-6, flo, fhi);             // full coverage
+    // Clamped in double before the conversion: a span may be unbounded (+-1e30).
+    auto to_col = [&](double v) { return static_cast<int>(std::clamp(v, c_lo - 1.0, c_hi + 1.0)); };
+    const int a = std::max(c_lo, to_col(std::floor(lo - 0.5)));
+    const int b = std::min(c_hi, to_col(std::ceil(hi - 0.5)));
+    if (a > b) continue;
+    const int fa = opaque ? to_col(std::ceil(flo - 0.5)) : b + 1;
+    const int fb = opaque ? to_col(std::floor(fhi - 0.5)) : b;
+    std::uint8_t* p = img_.pixel(a, r);
+    for (int c = a; c <= b; ++c, p += 3) {
+      if (c >= fa && c <= fb) {
+        p[0] = colour.r;
+        p[1] = colour.g;
+        p[2] = colour.b;
+        continue;
+      }
+      const double cov = std::clamp(0.5 - distance(c + 0.5, y) + grow, 0.0, 1.0) * alpha;
+      if (cov <= 0.0) continue;
+      if (cov >= 1.0) {
+        p[0] = colour.r;
+        p[1] = colour.g;
+        p[2] = colour.b;
+      } else {
+        p[0] = to_byte(p[0] + (colour.r - p[0]) * cov);
+        p[1] = to_byte(p[1] + (colour.g - p[1]) * cov);
+        p[2] = to_byte(p[2] + (colour.b - p[2]) * cov);
+      }
+    }
+  }
 }
 
 }  // namespace gp::sim

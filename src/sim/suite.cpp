@@ -23,6 +23,24 @@ std::vector<TaskId> parse_task_list(const std::string& list) {
   return out;
 }
 
+io::DatasetSpec suite_dataset_spec(const SimOptions& so, io::VideoCodec codec, bool with_gaze) {
+  io::DatasetSpec spec;
+  spec.fps = so.fps;
+  spec.robot_type = "aloha";
+  const nlohmann::json joints = joint_names();
+  spec.features = {{"observation.state", "float32", 14, joints}, {"action", "float32", 14, joints}};
+  if (with_gaze) {
+    spec.features.push_back({"observation.gaze", "float32", 2, nlohmann::json::array({"x", "y"})});
+    spec.features.push_back({"observation.gaze_valid", "bool", 1, nullptr});
+  }
+  spec.cameras = {{"observation.images.cam_high", so.head_size, so.head_size, ""},
+                  {"observation.images.cam_left_wrist", so.wrist_width, so.wrist_height, ""},
+                  {"observation.images.cam_right_wrist", so.wrist_width, so.wrist_height, ""}};
+  spec.video.codec = codec;
+  spec.video.threads = 1;
+  return spec;
+}
+
 SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(const std::string&)>& log) {
   const SimOptions& so = options.sim;
   if (options.episodes_per_task < 1)
@@ -35,20 +53,7 @@ SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(c
   if (options.tasks.empty()) throw UserError("--tasks: no task selected");
 
   const auto start = std::chrono::steady_clock::now();
-  io::DatasetSpec spec;
-  spec.fps = so.fps;
-  spec.robot_type = "aloha";
-  const nlohmann::json joints = joint_names();
-  spec.features = {{"observation.state", "float32", 14, joints},
-                   {"action", "float32", 14, joints},
-                   {"observation.gaze", "float32", 2, nlohmann::json::array({"x", "y"})},
-                   {"observation.gaze_valid", "bool", 1, nullptr}};
-  spec.cameras = {{"observation.images.cam_high", so.head_size, so.head_size, ""},
-                  {"observation.images.cam_left_wrist", so.wrist_width, so.wrist_height, ""},
-                  {"observation.images.cam_right_wrist", so.wrist_width, so.wrist_height, ""}};
-  spec.video.codec = options.codec;
-  spec.video.threads = 1;
-  io::LeRobotWriter writer(options.out, spec);
+  io::LeRobotWriter writer(options.out, suite_dataset_spec(so, options.codec));
 
   nlohmann::json truth;
   truth["generator"] = "gazeprompt sim";

@@ -38,6 +38,10 @@ struct SuiteSummary {
 // Parses "all" or a comma-separated list "t1,t3"; throws gp::UserError naming a bad entry.
 std::vector<TaskId> parse_task_list(const std::string& list);
 
+// The dataset layout of a suite (features and cameras above); without gaze for recorded
+// rollouts, which have no operator.
+io::DatasetSpec suite_dataset_spec(const SimOptions& sim, io::VideoCodec codec, bool with_gaze = true);
+
 // Throws gp::UserError for bad options (existing output, non-positive sizes...).
 SuiteSummary write_suite(const SuiteOptions& options,
                          const std::function<void(const std::string&)>& log = nullptr);

@@ -68,49 +68,6 @@ struct Body {
 
 using Bodies = std::vector<Body>;
 
-void draw_body(const Body& b, Vec3 base, std::vector<Prim>& out) {
-  const Vec3 top = b.top(base);
-  const double layer = top.z;
-  if (b.kind == "bowl") {
-    out.push_back(make_circle(top, b.size, b.colour, layer));
-    out.push_back(make_circle(top, 0.78 * b.size, scale(b.colour, 0.70), layer + 1e-5));
-    out.push_back(make_circle(base + Vec3{0, 0, 0.01}, 0.40 * b.size, scale(b.colour, 0.85), layer + 2e-5));
-  } else if (b.kind == "cube") {
-    out.push_back(make_box(top, b.size, b.size, b.yaw, scale(b.colour, 0.78), layer));
-    out.push_back(make_box(top, 0.78 * b.size, 0.78 * b.size, b.yaw, b.colour, layer + 1e-5));
-  } else if (b.kind == "plate") {
-    out.push_back(make_circle(top, b.size, b.colour, layer));
-    out.push_back(make_ring(top, 0.68 * b.size, 0.05 * b.size, scale(b.colour, 0.86), layer + 1e-5));
-  } else if (b.kind == "cup") {
-    const Vec3 handle = top + Vec3{std::cos(b.yaw) * 1.25 * b.size, std::sin(b.yaw) * 1.25 * b.size, 0};
-    out.push_back(make_capsule(top, handle, 0.28 * b.size, b.colour, layer));
-    out.push_back(make_circle(top, b.size, b.colour, layer + 1e-5));
-    out.push_back(make_circle(top, 0.75 * b.size, scale(b.colour, 0.55), layer + 2e-5));
-  } else if (b.kind == "trash") {
-    std::vector<Vec3> pts;
-    const double c = std::cos(b.yaw), s = std::sin(b.yaw);
-    for (const Vec3& o : b.outline) pts.push_back(top + Vec3{c * o.x - s * o.y, s * o.x + c * o.y, 0});
-    out.push_back(make_polygon(pts, b.colour, layer));
-    std::vector<Vec3> inner;
-    for (const Vec3& q : pts) inner.push_back(lerp(top, q, 0.45));
-    out.push_back(make_polygon(inner, scale(b.colour, 0.8), layer + 1e-5));
-  } else if (b.kind == "roll") {
-    out.push_back(make_circle(top, b.size, b.colour, layer));
-    out.push_back(make_ring(top, 0.62 * b.size, 0.06 * b.size, scale(b.colour, 0.88), layer + 1e-5));
-    out.push_back(make_circle(top, 0.40 * b.size, Rgb{165, 125, 85}, layer + 2e-5));
-    out.push_back(make_circle(top, 0.30 * b.size, Rgb{70, 60, 50}, layer + 3e-5));
-  } else if (b.kind == "ball") {
-    out.push_back(make_circle(base + Vec3{0, 0, b.size}, b.size, b.colour, layer));
-  } else {
-    GP_CHECK(false, "unknown body kind");
-  }
-}
-
-void draw_tray(Vec3 c, double hx, double hy, Rgb rim, Rgb floor, std::vector<Prim>& out) {
-  out.push_back(make_box(c, hx, hy, 0.0, rim, 1e-4));
-  out.push_back(make_box(c + Vec3{0, 0, 0.002}, hx - 0.014, hy - 0.014, 0.0, floor, 2e-4));
-}
-
 // Top of body i over time, carried bodies following the planned tips.
 std::function<Vec3(double)> body_pursuit(std::shared_ptr<Bodies> bs, std::shared_ptr<Arms> arms, int i) {
   return [bs, arms, i](double t) {
@@ -330,13 +287,15 @@ class Operator {
     for (const Body& b : *bodies) plan_.placements.push_back({b.name, b.top(b.pos)});
   }
 
-  // Default draw: static decorations, then the bodies (carried ones follow the rendered tips).
-  void set_draw(std::function<void(std::vector<Prim>&)> decor) {
-    auto bs = bodies;
-    plan_.draw = [bs, decor](double t, const std::array<ArmPose, 2>& arms, std::vector<Prim>& out) {
-      if (decor) decor(out);
-      for (const Body& b : *bs) draw_body(b, b.base_at(t, [&](int a) { return arms[a].tip; }), out);
-    };
+  // The world's view of the planned scene: the objects where they start, and the fixtures.
+  void set_scene(std::vector<Fixture> fixtures) {
+    SceneSpec& sc = plan_.scene;
+    for (const Body& b : *bodies) {
+      sc.shapes.push_back({b.name, b.kind, b.colour, b.height, b.size, b.outline});
+      sc.start_base.push_back(b.pos);
+      sc.start_yaw.push_back(b.yaw);
+    }
+    sc.fixtures = std::move(fixtures);
   }
 
   TaskPlan& plan_;
@@ -349,6 +308,15 @@ class Operator {
 };
 
 int arm_for(Vec3 p) { return p.x >= 0.0 ? kRightArm : kLeftArm; }
+
+Fixture tray(const std::string& name, Vec3 c, double hx, double hy, Rgb rim, Rgb floor) {
+  Fixture f = make_fixture(name, "tray", c);
+  f.hx = hx;
+  f.hy = hy;
+  f.rim = rim;
+  f.floor = floor;
+  return f;
+}
 
 // ---- T1: stack bowls -------------------------------------------------------------------------
 void plan_t1(TaskPlan& plan, Operator& op, int variant) {
@@ -401,7 +369,7 @@ void plan_t1(TaskPlan& plan, Operator& op, int variant) {
                   op.opt_.leads.other_release);
     op.go_rest(a);
   }
-  op.set_draw(nullptr);
+  op.set_scene({});
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -442,8 +410,10 @@ void plan_t2(TaskPlan& plan, Operator& op) {
     }
   }
   plan.params["handoffs"] = handoffs;
-  op.set_draw(
-      [ring](std::vector<Prim>& out) { out.push_back(make_ring(ring, 0.065, 0.007, kRingRed, 1e-4)); });
+  Fixture ring_fixture = make_fixture("ring", "ring", ring);
+  ring_fixture.radius = 0.065;
+  ring_fixture.rim = kRingRed;
+  op.set_scene({ring_fixture});
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -523,70 +493,20 @@ void plan_t3(TaskPlan& plan, Operator& op) {
   }
   op.go_rest(kRightArm);
   op.go_rest(kLeftArm);
-  op.set_draw([bus_bin, trash_bin](std::vector<Prim>& out) {
-    draw_tray(bus_bin, 0.12, 0.085, {85, 95, 115}, {125, 135, 155}, out);
-    draw_tray(trash_bin, 0.10, 0.085, {35, 75, 45}, {60, 105, 70}, out);
-  });
+  op.set_scene({tray("bussing_bin", bus_bin, 0.12, 0.085, {85, 95, 115}, {125, 135, 155}),
+                tray("trash_bin", trash_bin, 0.10, 0.085, {35, 75, 45}, {60, 105, 70})});
   op.finish(rng.uniform(0.8, 1.5));
 }
 
 // ---- T4: fold towel ---------------------------------------------------------------------------
-struct TowelStage {
-  bool fold = true;
-  double t0 = 0.0, t1 = 0.0;
-  double fold_y = 0.0;  // fold line (world y); the far side (y > fold_y) is lifted over
-  Vec3 centre;          // rotation centre
-  double angle = 0.0;   // rotation (rad, CCW)
-  double zmax = 0.0;    // highest layer before the stage
-};
-
-struct Towel {
-  static constexpr int kN = 8;  // quads per side
-  static constexpr double kLayer = 0.004;
-  Vec3 c0;
-  double w = 0.46, h = 0.36;
-  std::vector<TowelStage> stages;
-
-  Vec3 point(int iu, int iv, double t) const {
-    Vec3 p{c0.x + (iu / double(kN) - 0.5) * w, c0.y + (iv / double(kN) - 0.5) * h, 0.0};
-    for (const TowelStage& s : stages) {
-      if (t <= s.t0) break;
-      const double e = min_jerk((t - s.t0) / (s.t1 - s.t0));
-      if (s.fold) {
-        const double d = p.y - s.fold_y;
-        if (d > 1e-9) {
-          const double z = p.z;
-          p.y = s.fold_y + d * std::cos(kPi * e);
-          p.z = z + e * (2 * s.zmax + kLayer - 2 * z) + d * std::sin(kPi * e);
-        }
-      } else {
-        const double a = s.angle * e, c = std::cos(a), sn = std::sin(a);
-        const double dx = p.x - s.centre.x, dy = p.y - s.centre.y;
-        p.x = s.centre.x + c * dx - sn * dy;
-        p.y = s.centre.y + sn * dx + c * dy;
-      }
-    }
+// The towel's stage geometry is objects.cpp's Towel; the plan times each stage [t0, t1] and moves
+// it with a min-jerk profile, the grippers following the held nodes.
+struct StageTimes {
+  std::vector<std::pair<double, double>> t;
+  std::vector<double> progress_at(double time) const {
+    std::vector<double> p;
+    for (const auto& [t0, t1] : t) p.push_back(time <= t0 ? 0.0 : min_jerk(std::min(1.0, (time - t0) / (t1 - t0))));
     return p;
-  }
-
-  void draw(double t, std::vector<Prim>& out) const {
-    std::array<std::array<Vec3, kN + 1>, kN + 1> g;
-    for (int iu = 0; iu <= kN; ++iu)
-      for (int iv = 0; iv <= kN; ++iv) g[iu][iv] = point(iu, iv, t);
-    const Rgb front{70, 130, 200}, back{150, 185, 228}, stripe_front{35, 70, 140}, stripe_back{110, 140, 190};
-    for (int iu = 0; iu < kN; ++iu)
-      for (int iv = 0; iv < kN; ++iv) {
-        std::vector<Vec3> q = {g[iu][iv], g[iu + 1][iv], g[iu + 1][iv + 1], g[iu][iv + 1]};
-        double area2 = 0.0, z = 0.0;
-        for (int k = 0; k < 4; ++k) {
-          area2 += q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y;
-          z += 0.25 * q[k].z;
-        }
-        const bool up = area2 > 0.0;
-        const bool stripe = iv == 0;
-        const Rgb c = stripe ? (up ? stripe_front : stripe_back) : (up ? front : back);
-        out.push_back(make_polygon(std::move(q), c, 1e-3 + z, 0.5));
-      }
   }
 };
 
@@ -597,54 +517,24 @@ void plan_t4(TaskPlan& plan, Operator& op) {
   towel->c0 = {rng.uniform(-0.04, 0.04), rng.uniform(0.12, 0.19), 0.0};
   towel->w = rng.uniform(0.42, 0.48);
   towel->h = rng.uniform(0.34, 0.38);
+  towel->lay_out();
   plan.placements.push_back({"towel", towel->c0});
-  Vec3 c = towel->c0;
-  double w = towel->w, h = towel->h;
-  int layers = 1;
+  auto times = std::make_shared<StageTimes>();
   const double s = op.slow();
-  op.fixate_point(0.0, c, "towel");
+  op.fixate_point(0.0, towel->c0, "towel");
 
-  // Finds the mesh node nearest to `p` at time t (highest layer first).
-  auto node_near = [towel](Vec3 p, double t) {
-    std::pair<int, int> best{0, 0};
-    double bd = 1e30;
-    for (int iu = 0; iu <= Towel::kN; ++iu)
-      for (int iv = 0; iv <= Towel::kN; ++iv) {
-        const Vec3 q = towel->point(iu, iv, t);
-        const double d = dist_xy(p, q) - 1e-3 * q.z;
-        if (d < bd) {
-          bd = d;
-          best = {iu, iv};
-        }
-      }
-    return best;
-  };
-
-  const bool stage_fold[4] = {true, false, true, true};
   for (int k = 0; k < 4; ++k) {
-    const bool fold = stage_fold[k];
-    // Grasp points (right arm first) and their destinations.
-    Vec3 gp[2], dest[2];
-    if (fold) {
-      gp[kRightArm] = {c.x + w / 2, c.y + h / 2, 0};
-      gp[kLeftArm] = {c.x - w / 2, c.y + h / 2, 0};
-      dest[kRightArm] = {c.x + w / 2, c.y - h / 2, 0};
-      dest[kLeftArm] = {c.x - w / 2, c.y - h / 2, 0};
-    } else {
-      gp[kRightArm] = {c.x + w / 2, c.y, 0};
-      gp[kLeftArm] = {c.x - w / 2, c.y, 0};
-      dest[kRightArm] = {c.x, c.y + w / 2, 0};
-      dest[kLeftArm] = {c.x, c.y - w / 2, 0};
-    }
-    const Vec3 g_anchor = fold ? lerp(gp[0], gp[1], 0.5) : gp[kRightArm];
-    const Vec3 r_anchor = fold ? lerp(dest[0], dest[1], 0.5) : dest[kRightArm];
+    const TowelStage& st = towel->stages[k];
+    const bool fold = st.fold;
+    const Vec3 g_anchor = fold ? lerp(st.grasp[0], st.grasp[1], 0.5) : st.grasp[kRightArm];
+    const Vec3 r_anchor = fold ? lerp(st.dest[0], st.dest[1], 0.5) : st.dest[kRightArm];
     const double lead_g = sample_lead(rng, op.opt_.leads.other_grasp);
     const double lead_r = sample_lead(rng, op.opt_.leads.other_release);
     const double d_desc = 0.5 * s, d_close = 0.4, d_open = 0.35;
     double arm_ready = 0.0;
     double t_reach[2];
     for (int a = 0; a < 2; ++a) {
-      t_reach[a] = std::clamp(0.7 + 1.2 * dist_xy(op.arm(a).end_position(), gp[a]), 1.0, 2.0) * s;
+      t_reach[a] = std::clamp(0.7 + 1.2 * dist_xy(op.arm(a).end_position(), st.grasp[a]), 1.0, 2.0) * s;
       arm_ready = std::max(arm_ready, op.arm(a).free_time() + t_reach[a] + d_desc + 0.5 * d_close);
     }
     const double tg = std::max(op.gaze_free() + lead_g, arm_ready);
@@ -652,32 +542,21 @@ void plan_t4(TaskPlan& plan, Operator& op) {
     const double t0 = tg + 0.5 * d_close + 0.15;
     const double t1 = t0 + move_s;
     const double tr = t1 + 0.25 + 0.5 * d_open;
-    TowelStage st;
-    st.fold = fold;
-    st.t0 = t0;
-    st.t1 = t1;
-    st.fold_y = c.y;
-    st.centre = c;
-    st.angle = kPi / 2;
-    st.zmax = (layers - 1) * Towel::kLayer;
-    std::pair<int, int> nodes[2];
-    for (int a = 0; a < 2; ++a) nodes[a] = node_near(gp[a], t0);
-    towel->stages.push_back(st);
+    times->t.push_back({t0, t1});
+    auto node_at = [towel, times](std::array<int, 2> nd, double t) {
+      return towel->point(nd[0], nd[1], times->progress_at(t));
+    };
     for (int a = 0; a < 2; ++a) {
       ArmTrack& tr_a = op.arm(a);
-      const auto nd = nodes[a];
-      const Vec3 grasp = towel->point(nd.first, nd.second, t0) + Vec3{0, 0, 0.012};
+      const auto nd = st.node[a];
+      const Vec3 grasp = node_at(nd, t0) + Vec3{0, 0, 0.012};
       tr_a.hold_until(tg - 0.5 * d_close - d_desc - t_reach[a]);
       tr_a.move(grasp + Vec3{0, 0, 0.08}, t_reach[a], 0.0, rng.normal(0.0, 0.2));
       tr_a.move(grasp, d_desc);
       const double tga = tr_a.grip(0.0, d_close);
       tr_a.hold_until(t0);
-      auto tw = towel;
-      tr_a.follow(
-          [tw, nd, t0, t1](double u) {
-            return tw->point(nd.first, nd.second, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012};
-          },
-          t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
+      tr_a.follow([node_at, nd, t0, t1](double u) { return node_at(nd, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012}; },
+                  t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
       tr_a.hold_until(tr - 0.5 * d_open);
       const double tra = tr_a.grip(1.0, d_open);
       tr_a.move(tr_a.end_position() + Vec3{0, 0, 0.10}, 0.5 * s);
@@ -688,34 +567,21 @@ void plan_t4(TaskPlan& plan, Operator& op) {
                              fold ? "towel near edge" : "towel side (rotated)"});
     }
     op.fixate_point(tg - lead_g, g_anchor, fold ? "towel far edge" : "towel side");
-    auto tw = towel;
     std::function<Vec3(double)> moving;
-    if (fold) {
-      const auto n0 = nodes[0], n1 = nodes[1];
-      moving = [tw, n0, n1](double t) {
-        return lerp(tw->point(n0.first, n0.second, t), tw->point(n1.first, n1.second, t), 0.5);
-      };
-    } else {
-      const auto n0 = nodes[0];
-      moving = [tw, n0](double t) { return tw->point(n0.first, n0.second, t); };
-    }
+    const auto n0 = st.node[0], n1 = st.node[1];
+    if (fold)
+      moving = [node_at, n0, n1](double t) { return lerp(node_at(n0, t), node_at(n1, t), 0.5); };
+    else
+      moving = [node_at, n0](double t) { return node_at(n0, t); };
     op.pursue_until_near(tg + 0.1, tr - lead_r, moving, r_anchor, "towel edge (moving)");
     op.fixate_point(tr - lead_r, r_anchor, fold ? "towel near edge" : "towel side (rotated)");
     op.set_gaze_free(tr + rng.uniform(0.15, 0.3));
-    if (fold) {
-      c.y -= h / 4;
-      h /= 2;
-      layers *= 2;
-    } else {
-      std::swap(w, h);
-    }
   }
   op.go_rest(kRightArm);
   op.go_rest(kLeftArm);
   plan.params["towel_size_m"] = {towel->w, towel->h};
-  plan.draw = [towel](double t, const std::array<ArmPose, 2>&, std::vector<Prim>& out) {
-    towel->draw(t, out);
-  };
+  op.set_scene({});
+  plan.scene.towel = towel;
   op.finish(rng.uniform(0.8, 1.5));
 }
 
@@ -741,10 +607,7 @@ void plan_t5(TaskPlan& plan, Operator& op) {
   op.pick_place(a, 0, place, spindle + Vec3{0, 0, 0.13}, "spindle", op.opt_.leads.other_grasp,
                 op.opt_.leads.other_release, 0.8);
   op.go_rest(a);
-  op.set_draw([spindle](std::vector<Prim>& out) {
-    out.push_back(make_box(spindle + Vec3{0, 0, 0.012}, 0.045, 0.045, 0.0, {60, 60, 66}, 0.012));
-    out.push_back(make_circle(spindle + Vec3{0, 0, 0.13}, 0.014, {30, 30, 34}, 0.13));  // black post
-  });
+  op.set_scene({make_fixture("spindle", "spindle", spindle)});
   op.finish(rng.uniform(0.6, 1.0));
 }
 
@@ -818,28 +681,36 @@ void plan_t6(TaskPlan& plan, Operator& op) {
                 bin + Vec3{0, 0, 0.06}, "ball (carried)");
     p.fixations.push_back({tr - lead_r, [bin](double) { return bin + Vec3{0, 0, 0.06}; }, "bin"});
   };
-  op.set_draw([bin](std::vector<Prim>& out) {
-    std::vector<Vec3> ramp = {{-0.36, 0.44, 0}, {0.36, 0.44, 0}, {0.40, 0.62, 0}, {-0.40, 0.62, 0}};
-    out.push_back(make_polygon(ramp, {120, 128, 146}, 5e-5));
-    draw_tray(bin, 0.075, 0.065, {55, 55, 65}, {85, 85, 98}, out);
-  });
+  op.set_scene({make_fixture("ramp", "ramp", {}), tray("bin", bin, 0.075, 0.065, {55, 55, 65}, {85, 85, 98})});
+  plan.scene.ball = 0;
+  plan.scene.ball_dir = dir;
+  plan.scene.ball_speed = v;
+  plan.scene.ball_release_s = t_roll;
   op.finish(rng.uniform(0.8, 1.3));
 }
 
 }  // namespace
 
-TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options) {
+TaskPlan plan_task(TaskId task, Rng& rng, const SimOptions& options, const std::string& instruction) {
   TaskPlan plan;
   // Planners' closures hold only shared state (bodies, arms, towel), never the Operator.
   const double tempo = task == TaskId::kT4   ? 1.45
                        : task == TaskId::kT1 ? 1.2
                        : task == TaskId::kT2 ? 1.08
                                              : 1.0;
+  const std::vector<std::string> instructions = task_instructions(task);
+  int variant = -1;
+  for (std::size_t k = 0; k < instructions.size(); ++k)
+    if (instructions[k] == instruction) variant = static_cast<int>(k);
+  if (!instruction.empty() && variant < 0)
+    throw UserError("instruction '" + instruction + "' is not one of task " + task_key(task) + "'s");
   auto op = std::make_unique<Operator>(plan, rng, options, tempo);
   switch (task) {
-    case TaskId::kT1:
-      plan_t1(plan, *op, rng.index(2));
+    case TaskId::kT1: {
+      const int drawn = rng.index(2);  // drawn even when the instruction is given: same layout either way
+      plan_t1(plan, *op, variant >= 0 ? variant : drawn);
       break;
+    }
     case TaskId::kT2:
       plan_t2(plan, *op);
       break;

@@ -142,7 +142,8 @@ void expect_error(const std::string& csv, const std::string& fragment) {
 TEST(Rollouts, BadCsvNamesLineAndColumn) {
   expect_error("method,task,success\nv,T1,1\nv,T1,yes\n", "bad.csv:3: column 'success' (column 3) must be 0 or 1, got 'yes'");
   expect_error("method,task\nv,T1\n", "bad.csv:1: header lacks column 'success'");
-  expect_error("method,task,success,seed\n", "unknown column 'seed'");
+  expect_error("method,task,success,colour\n", "unknown column 'colour'");
+  expect_error("method,task,success\nv,\"T1,1\n", "bad.csv:2: unterminated quoted field");
   expect_error("method,task,success\nv,T1\n", "bad.csv:2: expected 3 columns, got 2");
   expect_error("method,task,success,stage\nv,T1,1,-2\n", "bad.csv:2: column 'stage' (column 4) must be an integer >= 0");
   expect_error("method,task,success,stage\nv,T1,1,2x\n", "got '2x'");
@@ -152,6 +153,29 @@ TEST(Rollouts, BadCsvNamesLineAndColumn) {
   const auto ok = parse_rollouts_csv("# comment\nmethod,task,success\n\nv,T1,1\n", "ok.csv");
   EXPECT_EQ(ok.size(), 1u);
   EXPECT_THROW(summarize_rollouts(ok, std::string("nope")), UserError);
+}
+
+TEST(Rollouts, ReadsTheRolloutCommandsFileAsItIs) {
+  // gazeprompt rollout's header: informational columns are ignored, a quoted instruction may
+  // hold commas, and an episode with an error is left out of every count.
+  const std::string csv =
+      "method,task,episode,seed,instruction,success,progress,stage,steps,seconds,error\n"
+      "expert,t3,0,123,\"bus the table: place dishes, bowls, and cups\",1,1.0000,7,540,3.2,\n"
+      "expert,t3,1,124,\"say \"\"hi\"\"\",0,0.5000,3,1110,6.0,\n"
+      "expert,t3,2,125,x,,,,0,0.1,\"ws://h:1: cannot connect, refused (step 0)\"\n";
+  const auto rows = parse_rollouts_csv(csv, "rollouts.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_TRUE(rows[0].success);
+  EXPECT_EQ(rows[0].stage, 7);
+  EXPECT_FALSE(rows[1].success);
+  const CsvTable t = parse_csv_table(csv, "rollouts.csv");
+  ASSERT_EQ(t.rows.size(), 3u);
+  EXPECT_EQ(t.rows[0][4], "bus the table: place dishes, bowls, and cups");
+  EXPECT_EQ(t.rows[1][4], "say \"hi\"");
+  EXPECT_EQ(t.rows[2][10], "ws://h:1: cannot connect, refused (step 0)");
+  EXPECT_EQ(csv_field("a, b"), "\"a, b\"");
+  EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(csv_field("plain"), "plain");
 }
 
 }  // namespace

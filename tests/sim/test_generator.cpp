@@ -7,6 +7,7 @@
 #include "core/blob.h"
 #include "sim/episode.h"
 #include "sim/robot.h"
+#include "sim/world.h"
 
 namespace gp::sim {
 namespace {
@@ -91,15 +92,30 @@ TEST(SimGenerator, JointSpeedsRestBelowAndMoveAboveThreshold) {
     }
     ASSERT_LT(first_move, d.length) << task_key(task);
     ASSERT_GE(first_move, 3) << task_key(task) << ": the operator starts at rest";
+    // At rest = before the operator's command starts to move (beyond its tremor, < 0.1 rad/s).
+    int first_command = 1;
+    auto command_speed = [&](int i) {
+      double m = 0.0;
+      for (int j = 0; j < 14; ++j)
+        if (j % 7 != 6) m = std::max(m, std::abs(d.action[i][j] - d.action[i - 1][j]) * d.fps);
+      return m;
+    };
+    while (first_command < d.length && command_speed(first_command) < 0.1) ++first_command;
+    ASSERT_LE(first_command, first_move) << task_key(task);
     double rest_max = 0.0, move_max = 0.0;
-    for (int i = 1; i < first_move - 1; ++i)
+    for (int i = 1; i < first_command; ++i)
       for (int arm = 0; arm < 2; ++arm) rest_max = std::max(rest_max, max_arm_speed(d, i, arm));
     for (int i = 1; i < d.length; ++i)
       for (int arm = 0; arm < 2; ++arm) move_max = std::max(move_max, max_arm_speed(d, i, arm));
     EXPECT_LT(rest_max, 0.25) << task_key(task);
     EXPECT_GT(move_max, 1.0) << task_key(task);
-    // The final frames are at rest again.
-    for (int arm = 0; arm < 2; ++arm) EXPECT_LT(max_arm_speed(d, d.length - 1, arm), 0.5) << task_key(task);
+    // A demonstration ends World::kSettleS after the task is done (the arms may still be on their
+    // way back to rest): the last release is that long before the end.
+    EXPECT_TRUE(d.success) << task_key(task);
+    double last_release = -1.0;
+    for (const auto& e : d.truth["events"])
+      if (e["type"] == "release") last_release = std::max(last_release, e["time_s"].get<double>());
+    EXPECT_NEAR(d.length / 15.0 - last_release, World::kSettleS, 0.25) << task_key(task);
   }
 }
 
