@@ -1,0 +1,25 @@
+#pragma once
+// The policies `gazeprompt policy-serve` serves without a trained model (closed-loop world,
+// docs/closed-loop.md):
+//   expert  the scripted operator (sim/world.h Expert). It needs to know which episode it acts
+//           in: the rollout client passes it out of band in the observation key "sim_oracle",
+//           a map {"task": "t1".."t6", "seed": uint, "step": int, "fps": int}; the instruction is
+//           the observation's "prompt". The chunk holds the operator's commands for steps
+//           step .. step + horizon - 1 (open loop, as the recorded demonstrations).
+//   zero    holds still: every row of the chunk is the observation's "state" (float32 [14]).
+// Both reject observations that lack what they read with gp::UserError naming the key.
+
+#include <memory>
+#include <string>
+
+#include "closedloop/policy_server.h"
+
+namespace gp::closedloop {
+
+// "expert" | "zero"; throws gp::UserError for other names.
+std::unique_ptr<Policy> make_builtin_policy(const std::string& name, int horizon);
+
+// The observation key the rollout client uses for the out-of-band episode identity.
+inline constexpr const char* kOracleKey = "sim_oracle";
+
+}  // namespace gp::closedloop

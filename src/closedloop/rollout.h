@@ -1,0 +1,91 @@
+#pragma once
+// `gazeprompt rollout`: the closed-loop evaluation client (docs/closed-loop.md). It drives the
+// world (sim/world.h) as an openpi client: per request it sends
+//   {"images": {"cam_high", "cam_left_wrist", "cam_right_wrist"}: uint8 [3, H, W] (CHW, as openpi's
+//    ALOHA examples and AlohaInputs; HWC with image_layout = kHwc), "state": float32 [14],
+//    "prompt": str, "sim_oracle": {"task", "seed", "step", "fps"}}
+// executes the first `replan` rows of the returned "actions" [H, 14] (float32 or float64), and
+// asks again. Each episode uses its own connection, so a proxy in between (gazeprompt serve)
+// starts its per-client state afresh per episode, as when a robot process reconnects.
+//
+// Seeds: episode e of task T uses sim::episode_seed(seed, T, e); `seed` must be an evaluation
+// seed (>= sim::kFirstEvalSeed) unless allow_training_seeds.
+//
+// Output (out/): rollouts.csv, one row per episode, appended and flushed as each ends:
+//   method,task,episode,seed,instruction,success,progress,stage,steps,seconds,error
+// (analysis/rollouts.h reads it as it is). An episode the server could not serve (unreachable,
+// timeout, text error frame, wrong action shape, a non-finite action) is a row with `error` set
+// and empty success; on_error = kStop ends the run after it. A rerun with the same out/ skips
+// the episodes that already have a row without an error. With record_dir the episodes are also
+// written as a LeRobot v3.0 dataset (the policy's own observations and the executed actions);
+// with video, out/videos/<task>_<episode>.mp4 holds each episode's head view.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "io/video.h"
+#include "sim/episode.h"
+#include "sim/world.h"
+
+namespace gp::closedloop {
+
+enum class OnError { kContinue, kStop };
+enum class ImageLayout { kChw, kHwc };
+
+struct RolloutOptions {
+  std::string server;  // ws://HOST:PORT[/PATH]
+  std::vector<sim::TaskId> tasks = sim::all_tasks();
+  int episodes = 10;  // per task
+  std::uint64_t seed = sim::kFirstEvalSeed;
+  bool allow_training_seeds = false;
+  std::filesystem::path out;
+  std::string method = "policy";
+  std::string instruction;  // empty: each seed's own
+  int replan = 5;
+  ImageLayout layout = ImageLayout::kChw;
+  OnError on_error = OnError::kContinue;
+  double timeout_s = 30.0;
+  std::filesystem::path record_dir;  // empty: no dataset
+  bool video = false;
+  io::VideoCodec codec = io::VideoCodec::kH264;
+  sim::SimOptions sim;
+  sim::Perturbations perturb;
+};
+
+struct EpisodeResult {
+  sim::TaskId task = sim::TaskId::kT1;
+  int episode = 0;
+  std::uint64_t seed = 0;
+  std::string instruction;
+  bool success = false;
+  double progress = 0.0;
+  int stage = 0;
+  int steps = 0;
+  double seconds = 0.0;
+  int requests = 0;
+  double request_ms = 0.0;  // summed round-trip time of the requests
+  std::string error;        // non-empty: the episode could not be run
+};
+
+struct RolloutSummary {
+  int run = 0, skipped = 0, errors = 0, successes = 0;
+  std::vector<EpisodeResult> episodes;  // those run now
+};
+
+// Throws gp::UserError for bad options; an episode's server problems are rows, not exceptions
+// (unless on_error = kStop, which throws after writing the row).
+RolloutSummary run_rollouts(const RolloutOptions& options,
+                            const std::function<void(const std::string&)>& log = nullptr);
+
+// "chw" | "hwc"; "continue" | "stop".
+ImageLayout parse_image_layout(const std::string& name);
+OnError parse_on_error(const std::string& name);
+
+// The request frame for one observation (exposed for tests and the benchmark).
+std::string pack_observation(const sim::Observation& obs, ImageLayout layout, sim::TaskId task, std::uint64_t seed,
+                             int step, int fps, std::vector<std::uint8_t>& scratch);
+
+}  // namespace gp::closedloop

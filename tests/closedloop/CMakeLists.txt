@@ -1,0 +1,6 @@
+if(NOT TARGET gp_closedloop)
+  return()
+endif()
+gp_add_gtest(NAME closedloop_test SOURCES test_closedloop.cpp LIBS gp_closedloop gp_serve LABELS unit TIMEOUT 300)
+gp_add_pytest(NAME closedloop_interop SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_closedloop_interop.py LABELS interop
+              TIMEOUT 600)

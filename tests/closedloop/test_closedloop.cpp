@@ -1,0 +1,248 @@
+// The closed loop over the real protocol, in process: rollout client -> (gazeprompt serve) ->
+// policy server. Expert and zero policies, the failure modes of a policy server, resume, and the
+// recorded expert rollout against the dataset `sim` writes.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "analysis/rollouts.h"
+#include "closedloop/policies.h"
+#include "closedloop/policy_server.h"
+#include "closedloop/rollout.h"
+#include "core/error.h"
+#include "io/lerobot.h"
+#include "serve/proxy.h"
+#include "sim/suite.h"
+
+namespace fs = std::filesystem;
+
+namespace gp::closedloop {
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("gp_closedloop_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// A policy server on a free port, served from a background thread.
+class Server {
+ public:
+  explicit Server(std::function<std::unique_ptr<Policy>()> make) {
+    PolicyServerOptions o;
+    o.port = 0;
+    o.make_policy = std::move(make);
+    server_ = std::make_unique<PolicyServer>(std::move(o));
+    thread_ = std::thread([this] { server_->run(); });
+  }
+  ~Server() {
+    server_->stop();
+    thread_.join();
+  }
+  std::string url() const { return "ws://127.0.0.1:" + std::to_string(server_->port()); }
+  const PolicyServerStats& stats() const { return server_->stats(); }
+
+ private:
+  std::unique_ptr<PolicyServer> server_;
+  std::thread thread_;
+};
+
+class Proxy {
+ public:
+  explicit Proxy(const std::string& upstream) {
+    serve::ProxyOptions o;
+    o.upstream = upstream;
+    o.port = 0;
+    o.processor.head_key = "images/cam_high";
+    o.make_cue = [] { return make_position_cue("none", CueOptions{}); };
+    proxy_ = std::make_unique<serve::ProxyServer>(std::move(o));
+    thread_ = std::thread([this] { proxy_->run(); });
+  }
+  ~Proxy() {
+    proxy_->stop();
+    thread_.join();
+  }
+  std::string url() const { return "ws://127.0.0.1:" + std::to_string(proxy_->port()); }
+  const serve::ProxyStats& stats() const { return proxy_->stats(); }
+
+ private:
+  std::unique_ptr<serve::ProxyServer> proxy_;
+  std::thread thread_;
+};
+
+RolloutOptions options(const std::string& url, const fs::path& out, int episodes) {
+  RolloutOptions o;
+  o.server = url;
+  o.out = out;
+  o.episodes = episodes;
+  o.timeout_s = 10.0;
+  return o;
+}
+
+TEST(ClosedLoop, ExpertSucceedsThroughTheProtocolAndTheProxy) {
+  Server server([] { return make_builtin_policy("expert", 10); });
+  Proxy proxy(server.url());
+  const fs::path out = fresh_dir("expert");
+  RolloutOptions o = options(proxy.url(), out, 2);
+  o.method = "expert";
+  const RolloutSummary s = run_rollouts(o);
+  for (const auto& e : s.episodes)
+    if (!e.error.empty()) ADD_FAILURE() << sim::task_key(e.task) << " episode " << e.episode << ": " << e.error;
+  EXPECT_EQ(s.run, 12);
+  EXPECT_EQ(s.errors, 0);
+  EXPECT_EQ(s.successes, 12);
+  EXPECT_EQ(proxy.stats().connections.load(), 12) << "one connection per episode";
+  // rollouts.csv feeds the statistics as it is.
+  const auto rows = analysis::read_rollouts_csv(out / "rollouts.csv");
+  ASSERT_EQ(rows.size(), 12u);
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.method, "expert");
+    EXPECT_TRUE(r.success);
+    ASSERT_TRUE(r.stage.has_value());
+  }
+  fs::remove_all(out);
+}
+
+TEST(ClosedLoop, ZeroPolicyNeverSucceeds) {
+  Server server([] { return make_builtin_policy("zero", 10); });
+  const fs::path out = fresh_dir("zero");
+  RolloutOptions o = options(server.url(), out, 1);
+  o.replan = 10;
+  const RolloutSummary s = run_rollouts(o);
+  EXPECT_EQ(s.run, 6);
+  EXPECT_EQ(s.errors, 0);
+  EXPECT_EQ(s.successes, 0);
+  for (const auto& e : s.episodes) EXPECT_EQ(e.steps, static_cast<int>(std::lround(sim::World::time_limit_s(e.task) * 15)));
+  fs::remove_all(out);
+}
+
+// A policy that misbehaves in one way, per the observation's step.
+class BadPolicy : public Policy {
+ public:
+  explicit BadPolicy(std::string mode) : mode_(std::move(mode)) {}
+  nlohmann::json metadata() const override { return nlohmann::json::object(); }
+  ActionChunk infer(const msgpack::object&) override {
+    ActionChunk c;
+    c.horizon = 4;
+    c.dim = mode_ == "shape" ? 7 : 14;
+    c.values.assign(static_cast<std::size_t>(c.horizon) * c.dim, 0.1f);
+    if (mode_ == "nan") c.values[5] = std::nanf("");
+    if (mode_ == "throw") throw UserError("policy exploded");
+    if (mode_ == "slow") std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return c;
+  }
+
+ private:
+  std::string mode_;
+};
+
+TEST(ClosedLoop, ServerProblemsAreErrorRowsNotFailures) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"shape", "shape [4, 7]"}, {"nan", "not finite"}, {"throw", "policy exploded"}, {"slow", "no answer"}};
+  for (const auto& [mode, expect] : cases) {
+    Server server([m = mode] { return std::make_unique<BadPolicy>(m); });
+    const fs::path out = fresh_dir("bad_" + mode);
+    RolloutOptions o = options(server.url(), out, 2);
+    o.tasks = {sim::TaskId::kT5};
+    o.timeout_s = 0.5;
+    const RolloutSummary s = run_rollouts(o);
+    EXPECT_EQ(s.errors, 2) << mode;
+    ASSERT_EQ(s.episodes.size(), 2u);
+    EXPECT_NE(s.episodes[0].error.find(expect), std::string::npos) << mode << ": " << s.episodes[0].error;
+    const analysis::CsvTable t = analysis::parse_csv_table(slurp(out / "rollouts.csv"), "csv");
+    ASSERT_EQ(t.rows.size(), 2u);
+    EXPECT_EQ(t.rows[0][5], "") << "an error has no success value";
+    EXPECT_FALSE(t.rows[0][10].empty());
+    EXPECT_THROW(analysis::read_rollouts_csv(out / "rollouts.csv"), UserError) << "errors only: nothing to count";
+    fs::remove_all(out);
+  }
+}
+
+TEST(ClosedLoop, ServerDownThenUpResumesWhereItStopped) {
+  const fs::path out = fresh_dir("resume");
+  RolloutOptions o = options("ws://127.0.0.1:1", out, 2);
+  o.tasks = {sim::TaskId::kT6, sim::TaskId::kT5};
+  o.on_error = OnError::kStop;
+  EXPECT_THROW(run_rollouts(o), UserError);
+  EXPECT_EQ(analysis::parse_csv_table(slurp(out / "rollouts.csv"), "csv").rows.size(), 1u);
+  Server server([] { return make_builtin_policy("expert", 10); });
+  o.server = server.url();
+  o.on_error = OnError::kContinue;
+  RolloutSummary s = run_rollouts(o);
+  EXPECT_EQ(s.run, 4);
+  EXPECT_EQ(s.successes, 4);
+  s = run_rollouts(o);  // everything is there: nothing to run
+  EXPECT_EQ(s.run, 0);
+  EXPECT_EQ(s.skipped, 4);
+  const auto rows = analysis::read_rollouts_csv(out / "rollouts.csv");
+  EXPECT_EQ(rows.size(), 4u) << "the error row stays in the file and is not counted";
+  fs::remove_all(out);
+}
+
+TEST(ClosedLoop, RefusesTrainingSeedsUnlessAllowed) {
+  RolloutOptions o = options("ws://127.0.0.1:1", fresh_dir("seeds"), 1);
+  o.seed = 5;
+  try {
+    run_rollouts(o);
+    FAIL() << "a training seed was accepted";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("training seed"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ClosedLoop, RecordedExpertRolloutIsTheSimDataset) {
+  Server server([] { return make_builtin_policy("expert", 10); });
+  const fs::path out = fresh_dir("record");
+  sim::SuiteOptions so;
+  so.out = out / "sim";
+  so.tasks = {sim::TaskId::kT5, sim::TaskId::kT2};
+  so.episodes_per_task = 1;
+  so.seed = 5;
+  so.codec = io::VideoCodec::kH264;
+  sim::write_suite(so);
+  RolloutOptions o = options(server.url(), out / "rollouts", 1);
+  o.tasks = so.tasks;
+  o.seed = so.seed;
+  o.allow_training_seeds = true;
+  o.record_dir = out / "recorded";
+  o.codec = io::VideoCodec::kH264;
+  const RolloutSummary s = run_rollouts(o);
+  ASSERT_EQ(s.successes, 2);
+  const auto a = io::LeRobotDataset::open(so.out);
+  const auto b = io::LeRobotDataset::open(o.record_dir);
+  ASSERT_EQ(a.num_episodes(), b.num_episodes());
+  ASSERT_EQ(a.total_frames(), b.total_frames());
+  EXPECT_EQ(a.tasks(), b.tasks());
+  for (std::int64_t e = 0; e < a.num_episodes(); ++e) {
+    for (const char* key : {"observation.state", "action"})
+      EXPECT_EQ(a.read_column(e, key).values, b.read_column(e, key).values) << key;
+    for (const auto& cam : a.cameras()) {
+      auto ra = a.open_video(e, cam.key), rb = b.open_video(e, cam.key);
+      ImageRGB8 fa, fb;
+      int n = 0;
+      while (ra->next(fa)) {
+        ASSERT_TRUE(rb->next(fb));
+        ASSERT_EQ(fa.data, fb.data) << cam.key << " frame " << n;
+        ++n;
+      }
+      EXPECT_FALSE(rb->next(fb));
+      EXPECT_EQ(n, a.episode(e).length);
+    }
+  }
+  fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace gp::closedloop
