@@ -1,5 +1,6 @@
 #pragma once
-// LeRobot datasets (v3.0 read/write, v2.1 read). Facts: ../shared/specs/lerobot-format.md.
+// LeRobot datasets (v3.0 and v2.1, read and write). Facts: ../shared/specs/lerobot-format.md
+// and docs/io.md (v2.1 as lerobot 0.3.x writes it).
 //
 // Reading: LeRobotDataset::open() parses meta/ (info.json, tasks, episodes) and gives
 // per-episode numeric columns (Arrow/Parquet; list<> and fixed_size_list<> both accepted)
@@ -93,6 +94,21 @@ class LeRobotDataset {
   ImageRGB8 read_frame(std::int64_t episode_index, const std::string& camera, std::int64_t frame_index,
                        double tolerance_s = 1e-4) const;
 
+  // Where one camera's frames of one episode live: the MP4 (computed from the metadata; it
+  // need not exist) and the window [from_s, to_s) in it (v2.1: [0, +inf)).
+  struct VideoLocation {
+    std::filesystem::path file;
+    double from_s = 0.0;
+    double to_s = 0.0;
+  };
+  VideoLocation video_location(std::int64_t episode_index, const std::string& camera) const;
+
+  // The per-episode statistics stored with the dataset: {feature: {"min", "max", "mean",
+  // "std", "count", and "q01".."q99" where stored}} from meta/episodes (v3.0) or
+  // meta/episodes_stats.jsonl (v2.1; empty object when that file is absent). Shapes are checked
+  // at open(): [dim] for numeric features, [3, 1, 1] for cameras, [1] for count.
+  const nlohmann::json& episode_stats(std::int64_t episode_index) const;
+
   ~LeRobotDataset();
   LeRobotDataset(LeRobotDataset&&) noexcept;
   LeRobotDataset& operator=(LeRobotDataset&&) noexcept;
@@ -112,11 +128,48 @@ struct FeatureSpec {
 };
 
 struct DatasetSpec {
+  std::string codebase_version = "v3.0";  // "v3.0" or "v2.1" (parse_codebase_version)
   int fps = 30;
   std::string robot_type = "aloha";
   std::vector<FeatureSpec> features;     // numeric features (the 5 default columns are added)
   std::vector<CameraInfo> cameras;       // video features (key, width, height); codec from video
   VideoOptions video;
+  // Tasks registered before any episode, so that their task_index is their position here
+  // (conversion keeps the source's indices); later tasks are appended in order of first use.
+  std::vector<std::string> tasks;
+  // Cameras whose videos add_episode() neither writes nor reads (export writes them itself);
+  // their info block must be given in video_info and their stats in EpisodeInput::stats.
+  std::vector<std::string> omit_videos;
+  // info.json "info" blocks of cameras whose videos are copied or omitted (from the source
+  // dataset); written instead of one probed from the output file. Optional for copied cameras.
+  std::map<std::string, nlohmann::json> video_info;
+};
+
+// "v3.0" / "v2.1" (a --format value) returned as is; anything else is a UserError naming it.
+std::string parse_codebase_version(const std::string& name);
+
+// A camera's frames of one episode taken from an existing MP4: the frames with pts in
+// [from_s, to_s) (to_s = +inf: to the end). copy: move the compressed packets without decoding
+// (can_copy_segment() must hold); otherwise decode and re-encode with DatasetSpec::video.
+// In v3.0 all episodes of one camera must agree on copy (one stream per file).
+struct VideoSegment {
+  std::filesystem::path file;
+  double from_s = 0.0;
+  double to_s = 0.0;
+  bool copy = false;
+};
+
+// One whole episode for LeRobotWriter::add_episode() (dataset conversion).
+struct EpisodeInput {
+  std::int64_t length = 0;
+  std::vector<std::string> tasks;                     // first one sets task_index
+  std::map<std::string, std::vector<double>> values;  // every spec feature, [length * dim]
+  std::vector<double> timestamp;                      // [length]; empty: frame_index / fps
+  std::map<std::string, VideoSegment> videos;         // every camera not in omit_videos
+  // Stats to keep from the source, {feature: {"min", ...}}. A feature's entry is used when it
+  // holds every key the output format stores; otherwise the writer computes it (numeric
+  // features from the values, cameras from the decoded frames).
+  nlohmann::json stats = nlohmann::json::object();
 };
 
 // One frame to append: values by feature name (dim entries each), images by camera key.
@@ -127,17 +180,26 @@ struct FrameData {
 
 class LeRobotWriter {
  public:
-  // Prepares a v3.0 dataset to appear at `root` (which must not exist yet).
+  // Prepares a dataset (spec.codebase_version) to appear at `root` (which must not exist yet).
+  // v3.0: one data file and one MP4 per camera, episodes concatenated. v2.1: one parquet per
+  // episode and one MP4 per episode and camera, each MP4 a new encoder stream (so every
+  // episode starts on a keyframe), meta/*.jsonl as lerobot 0.3.x writes them.
   LeRobotWriter(std::filesystem::path root, DatasetSpec spec);
   ~LeRobotWriter();  // without finalize(), removes everything it wrote
 
   void add_frame(const FrameData& frame);     // checks names, dims and image sizes
   void save_episode(const std::string& task);  // closes the current episode (>= 1 frame)
-  // Writes meta/ (info.json, tasks.parquet, episodes, stats.json) and renames into place.
+  // Appends one whole episode (conversion); not mixed with add_frame() in one writer.
+  // Returns the cameras whose video was re-encoded rather than copied.
+  std::vector<std::string> add_episode(const EpisodeInput& episode);
+  // Writes meta/ and renames into place. v3.0: info.json, tasks.parquet, episodes/, stats.json;
+  // v2.1: info.json, tasks.jsonl, episodes.jsonl, episodes_stats.jsonl.
   void finalize();
 
   // Extra JSON files to place under meta/ at finalize (e.g. "sim_truth.json").
   void add_meta_file(const std::string& relative_name, const nlohmann::json& content);
+  // A file copied byte for byte to meta/<relative_name> at finalize.
+  void add_meta_copy(const std::string& relative_name, const std::filesystem::path& source);
 
   LeRobotWriter(const LeRobotWriter&) = delete;
   LeRobotWriter& operator=(const LeRobotWriter&) = delete;

@@ -73,6 +73,13 @@ void write_json(const std::filesystem::path& path, const Json& value) {
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) { write_json(path, value); }
 void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value) { write_json(path, value); }
 
+void write_text_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw UserError(path.string() + ": cannot create");
+  out << text;
+  if (!out.flush()) throw UserError(path.string() + ": write failed");
+}
+
 std::string format_template(const std::string& tmpl, const std::map<std::string, TemplateValue>& values,
                             const std::string& what) {
   std::string out;

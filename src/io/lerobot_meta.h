@@ -22,6 +22,8 @@ std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path);
 // Writes JSON with 4-space indentation (as LeRobot does).
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);
 void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value);
+// Writes `text` as is (JSONL files).
+void write_text_file(const std::filesystem::path& path, const std::string& text);
 
 // Python str.format subset used by LeRobot's templates: "{name}" and "{name:0Nd}".
 using TemplateValue = std::variant<std::int64_t, std::string>;

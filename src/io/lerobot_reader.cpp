@@ -83,7 +83,37 @@ struct LeRobotDataset::Impl {
   std::vector<CameraInfo> cameras;
   std::vector<EpisodeMeta> episodes;  // sorted by episode_index
   std::vector<EpisodeLoc> locs;       // parallel to episodes
+  std::vector<nlohmann::json> stats;  // parallel to episodes
   std::map<std::int64_t, std::size_t> by_index;
+
+  // Checks one feature's stats entry: every array has the feature's shape ([dim], cameras
+  // [3, 1, 1], count [1]). `what` names the file and episode.
+  void check_stats(const nlohmann::json& entry, const std::string& name, const std::string& what) const {
+    const FeatureInfo* f = feature(name);
+    if (!f) return;
+    if (!entry.is_object()) throw UserError(what + ": stats of '" + name + "' must be an object");
+    for (const auto& [k, v] : entry.items()) {
+      std::vector<std::int64_t> shape;
+      const nlohmann::json* cur = &v;
+      while (cur->is_array()) {
+        shape.push_back(static_cast<std::int64_t>(cur->size()));
+        if (cur->empty()) break;
+        cur = &(*cur)[0];
+      }
+      std::vector<std::int64_t> want;
+      if (k == "count") want = {1};
+      else if (f->is_visual()) want = {3, 1, 1};
+      else want = {f->size};
+      if (shape != want) {
+        auto str = [](const std::vector<std::int64_t>& s) {
+          std::string o = "[";
+          for (std::size_t i = 0; i < s.size(); ++i) o += (i ? ", " : "") + std::to_string(s[i]);
+          return o + "]";
+        };
+        throw UserError(what + ": stats '" + name + "/" + k + "' has shape " + str(shape) + ", expected " + str(want));
+      }
+    }
+  }
 
   std::string info_file() const { return (root / "meta/info.json").string(); }
 
@@ -211,6 +241,11 @@ struct LeRobotDataset::Impl {
           cols.push_back("videos/" + cam.key + "/" + s);
         }
       }
+      std::vector<std::string> stat_cols;
+      for (const auto& field : pf.schema()->fields()) {
+        if (field->name().rfind("stats/", 0) == 0) stat_cols.push_back(field->name());
+      }
+      cols.insert(cols.end(), stat_cols.begin(), stat_cols.end());
       auto t = pf.read(cols);
       const std::string fname = file.string();
       auto task_lists = detail::string_lists_of(*t->GetColumnByName("tasks"), fname + ": column 'tasks'");
@@ -245,6 +280,16 @@ struct LeRobotDataset::Impl {
           }
           loc.videos[cam.key] = v;
         }
+        nlohmann::json st = nlohmann::json::object();
+        for (const auto& c : stat_cols) {
+          const std::size_t slash = c.rfind('/');
+          if (slash <= 6) continue;
+          st[c.substr(6, slash - 6)][c.substr(slash + 1)] = detail::json_of(*t->GetColumnByName(c), r, fname + ": column '" + c + "'");
+        }
+        for (const auto& [name, entry] : st.items()) {
+          check_stats(entry, name, fname + ": episode " + std::to_string(ep.episode_index));
+        }
+        stats.push_back(std::move(st));
         auto [fit, inserted] = first_index.emplace(loc.data_path, ep.dataset_from_index);
         if (!inserted) fit->second = std::min(fit->second, ep.dataset_from_index);
         if (by_index.count(ep.episode_index)) {
@@ -262,14 +307,17 @@ struct LeRobotDataset::Impl {
               [&](std::size_t a, std::size_t b) { return episodes[a].episode_index < episodes[b].episode_index; });
     std::vector<EpisodeMeta> sorted_eps;
     std::vector<EpisodeLoc> sorted_locs;
+    std::vector<nlohmann::json> sorted_stats;
     by_index.clear();
     for (std::size_t i : order) {
       by_index[episodes[i].episode_index] = sorted_eps.size();
       sorted_eps.push_back(std::move(episodes[i]));
       sorted_locs.push_back(std::move(locs[i]));
+      sorted_stats.push_back(std::move(stats[i]));
     }
     episodes = std::move(sorted_eps);
     locs = std::move(sorted_locs);
+    stats = std::move(sorted_stats);
   }
 
   void load_v2() {
@@ -292,6 +340,19 @@ struct LeRobotDataset::Impl {
     std::vector<std::pair<std::int64_t, nlohmann::json>> sorted;
     for (const auto& row : rows) sorted.emplace_back(detail::get_int(row, "episode_index", file, 0), row);
     std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (std::size_t i = 0; i < sorted.size(); ++i) {
+      if (sorted[i].first != static_cast<std::int64_t>(i)) {
+        if (i > 0 && sorted[i].first == sorted[i - 1].first) {
+          throw UserError(file + ": episode " + std::to_string(sorted[i].first) + " listed twice");
+        }
+        throw UserError(file + ": episode_index gap: expected episode " + std::to_string(i) + ", found " +
+                        std::to_string(sorted[i].first) + " (v2.1 episodes are numbered 0..N-1)");
+      }
+    }
+    if (static_cast<std::int64_t>(sorted.size()) != detail::get_int(info, "total_episodes", info_file(), 0)) {
+      throw UserError(file + ": lists " + std::to_string(sorted.size()) + " episodes but meta/info.json total_episodes is " +
+                      std::to_string(detail::get_int(info, "total_episodes", info_file(), 0)));
+    }
     std::int64_t running = 0;
     for (const auto& [index, row] : sorted) {
       EpisodeMeta ep;
@@ -317,10 +378,42 @@ struct LeRobotDataset::Impl {
         v.to_s = std::numeric_limits<double>::infinity();
         loc.videos[cam.key] = v;
       }
+      std::error_code ec;
+      if (!fs::is_regular_file(loc.data_path, ec)) {
+        throw UserError(loc.data_path.string() + ": data file of episode " + std::to_string(index) + " missing");
+      }
+      for (const auto& [key, v] : loc.videos) {
+        if (!fs::is_regular_file(v.path, ec)) {
+          throw UserError(v.path.string() + ": video file of episode " + std::to_string(index) + ", camera '" + key + "' missing");
+        }
+      }
       if (by_index.count(index)) throw UserError(file + ": episode " + std::to_string(index) + " listed twice");
       by_index[index] = episodes.size();
       episodes.push_back(std::move(ep));
       locs.push_back(std::move(loc));
+      stats.push_back(nlohmann::json::object());
+    }
+    if (running != total_frames) {
+      throw UserError(file + ": episode lengths sum to " + std::to_string(running) + " but meta/info.json total_frames is " +
+                      std::to_string(total_frames));
+    }
+    const fs::path stats_path = root / "meta/episodes_stats.jsonl";
+    std::error_code ec;
+    if (fs::exists(stats_path, ec)) {
+      const std::string sfile = stats_path.string();
+      int line = 0;
+      for (const auto& row : detail::read_jsonl_file(stats_path)) {
+        ++line;
+        const std::string where = sfile + ": line " + std::to_string(line);
+        const std::int64_t index = detail::get_int(row, "episode_index", where, 0);
+        auto it = by_index.find(index);
+        if (it == by_index.end()) throw UserError(where + ": episode_index " + std::to_string(index) + " is not in meta/episodes.jsonl");
+        if (!row.contains("stats") || !row["stats"].is_object()) throw UserError(where + ": field 'stats' missing or not an object");
+        for (const auto& [name, entry] : row["stats"].items()) {
+          check_stats(entry, name, where + " (episode " + std::to_string(index) + ")");
+        }
+        stats[it->second] = row["stats"];
+      }
     }
   }
 
@@ -399,6 +492,17 @@ std::int64_t LeRobotDataset::episode_index_at(std::int64_t i) const {
 }
 const EpisodeMeta& LeRobotDataset::episode(std::int64_t episode_index) const {
   return impl_->episodes[impl_->pos(episode_index)];
+}
+
+LeRobotDataset::VideoLocation LeRobotDataset::video_location(std::int64_t episode_index, const std::string& camera) const {
+  const std::size_t p = impl_->pos(episode_index);
+  auto it = impl_->locs[p].videos.find(camera);
+  if (it == impl_->locs[p].videos.end()) throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
+  return {it->second.path, it->second.from_s, it->second.to_s};
+}
+
+const nlohmann::json& LeRobotDataset::episode_stats(std::int64_t episode_index) const {
+  return impl_->stats[impl_->pos(episode_index)];
 }
 
 std::map<std::string, Column> LeRobotDataset::read_columns(std::int64_t episode_index) const {

@@ -162,6 +162,53 @@ std::vector<std::string> strings_of(const arrow::ChunkedArray& column, const std
   return out;
 }
 
+namespace {
+nlohmann::json json_of_array(const arrow::Array& a, std::int64_t i, const std::string& what) {
+  if (a.IsNull(i)) return nullptr;
+  switch (a.type_id()) {
+    case arrow::Type::BOOL: return static_cast<const arrow::BooleanArray&>(a).Value(i);
+    case arrow::Type::FLOAT: return static_cast<double>(static_cast<const arrow::FloatArray&>(a).Value(i));
+    case arrow::Type::DOUBLE: return static_cast<const arrow::DoubleArray&>(a).Value(i);
+    case arrow::Type::INT8: return static_cast<std::int64_t>(static_cast<const arrow::Int8Array&>(a).Value(i));
+    case arrow::Type::INT16: return static_cast<std::int64_t>(static_cast<const arrow::Int16Array&>(a).Value(i));
+    case arrow::Type::INT32: return static_cast<std::int64_t>(static_cast<const arrow::Int32Array&>(a).Value(i));
+    case arrow::Type::INT64: return static_cast<const arrow::Int64Array&>(a).Value(i);
+    case arrow::Type::UINT8: return static_cast<std::int64_t>(static_cast<const arrow::UInt8Array&>(a).Value(i));
+    case arrow::Type::UINT16: return static_cast<std::int64_t>(static_cast<const arrow::UInt16Array&>(a).Value(i));
+    case arrow::Type::UINT32: return static_cast<std::int64_t>(static_cast<const arrow::UInt32Array&>(a).Value(i));
+    case arrow::Type::UINT64: return static_cast<std::int64_t>(static_cast<const arrow::UInt64Array&>(a).Value(i));
+    case arrow::Type::LIST: {
+      const auto& l = static_cast<const arrow::ListArray&>(a);
+      nlohmann::json out = nlohmann::json::array();
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      return out;
+    }
+    case arrow::Type::LARGE_LIST: {
+      const auto& l = static_cast<const arrow::LargeListArray&>(a);
+      nlohmann::json out = nlohmann::json::array();
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      return out;
+    }
+    case arrow::Type::FIXED_SIZE_LIST: {
+      const auto& l = static_cast<const arrow::FixedSizeListArray&>(a);
+      nlohmann::json out = nlohmann::json::array();
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      return out;
+    }
+    default:
+      throw UserError(what + ": unsupported type " + a.type()->ToString());
+  }
+}
+}  // namespace
+
+nlohmann::json json_of(const arrow::ChunkedArray& column, std::int64_t row, const std::string& what) {
+  for (const auto& chunk : column.chunks()) {
+    if (row < chunk->length()) return json_of_array(*chunk, row, what);
+    row -= chunk->length();
+  }
+  throw UserError(what + ": row out of range");
+}
+
 std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray& column, const std::string& what) {
   std::vector<std::vector<std::string>> out;
   for (const auto& chunk : column.chunks()) {

@@ -3,6 +3,7 @@
 // gp::UserError naming the file.
 
 #include <arrow/api.h>
+#include <nlohmann/json.hpp>
 #include <arrow/io/interfaces.h>
 #include <parquet/arrow/reader.h>
 #include <parquet/arrow/writer.h>
@@ -40,6 +41,10 @@ class ParquetFile {
 // rows must hold exactly `dim` values. `what` names the file and column for errors. Nulls -> NaN.
 void append_numeric(const arrow::ChunkedArray& column, std::int64_t dim, const std::string& what,
                     std::vector<double>& out);
+
+// Row `row` of a column of numbers, bools or (nested) lists of them as JSON (lists become
+// arrays, nulls null). UserError naming `what` for other types.
+nlohmann::json json_of(const arrow::ChunkedArray& column, std::int64_t row, const std::string& what);
 
 // Strings of a string / large_string column.
 std::vector<std::string> strings_of(const arrow::ChunkedArray& column, const std::string& what);

@@ -13,6 +13,7 @@ extern "C" {
 #include <cstdlib>
 #include <cstring>
 #include <system_error>
+#include <vector>
 
 #include "core/error.h"
 
@@ -420,5 +421,171 @@ void VideoEncoder::finish() {
 
 std::int64_t VideoEncoder::frames_written() const { return impl_->frames; }
 const std::string& VideoEncoder::encoder_name() const { return impl_->encoder_name; }
+
+}  // namespace gp::io
+
+// ---------------------------------------------------------------------------------------------
+namespace gp::io {
+namespace {
+
+// The packets of the window [from_s, to_s) of `path`'s video stream, in file order.
+struct SegmentPackets {
+  std::unique_ptr<AVFormatContext, FormatCloser> fmt;
+  int stream = -1;
+  AVRational time_base{1, 1};
+  std::vector<std::unique_ptr<AVPacket, PacketCloser>> packets;
+  std::int64_t first_pts = 0;  // pts of the first packet of the window (stream units)
+};
+
+SegmentPackets read_segment(const std::filesystem::path& path, double from_s, double to_s) {
+  SegmentPackets s;
+  s.fmt = open_input(path);
+  s.stream = find_video_stream(s.fmt.get(), path);
+  AVStream* st = s.fmt->streams[s.stream];
+  s.time_base = st->time_base;
+  const std::int64_t start = st->start_time != AV_NOPTS_VALUE ? st->start_time : 0;
+  const double fps = stream_fps(st);
+  const double slack = fps > 0 ? 0.5 / fps : 1e-3;
+  std::unique_ptr<AVPacket, PacketCloser> pkt(av_packet_alloc());
+  bool first = true;
+  while (true) {
+    const int rc = av_read_frame(s.fmt.get(), pkt.get());
+    if (rc == AVERROR_EOF) break;
+    if (rc < 0) fail(path, "video read error (truncated or corrupt file?): " + av_error(rc));
+    if (pkt->stream_index != s.stream || pkt->pts == AV_NOPTS_VALUE) {
+      av_packet_unref(pkt.get());
+      continue;
+    }
+    const double t = static_cast<double>(pkt->pts - start) * av_q2d(s.time_base);
+    if (t >= from_s - slack && t < to_s - slack) {
+      if (first) s.first_pts = pkt->pts;
+      first = false;
+      s.packets.emplace_back(av_packet_clone(pkt.get()));
+    }
+    av_packet_unref(pkt.get());
+  }
+  return s;
+}
+
+bool same_parameters(const AVCodecParameters* a, const AVCodecParameters* b) {
+  return a->codec_id == b->codec_id && a->width == b->width && a->height == b->height && a->format == b->format &&
+         a->extradata_size == b->extradata_size &&
+         (a->extradata_size == 0 || std::memcmp(a->extradata, b->extradata, static_cast<std::size_t>(a->extradata_size)) == 0);
+}
+
+}  // namespace
+
+bool can_copy_segment(const std::filesystem::path& path, double from_s, double to_s, std::string* reason) {
+  auto say = [&](const std::string& r) {
+    if (reason) *reason = r;
+    return false;
+  };
+  SegmentPackets s = read_segment(path, from_s, to_s);
+  if (s.packets.empty()) return say("no frames in the window");
+  if (!(s.packets.front()->flags & AV_PKT_FLAG_KEY)) return say("the window does not start on a keyframe");
+  for (const auto& p : s.packets) {
+    if (p->dts != AV_NOPTS_VALUE && p->dts != p->pts) return say("the stream reorders frames (B-frames)");
+  }
+  return true;
+}
+
+struct VideoPacketWriter::Impl {
+  std::filesystem::path path;
+  int fps = 0;
+  AVFormatContext* fmt = nullptr;
+  AVStream* stream = nullptr;
+  AVCodecParameters* params = nullptr;  // of the first appended file
+  std::int64_t frames = 0;
+  bool finished = false;
+
+  void close_file() {
+    if (fmt) {
+      if (fmt->pb) avio_closep(&fmt->pb);
+      avformat_free_context(fmt);
+      fmt = nullptr;
+    }
+  }
+};
+
+VideoPacketWriter::VideoPacketWriter(const std::filesystem::path& path, int fps) : impl_(std::make_unique<Impl>()) {
+  if (fps <= 0) fail(path, "video fps must be positive, got " + std::to_string(fps));
+  impl_->path = path;
+  impl_->fps = fps;
+}
+
+VideoPacketWriter::~VideoPacketWriter() {
+  Impl& w = *impl_;
+  avcodec_parameters_free(&w.params);
+  if (!w.finished) {
+    const bool opened = w.fmt != nullptr;
+    w.close_file();
+    std::error_code ec;
+    if (opened) std::filesystem::remove(w.path, ec);
+  }
+}
+
+bool VideoPacketWriter::compatible(const std::filesystem::path& src) const {
+  if (!impl_->params) return true;
+  auto fmt = open_input(src);
+  const int idx = find_video_stream(fmt.get(), src);
+  return same_parameters(impl_->params, fmt->streams[idx]->codecpar);
+}
+
+std::int64_t VideoPacketWriter::append(const std::filesystem::path& src, double from_s, double to_s) {
+  Impl& w = *impl_;
+  if (w.finished) fail(w.path, "append after finish");
+  std::string why;
+  if (!can_copy_segment(src, from_s, to_s, &why)) fail(src, "cannot copy frames without re-encoding: " + why);
+  SegmentPackets s = read_segment(src, from_s, to_s);
+  const AVCodecParameters* in_par = s.fmt->streams[s.stream]->codecpar;
+  if (!w.params) {
+    int rc = avformat_alloc_output_context2(&w.fmt, nullptr, "mp4", w.path.c_str());
+    if (rc < 0 || !w.fmt) fail(w.path, "cannot create MP4 muxer: " + av_error(rc));
+    w.stream = avformat_new_stream(w.fmt, nullptr);
+    w.params = avcodec_parameters_alloc();
+    avcodec_parameters_copy(w.params, in_par);
+    avcodec_parameters_copy(w.stream->codecpar, in_par);
+    w.stream->codecpar->codec_tag = 0;
+    w.stream->time_base = AVRational{1, w.fps};
+    w.stream->avg_frame_rate = AVRational{w.fps, 1};
+    rc = avio_open(&w.fmt->pb, w.path.c_str(), AVIO_FLAG_WRITE);
+    if (rc < 0) fail(w.path, "cannot create file: " + av_error(rc));
+    AVDictionary* mux = nullptr;
+    av_dict_set(&mux, "movflags", "faststart", 0);
+    rc = avformat_write_header(w.fmt, &mux);
+    av_dict_free(&mux);
+    if (rc < 0) fail(w.path, "cannot write MP4 header: " + av_error(rc));
+  } else if (!same_parameters(w.params, in_par)) {
+    fail(src, "codec parameters differ from the first file copied into " + w.path.string());
+  }
+  const AVRational frame_tb{1, w.fps};
+  for (auto& p : s.packets) {
+    // Frame position within the window, rounded to whole frames: pts become exact k / fps.
+    const double rel = static_cast<double>(p->pts - s.first_pts) * av_q2d(s.time_base) * w.fps;
+    const std::int64_t k = w.frames + static_cast<std::int64_t>(std::llround(rel));
+    p->pts = av_rescale_q(k, frame_tb, w.stream->time_base);
+    p->dts = p->pts;
+    p->duration = av_rescale_q(1, frame_tb, w.stream->time_base);
+    p->stream_index = w.stream->index;
+    p->pos = -1;
+    const int rc = av_interleaved_write_frame(w.fmt, p.get());
+    if (rc < 0) fail(w.path, "cannot write video packet: " + av_error(rc));
+  }
+  const auto n = static_cast<std::int64_t>(s.packets.size());
+  w.frames += n;
+  return n;
+}
+
+void VideoPacketWriter::finish() {
+  Impl& w = *impl_;
+  if (w.finished) return;
+  if (!w.fmt) fail(w.path, "no frames were copied");
+  const int rc = av_write_trailer(w.fmt);
+  if (rc < 0) fail(w.path, "cannot write MP4 trailer: " + av_error(rc));
+  w.close_file();
+  w.finished = true;
+}
+
+std::int64_t VideoPacketWriter::frames_written() const { return impl_->frames; }
 
 }  // namespace gp::io

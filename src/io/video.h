@@ -14,6 +14,10 @@
 // uses libaom-av1 (encoder_name() says which). H.264 through libx264. The file is complete only after finish(); the destructor without finish()
 // closes and deletes it.
 //
+// VideoPacketWriter: compressed packets of frame windows of other MP4 files into one new MP4,
+// without decoding (LeRobot v3.0 <-> v2.1 conversion). can_copy_segment() says whether a
+// window can be copied: it must start on a keyframe and hold no reordered frames.
+//
 // Errors: unreadable/corrupt/truncated files and unsupported streams throw gp::UserError naming
 // the file. Thread-safety: each object is single-threaded; distinct objects are independent.
 
@@ -93,6 +97,34 @@ class VideoEncoder {
   void finish();
   std::int64_t frames_written() const;
   const std::string& encoder_name() const;  // "libsvtav1", "libaom-av1" or "libx264"
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Whether the frames with pts in [from_s, to_s) of `path` (same half-frame slack as
+// VideoDecoder; to_s may be +inf) can be copied as compressed packets: the window is non-empty,
+// its first packet is a keyframe, and every packet's dts equals its pts (no reordering, so
+// windows can be concatenated). When not, `reason` (if given) says why.
+bool can_copy_segment(const std::filesystem::path& path, double from_s, double to_s, std::string* reason = nullptr);
+
+class VideoPacketWriter {
+ public:
+  // Creates `path` (parent must exist); frame k of the output has pts k / fps.
+  VideoPacketWriter(const std::filesystem::path& path, int fps);
+  ~VideoPacketWriter();  // without finish(), deletes the file
+  VideoPacketWriter(const VideoPacketWriter&) = delete;
+  VideoPacketWriter& operator=(const VideoPacketWriter&) = delete;
+
+  // True when `src`'s video stream has the codec parameters (codec, size, pixel format,
+  // extradata) of the first appended file; always true before the first append.
+  bool compatible(const std::filesystem::path& src) const;
+  // Appends the packets of the window (see can_copy_segment, which must hold) after the frames
+  // already written. Returns the number of frames appended.
+  std::int64_t append(const std::filesystem::path& src, double from_s, double to_s);
+  void finish();  // writes the MP4 trailer; idempotent. Needs at least one frame.
+  std::int64_t frames_written() const;
 
  private:
   struct Impl;

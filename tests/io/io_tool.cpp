@@ -1,5 +1,5 @@
 // Test helper for the interop tests (not installed):
-//   io_tool write OUT EPISODES [av1|h264]  writes the small 3-camera fixture dataset
+//   io_tool write OUT EPISODES [av1|h264] [v3.0|v2.1]  writes the small 3-camera fixture dataset
 //   io_tool dump DATASET OUTDIR           writes columns.json and raw RGB frames per camera
 // The dump holds every numeric column of every episode and, per camera and episode, the
 // decoded frames as <OUTDIR>/<camera>_ep<N>.rgb ([frames, H, W, 3] uint8, row-major).
@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   try {
     if (argc >= 4 && std::strcmp(argv[1], "write") == 0) {
       const VideoCodec codec = argc >= 5 && std::strcmp(argv[4], "h264") == 0 ? VideoCodec::kH264 : VideoCodec::kAv1;
-      testing::write_small(argv[2], std::stoi(argv[3]), 3, codec);
+      testing::write_small(argv[2], std::stoi(argv[3]), 3, codec, argc >= 6 ? argv[5] : "v3.0");
       return 0;
     }
     if (argc == 4 && std::strcmp(argv[1], "dump") == 0) {
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
       std::ofstream(out / "columns.json") << j.dump();
       return 0;
     }
-    std::fprintf(stderr, "usage: io_tool write OUT EPISODES [av1|h264] | io_tool dump DATASET OUTDIR\n");
+    std::fprintf(stderr, "usage: io_tool write OUT EPISODES [av1|h264] [v3.0|v2.1] | io_tool dump DATASET OUTDIR\n");
     return 2;
   } catch (const gp::UserError& e) {
     std::fprintf(stderr, "io_tool: error: %s\n", e.what());

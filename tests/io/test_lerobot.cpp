@@ -11,12 +11,15 @@ namespace {
 using namespace gp::io::testing;
 namespace fs = std::filesystem;
 
-TEST(LeRobot, RoundTripColumnsAndFrames) {
-  const fs::path dir = temp_dir("roundtrip");
+class RoundTrip : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RoundTrip, ColumnsFramesAndStats) {
+  const std::string version = GetParam();
+  const fs::path dir = temp_dir("roundtrip" + version);
   const fs::path root = dir / "ds";
-  write_small(root, 3, 2);
+  write_small(root, 3, 2, VideoCodec::kAv1, version);
   auto ds = LeRobotDataset::open(root);
-  EXPECT_EQ(ds.codebase_version(), "v3.0");
+  EXPECT_EQ(ds.codebase_version(), version);
   EXPECT_EQ(ds.fps(), 10);
   EXPECT_EQ(ds.num_episodes(), 3);
   EXPECT_EQ(ds.total_frames(), 5 + 6 + 7);
@@ -55,12 +58,42 @@ TEST(LeRobot, RoundTripColumnsAndFrames) {
     }
     ImageRGB8 f = ds.read_frame(ep, ds.cameras()[1].key, 3);
     EXPECT_LT(mean_abs_diff(f, test_image(64, 64, 3, 1)), 6.0);
+    // Stored per-episode stats: exact for numeric features, [3,1,1] for cameras.
+    const auto& stats = ds.episode_stats(ep);
+    ASSERT_TRUE(stats.contains("observation.state")) << stats.dump();
+    EXPECT_NEAR(stats["observation.state"]["min"][0].get<double>(), static_cast<float>(state_value(ep, 0, 0)), 1e-6);
+    EXPECT_NEAR(stats["observation.state"]["max"][0].get<double>(), static_cast<float>(state_value(ep, 4 + ep, 0)), 1e-6);
+    EXPECT_EQ(stats["observation.state"]["count"][0].get<int>(), 5 + ep);
+    EXPECT_EQ(stats["observation.gaze_valid"]["min"][0], false);
+    EXPECT_EQ(stats[ds.cameras()[0].key]["mean"].size(), 3u);
+    EXPECT_EQ(stats.contains("frame_index"), true);
+    EXPECT_EQ(stats["observation.state"].contains("q01"), version == "v3.0");
+    const auto loc = ds.video_location(ep, ds.cameras()[0].key);
+    EXPECT_TRUE(fs::is_regular_file(loc.file)) << loc.file;
+    if (version == "v2.1") {
+      char name[64];
+      std::snprintf(name, sizeof name, "episode_%06d.mp4", ep);
+      EXPECT_EQ(loc.file, root / "videos/chunk-000" / ds.cameras()[0].key / name);
+      EXPECT_EQ(loc.from_s, 0.0);
+    }
+  }
+  if (version == "v2.1") {
+    for (const char* f : {"meta/episodes.jsonl", "meta/tasks.jsonl", "meta/episodes_stats.jsonl",
+                          "data/chunk-000/episode_000000.parquet", "data/chunk-000/episode_000002.parquet"}) {
+      EXPECT_TRUE(fs::is_regular_file(root / f)) << f;
+    }
+    EXPECT_FALSE(fs::exists(root / "meta/stats.json"));
+    EXPECT_EQ(ds.info()["total_videos"], 6);
+    EXPECT_EQ(ds.info()["total_chunks"], 1);
   }
   EXPECT_THROW(ds.read_column(0, "nope"), UserError);
   EXPECT_THROW(ds.episode(7), UserError);
   EXPECT_THROW(ds.read_frame(0, ds.cameras()[0].key, 5), UserError);
   fs::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"),
+                         [](const auto& info) { return info.param == "v3.0" ? std::string("v30") : std::string("v21"); });
 
 TEST(LeRobot, H264RoundTrip) {
   const fs::path dir = temp_dir("h264");

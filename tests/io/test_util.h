@@ -50,8 +50,9 @@ inline double state_value(int ep, int t, int k) { return 0.25 * ep + 0.01 * t + 
 
 // Writes `episodes` episodes of lengths 5, 6, 7... to `root`.
 inline void write_small(const std::filesystem::path& root, int episodes, int cameras = 1,
-                        VideoCodec codec = VideoCodec::kAv1) {
+                        VideoCodec codec = VideoCodec::kAv1, const std::string& version = "v3.0") {
   DatasetSpec spec = small_spec(cameras, codec);
+  spec.codebase_version = version;
   LeRobotWriter w(root, spec);
   for (int ep = 0; ep < episodes; ++ep) {
     for (int t = 0; t < 5 + ep; ++t) {
