@@ -165,6 +165,7 @@ struct EpisodeInput {
   std::vector<std::string> tasks;                     // first one sets task_index
   std::map<std::string, std::vector<double>> values;  // every spec feature, [length * dim]
   std::vector<double> timestamp;                      // [length]; empty: frame_index / fps
+  std::vector<double> task_index;                     // [length]; empty: the first task's index
   std::map<std::string, VideoSegment> videos;         // every camera not in omit_videos
   // Stats to keep from the source, {feature: {"min", ...}}. A feature's entry is used when it
   // holds every key the output format stores; otherwise the writer computes it (numeric

@@ -220,22 +220,27 @@ nlohmann::json retype_leaf(const nlohmann::json& v, const std::string& dtype, bo
   return x;
 }
 
+// The keys of `keys` that the carried entry all[name] holds, retyped; an empty object when none.
+template <std::size_t N>
+nlohmann::json carried_keys(const nlohmann::json& all, const std::string& name, const std::string& dtype,
+                            const char* const (&keys)[N]) {
+  nlohmann::json out = nlohmann::json::object();
+  if (!all.is_object() || !all.contains(name) || !all[name].is_object()) return out;
+  const nlohmann::json& e = all[name];
+  for (const char* k : keys) {
+    if (!e.contains(k) || !e[k].is_array()) continue;
+    const std::string key = k;
+    out[k] = key == "count" ? retype_leaf(e[k], "int64", true) : retype_leaf(e[k], dtype, key == "min" || key == "max");
+  }
+  return out;
+}
+
+// The carried entry when it holds every key of `keys`, else null.
 template <std::size_t N>
 nlohmann::json carried_stats(const nlohmann::json& all, const std::string& name, const std::string& dtype,
                              const char* const (&keys)[N]) {
-  if (!all.is_object() || !all.contains(name) || !all[name].is_object()) return nullptr;
-  const nlohmann::json& e = all[name];
-  nlohmann::json out = nlohmann::json::object();
-  for (const char* k : keys) {
-    if (!e.contains(k) || !e[k].is_array()) return nullptr;
-    const std::string key = k;
-    if (key == "count") {
-      out[k] = retype_leaf(e[k], "int64", true);
-    } else {
-      out[k] = retype_leaf(e[k], dtype, key == "min" || key == "max");
-    }
-  }
-  return out;
+  nlohmann::json out = carried_keys(all, name, dtype, keys);
+  return out.size() == N ? out : nlohmann::json();
 }
 
 // Leaves of a nested numeric JSON array, in order.
@@ -360,6 +365,7 @@ struct LeRobotWriter::Impl {
   std::vector<std::vector<nlohmann::json>> camera_episode_stats;  // per camera, per episode
   std::map<std::string, std::vector<double>> episode_values, all_values;
   std::vector<double> episode_timestamps;  // add_episode: the source's timestamps
+  std::vector<double> episode_task_index;  // add_episode: the source's task_index column
   std::vector<std::string> tasks;
   std::int64_t episode_frames = 0;
   std::int64_t total_frames = 0;
@@ -458,17 +464,25 @@ struct LeRobotWriter::Impl {
       episode_values["frame_index"].push_back(static_cast<double>(i));
       episode_values["episode_index"].push_back(static_cast<double>(episode_index));
       episode_values["index"].push_back(static_cast<double>(total_frames + i));
-      episode_values["task_index"].push_back(static_cast<double>(task_index));
+      episode_values["task_index"].push_back(episode_task_index.empty() ? static_cast<double>(task_index) : episode_task_index[i]);
     }
     episode_timestamps.clear();
+    episode_task_index.clear();
     write_episode_data(episode_index);
 
     // Per-feature stats of this episode, in the output format's key set.
     nlohmann::json stats = nlohmann::json::object();
+    // Carried keys win; missing ones are computed (e.g. quantiles going from v2.1 to v3.0).
+    auto fill = [&](nlohmann::json computed, const nlohmann::json& kept) {
+      for (const auto& [k, v] : kept.items()) computed[k] = v;
+      return computed;
+    };
     auto feature_stats = [&](const FeatureSpec& f) {
       nlohmann::json c = v21 ? carried_stats(carried, f.name, f.dtype, kStatKeysV21)
                              : carried_stats(carried, f.name, f.dtype, kStatKeysV3);
-      return c.is_null() ? stats_json(compute_stats(episode_values[f.name], f.dim), f.dtype, false) : c;
+      if (!c.is_null()) return c;
+      return fill(stats_json(compute_stats(episode_values[f.name], f.dim), f.dtype, false),
+                  carried_keys(carried, f.name, f.dtype, kStatKeysV3));
     };
     for (std::size_t k = 0; k < spec.features.size(); ++k) stats[spec.features[k].name] = feature_stats(spec.features[k]);
     for (std::size_t i = 0; i < spec.cameras.size(); ++i) {
@@ -480,8 +494,10 @@ struct LeRobotWriter::Impl {
         c = ImageHistogram{}.stats_json();
       }
       if (c.is_null()) {
-        c = histogram_stats_json(episode_hist[i]);
-        total_hist[i].merge(episode_hist[i]);
+        const nlohmann::json kept = carried_keys(carried, key, "float32", kStatKeysV3);
+        c = fill(histogram_stats_json(episode_hist[i]), kept);
+        if (kept.empty()) total_hist[i].merge(episode_hist[i]);
+        else hist_complete[i] = false;
       } else {
         hist_complete[i] = false;
       }
@@ -783,6 +799,15 @@ std::vector<std::string> LeRobotWriter::add_episode(const EpisodeInput& in) {
     for (double x : in.values.at(f.name)) dst.push_back(f.dtype == "float32" ? static_cast<double>(static_cast<float>(x)) : x);
   }
   w.episode_timestamps = in.timestamp;
+  if (!in.task_index.empty()) {
+    if (static_cast<std::int64_t>(in.task_index.size()) != in.length) throw UserError(what + ": task_index has the wrong length");
+    for (double t : in.task_index) {
+      if (!(t >= 0) || t >= static_cast<double>(w.tasks.size())) {
+        throw UserError(what + ": task_index " + std::to_string(t) + " names no registered task");
+      }
+    }
+  }
+  w.episode_task_index = in.task_index;
   w.episode_frames = in.length;
   w.finish_episode(in.tasks, in.stats);
   return reencoded;

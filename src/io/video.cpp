@@ -489,6 +489,12 @@ bool can_copy_segment(const std::filesystem::path& path, double from_s, double t
   return true;
 }
 
+bool same_codec_parameters(const std::filesystem::path& a, const std::filesystem::path& b) {
+  auto fa = open_input(a);
+  auto fb = open_input(b);
+  return same_parameters(fa->streams[find_video_stream(fa.get(), a)]->codecpar, fb->streams[find_video_stream(fb.get(), b)]->codecpar);
+}
+
 struct VideoPacketWriter::Impl {
   std::filesystem::path path;
   int fps = 0;

@@ -109,6 +109,10 @@ class VideoEncoder {
 // windows can be concatenated). When not, `reason` (if given) says why.
 bool can_copy_segment(const std::filesystem::path& path, double from_s, double to_s, std::string* reason = nullptr);
 
+// True when the video streams of both files have equal codec parameters (codec, size, pixel
+// format, extradata), so their packets can go into one stream.
+bool same_codec_parameters(const std::filesystem::path& a, const std::filesystem::path& b);
+
 class VideoPacketWriter {
  public:
   // Creates `path` (parent must exist); frame k of the output has pts k / fps.

@@ -7,3 +7,4 @@ gp_add_gtest(NAME io_atomic_write_test SOURCES test_atomic_write.cpp LIBS gp_io 
 add_executable(io_tool io_tool.cpp)
 target_link_libraries(io_tool PRIVATE gp_io gp_warnings)
 gp_add_pytest(NAME io_interop_lerobot SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_interop_lerobot.py LABELS interop)
+gp_add_gtest(NAME io_convert_test SOURCES test_convert.cpp LIBS gp_io LABELS unit)
