@@ -14,12 +14,15 @@ const bool registered = gp::cli::register_command(
       auto in = std::make_shared<std::string>();
       auto out = std::make_shared<std::string>();
       auto quiet = std::make_shared<bool>(false);
-      app.add_option("--dataset", *in, "input v3.0 LeRobot dataset")->required();
+      app.add_option("--dataset", *in, "input LeRobot dataset (v3.0 or v2.1)")->required();
       app.add_option("--out", *out, "output dataset directory (must not exist)")->required();
       app.add_option("--cue", o->cue, "gaze | kalman-future | current | random | none")
           ->check(CLI::IsMember(gp::prompt::export_cue_names()))
           ->capture_default_str();
       app.add_option("--head-key", o->head_key, "head camera key (default observation.images.cam_high)");
+      app.add_option("--format", o->format, "output LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
+          ->check(CLI::IsMember({"v3.0", "v2.1"}))
+          ->capture_default_str();
       app.add_option("--seed", o->seed, "random cue seed (episode e uses seed + e)")->capture_default_str();
       app.add_option("--horizon", o->horizon_s, "kalman-future horizon, seconds")->capture_default_str();
       app.add_option("--encoder-threads", o->encoder_threads, "encoder threads (0: encoder's choice)")
@@ -29,6 +32,7 @@ const bool registered = gp::cli::register_command(
         o->in = *in;
         o->out = *out;
         o->progress = !*quiet;
+        if (!*quiet) o->log = [](const std::string& line) { std::fprintf(stderr, "export: %s\n", line.c_str()); };
         const auto s = gp::prompt::export_dataset(*o);
         std::printf("exported %lld episodes, %lld frames of %s with cue '%s' in %.2f s (%.1f frames/s, %s)\n",
                     static_cast<long long>(s.episodes), static_cast<long long>(s.frames), s.head_key.c_str(),
@@ -38,6 +42,11 @@ const bool registered = gp::cli::register_command(
                     static_cast<long long>(s.no_cue), static_cast<long long>(s.outside));
         std::printf("  %lld files copied unchanged, %lld head videos re-encoded; cues in meta/gazeprompt_cues.json\n",
                     static_cast<long long>(s.files_copied), static_cast<long long>(s.videos_encoded));
+        if (s.videos_converted_copied + s.videos_converted_reencoded > 0) {
+          std::printf("  written as %s: other cameras' episode videos %lld copied, %lld re-encoded\n", o->format.c_str(),
+                      static_cast<long long>(s.videos_converted_copied),
+                      static_cast<long long>(s.videos_converted_reencoded));
+        }
         return 0;
       };
     });

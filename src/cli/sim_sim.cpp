@@ -26,6 +26,7 @@ struct SimCliOptions {
   int size = 224;
   int fps = 15;
   std::string codec = "av1";
+  std::string format = "v3.0";
   bool quiet = false;
   bool raw = false;
   std::string calibration;
@@ -52,6 +53,9 @@ const bool registered = gp::cli::register_command(
       app.add_option("--size", o->size, "head view size in pixels (square)")->default_val(224);
       app.add_option("--fps", o->fps, "frames per second")->default_val(15);
       app.add_option("--codec", o->codec, "av1 or h264")->default_val("av1");
+      app.add_option("--format", o->format, "LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
+          ->check(CLI::IsMember({"v3.0", "v2.1"}))
+          ->default_val("v3.0");
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
       auto* raw = app.add_flag("--raw", o->raw,
                                "also write the raw VR recording (fisheye head video + gaze rays) of the dataset");
@@ -69,6 +73,7 @@ const bool registered = gp::cli::register_command(
         so.sim.head_size = o->size;
         so.sim.fps = o->fps;
         so.codec = gp::io::parse_video_codec(o->codec);
+        so.format = o->format;
         // --raw inputs are checked before the suite is generated, so a bad one costs nothing.
         const std::filesystem::path raw_out = o->raw_out.empty() ? default_raw_out(o->out) : std::filesystem::path(o->raw_out);
         gp::Calibration calib;

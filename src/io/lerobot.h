@@ -63,8 +63,10 @@ class VideoFrameReader {
 
 class LeRobotDataset {
  public:
-  // Opens a v3.0 or v2.1 dataset directory. Throws UserError for missing/corrupt metadata.
-  static LeRobotDataset open(const std::filesystem::path& root);
+  // Opens a v3.0 or v2.1 dataset directory. Throws UserError for missing/corrupt metadata and,
+  // in v2.1 when check_files, for a missing episode parquet or MP4 (v3.0 files are found when
+  // read). check_files = false opens a layout whose videos are still to be written (export).
+  static LeRobotDataset open(const std::filesystem::path& root, bool check_files = true);
 
   const std::filesystem::path& root() const;
   const std::string& codebase_version() const;  // "v3.0" or "v2.1"

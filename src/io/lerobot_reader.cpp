@@ -84,6 +84,7 @@ struct LeRobotDataset::Impl {
   std::vector<EpisodeMeta> episodes;  // sorted by episode_index
   std::vector<EpisodeLoc> locs;       // parallel to episodes
   std::vector<nlohmann::json> stats;  // parallel to episodes
+  bool check_files = true;
   std::map<std::int64_t, std::size_t> by_index;
 
   // Checks one feature's stats entry: every array has the feature's shape ([dim], cameras
@@ -379,11 +380,11 @@ struct LeRobotDataset::Impl {
         loc.videos[cam.key] = v;
       }
       std::error_code ec;
-      if (!fs::is_regular_file(loc.data_path, ec)) {
+      if (check_files && !fs::is_regular_file(loc.data_path, ec)) {
         throw UserError(loc.data_path.string() + ": data file of episode " + std::to_string(index) + " missing");
       }
       for (const auto& [key, v] : loc.videos) {
-        if (!fs::is_regular_file(v.path, ec)) {
+        if (check_files && !fs::is_regular_file(v.path, ec)) {
           throw UserError(v.path.string() + ": video file of episode " + std::to_string(index) + ", camera '" + key + "' missing");
         }
       }
@@ -458,8 +459,9 @@ LeRobotDataset::~LeRobotDataset() = default;
 LeRobotDataset::LeRobotDataset(LeRobotDataset&&) noexcept = default;
 LeRobotDataset& LeRobotDataset::operator=(LeRobotDataset&&) noexcept = default;
 
-LeRobotDataset LeRobotDataset::open(const fs::path& root) {
+LeRobotDataset LeRobotDataset::open(const fs::path& root, bool check_files) {
   auto impl = std::make_unique<Impl>();
+  impl->check_files = check_files;
   impl->root = root;
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw UserError(root.string() + ": dataset directory not found");

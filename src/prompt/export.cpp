@@ -18,11 +18,13 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "core/crosshair.h"
 #include "core/cue.h"
 #include "core/error.h"
+#include "io/convert.h"
 #include "io/image_stats.h"
 #include "io/lerobot.h"
 #include "io/video.h"
@@ -150,7 +152,7 @@ std::string format_video_path(std::string tmpl, const std::string& key, std::int
 
 struct EpisodeVideo {
   std::int64_t episode = 0;
-  std::int64_t chunk = 0, file = 0;
+  std::string path;  // the head MP4, relative to the dataset root
   double from_ts = 0.0;
 };
 
@@ -202,8 +204,6 @@ ExportSummary export_dataset(const ExportOptions& o) {
   if (std::find(export_cue_names().begin(), export_cue_names().end(), o.cue) == export_cue_names().end())
     throw UserError("--cue: expected gaze, kalman-future, current, random or none, got '" + o.cue + "'");
   const io::LeRobotDataset ds = io::LeRobotDataset::open(o.in);
-  if (ds.codebase_version() != "v3.0")
-    throw UserError(o.in.string() + ": codebase_version is " + ds.codebase_version() + "; export writes v3.0 from v3.0");
   if (fs::exists(o.out)) throw UserError(o.out.string() + ": already exists; not overwritten");
   if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out)) throw UserError("--out must differ from --dataset");
 
@@ -222,28 +222,52 @@ ExportSummary export_dataset(const ExportOptions& o) {
   if (o.cue == "gaze" && !ds.has_feature("observation.gaze"))
     throw UserError(o.in.string() + ": --cue gaze needs the observation.gaze feature");
 
-  // Where each episode's head frames live (meta/episodes), grouped into output video files.
+  // The output's layout: the input itself when the formats agree, else the input converted to
+  // the target format without the head camera's videos (written below).
+  const std::string target = io::parse_codebase_version(o.format);
+  const fs::path conv = o.out.parent_path() / ("." + o.out.filename().string() + ".convert");
+  std::error_code cec;
+  fs::remove_all(conv, cec);
+  struct ConvGuard {
+    fs::path p;
+    ~ConvGuard() {
+      std::error_code e;
+      if (!p.empty()) fs::remove_all(p, e);
+    }
+  } conv_guard;
+  fs::path layout_root = o.in;
+  if (target != ds.codebase_version()) {
+    io::ConvertOptions co;
+    co.in = o.in;
+    co.out = conv;
+    co.to = target;
+    co.omit_videos = {head};
+    if (o.log) co.log = o.log;
+    conv_guard.p = conv;
+    const auto cs = io::convert_dataset(co);
+    summary.videos_converted_copied = cs.videos_copied;
+    summary.videos_converted_reencoded = cs.videos_reencoded;
+    layout_root = conv;
+  }
+  const io::LeRobotDataset layout = io::LeRobotDataset::open(layout_root, false);
+  const bool v21 = layout.codebase_version() == "v2.1";
+
+  // Where each episode's head frames go, grouped into output video files.
   std::vector<EpisodeVideo> videos;
-  for (const fs::path& f : episode_meta_files(o.in)) {
-    const auto t = read_parquet(f);
-    const auto ep = numeric_column(*t, "episode_index", f.string());
-    const auto ch = numeric_column(*t, "videos/" + head + "/chunk_index", f.string());
-    const auto fi = numeric_column(*t, "videos/" + head + "/file_index", f.string());
-    const auto from = numeric_column(*t, "videos/" + head + "/from_timestamp", f.string());
-    for (std::size_t i = 0; i < ep.size(); ++i)
-      videos.push_back({static_cast<std::int64_t>(ep[i]), static_cast<std::int64_t>(ch[i]),
-                        static_cast<std::int64_t>(fi[i]), from[i]});
+  for (std::int64_t i = 0; i < layout.num_episodes(); ++i) {
+    const std::int64_t ep = layout.episode_index_at(i);
+    const auto loc = layout.video_location(ep, head);
+    videos.push_back({ep, fs::relative(loc.file, layout_root).generic_string(), loc.from_s});
   }
   std::sort(videos.begin(), videos.end(), [](const EpisodeVideo& a, const EpisodeVideo& b) {
-    return std::tie(a.chunk, a.file, a.from_ts) < std::tie(b.chunk, b.file, b.from_ts);
+    return std::tie(a.path, a.from_ts) < std::tie(b.path, b.from_ts);
   });
   std::vector<std::string> group_paths;
   std::vector<std::size_t> group_of(videos.size());
   {
     double expect_from = 0.0;
     for (std::size_t i = 0; i < videos.size(); ++i) {
-      const std::string p = format_video_path(ds.info().value("video_path", std::string()), head, videos[i].chunk,
-                                              videos[i].file);
+      const std::string& p = videos[i].path;
       if (group_paths.empty() || group_paths.back() != p) {
         group_paths.push_back(p);
         expect_from = 0.0;
@@ -257,18 +281,18 @@ ExportSummary export_dataset(const ExportOptions& o) {
       expect_from += static_cast<double>(ds.episode(videos[i].episode).length) / ds.fps();
     }
   }
+  const std::set<std::string> head_files(group_paths.begin(), group_paths.end());
 
   const fs::path tmp = o.out.string() + ".partial";
   fs::remove_all(tmp);
   fs::create_directories(tmp);
   try {
     // 1. Copy everything that does not change, byte for byte.
-    const fs::path head_dir = fs::path("videos") / head;
-    for (const auto& e : fs::recursive_directory_iterator(o.in)) {
-      const fs::path rel = fs::relative(e.path(), o.in);
+    for (const auto& e : fs::recursive_directory_iterator(layout_root)) {
+      const fs::path rel = fs::relative(e.path(), layout_root);
       const std::string rs = rel.generic_string();
-      if (rs.rfind(head_dir.generic_string() + "/", 0) == 0 || rs == head_dir.generic_string()) continue;
-      if (rs == "meta/stats.json" || rs == "meta/gazeprompt_cues.json") continue;
+      if (head_files.count(rs)) continue;
+      if (rs == "meta/stats.json" || rs == "meta/gazeprompt_cues.json" || rs == "meta/episodes_stats.jsonl") continue;
       if (rs.rfind("meta/episodes/", 0) == 0 && e.path().extension() == ".parquet") continue;
       if (e.is_directory()) {
         fs::create_directories(tmp / rel);
@@ -419,9 +443,33 @@ ExportSummary export_dataset(const ExportOptions& o) {
       throw UserError(o.in.string() + ": exported " + std::to_string(summary.frames) + " of " +
                       std::to_string(total_frames) + " head frames");
 
-    // 3. Stats of the changed camera: meta/episodes columns and meta/stats.json.
+    // 3. Stats of the changed camera: meta/episodes columns (v3.0) or meta/episodes_stats.jsonl
+    // (v2.1), and meta/stats.json where the layout has one.
     const std::array<const char*, 9> changed = {"min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"};
-    for (const fs::path& f : episode_meta_files(o.in)) {
+    if (v21) {
+      const fs::path sp = layout_root / "meta" / "episodes_stats.jsonl";
+      std::ifstream in(sp);
+      std::string line, text;
+      int line_no = 0;
+      while (std::getline(in, line)) {
+        ++line_no;
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        nlohmann::ordered_json j;
+        try {
+          j = nlohmann::ordered_json::parse(line);
+        } catch (const nlohmann::json::exception& e) {
+          throw UserError(sp.string() + ":" + std::to_string(line_no) + ": malformed JSON line: " + e.what());
+        }
+        const auto ep = j.at("episode_index").get<std::int64_t>();
+        const nlohmann::json s = hists.at(ep).stats_json();
+        nlohmann::ordered_json entry = nlohmann::ordered_json::object();
+        for (const char* k : {"min", "max", "mean", "std", "count"}) entry[k] = nlohmann::ordered_json::parse(s[k].dump());
+        j["stats"][head] = entry;
+        text += j.dump() + "\n";
+      }
+      detail::write_text_atomic(tmp / "meta" / "episodes_stats.jsonl", text);
+    }
+    for (const fs::path& f : v21 ? std::vector<fs::path>{} : episode_meta_files(layout_root)) {
       auto t = read_parquet(f);
       const auto ep = numeric_column(*t, "episode_index", f.string());
       for (const char* stat : changed) {
@@ -435,12 +483,12 @@ ExportSummary export_dataset(const ExportOptions& o) {
         arrow_ok(b->Finish(&arr), name);
         t = arrow_value(t->SetColumn(idx, t->schema()->field(idx), std::make_shared<arrow::ChunkedArray>(arr)), name);
       }
-      const fs::path dst = tmp / fs::relative(f, o.in);
+      const fs::path dst = tmp / fs::relative(f, layout_root);
       fs::create_directories(dst.parent_path());
       write_parquet(dst, *t);
     }
-    {
-      const fs::path sp = o.in / "meta" / "stats.json";
+    if (!v21 || fs::exists(layout_root / "meta" / "stats.json")) {
+      const fs::path sp = layout_root / "meta" / "stats.json";
       nlohmann::ordered_json stats = nlohmann::ordered_json::object();
       if (fs::exists(sp)) {
         std::ifstream in(sp);

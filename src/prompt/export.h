@@ -1,13 +1,17 @@
 #pragma once
 // `gazeprompt export`: the prompted dataset pi0 is fine-tuned on (paper `app:crosshair`,
-// `app:cue_baselines`). The output is a v3.0 LeRobot dataset identical to the input except:
-//   videos/<head_key>/**   re-encoded (same codec, fps, frame count, timestamps) with the
-//                          crosshair drawn on every frame that has a cue;
-//   meta/stats.json        the head key's entry recomputed from the new frames;
-//   meta/episodes/**       the head key's per-episode image stats columns recomputed;
+// `app:cue_baselines`). Input v3.0 or v2.1; output `format` (v3.0 or v2.1). When the formats
+// agree, the output is identical to the input except:
+//   head videos            re-encoded (same codec, fps, frame count, timestamps) with the
+//                          crosshair drawn on every frame that has a cue (v2.1: one MP4 per
+//                          episode, each starting on a keyframe);
+//   meta/stats.json        the head key's entry recomputed from the new frames (if present);
+//   meta/episodes/**       v3.0: the head key's per-episode image stats columns recomputed;
+//   meta/episodes_stats.jsonl  v2.1: the head key's per-episode entries recomputed;
 //   meta/gazeprompt_cues.json  (new) the cue position used on every frame.
-// Everything else (data/*.parquet, wrist videos, info.json, tasks.parquet, other meta files)
-// is copied byte for byte.
+// Everything else (data/*.parquet, wrist videos, info.json, tasks, other meta files) is copied
+// byte for byte. When they differ, the input is first converted (io/convert.h, head videos
+// omitted) beside the output, and that conversion is the copy source.
 //
 // Cues (per frame, in the head image's own pixels):
 //   gaze           the recorded observation.gaze; frames with observation.gaze_valid false get
@@ -26,6 +30,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,11 +44,13 @@ struct ExportOptions {
   std::filesystem::path out;
   std::string cue = "gaze";  // gaze | kalman-future | current | random | none
   std::string head_key;      // "" picks observation.images.cam_high, else the first camera
+  std::string format = "v3.0";  // output codebase_version: v3.0 | v2.1
   unsigned long long seed = 0;
   double horizon_s = 0.541;  // kalman-future
   int queue_depth = 8;       // frames in flight between stages
   int encoder_threads = 0;   // 0: the encoder chooses
   bool progress = false;
+  std::function<void(const std::string&)> log;  // conversion log lines (re-encodes); may be empty
 };
 
 struct ExportSummary {
@@ -55,6 +62,8 @@ struct ExportSummary {
   std::int64_t outside = 0;      // cue point outside the image (not drawn)
   std::int64_t files_copied = 0;
   std::int64_t videos_encoded = 0;
+  std::int64_t videos_converted_copied = 0;     // format change: other cameras' episode videos copied
+  std::int64_t videos_converted_reencoded = 0;  // ... and re-encoded
   double seconds = 0.0;
   std::string head_key;
   std::string encoder;

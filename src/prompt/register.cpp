@@ -70,6 +70,7 @@ RegisterSummary register_recording(const RegisterOptions& options) {
   }
 
   io::DatasetSpec spec;
+  spec.codebase_version = options.format;
   spec.fps = rec.fps;
   spec.robot_type = rec.robot_type;
   spec.video = options.video;

@@ -45,6 +45,7 @@ struct RegisterOptions {
   TraceFilter filter = TraceFilter::kKalman;
   KalmanConfig kalman = gaze_kalman_defaults();
   io::VideoOptions video;  // dataset video encoding (LeRobot's AV1 defaults)
+  std::string format = "v3.0";  // LeRobot codebase_version written: v3.0 or v2.1
   bool progress = false;
 };
 

@@ -36,6 +36,7 @@ SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(c
 
   const auto start = std::chrono::steady_clock::now();
   io::DatasetSpec spec;
+  spec.codebase_version = options.format;
   spec.fps = so.fps;
   spec.robot_type = "aloha";
   const nlohmann::json joints = joint_names();

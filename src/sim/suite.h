@@ -27,6 +27,7 @@ struct SuiteOptions {
   std::uint64_t seed = 0;
   SimOptions sim;
   io::VideoCodec codec = io::VideoCodec::kAv1;
+  std::string format = "v3.0";  // LeRobot codebase_version written: v3.0 or v2.1
 };
 
 struct SuiteSummary {

@@ -132,6 +132,56 @@ TEST(Export, NoneCueLeavesFramesUnmarked) {
   EXPECT_LT(cyan_pixels_near(b, x.truth[0].gaze_raw[2], 12), 3);
 }
 
+// Any input format to any output format: the crosshair on the head frames, every other camera's
+// frames and every column kept, the per-episode head stats recomputed in the output's layout.
+TEST(Export, ConvertsBetweenV30AndV21) {
+  TempDir tmp;
+  const auto truth = write_tiny_dataset(tmp.path / "v3", 2, 12, 224, 21, true);
+  write_tiny_dataset(tmp.path / "v21", 2, 12, 224, 21, true, "v2.1");
+  const std::string head = "observation.images.cam_high", wrist = "observation.images.cam_left_wrist";
+  struct Case {
+    std::string in, format;
+  };
+  for (const Case& c : {Case{"v3", "v2.1"}, Case{"v21", "v2.1"}, Case{"v21", "v3.0"}, Case{"v3", "v3.0"}}) {
+    const std::string name = c.in + "_to_" + c.format;
+    ExportOptions o;
+    o.in = tmp.path / c.in;
+    o.out = tmp.path / name;
+    o.format = c.format;
+    const ExportSummary s = export_dataset(o);
+    EXPECT_EQ(s.frames, 24) << name;
+    EXPECT_EQ(s.drawn, 20) << name;
+    EXPECT_FALSE(fs::exists(tmp.path / ("." + name + ".convert"))) << name;
+    const auto src = io::LeRobotDataset::open(o.in);
+    const auto dst = io::LeRobotDataset::open(o.out);
+    EXPECT_EQ(dst.codebase_version(), c.format) << name;
+    EXPECT_EQ(s.videos_encoded, c.format == "v2.1" ? 2 : 1) << name;  // v2.1: one head MP4 per episode
+    for (int e = 0; e < 2; ++e) {
+      const auto ca = src.read_columns(e), cb = dst.read_columns(e);
+      for (const auto& [col, v] : ca) EXPECT_EQ(v.values, cb.at(col).values) << name << " " << col;
+      for (int i : {2, 3, 9}) {
+        const Vec2 g = truth[e].gaze_raw[i];
+        const ImageRGB8 b = dst.read_frame(e, head, i);
+        if (truth[e].gaze_valid[i]) {
+          EXPECT_GT(cyan_pixels_near(b, g, 12), 15) << name << " " << e << " " << i;
+        } else {
+          EXPECT_LT(cyan_pixels_near(b, g, 12), 3) << name;
+        }
+        double diff = 0;
+        const ImageRGB8 wa = src.read_frame(e, wrist, i), wb = dst.read_frame(e, wrist, i);
+        for (std::size_t k = 0; k < wa.data.size(); ++k) diff += std::abs(int(wa.data[k]) - int(wb.data[k]));
+        EXPECT_LT(diff / wa.data.size(), 2.0) << name << " wrist frame untouched";
+      }
+      EXPECT_NE(src.episode_stats(e)[head]["mean"], dst.episode_stats(e)[head]["mean"]) << name;
+      EXPECT_EQ(src.episode_stats(e)[wrist]["mean"], dst.episode_stats(e)[wrist]["mean"]) << name;
+      EXPECT_EQ(src.episode_stats(e)["observation.state"]["max"], dst.episode_stats(e)["observation.state"]["max"]) << name;
+    }
+    const CueCheckResult r = cue_check(o.out, "gaze");
+    EXPECT_EQ(r.max_diff_px, 0.0) << name;
+    EXPECT_EQ(r.presence_mismatch, 0) << name;
+  }
+}
+
 TEST(Export, BadInputLeavesNoOutput) {
   Exported x;
   ExportOptions o;

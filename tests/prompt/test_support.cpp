@@ -21,9 +21,10 @@ TempDir::~TempDir() {
 }
 
 std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, int frames, int size, unsigned seed,
-                                            bool av1) {
+                                            bool av1, const std::string& version) {
   io::DatasetSpec spec;
   spec.fps = 15;
+  spec.codebase_version = version;
   spec.features = {{"observation.state", "float32", 4, nullptr},
                    {"action", "float32", 4, nullptr},
                    {"observation.gaze", "float32", 2, nlohmann::json::array({"x", "y"})},

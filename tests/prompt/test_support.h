@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/image.h"
@@ -25,6 +26,6 @@ struct TempDir {
 // cameras observation.images.cam_high (size x size) and observation.images.cam_left_wrist
 // (32x24), H.264. A moving bright disc is drawn at the gaze point of each head frame.
 std::vector<TinyEpisode> write_tiny_dataset(const std::filesystem::path& root, int episodes, int frames, int size,
-                                            unsigned seed, bool av1 = false);
+                                            unsigned seed, bool av1 = false, const std::string& version = "v3.0");
 
 }  // namespace gp::prompt::testing
