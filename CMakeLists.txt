@@ -22,6 +22,7 @@ option(GP_WERROR "Treat warnings as errors" OFF)
 option(GP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GP_BUILD_TESTS "Build the test suite" ON)
 set(GP_VENV "" CACHE PATH "Python environment made by scripts/setup.sh (torch, pyarrow, peers)")
+set(GP_VENV_LEROBOT03 "" CACHE PATH "Python environment with lerobot 0.3.2 made by scripts/setup.sh (v2.1 interop tests)")
 
 include(cmake/Warnings.cmake)
 include(cmake/Dependencies.cmake)

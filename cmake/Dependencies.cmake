@@ -16,6 +16,17 @@ if(NOT GP_VENV STREQUAL "")
   endif()
   file(GLOB GP_SITE_PACKAGES LIST_DIRECTORIES true ${GP_VENV}/lib/python3*/site-packages)
 endif()
+# The lerobot 0.3.2 interpreter the v2.1 interop tests call (GP_PYTHON_LEROBOT03 in their env).
+set(GP_PYTHON_LEROBOT03 "")
+if(GP_VENV_LEROBOT03 STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV_LEROBOT03})
+  set(GP_VENV_LEROBOT03 $ENV{GAZEPROMPT_VENV_LEROBOT03} CACHE PATH "" FORCE)
+endif()
+if(NOT GP_VENV_LEROBOT03 STREQUAL "")
+  set(GP_PYTHON_LEROBOT03 ${GP_VENV_LEROBOT03}/bin/python)
+  if(NOT EXISTS ${GP_PYTHON_LEROBOT03})
+    message(FATAL_ERROR "GP_VENV_LEROBOT03=${GP_VENV_LEROBOT03} has no bin/python; run scripts/setup.sh")
+  endif()
+endif()
 
 # libtorch (from the torch wheel), imported by hand: TorchConfig.cmake insists on configuring
 # CUDA (nvcc, GPU arch detection) even though building against libtorch needs none of it.

@@ -15,12 +15,18 @@ function(gp_add_gtest)
     ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_PYTHON=${GP_PYTHON}")
 endfunction()
 
-# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s]): a Python test run with
-# the setup environment's interpreter against the built binaries (interop with real peers).
+# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s] [NEEDS_LEROBOT03]): a Python
+# test run with the setup environment's interpreter against the built binaries (interop with
+# real peers). NEEDS_LEROBOT03: it also calls lerobot 0.3.2's interpreter (GP_PYTHON_LEROBOT03);
+# without that environment the test is not registered (a configure warning says so).
 function(gp_add_pytest)
-  cmake_parse_arguments(T "" "NAME;SCRIPT;TIMEOUT" "LABELS" ${ARGN})
+  cmake_parse_arguments(T "NEEDS_LEROBOT03" "NAME;SCRIPT;TIMEOUT" "LABELS" ${ARGN})
   if(GP_PYTHON STREQUAL "")
     message(WARNING "no GP_VENV: skipping ${T_NAME}")
+    return()
+  endif()
+  if(T_NEEDS_LEROBOT03 AND GP_PYTHON_LEROBOT03 STREQUAL "")
+    message(WARNING "no GP_VENV_LEROBOT03: skipping ${T_NAME}")
     return()
   endif()
   if(NOT T_TIMEOUT)
@@ -28,5 +34,5 @@ function(gp_add_pytest)
   endif()
   add_test(NAME ${T_NAME} COMMAND ${GP_PYTHON} -m pytest -q -x -p no:cacheprovider ${T_SCRIPT})
   set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
-    ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_SOURCE_DIR=${CMAKE_SOURCE_DIR};HF_HUB_OFFLINE=1;TOKENIZERS_PARALLELISM=false")
+    ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_SOURCE_DIR=${CMAKE_SOURCE_DIR};GP_PYTHON_LEROBOT03=${GP_PYTHON_LEROBOT03};HF_HUB_OFFLINE=1;TOKENIZERS_PARALLELISM=false")
 endfunction()

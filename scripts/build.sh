@@ -5,10 +5,12 @@
 # nlohmann-json and Asio headers (see docs/architecture.md).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-venv=$(bash "$root/scripts/setup.sh" | sed -n 's/^GAZEPROMPT_VENV=//p' | tail -n 1)
+setup_out=$(bash "$root/scripts/setup.sh")
+venv=$(sed -n 's/^GAZEPROMPT_VENV=//p' <<<"$setup_out" | tail -n 1)
+venv03=$(sed -n 's/^GAZEPROMPT_VENV_LEROBOT03=//p' <<<"$setup_out" | tail -n 1)
 build=${GP_BUILD_DIR:-$root/build}
 jobs=${GP_JOBS:-$(nproc)}
 export CCACHE_DIR=${CCACHE_DIR:-${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}/ccache}
 export CCACHE_BASEDIR=$root CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
-cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" "$@" >/dev/null
+cmake -S "$root" -B "$build" -G Ninja -DGP_VENV="$venv" -DGP_VENV_LEROBOT03="$venv03" "$@" >/dev/null
 cmake --build "$build" -j "$jobs"

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs everything gazeprompt needs: Debian packages, then a Python environment
 # (libtorch, Arrow/Parquet and the interop peers) in a machine-level cache keyed by
-# requirements.txt. Idempotent: a second run only checks and returns.
-# Prints the environment's path on its last line (GAZEPROMPT_VENV=...).
+# requirements.txt, and a second one with lerobot 0.3.2 (the LeRobot v2.1 reader openpi uses)
+# keyed by requirements-lerobot03.txt. Idempotent: a second run only checks and returns.
+# Prints the environments' paths on its last lines (GAZEPROMPT_VENV_LEROBOT03=..., then
+# GAZEPROMPT_VENV=...). GP_SKIP_LEROBOT03=1 skips the second environment.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cache=${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}
@@ -45,4 +47,23 @@ if [ ! -f "$venv/.complete" ]; then
   "$venv/bin/python" -c 'import pyarrow; pyarrow.create_library_symlinks()'
   touch "$venv/.complete"
 fi
+
+# The lerobot 0.3.2 environment for the v2.1 interop tests, same scheme (.complete last).
+venv03=""
+if [ "${GP_SKIP_LEROBOT03:-0}" != 1 ]; then
+  key03=$( (cat "$root/requirements-lerobot03.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
+  venv03="$cache/venv-lerobot03-$key03"
+  if [ ! -f "$venv03/.complete" ]; then
+    echo "setup: creating Python environment $venv03" >&2
+    rm -rf "$venv03.tmp"
+    $py -m venv "$venv03.tmp"
+    "$venv03.tmp/bin/pip" install -q --upgrade pip >&2
+    "$venv03.tmp/bin/pip" install -q -r "$root/requirements-lerobot03.txt" >&2
+    rm -rf "$venv03"
+    mv "$venv03.tmp" "$venv03"
+    grep -rlI --exclude-dir=lib "$venv03.tmp" "$venv03/bin" | xargs -r sed -i "s|$venv03.tmp|$venv03|g"
+    touch "$venv03/.complete"
+  fi
+fi
+echo "GAZEPROMPT_VENV_LEROBOT03=$venv03"
 echo "GAZEPROMPT_VENV=$venv"

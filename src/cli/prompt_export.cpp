@@ -27,6 +27,11 @@ const bool registered = gp::cli::register_command(
       app.add_option("--horizon", o->horizon_s, "kalman-future horizon, seconds")->capture_default_str();
       app.add_option("--encoder-threads", o->encoder_threads, "encoder threads (0: encoder's choice)")
           ->capture_default_str();
+      app.add_option("--aux-targets", o->aux_grid,
+                     "add observation.gaze_heatmap: GRID x GRID Gaussian of the gaze over the head image's patch "
+                     "centres (e.g. 16 for pi0's 224/14 SigLIP patches); 0 = none")
+          ->capture_default_str();
+      app.add_option("--aux-sigma", o->aux_sigma, "--aux-targets Gaussian sigma, in patches")->capture_default_str();
       app.add_flag("--quiet", *quiet, "no progress bar");
       return [o, in, out, quiet] {
         o->in = *in;

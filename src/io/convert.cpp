@@ -85,6 +85,12 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
     }
     spec.features.push_back({name, dtype, shape[0].get<std::int64_t>(), f.value("names", nlohmann::json())});
   }
+  for (const auto& x : o.extra_features) {
+    if (ds.has_feature(x.spec.name)) {
+      throw UserError(info_file + ": feature '" + x.spec.name + "' already exists; not added again");
+    }
+    spec.features.push_back(x.spec);
+  }
   for (const char* d : {"timestamp", "frame_index", "episode_index", "index", "task_index"}) {
     if (!ds.has_feature(d)) throw UserError(info_file + ": default column '" + std::string(d) + "' missing");
   }
@@ -150,7 +156,10 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
     auto cols = ds.read_columns(e);
     EpisodeInput in;
     in.length = meta.length;
-    for (const auto& f : spec.features) in.values[f.name] = std::move(cols.at(f.name).values);
+    for (const auto& x : o.extra_features) in.values[x.spec.name] = x.compute(cols, meta.length);
+    for (const auto& f : spec.features) {
+      if (!in.values.count(f.name)) in.values[f.name] = cols.at(f.name).values;
+    }
     in.timestamp = cols.at("timestamp").values;
     in.task_index = cols.at("task_index").values;
     in.tasks = meta.tasks;

@@ -8,7 +8,8 @@
 //   -> v3.0: one MP4 per camera; its episodes are concatenated by copying when every one
 //            starts on a keyframe and all files share codec parameters, else the camera's
 //            episodes are all re-encoded.
-// Every re-encode is reported through `log` and counted.
+// Every re-encode is reported through `log` and counted. ExtraFeature adds computed columns
+// (prompt export's observation.gaze_heatmap).
 //
 // Atomic and restartable: the output is built in a hidden temporary directory beside --out
 // and renamed into place at the end; an existing --out is refused; a rerun after a killed run
@@ -23,7 +24,16 @@
 #include <string>
 #include <vector>
 
+#include "io/lerobot.h"
+
 namespace gp::io {
+
+// A numeric feature added by the conversion, computed per episode from the source's columns
+// (default columns included); must return length * spec.dim values.
+struct ExtraFeature {
+  FeatureSpec spec;
+  std::function<std::vector<double>(const std::map<std::string, Column>& columns, std::int64_t length)> compute;
+};
 
 struct ConvertOptions {
   std::filesystem::path in;
@@ -33,6 +43,7 @@ struct ConvertOptions {
   // writes them itself (prompt export).
   std::vector<std::string> omit_videos;
   std::function<void(const std::string&)> log;  // one line per event; may be empty
+  std::vector<ExtraFeature> extra_features;      // appended after the source's features
 };
 
 struct ConvertSummary {

@@ -24,6 +24,7 @@
 #include "core/crosshair.h"
 #include "core/cue.h"
 #include "core/error.h"
+#include "core/heatmap.h"
 #include "io/convert.h"
 #include "io/image_stats.h"
 #include "io/lerobot.h"
@@ -236,8 +237,33 @@ ExportSummary export_dataset(const ExportOptions& o) {
     }
   } conv_guard;
   fs::path layout_root = o.in;
-  if (target != ds.codebase_version()) {
+  if (o.aux_grid != 0 && (o.aux_grid < 1 || o.aux_grid > 256))
+    throw UserError("--aux-targets: grid must be in [1, 256], got " + std::to_string(o.aux_grid));
+  if (o.aux_grid > 0 && !(o.aux_sigma > 0)) throw UserError("--aux-sigma must be positive, got " + std::to_string(o.aux_sigma));
+  if (o.aux_grid > 0 && !ds.has_feature("observation.gaze"))
+    throw UserError(o.in.string() + ": --aux-targets needs the observation.gaze feature");
+  if (target != ds.codebase_version() || o.aux_grid > 0) {
     io::ConvertOptions co;
+    if (o.aux_grid > 0) {
+      const int w = cam->width, h = cam->height, g = o.aux_grid;
+      const double sigma = o.aux_sigma;
+      io::ExtraFeature x;
+      x.spec = {"observation.gaze_heatmap", "float32", static_cast<std::int64_t>(g) * g, nullptr};
+      x.compute = [w, h, g, sigma](const std::map<std::string, io::Column>& cols, std::int64_t n) {
+        const io::Column& gz = cols.at("observation.gaze");
+        auto valid = cols.find("observation.gaze_valid");
+        std::vector<double> out;
+        out.reserve(static_cast<std::size_t>(n) * g * g);
+        for (std::int64_t t = 0; t < n; ++t) {
+          std::optional<Vec2> p;
+          const bool ok = valid == cols.end() || valid->second.at(t) != 0.0;
+          if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1))) p = Vec2{gz.at(t, 0), gz.at(t, 1)};
+          for (float v : gaze_heatmap(p, w, h, g, sigma)) out.push_back(v);
+        }
+        return out;
+      };
+      co.extra_features.push_back(std::move(x));
+    }
     co.in = o.in;
     co.out = conv;
     co.to = target;
@@ -532,6 +558,12 @@ ExportSummary export_dataset(const ExportOptions& o) {
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
+}
+
+std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid, double sigma) {
+  if (!gaze_px) return std::vector<float>(static_cast<std::size_t>(grid) * grid, 0.0f);
+  const Vec2 c{gaze_px->x * grid / image_width, gaze_px->y * grid / image_height};
+  return gaussian_target(c, sigma, grid, grid);
 }
 
 CueSidecar read_cue_sidecar(const fs::path& dataset) {

@@ -51,7 +51,18 @@ struct ExportOptions {
   int encoder_threads = 0;   // 0: the encoder chooses
   bool progress = false;
   std::function<void(const std::string&)> log;  // conversion log lines (re-encodes); may be empty
+  // Auxiliary-loss targets (paper's Gaze-Regularized VLA baseline): aux_grid > 0 adds the
+  // feature observation.gaze_heatmap, float32 [aux_grid * aux_grid], row-major: a Gaussian
+  // (sigma aux_sigma patch widths) of the recorded observation.gaze over the centres of an
+  // aux_grid x aux_grid patch grid of the head image, summing to 1; all zeros on frames whose
+  // observation.gaze_valid is false or whose gaze is not finite. The output then always goes
+  // through conversion (data parquet and stats rewritten).
+  int aux_grid = 0;
+  double aux_sigma = 1.0;
 };
+
+// One frame's observation.gaze_heatmap (see ExportOptions::aux_grid); empty gaze -> zeros.
+std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid, double sigma);
 
 struct ExportSummary {
   std::int64_t episodes = 0;

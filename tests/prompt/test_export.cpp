@@ -182,6 +182,57 @@ TEST(Export, ConvertsBetweenV30AndV21) {
   }
 }
 
+TEST(Export, AuxTargetsAddAGazeHeatmapPerFrame) {
+  TempDir tmp;
+  const auto truth = write_tiny_dataset(tmp.path / "in", 2, 12, 224, 21, true);
+  for (const std::string format : {"v3.0", "v2.1"}) {
+    ExportOptions o;
+    o.in = tmp.path / "in";
+    o.out = tmp.path / ("aux" + format);
+    o.format = format;
+    o.aux_grid = 16;
+    o.aux_sigma = 1.0;
+    export_dataset(o);
+    const auto src = io::LeRobotDataset::open(o.in);
+    const auto dst = io::LeRobotDataset::open(o.out);
+    ASSERT_TRUE(dst.has_feature("observation.gaze_heatmap")) << format;
+    EXPECT_EQ(dst.features()["observation.gaze_heatmap"]["shape"], nlohmann::json::array({256}));
+    for (int e = 0; e < 2; ++e) {
+      const io::Column hm = dst.read_column(e, "observation.gaze_heatmap");
+      const io::Column gz = src.read_column(e, "observation.gaze");
+      ASSERT_EQ(hm.dim, 256);
+      for (int t = 0; t < 12; ++t) {
+        double sum = 0;
+        int best = 0;
+        for (int k = 0; k < 256; ++k) {
+          sum += hm.at(t, k);
+          if (hm.at(t, k) > hm.at(t, best)) best = k;
+        }
+        if (!truth[e].gaze_valid[t]) {
+          EXPECT_EQ(sum, 0.0) << format << " " << e << " " << t;
+          continue;
+        }
+        EXPECT_NEAR(sum, 1.0, 1e-5);
+        // The peak is the patch holding the gaze (224 px / 16 = 14 px patches), row-major.
+        const int col = static_cast<int>(gz.at(t, 0) / 14.0), row = static_cast<int>(gz.at(t, 1) / 14.0);
+        EXPECT_EQ(best, row * 16 + col) << format << " " << e << " " << t;
+        const std::vector<float> expect = gaze_heatmap(Vec2{gz.at(t, 0), gz.at(t, 1)}, 224, 224, 16, 1.0);
+        for (int k = 0; k < 256; ++k) EXPECT_FLOAT_EQ(static_cast<float>(hm.at(t, k)), expect[k]);
+      }
+      const auto ca = src.read_columns(e), cb = dst.read_columns(e);
+      for (const auto& [name, col] : ca) EXPECT_EQ(col.values, cb.at(name).values) << name;
+    }
+    EXPECT_TRUE(dst.episode_stats(0).contains("observation.gaze_heatmap"));
+  }
+  ExportOptions bad;
+  bad.in = tmp.path / "in";
+  bad.out = tmp.path / "bad";
+  bad.aux_grid = 16;
+  bad.aux_sigma = 0;
+  EXPECT_THROW(export_dataset(bad), UserError);
+  EXPECT_FALSE(fs::exists(tmp.path / "bad"));
+}
+
 TEST(Export, BadInputLeavesNoOutput) {
   Exported x;
   ExportOptions o;

@@ -1,0 +1,212 @@
+"""LeRobot v2.1 interop with lerobot 0.3.2 (the v2.1 reader openpi's loader uses), run in its
+own environment (GP_PYTHON_LEROBOT03, tests/io/lerobot03_tool.py), and lerobot 0.4.x (this
+interpreter):
+
+(a) `export --format v2.1` output loads in 0.3.x with a 50-step action chunk (delta_timestamps,
+    as openpi asks for it): crosshair on the head frames, wrist frames untouched, columns equal;
+(b) `convert --to v2.1` of a gazeprompt v3.0 dataset loads in 0.3.x: every column and frame;
+(c) a dataset lerobot 0.3.x wrote, `convert --to v3.0`, loads in 0.4.x: every column and frame
+    equal to 0.3.x's load of the original;
+(d) a dataset lerobot 0.4.x wrote, `convert --to v2.1`, loads in 0.3.x: every column and frame
+    equal to 0.4.x's load of the original.
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BIN = Path(os.environ.get("GP_BIN_DIR", "build/bin"))
+PY03 = os.environ.get("GP_PYTHON_LEROBOT03", "")
+TOOL = Path(__file__).with_name("lerobot03_tool.py")
+CAMS = ["observation.images.cam_high", "observation.images.cam_left_wrist", "observation.images.cam_right_wrist"]
+W = H = 64
+FPS = 10
+HORIZON = 50
+
+if not PY03:
+    raise RuntimeError("GP_PYTHON_LEROBOT03 is not set (scripts/setup.sh makes the lerobot 0.3.2 environment)")
+
+
+def run(*args):
+    res = subprocess.run([str(a) for a in args], capture_output=True, text=True)
+    assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
+    return res
+
+
+def load03(root, out):
+    res = run(PY03, TOOL, "load", root, out, HORIZON)
+    meta = json.loads(res.stdout.strip().splitlines()[-1])
+    assert meta["codebase_version"] == "v2.1"
+    return dict(np.load(out))
+
+
+def load04(root):
+    """Every frame as lerobot 0.4.x loads it, in lerobot03_tool.py's npz layout (no chunk)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    ds = LeRobotDataset("local/test", root=root, video_backend="pyav")
+    rows = {}
+    for i in range(len(ds)):
+        for key, v in ds[i].items():
+            if key == "task":
+                rows.setdefault(key, []).append(v)
+            elif key in ds.meta.video_keys:
+                rows.setdefault(key, []).append((v.permute(1, 2, 0).numpy() * 255.0).round().clip(0, 255).astype(np.uint8))
+            else:
+                rows.setdefault(key, []).append(v.numpy())
+    return {k: np.stack(v) if k != "task" else np.array(v) for k, v in rows.items()}, ds.meta
+
+
+def expected_chunk(actions, episode_index):
+    """The 50-step chunk of every frame, clamped at the episode's last frame (LeRobot padding)."""
+    out = np.zeros((len(actions), HORIZON) + actions.shape[1:], actions.dtype)
+    pad = np.zeros((len(actions), HORIZON), bool)
+    for i in range(len(actions)):
+        last = np.nonzero(episode_index == episode_index[i])[0].max()
+        for h in range(HORIZON):
+            out[i, h] = actions[min(i + h, last)]
+            pad[i, h] = i + h > last
+    return out, pad
+
+
+def assert_same_columns(a, b, keys):
+    for k in keys:
+        np.testing.assert_array_equal(np.asarray(a[k]).reshape(len(a[k]), -1), np.asarray(b[k]).reshape(len(b[k]), -1), err_msg=k)
+
+
+def mean_abs(a, b):
+    return np.abs(a.astype(int) - b.astype(int)).mean()
+
+
+COLUMNS = ["observation.state", "observation.gaze", "observation.gaze_valid", "timestamp", "frame_index", "episode_index",
+           "index", "task_index"]
+
+
+@pytest.fixture(scope="module")
+def gp_v30(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gp") / "v30"
+    run(BIN / "io_tool", "write", root, 3)
+    ref, _ = load04(root)
+    return root, ref
+
+
+def test_export_v21_loads_in_lerobot03_with_action_chunks(gp_v30, tmp_path):
+    src, ref = gp_v30
+    out = tmp_path / "exported"
+    run(BIN / "gazeprompt", "export", "--dataset", src, "--out", out, "--format", "v2.1", "--quiet")
+    assert json.loads((out / "meta/info.json").read_text())["codebase_version"] == "v2.1"
+    got = load03(out, tmp_path / "exp.npz")
+    assert len(got["index"]) == 18
+    assert_same_columns(got, ref, COLUMNS)
+    chunk, pad = expected_chunk(ref["action"], ref["episode_index"])
+    np.testing.assert_array_equal(got["action_chunk"], chunk)
+    np.testing.assert_array_equal(got["action_is_pad"], pad)
+    assert list(got["task"]) == list(ref["task"])
+    cues = json.loads((out / "meta/gazeprompt_cues.json").read_text())
+    points = {e["episode_index"]: e["points"] for e in cues["episodes"]}
+    yy, xx = np.mgrid[0:H, 0:W]
+    drawn = 0
+    for i in range(18):
+        ep, t = int(ref["episode_index"][i]), int(ref["frame_index"][i])
+        head_new, head_old = got[CAMS[0]][i], ref[CAMS[0]][i]
+        diff = np.abs(head_new.astype(int) - head_old.astype(int)).sum(-1)
+        p = points[ep][t]
+        if ref["observation.gaze_valid"][i]:
+            assert p is not None and abs(p[0] - ref["observation.gaze"][i][0]) < 1e-4
+            near = (xx - p[0]) ** 2 + (yy - p[1]) ** 2 <= 12**2
+            assert diff[near].mean() > 20, (i, diff[near].mean())  # the crosshair is there
+            assert diff[~near].mean() < 6, (i, diff[~near].mean())
+            drawn += 1
+        else:
+            assert p is None and diff.mean() < 6, i  # no cue: the frame stays as it was
+        for cam in CAMS[1:]:
+            assert mean_abs(got[cam][i], ref[cam][i]) < 2.0, (i, cam)  # wrist views untouched
+    assert drawn == 12
+
+
+def test_convert_v21_loads_in_lerobot03(gp_v30, tmp_path):
+    src, ref = gp_v30
+    out = tmp_path / "v21"
+    res = run(BIN / "gazeprompt", "convert", "--in", src, "--out", out, "--to", "v2.1")
+    assert "re-encoding episode 1" in res.stderr and "copied without re-encoding" in res.stdout
+    got = load03(out, tmp_path / "conv.npz")
+    assert_same_columns(got, ref, COLUMNS)
+    chunk, pad = expected_chunk(ref["action"], ref["episode_index"])
+    np.testing.assert_array_equal(got["action_chunk"], chunk)
+    assert list(got["task"]) == list(ref["task"])
+    for cam in CAMS:
+        for i in range(18):
+            # episode 0 (frames 0-4) is copied packet for packet; the rest re-encoded once.
+            limit = 0.0 if ref["episode_index"][i] == 0 else 3.0
+            assert mean_abs(got[cam][i], ref[cam][i]) <= limit, (cam, i)
+
+
+def test_lerobot03_dataset_converts_to_v30_for_lerobot04(tmp_path):
+    lr03 = tmp_path / "lr03"
+    run(PY03, TOOL, "write", lr03)
+    assert json.loads((lr03 / "meta/info.json").read_text())["codebase_version"] == "v2.1"
+    ref = load03(lr03, tmp_path / "lr03.npz")
+    out = tmp_path / "v30"
+    res = run(BIN / "gazeprompt", "convert", "--in", lr03, "--out", out, "--to", "v3.0")
+    assert "9 episode-camera pairs copied without re-encoding, 0 re-encoded" in res.stdout, res.stdout
+    got, meta = load04(out)
+    assert meta.info["codebase_version"] == "v3.0"
+    assert_same_columns(got, ref, COLUMNS + ["observation.state"])
+    np.testing.assert_array_equal(got["action"], ref["action_chunk"][:, 0])
+    assert list(got["task"]) == list(ref["task"])
+    for cam in CAMS:
+        np.testing.assert_array_equal(got[cam], ref[cam], err_msg=cam)  # packets copied: identical frames
+    assert set(meta.stats["observation.state"]) >= {"min", "max", "mean", "std", "count", "q01", "q99"}
+
+
+def test_lerobot04_dataset_converts_to_v21_for_lerobot03(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    sys_root = tmp_path / "lr04"
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (4,), "names": ["a", "b", "c", "d"]},
+        "action": {"dtype": "float32", "shape": (4,), "names": ["a", "b", "c", "d"]},
+        "observation.gaze": {"dtype": "float32", "shape": (2,), "names": ["x", "y"]},
+        "observation.gaze_valid": {"dtype": "bool", "shape": (1,), "names": None},
+    }
+    for cam in CAMS:
+        features[cam] = {"dtype": "video", "shape": (H, W, 3), "names": ["height", "width", "channels"]}
+    ds = LeRobotDataset.create("local/lr04", fps=FPS, root=sys_root, features=features, robot_type="aloha", use_videos=True)
+    rng = np.random.default_rng(11)
+    x = np.arange(W)[None, :].repeat(H, 0)
+    for ep in range(3):
+        for t in range(4 + ep):
+            frame = {
+                "observation.state": rng.standard_normal(4).astype(np.float32),
+                "action": rng.standard_normal(4).astype(np.float32),
+                "observation.gaze": (rng.random(2) * 64).astype(np.float32),
+                "observation.gaze_valid": np.array([t != 1]),
+                "task": f"lerobot 0.4 task {ep % 2}",
+            }
+            for c, cam in enumerate(CAMS):
+                img = np.zeros((H, W, 3), np.uint8)
+                img[..., 0] = (x * 4 + 20 * t) % 256
+                img[..., 1] = 40 * c + 10 * ep
+                frame[cam] = img
+            ds.add_frame(frame)
+        ds.save_episode()
+    ds.finalize()
+    ref, _ = load04(sys_root)
+    out = tmp_path / "v21"
+    res = run(BIN / "gazeprompt", "convert", "--in", sys_root, "--out", out, "--to", "v2.1")
+    got = load03(out, tmp_path / "lr04.npz")
+    assert_same_columns(got, ref, COLUMNS)
+    chunk, pad = expected_chunk(ref["action"], ref["episode_index"])
+    np.testing.assert_array_equal(got["action_chunk"], chunk)
+    assert list(got["task"]) == list(ref["task"])
+    for cam in CAMS:
+        for i in range(len(ref["index"])):
+            ep = int(ref["episode_index"][i])
+            if f"re-encoding episode {ep} of {cam} " in res.stderr:
+                assert mean_abs(got[cam][i], ref[cam][i]) < 3.0, (cam, i)
+            else:  # packets copied: the identical frame
+                np.testing.assert_array_equal(got[cam][i], ref[cam][i], err_msg=f"{cam} frame {i}")
