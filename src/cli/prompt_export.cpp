@@ -37,7 +37,7 @@ const bool registered = gp::cli::register_command(
         o->in = *in;
         o->out = *out;
         o->progress = !*quiet;
-        if (!*quiet) o->log = [](const std::string& line) { std::fprintf(stderr, "export: %s\n", line.c_str()); };
+        o->log = [](const std::string& line) { std::fprintf(stderr, "export: %s\n", line.c_str()); };
         const auto s = gp::prompt::export_dataset(*o);
         std::printf("exported %lld episodes, %lld frames of %s with cue '%s' in %.2f s (%.1f frames/s, %s)\n",
                     static_cast<long long>(s.episodes), static_cast<long long>(s.frames), s.head_key.c_str(),

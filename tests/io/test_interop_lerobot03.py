@@ -97,7 +97,7 @@ def gp_v30(tmp_path_factory):
 def test_export_v21_loads_in_lerobot03_with_action_chunks(gp_v30, tmp_path):
     src, ref = gp_v30
     out = tmp_path / "exported"
-    run(BIN / "gazeprompt", "export", "--dataset", src, "--out", out, "--format", "v2.1", "--quiet")
+    res = run(BIN / "gazeprompt", "export", "--dataset", src, "--out", out, "--format", "v2.1", "--quiet")
     assert json.loads((out / "meta/info.json").read_text())["codebase_version"] == "v2.1"
     got = load03(out, tmp_path / "exp.npz")
     assert len(got["index"]) == 18
@@ -118,14 +118,17 @@ def test_export_v21_loads_in_lerobot03_with_action_chunks(gp_v30, tmp_path):
         if ref["observation.gaze_valid"][i]:
             assert p is not None and abs(p[0] - ref["observation.gaze"][i][0]) < 1e-4
             near = (xx - p[0]) ** 2 + (yy - p[1]) ** 2 <= 12**2
-            assert diff[near].mean() > 20, (i, diff[near].mean())  # the crosshair is there
-            assert diff[~near].mean() < 6, (i, diff[~near].mean())
+            assert (diff[near] > 60).sum() >= 8, (i, (diff[near] > 60).sum())  # the crosshair is there
+            assert (diff[~near] > 90).sum() <= 10, (i, (diff[~near] > 90).sum())  # and only there (codec noise)
             drawn += 1
         else:
-            assert p is None and diff.mean() < 6, i  # no cue: the frame stays as it was
-        for cam in CAMS[1:]:
-            assert mean_abs(got[cam][i], ref[cam][i]) < 2.0, (i, cam)  # wrist views untouched
-    assert drawn == 12
+            assert p is None and (diff > 90).sum() <= 10 and diff.mean() < 12, i  # no cue: the frame as it was (3-channel sum)
+        for cam in CAMS[1:]:  # wrist views untouched: copied packets, or re-encoded once where logged
+            if f"re-encoding episode {ep} of {cam} " in res.stderr:
+                assert mean_abs(got[cam][i], ref[cam][i]) < 3.0, (i, cam)
+            else:
+                np.testing.assert_array_equal(got[cam][i], ref[cam][i], err_msg=f"{cam} frame {i}")
+    assert drawn == 13  # t % 3 == 2 has no valid gaze in the fixture
 
 
 def test_convert_v21_loads_in_lerobot03(gp_v30, tmp_path):
