@@ -8,7 +8,8 @@ interpreter):
 (c) a dataset lerobot 0.3.x wrote, `convert --to v3.0`, loads in 0.4.x: every column and frame
     equal to 0.3.x's load of the original;
 (d) a dataset lerobot 0.4.x wrote, `convert --to v2.1`, loads in 0.3.x: every column and frame
-    equal to 0.4.x's load of the original.
+    equal to 0.4.x's load of the original;
+(e) `export --aux-targets` output loads in both (v2.1 in 0.3.x, v3.0 in 0.4.x).
 """
 
 import json
@@ -213,3 +214,22 @@ def test_lerobot04_dataset_converts_to_v21_for_lerobot03(tmp_path):
                 assert mean_abs(got[cam][i], ref[cam][i]) < 3.0, (cam, i)
             else:  # packets copied: the identical frame
                 np.testing.assert_array_equal(got[cam][i], ref[cam][i], err_msg=f"{cam} frame {i}")
+
+
+def test_aux_targets_load_in_both_lerobot_versions(gp_v30, tmp_path):
+    src, ref = gp_v30
+    for fmt in ["v2.1", "v3.0"]:
+        out = tmp_path / f"aux{fmt}"
+        run(BIN / "gazeprompt", "export", "--dataset", src, "--out", out, "--format", fmt, "--aux-targets", "8",
+            "--aux-sigma", "1.5", "--quiet")
+        got = load03(out, tmp_path / "aux.npz") if fmt == "v2.1" else load04(out)[0]
+        hm = got["observation.gaze_heatmap"]
+        assert hm.shape == (18, 64) and hm.dtype == np.float32, (fmt, hm.shape, hm.dtype)
+        for i in range(18):
+            if ref["observation.gaze_valid"][i]:
+                assert abs(hm[i].sum() - 1) < 1e-5, (fmt, i)
+                gx, gy = ref["observation.gaze"][i]
+                assert hm[i].argmax() == int(gy * 8 / H) * 8 + int(gx * 8 / W), (fmt, i)  # row-major peak
+            else:
+                assert (hm[i] == 0).all(), (fmt, i)
+        assert_same_columns(got, ref, COLUMNS)
