@@ -108,7 +108,7 @@ class LeRobotDataset {
   // The per-episode statistics stored with the dataset: {feature: {"min", "max", "mean",
   // "std", "count", and "q01".."q99" where stored}} from meta/episodes (v3.0) or
   // meta/episodes_stats.jsonl (v2.1; empty object when that file is absent). Shapes are checked
-  // at open(): [dim] for numeric features, [3, 1, 1] for cameras, [1] for count.
+  // at open(): info.json's shape for numeric features, [3, 1, 1] for cameras, [1] for count.
   const nlohmann::json& episode_stats(std::int64_t episode_index) const;
 
   ~LeRobotDataset();

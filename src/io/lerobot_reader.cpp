@@ -87,8 +87,8 @@ struct LeRobotDataset::Impl {
   bool check_files = true;
   std::map<std::int64_t, std::size_t> by_index;
 
-  // Checks one feature's stats entry: every array has the feature's shape ([dim], cameras
-  // [3, 1, 1], count [1]). `what` names the file and episode.
+  // Checks one feature's stats entry: every array has the feature's shape (info.json's
+  // `shape`; cameras [3, 1, 1]; count [1]). `what` names the file and episode.
   void check_stats(const nlohmann::json& entry, const std::string& name, const std::string& what) const {
     const FeatureInfo* f = feature(name);
     if (!f) return;
@@ -104,7 +104,7 @@ struct LeRobotDataset::Impl {
       std::vector<std::int64_t> want;
       if (k == "count") want = {1};
       else if (f->is_visual()) want = {3, 1, 1};
-      else want = {f->size};
+      else want = f->shape;
       if (shape != want) {
         auto str = [](const std::vector<std::int64_t>& s) {
           std::string o = "[";

@@ -1,6 +1,7 @@
 """`gazeprompt sim --raw` then `gazeprompt register --filter none`: the registered gaze of one
 tiny simulated episode matches the simulator's unfiltered gaze (meta/sim_truth.json gaze_raw)
-within 0.5 px, and validity matches where the truth has no sample."""
+within 0.5 px, and validity matches where the truth has no sample. Both with the default
+LeRobot v3.0 and with --format v2.1 on both commands (per-episode files, jsonl metadata)."""
 import glob
 import json
 import math
@@ -9,6 +10,7 @@ import subprocess
 import tempfile
 
 import pyarrow.parquet as pq
+import pytest
 
 GP = os.path.join(os.environ["GP_BIN_DIR"], "gazeprompt")
 
@@ -19,11 +21,14 @@ def run(*args):
     return r.stdout
 
 
-def test_sim_raw_then_register():
+@pytest.mark.parametrize("fmt", ["v3.0", "v2.1"])
+def test_sim_raw_then_register(fmt):
     with tempfile.TemporaryDirectory() as tmp:
         ds = os.path.join(tmp, "sim")
         out = run("sim", "--out", ds, "--tasks", "t1", "--episodes-per-task", "1", "--size", "64",
-                  "--codec", "h264", "--quiet", "--raw", "--seed", "3")
+                  "--codec", "h264", "--quiet", "--raw", "--seed", "3", "--format", fmt)
+        with open(os.path.join(ds, "meta", "info.json")) as f:
+            assert json.load(f)["codebase_version"] == fmt
         raw = ds + ".raw"
         assert f"wrote {raw}: 1 episodes" in out, out
         with open(os.path.join(raw, "recording.json")) as f:
@@ -37,11 +42,17 @@ def test_sim_raw_then_register():
         assert not os.path.exists(os.path.join(tmp, "again"))
 
         reg = os.path.join(tmp, "reg")
-        run("register", "--recording", raw, "--out", reg, "--filter", "none", "--h264", "--quiet")
+        run("register", "--recording", raw, "--out", reg, "--filter", "none", "--h264", "--quiet", "--format", fmt)
+        with open(os.path.join(reg, "meta", "info.json")) as f:
+            assert json.load(f)["codebase_version"] == fmt
+        if fmt == "v2.1":
+            for name in ["episodes.jsonl", "tasks.jsonl", "episodes_stats.jsonl"]:
+                assert os.path.isfile(os.path.join(reg, "meta", name)), name
 
         with open(os.path.join(ds, "meta", "sim_truth.json")) as f:
             truth = json.load(f)["episodes"][0]["gaze_raw"]
-        files = sorted(glob.glob(os.path.join(reg, "data", "chunk-*", "file-*.parquet")))
+        pattern = "file-*.parquet" if fmt == "v3.0" else "episode_*.parquet"
+        files = sorted(glob.glob(os.path.join(reg, "data", "chunk-*", pattern)))
         assert files, "registered dataset has no data files"
         t = pq.read_table(files[0]).to_pydict()
         gaze, valid = t["observation.gaze"], t["observation.gaze_valid"]
