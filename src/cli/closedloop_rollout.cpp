@@ -60,7 +60,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--on-error", o->on_error, "continue | stop after an episode the server failed")
           ->capture_default_str();
       app.add_option("--timeout", r.timeout_s, "seconds to wait for the server per step")->capture_default_str();
-      app.add_option("--record", o->record, "also write the episodes as a LeRobot v3.0 dataset here");
+      app.add_option("--record", o->record, "also write the episodes as a LeRobot dataset here");
+      app.add_option("--format", r.record_format, "LeRobot version of --record: v3.0 or v2.1")->capture_default_str();
       app.add_flag("--video", r.video, "one head-view MP4 per episode under OUT/videos");
       app.add_option("--codec", o->codec, "video codec of --record and --video: h264 or av1")->capture_default_str();
       app.add_option("--fps", r.sim.fps, "world frames per second")->capture_default_str();

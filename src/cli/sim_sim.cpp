@@ -23,9 +23,11 @@ struct SimCliOptions {
   std::string tasks = "all";
   int episodes = 8;
   unsigned long long seed = 0;
+  bool allow_eval_seeds = false;
   int size = 224;
   int fps = 15;
   std::string codec = "av1";
+  std::string format = "v3.0";
   bool quiet = false;
   bool raw = false;
   std::string calibration;
@@ -48,10 +50,14 @@ const bool registered = gp::cli::register_command(
       app.add_option("--out", o->out, "output dataset directory (must not exist)")->required();
       app.add_option("--tasks", o->tasks, "all, or a comma-separated list of t1..t6")->default_val("all");
       app.add_option("--episodes-per-task", o->episodes, "episodes per task")->default_val(8);
-      app.add_option("--seed", o->seed, "suite seed")->default_val(0);
+      app.add_option("--seed", o->seed, "suite seed (training suites: below 2^31)")->default_val(0);
+      app.add_flag("--allow-eval-seeds", o->allow_eval_seeds, "write a suite from an evaluation seed (>= 2^31)");
       app.add_option("--size", o->size, "head view size in pixels (square)")->default_val(224);
       app.add_option("--fps", o->fps, "frames per second")->default_val(15);
       app.add_option("--codec", o->codec, "av1 or h264")->default_val("av1");
+      app.add_option("--format", o->format, "LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
+          ->check(CLI::IsMember({"v3.0", "v2.1"}))
+          ->default_val("v3.0");
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
       auto* raw = app.add_flag("--raw", o->raw,
                                "also write the raw VR recording (fisheye head video + gaze rays) of the dataset");
@@ -66,9 +72,11 @@ const bool registered = gp::cli::register_command(
         so.tasks = gp::sim::parse_task_list(o->tasks);
         so.episodes_per_task = o->episodes;
         so.seed = o->seed;
+        so.allow_eval_seeds = o->allow_eval_seeds;
         so.sim.head_size = o->size;
         so.sim.fps = o->fps;
         so.codec = gp::io::parse_video_codec(o->codec);
+        so.format = o->format;
         // --raw inputs are checked before the suite is generated, so a bad one costs nothing.
         const std::filesystem::path raw_out = o->raw_out.empty() ? default_raw_out(o->out) : std::filesystem::path(o->raw_out);
         gp::Calibration calib;

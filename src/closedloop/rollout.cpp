@@ -204,7 +204,9 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
   if (!o.record_dir.empty()) {
     if (done.rows > 0)
       throw UserError("--record: " + csv.string() + " already has rows; a recorded run cannot resume (use a new --out)");
-    writer.emplace(o.record_dir, sim::suite_dataset_spec(o.sim, o.codec, /*with_gaze=*/false));
+    io::DatasetSpec spec = sim::suite_dataset_spec(o.sim, o.codec, /*with_gaze=*/false);
+    spec.codebase_version = io::parse_codebase_version(o.record_format);
+    writer.emplace(o.record_dir, spec);
   }
   if (o.video) std::filesystem::create_directories(o.out / "videos");
 

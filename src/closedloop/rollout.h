@@ -17,8 +17,8 @@
 // timeout, text error frame, wrong action shape, a non-finite action) is a row with `error` set
 // and empty success; on_error = kStop ends the run after it. A rerun with the same out/ skips
 // the episodes that already have a row without an error. With record_dir the episodes are also
-// written as a LeRobot v3.0 dataset (the policy's own observations and the executed actions);
-// with video, out/videos/<task>_<episode>.mp4 holds each episode's head view.
+// written as a LeRobot dataset in record_format (v3.0 or v2.1): the policy's own observations
+// and the executed actions. With video, out/videos/<task>_<episode>.mp4 holds each episode's head view.
 
 #include <cstdint>
 #include <filesystem>
@@ -49,6 +49,7 @@ struct RolloutOptions {
   OnError on_error = OnError::kContinue;
   double timeout_s = 30.0;
   std::filesystem::path record_dir;  // empty: no dataset
+  std::string record_format = "v3.0";  // LeRobot codebase_version of record_dir: v3.0 or v2.1
   bool video = false;
   io::VideoCodec codec = io::VideoCodec::kH264;
   sim::SimOptions sim;

@@ -172,16 +172,34 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
   nlohmann::json events = nlohmann::json::array();
   std::vector<PlanEvent> evs = plan.events;
   std::stable_sort(evs.begin(), evs.end(), [](const PlanEvent& a, const PlanEvent& b) { return a.t < b.t; });
+  // An event happens when the world shows it (the follower's gripper crosses the threshold, a
+  // frame or two after the operator's command does): each planned event takes the first unused
+  // world event of its type and arm from one frame before its planned time on (within 0.5 s),
+  // and its planted lead grows by that delay, so the lead is from dwell onset to what the state
+  // and the images show. A planned event the world did not produce keeps the planned time.
+  std::vector<bool> used(world.events().size(), false);
   for (const PlanEvent& e : evs) {
     if (e.t * options.fps >= d.length) continue;
+    const int planned = static_cast<int>(std::lround(e.t * options.fps));
+    int frame = planned;
+    for (std::size_t k = 0; k < world.events().size(); ++k) {
+      const WorldEvent& w = world.events()[k];
+      if (used[k] || w.type != e.type || w.arm != e.arm || w.step < planned - 1) continue;
+      if (w.step <= planned + static_cast<int>(std::lround(0.5 * options.fps))) {
+        used[k] = true;
+        frame = w.step;
+      }
+      break;
+    }
+    const double t = frame == planned ? e.t : static_cast<double>(frame) / options.fps;
     nlohmann::json j;
     j["type"] = e.type;
     j["arm"] = e.arm == kRightArm ? "right" : "left";
-    j["time_s"] = r3(e.t);
-    j["frame"] = static_cast<int>(std::lround(e.t * options.fps));
+    j["time_s"] = r3(t);
+    j["frame"] = frame;
     j["target"] = e.target;
     j["anchor_px"] = px_json(project(e.anchor));
-    j["planted_lead_s"] = e.planted_lead >= 0 ? nlohmann::json(r3(e.planted_lead)) : nlohmann::json(nullptr);
+    j["planted_lead_s"] = e.planted_lead >= 0 ? nlohmann::json(r3(e.planted_lead + (t - e.t))) : nlohmann::json(nullptr);
     events.push_back(j);
   }
   truth["events"] = events;

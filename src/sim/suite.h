@@ -27,6 +27,10 @@ struct SuiteOptions {
   std::uint64_t seed = 0;
   SimOptions sim;
   io::VideoCodec codec = io::VideoCodec::kAv1;
+  std::string format = "v3.0";  // LeRobot codebase_version written: v3.0 or v2.1
+  // Suites are training data: a seed at or above kFirstEvalSeed (the evaluation range) is
+  // refused unless this is set.
+  bool allow_eval_seeds = false;
 };
 
 struct SuiteSummary {

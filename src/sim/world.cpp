@@ -84,12 +84,12 @@ Perturbations parse_perturbations(const std::string& text) {
 double World::time_limit_s(TaskId task) {
   // About twice the mean demonstration length of each task (docs/sim.md#time-limits).
   switch (task) {
-    case TaskId::kT1: return 22.0;
-    case TaskId::kT2: return 22.0;
-    case TaskId::kT3: return 74.0;
-    case TaskId::kT4: return 70.0;
-    case TaskId::kT5: return 11.0;
-    case TaskId::kT6: return 11.0;
+    case TaskId::kT1: return 24.0;
+    case TaskId::kT2: return 24.0;
+    case TaskId::kT3: return 76.0;
+    case TaskId::kT4: return 72.0;
+    case TaskId::kT5: return 13.0;
+    case TaskId::kT6: return 13.0;
   }
   return 30.0;
 }
@@ -104,6 +104,7 @@ struct World::Impl {
   Rng noise{0};
   int limit_steps = 0;
   int settle_steps = 0;
+  std::vector<WorldEvent> events;
 
   const ObjectShape& shape(int i) const { return scene.shapes[i]; }
 
@@ -189,6 +190,7 @@ struct World::Impl {
       const Vec3 node = scene.towel->point(st.node[arm][0], st.node[arm][1], s.towel_progress);
       if (dist_xy(p.tip, node) < kTowelReach && p.tip.z - node.z < 0.06) {
         s.towel_held[arm] = true;
+        events.push_back({"grasp", arm, s.step});
         return;
       }
     }
@@ -207,6 +209,7 @@ struct World::Impl {
       }
     }
     if (best < 0) return;
+    events.push_back({"grasp", arm, s.step});
     ObjectState& o = s.objects[best];
     o.held_by = arm;
     o.hold_offset = {0.0, 0.0, o.base.z - p.tip.z};  // closing fingers centre the object between them
@@ -219,6 +222,7 @@ struct World::Impl {
   }
 
   void release(int arm) {
+    events.push_back({"release", arm, s.step});
     if (s.towel_held[arm]) {
       if (s.towel_held[0] && s.towel_held[1] && s.towel_stage < static_cast<int>(s.towel_progress.size())) {
         double& e = s.towel_progress[s.towel_stage];
@@ -522,6 +526,7 @@ bool World::done() const {
 }
 int World::time_limit_steps() const { return impl_->limit_steps; }
 const WorldState& World::world_state() const { return impl_->s; }
+const std::vector<WorldEvent>& World::events() const { return impl_->events; }
 
 nlohmann::json World::describe() const {
   const Impl& m = *impl_;

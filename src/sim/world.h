@@ -76,6 +76,13 @@ struct ObjectState {
   bool distractor = false;
 };
 
+// A grasp or release that happened in the world: at frame `step` the state first shows it.
+struct WorldEvent {
+  std::string type;  // "grasp" | "release"
+  int arm = 0;
+  int step = 0;
+};
+
 // The dynamic part of a world at one step (what a recorded frame needs to be re-rendered).
 struct WorldState {
   int step = 0;
@@ -97,7 +104,7 @@ struct Observation {
 class World {
  public:
   static constexpr double kFollow = 0.8;  // fraction of the command error closed per frame
-  static constexpr double kSettleS = 1.0;
+  static constexpr double kSettleS = 2.0;
 
   // reset(task, seed[, instruction]): `instruction` empty = the seed's own (t1 draws its colour);
   // otherwise one of task_instructions(task), else gp::UserError.
@@ -131,6 +138,8 @@ class World {
   nlohmann::json describe() const;
 
   const WorldState& world_state() const;
+  // Every grasp and release so far (closing on nothing is no event), in order.
+  const std::vector<WorldEvent>& events() const;
   // Table, objects and arms of a recorded state of this world (for rendering with any camera).
   std::vector<Prim> prims(const WorldState& s) const;
   void render(const WorldState& s, FrameImages& out) const;

@@ -115,7 +115,13 @@ TEST_F(SimSuite, BadOptionsAreUserErrors) {
   EXPECT_THROW(parse_task_list("t1,t9"), UserError);
   EXPECT_THROW(parse_task_list("t1,t1"), UserError);
   EXPECT_EQ(parse_task_list("T3,t1").size(), 2u);
+  o = small(dir_ / "x");
+  o.seed = kFirstEvalSeed;  // evaluation seeds are not training data
+  EXPECT_THROW(write_suite(o), UserError);
   EXPECT_FALSE(fs::exists(dir_ / "x"));
+  o.allow_eval_seeds = true;
+  o.tasks = {TaskId::kT5};
+  EXPECT_NO_THROW(write_suite(o));
 }
 
 }  // namespace
