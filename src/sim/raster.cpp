@@ -12,6 +12,20 @@ inline double norm(double x, double y) { return std::sqrt(x * x + y * y); }
 
 std::uint8_t to_byte(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
 
+// dst += (colour - dst) * coverage; full coverage writes the colour exactly.
+inline void blend(std::uint8_t* p, Rgb colour, double cov) {
+  if (cov <= 0.0) return;
+  if (cov >= 1.0) {
+    p[0] = colour.r;
+    p[1] = colour.g;
+    p[2] = colour.b;
+  } else {
+    p[0] = to_byte(p[0] + (colour.r - p[0]) * cov);
+    p[1] = to_byte(p[1] + (colour.g - p[1]) * cov);
+    p[2] = to_byte(p[2] + (colour.b - p[2]) * cov);
+  }
+}
+
 }  // namespace
 
 Rgb mix(Rgb a, Rgb b, double t) {
@@ -30,18 +44,7 @@ void Canvas::shade(double x0, double y0, double x1, double y1, Rgb colour, doubl
   for (int r = r0; r <= r1; ++r) {
     std::uint8_t* p = img_.pixel(c0, r);
     for (int c = c0; c <= c1; ++c, p += 3) {
-      const double d = distance(c + 0.5, r + 0.5);
-      const double cov = std::clamp(0.5 - d + grow, 0.0, 1.0) * alpha;
-      if (cov <= 0.0) continue;
-      if (cov >= 1.0) {
-        p[0] = colour.r;
-        p[1] = colour.g;
-        p[2] = colour.b;
-      } else {
-        p[0] = to_byte(p[0] + (colour.r - p[0]) * cov);
-        p[1] = to_byte(p[1] + (colour.g - p[1]) * cov);
-        p[2] = to_byte(p[2] + (colour.b - p[2]) * cov);
-      }
+      blend(p, colour, std::clamp(0.5 - distance(c + 0.5, r + 0.5) + grow, 0.0, 1.0) * alpha);
     }
   }
 }
@@ -159,17 +162,7 @@ void Canvas::convex_polygon(const std::vector<Vec2>& pts, Rgb colour, double alp
         p[2] = colour.b;
         continue;
       }
-      const double cov = std::clamp(0.5 - distance(c + 0.5, y) + grow, 0.0, 1.0) * alpha;
-      if (cov <= 0.0) continue;
-      if (cov >= 1.0) {
-        p[0] = colour.r;
-        p[1] = colour.g;
-        p[2] = colour.b;
-      } else {
-        p[0] = to_byte(p[0] + (colour.r - p[0]) * cov);
-        p[1] = to_byte(p[1] + (colour.g - p[1]) * cov);
-        p[2] = to_byte(p[2] + (colour.b - p[2]) * cov);
-      }
+      blend(p, colour, std::clamp(0.5 - distance(c + 0.5, y) + grow, 0.0, 1.0) * alpha);
     }
   }
 }
