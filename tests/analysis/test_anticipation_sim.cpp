@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "analysis/anticipation_dataset.h"
+#include "support/prerequisite.h"
 
 namespace gp::analysis {
 namespace {
@@ -99,7 +100,7 @@ const Suite* suite() {
 
 void check_kind(const std::string& kind) {
   const Suite* s = suite();
-  if (s == nullptr) GTEST_SKIP() << "no `gazeprompt sim` in this build (or it failed)";
+  GP_REQUIRE(s != nullptr, "a working `gazeprompt sim` in GP_BIN_DIR");
   const Score good = score(s->ds, s->truth, 0);
   const Score control = score(s->ds, s->truth, 10);
   std::printf("%-8s planted %2d matched %2d mean |error| %.2f frames; delayed-gaze control matched %2d error %.2f\n",

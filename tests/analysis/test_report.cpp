@@ -11,6 +11,7 @@
 #include "analysis/png_encode.h"
 #include "core/error.h"
 #include "report_fixture.h"
+#include "support/prerequisite.h"
 
 namespace gp::analysis {
 namespace {
@@ -91,7 +92,7 @@ TEST_F(Report, MalformedRunFilesNameTheField) {
 }
 
 // The CLI writes the report; headless Chromium renders it with no console errors and the
-// charts are in the rendered DOM. Skipped when no Chromium is installed.
+// charts are in the rendered DOM. Skipped when no Chromium is installed (a failure under CI=true).
 TEST_F(Report, RendersInHeadlessChromium) {
   const char* bin = std::getenv("GP_BIN_DIR");
   ASSERT_NE(bin, nullptr) << "GP_BIN_DIR not set";
@@ -110,7 +111,7 @@ TEST_F(Report, RendersInHeadlessChromium) {
   in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
   const fs::path html = dir_ / "report.html";
   write_text_file_atomic(html, render_report(in));
-  if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium not installed";
+  GP_REQUIRE(std::system("command -v chromium >/dev/null 2>&1") == 0, "chromium on PATH");
   const std::string flags = " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
                             " --enable-logging=stderr --v=0 ";
   const std::string dom = run_capture("chromium" + flags + "--dump-dom file://" + html.string() + " 2>" +

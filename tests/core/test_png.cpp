@@ -13,6 +13,7 @@
 #include "core/crosshair.h"
 #include "core/error.h"
 #include "io/png.h"
+#include "support/prerequisite.h"
 
 namespace fs = std::filesystem;
 
@@ -183,7 +184,7 @@ int run(const std::string& args, const std::string& log) {
 }
 
 TEST(RenderCli, DrawsTheSameCrosshairAsTheLibrary) {
-  if (!fs::exists(binary())) GTEST_SKIP() << "gazeprompt not built at " << binary();
+  GP_REQUIRE(fs::exists(binary()), "gazeprompt built at " << binary());
   TempDir dir;
   const ImageRGB8 img = pattern(224, 160);
   io::write_png(dir.file("in.png"), img.view());
@@ -208,7 +209,7 @@ TEST(RenderCli, DrawsTheSameCrosshairAsTheLibrary) {
 }
 
 TEST(RenderCli, OutsideGazeWritesUnchangedImageWithWarning) {
-  if (!fs::exists(binary())) GTEST_SKIP() << "gazeprompt not built at " << binary();
+  GP_REQUIRE(fs::exists(binary()), "gazeprompt built at " << binary());
   TempDir dir;
   const ImageRGB8 img = pattern(50, 40);
   io::write_png(dir.file("in.png"), img.view());
@@ -220,7 +221,7 @@ TEST(RenderCli, OutsideGazeWritesUnchangedImageWithWarning) {
 }
 
 TEST(RenderCli, BadInputsExitNonZeroNamingThem) {
-  if (!fs::exists(binary())) GTEST_SKIP() << "gazeprompt not built at " << binary();
+  GP_REQUIRE(fs::exists(binary()), "gazeprompt built at " << binary());
   TempDir dir;
   std::ofstream(dir.file("bad.png")) << "garbage";
   EXPECT_EQ(run("render --image " + dir.file("bad.png") + " --gaze 1,1 --out " + dir.file("o.png"),

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "model/tokenizer.h"
+#include "support/prerequisite.h"
 
 using namespace gp::model;
 
@@ -83,7 +84,7 @@ TEST(ClipTokenizer, TinyVocabMergesAndPadding) {
 
 TEST(ClipTokenizer, RealMergesFromOpenClip) {
   const auto path = bpe_file();
-  if (path.empty()) GTEST_SKIP() << "no open_clip in the Python environment";
+  GP_REQUIRE(!path.empty(), "open_clip's bpe_simple_vocab_16e6.txt.gz in the Python environment (GP_PYTHON=" GP_PYTHON ")");
   const auto tok = ClipTokenizer::from_bpe_gz(path);
   EXPECT_EQ(tok.vocab_size(), 49408u);
   EXPECT_EQ(tok.bos_id(), 49406);

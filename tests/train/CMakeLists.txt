@@ -2,9 +2,11 @@
 # test_train: data, sampler, cache (fast); test_train_trainer: the same binary's Trainer.* tests
 # (loss decreases, resume equality), ~10-20 s on a quiet 2-core machine.
 gp_add_gtest(NAME test_train SOURCES test_train.cpp LIBS gp_train LABELS unit model)
-set_tests_properties(test_train PROPERTIES ENVIRONMENT "GTEST_FILTER=-Trainer.*")
+set_property(TEST test_train APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-Trainer.*")
 add_test(NAME test_train_trainer COMMAND test_train --gtest_filter=Trainer.*)
-set_tests_properties(test_train_trainer PROPERTIES LABELS "model" TIMEOUT 600)
+set_tests_properties(test_train_trainer PROPERTIES LABELS "model" TIMEOUT 600
+  ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_PYTHON=${GP_PYTHON}")
+gp_gtest_properties(test_train_trainer)
 gp_add_pytest(NAME train_cli SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_cli.py LABELS unit)
 gp_add_pytest(NAME train_demo_smoke SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_demo_smoke.py LABELS interop TIMEOUT 900)
 gp_add_pytest(NAME train_e2e SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_e2e.py LABELS slow)
