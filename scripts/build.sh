@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh) and builds gazeprompt into build/ (or $GP_BUILD_DIR).
 # Extra arguments go to CMake's configure step, e.g. -DGP_SANITIZE=ON or -DGP_WERROR=ON.
-# -Werror is not on by default: GCC 12 raises false -Wnull-dereference/-Wrestrict warnings inside
-# nlohmann-json and Asio headers (see docs/architecture.md).
+# -Werror is off by default; scripts/test.sh turns it on under CI=true (docs/architecture.md).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv=$(bash "$root/scripts/setup.sh" | sed -n 's/^GAZEPROMPT_VENV=//p' | tail -n 1)

@@ -10,7 +10,14 @@
 #include <filesystem>
 #include <vector>
 
+// GCC 12 reports a false -Wnull-dereference inside nlohmann-json's basic_json::value() once it
+// is inlined here (json.hpp's `return m_type;`); it fails -DGP_WERROR=ON builds. Diagnostic
+// pragmas act by source location, so ignoring it around this first inclusion silences only
+// nlohmann-json's own lines.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnull-dereference"
 #include <nlohmann/json.hpp>
+#pragma GCC diagnostic pop
 
 #include "train/encoder_choice.h"
 #include "train/trainer.h"

@@ -21,7 +21,9 @@ class SyntheticSource : public GazeDataSource {
       for (int e = 0; e < episodes_per_task; ++e, ++idx) {
         GazeEpisode ep;
         ep.episode_index = idx;
-        ep.task = t == 0 ? "a" : "b";
+        // Built, then moved in: assigning the literal trips GCC 12's false -Wrestrict in
+        // std::string's replace (GCC bug 105329), which fails -DGP_WERROR=ON builds.
+        ep.task = std::string(t == 0 ? "a" : "b");
         ep.instruction = t == 0 ? (two_instructions && e % 2 ? "look at the yellow square" : "look at the square")
                                 : "watch the block";
         ep.length = length + static_cast<int>(idx % 3) * 5;

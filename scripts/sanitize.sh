@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# AddressSanitizer + UndefinedBehaviorSanitizer run: builds with -DGP_SANITIZE=ON in its own
+# build folder (build-asan/, or $GP_SANITIZE_BUILD_DIR) and runs the `unit` and `interop`
+# labels there (not `slow`, `gpu`). Any sanitizer report fails the run: UBSan aborts on the
+# first error (-fno-sanitize-recover=undefined), ASan on the first memory error, and leaks are
+# reported at exit. Extra arguments go to CMake's configure step.
+#
+# Python interop tests load the instrumented binaries only as subprocesses, so no preloading
+# is needed. libtorch's own allocations are not instrumented; ASan's leak check covers what
+# our code allocates.
+#
+# Cost on 2 cores: a full build from an empty ccache plus the two labels; see docs/architecture.md.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${GP_SANITIZE_BUILD_DIR:-$root/build-asan}
+export GP_BUILD_DIR=$build
+start=$(date +%s)
+bash "$root/scripts/build.sh" -DGP_SANITIZE=ON "$@"
+built=$(date +%s)
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:protect_shadow_gap=0}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+status=0
+ctest --test-dir "$build" --output-on-failure --no-tests=error -L 'unit|interop' -LE 'slow|gpu' \
+  -j "${GP_TEST_JOBS:-2}" || status=$?
+end=$(date +%s)
+echo "sanitize.sh: build $((built - start)) s, tests $((end - built)) s, ctest exit $status"
+exit $status
