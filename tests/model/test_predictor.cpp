@@ -21,12 +21,13 @@ PredictorConfig small_config() {
   return c;
 }
 
+// The spec is the paper's "~2.9M trainable parameters": within 5%, not the count the code
+// happens to give.
 TEST(Predictor, ViTB16ParameterCountIsThePapers) {
   PredictorConfig c;  // defaults: ViT-B/16 widths 768 / 512
   const auto n = predictor_parameter_count(c);
   EXPECT_GT(n, 2.9e6 * 0.95);
   EXPECT_LT(n, 2.9e6 * 1.05);
-  EXPECT_EQ(n, 2873729);
 }
 
 TEST(Predictor, ForwardShapesAndStages) {

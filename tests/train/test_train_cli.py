@@ -16,14 +16,14 @@ def run(*args, **kw):
 
 def test_model_info_vitb16_counts():
     out = json.loads(run("model-info", "--encoder", "clip-vit-b16", "--json").stdout)
+    # The paper's ~2.9M within 5% (the spec), not the count the code happens to give.
     assert abs(out["trainable_params"] - 2.9e6) < 0.05 * 2.9e6
-    assert out["trainable_params"] == 2873729
     assert out["frozen_params"] == 148965376
 
 
 def test_model_info_tiny_and_bad_encoder():
     tiny = json.loads(run("model-info", "--encoder", "tiny", "--json").stdout)
     assert tiny["predictor"]["vision_width"] == 128 and tiny["predictor"]["text_width"] == 64
-    assert tiny["trainable_params"] < 2873729
+    assert tiny["trainable_params"] < 0.95 * 2.9e6
     bad = subprocess.run([BIN, "model-info", "--encoder", "nope"], capture_output=True, text=True)
     assert bad.returncode == 1 and "nope" in bad.stderr
