@@ -69,6 +69,13 @@ class CurrentPositionCue final : public CueSource {
   BlobDetector detector_;
 };
 
+// SplitMix64's output function: a bijection of 64-bit values that scatters nearby inputs.
+std::uint64_t splitmix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
 class RandomCue final : public CueSource {
  public:
   explicit RandomCue(unsigned long long seed) : seed_(seed), rng_(seed) {}
@@ -78,16 +85,26 @@ class RandomCue final : public CueSource {
     // by the standard, unlike std::uniform_real_distribution's, so points match across stdlibs.
     const double u = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
     const double v = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
+    drawn_ = true;
     Cue cue;
     if (frame.width > 0 && frame.height > 0) cue.point = Vec2{u * frame.width, v * frame.height};
     return cue;
   }
-  void reset() override { rng_.seed(seed_); }
+  // Episode 0 uses `seed` itself; episode e > 0 a seed scattered from (seed, e). A reset with
+  // no draw since the last one (or since construction) starts no new episode.
+  void reset() override {
+    if (!drawn_) return;
+    drawn_ = false;
+    ++episode_;
+    rng_.seed(splitmix64(seed_ + 0x9E3779B97F4A7C15ULL * episode_));
+  }
   std::string name() const override { return "random"; }
 
  private:
   unsigned long long seed_;
   std::mt19937_64 rng_;
+  std::uint64_t episode_ = 0;
+  bool drawn_ = false;
 };
 
 class NoCue final : public CueSource {

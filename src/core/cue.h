@@ -18,7 +18,7 @@ namespace gp {
 
 struct Cue {
   std::optional<Vec2> point;          // nullopt: draw nothing for this frame
-  std::optional<double> confidence;   // e.g. the predictor's peak probability; nullopt if n/a
+  std::optional<double> confidence;   // [0, 1], the gaze cue's (runtime/streaming_predictor.h); nullopt if n/a
 };
 
 class CueSource {
@@ -27,13 +27,19 @@ class CueSource {
   // The cue for `frame`, observed at time `t_seconds` (monotonic within an episode; the
   // difference to the previous call is the actual inter-frame interval).
   virtual Cue next(ConstImageView frame, double t_seconds) = 0;
-  // Starts a new episode: clears filters, caches and EMA state.
+  // Starts a new episode: clears filters, caches and EMA state. The random cue draws a new
+  // sequence for each new episode (see CueOptions::seed).
   virtual void reset() = 0;
   virtual std::string name() const = 0;  // "gaze", "kalman-future", "current", "random", "none"
 };
 
 struct CueOptions {
-  unsigned long long seed = 0;  // random cue
+  // Random cue: a new source's first episode draws from std::mt19937_64(seed), so a source
+  // built per episode with its own seed (export: seed + episode_index) is reproducible; each
+  // reset() after at least one next() starts the next episode e = 1, 2, ... of the same source
+  // with a seed derived from (seed, e), so episodes served on one connection differ. A reset()
+  // with no next() since the previous one (or since construction) keeps the current episode.
+  unsigned long long seed = 0;
   // Kalman future-position horizon (paper: 0.541 s); colour range for the blob detector
   // is BlobConfig's default unless the caller builds the source itself.
   double horizon_s = 0.541;

@@ -56,7 +56,13 @@ TEST(Cue, CurrentIsTheBlobCentroid) {
   EXPECT_FALSE(cue->next(empty.view(), 0.03).point);
 }
 
-TEST(Cue, RandomIsSeededUniformAndRestartsOnReset) {
+CueOptions seeded(unsigned long long seed) {
+  CueOptions o;
+  o.seed = seed;
+  return o;
+}
+
+TEST(Cue, RandomIsSeededAndUniform) {
   CueOptions o;
   o.seed = 42;
   auto a = make_position_cue("random", o);
@@ -87,12 +93,56 @@ TEST(Cue, RandomIsSeededUniformAndRestartsOnReset) {
   // Uniform: mean at the centre within ~4 standard errors (224 / sqrt(12 n) = 1.0 px).
   EXPECT_NEAR(sx / n, 112.0, 4.0);
   EXPECT_NEAR(sy / n, 80.0, 3.0);
-  a->reset();
+  // A fresh source with the same seed replays the first episode (export's reproducibility).
+  auto d = make_position_cue("random", seeded(42));
+  d->reset();  // no draw yet: still the first episode
   for (const Vec2& p : first) {
-    const Vec2 q = *a->next(f.view(), 0.0).point;
+    const Vec2 q = *d->next(f.view(), 0.0).point;
     EXPECT_EQ(p.x, q.x);
     EXPECT_EQ(p.y, q.y);
   }
+}
+
+// Episodes on one source (one serve connection) get new sequences, reproducibly, that differ
+// from the first episode of the neighbouring seeds (the next connections).
+TEST(Cue, RandomNewEpisodeIsANewSequence) {
+  const ImageRGB8 f = frame_with_ball(224, 160, std::nullopt);
+  const auto episode = [&](CueSource& s, int n) {
+    std::vector<Vec2> out;
+    for (int i = 0; i < n; ++i) out.push_back(*s.next(f.view(), i * 0.03).point);
+    return out;
+  };
+  const auto same = [](const std::vector<Vec2>& x, const std::vector<Vec2>& y) {
+    int equal = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) equal += x[i].x == y[i].x && x[i].y == y[i].y;
+    return equal;
+  };
+  auto a = make_position_cue("random", seeded(7));
+  auto b = make_position_cue("random", seeded(7));
+  std::vector<std::vector<Vec2>> ea, eb;
+  for (int e = 0; e < 4; ++e) {
+    a->reset();
+    b->reset();
+    ea.push_back(episode(*a, 20));
+    eb.push_back(episode(*b, 20 + 5 * e));  // episode length does not change the next episode
+    eb.back().resize(20);
+  }
+  for (int e = 0; e < 4; ++e) {
+    EXPECT_EQ(same(ea[e], eb[e]), 20) << "episode " << e << " not reproducible";
+    for (int g = 0; g < e; ++g) EXPECT_EQ(same(ea[e], ea[g]), 0) << "episode " << e << " replays episode " << g;
+    for (unsigned long long k = 1; k <= 4; ++k) {
+      auto other = make_position_cue("random", seeded(7 + k));
+      EXPECT_EQ(same(ea[e], episode(*other, 20)), 0) << "episode " << e << " equals seed " << 7 + k;
+    }
+  }
+  // Resets with no draw in between start no episode.
+  auto c = make_position_cue("random", seeded(7));
+  c->reset();
+  c->reset();
+  EXPECT_EQ(same(episode(*c, 20), ea[0]), 20);
+  c->reset();
+  c->reset();
+  EXPECT_EQ(same(episode(*c, 20), ea[1]), 20);
 }
 
 TEST(Cue, KalmanFutureLeadsAMovingBall) {
