@@ -253,5 +253,50 @@ TEST(RequestProcessor, PositionCuesFromCoreWork) {
   }
 }
 
+// One connection, several episodes (prompt change, pause): each episode's random crosshairs
+// are a new sequence, not a replay of the first episode's.
+TEST(RequestProcessor, RandomCueDrawsANewSequenceEachEpisode) {
+  ProcessorOptions o = options();
+  o.episode_gap_s = 2.0;
+  CueOptions co;
+  co.seed = 11;
+  RequestProcessor proc(o, make_position_cue("random", co));
+  const auto img = test_image(224, 224, 1);
+  const auto wrist = test_image(224, 224, 2);
+  auto episode = [&](const std::string& prompt, double t0) {
+    std::vector<Vec2> points;
+    for (int i = 0; i < 10; ++i) {
+      std::string frame = observation(img, {224, 224, 3}, wrist, prompt);
+      const StepInfo step = proc.process_request(frame.data(), frame.size(), t0 + 0.1 * i);
+      EXPECT_EQ(step.new_episode, i == 0) << prompt << " " << i;
+      EXPECT_TRUE(step.cue.point.has_value());
+      if (step.cue.point) points.push_back(*step.cue.point);
+    }
+    return points;
+  };
+  const auto first = episode("a", 0.0);
+  const auto second = episode("b", 1.5);  // prompt change
+  const auto third = episode("b", 10.0);  // pause longer than the gap
+  ASSERT_EQ(first.size(), 10u);
+  ASSERT_EQ(second.size(), 10u);
+  ASSERT_EQ(third.size(), 10u);
+  int replayed = 0;
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    replayed += first[i].x == second[i].x && first[i].y == second[i].y;
+    replayed += first[i].x == third[i].x && first[i].y == third[i].y;
+    replayed += second[i].x == third[i].x && second[i].y == third[i].y;
+  }
+  EXPECT_EQ(replayed, 0);
+  // The first episode is the seed's own sequence (what export draws for seed 11).
+  auto reference = make_position_cue("random", co);
+  std::vector<std::uint8_t> rgb = img;
+  const ConstImageView view(ImageView{rgb.data(), 224, 224, 3 * 224});
+  for (const Vec2& p : first) {
+    const Vec2 q = *reference->next(view, 0.0).point;
+    EXPECT_EQ(p.x, q.x);
+    EXPECT_EQ(p.y, q.y);
+  }
+}
+
 }  // namespace
 }  // namespace gp::serve
