@@ -3,33 +3,85 @@
 #include <cmath>
 #include <sstream>
 
-namespace gp::io {
+#include "core/error.h"
 
-nlohmann::json gaze_coverage(const LeRobotDataset& ds) {
-  const bool has_valid = ds.has_feature("observation.gaze_valid");
-  if (!has_valid && !ds.has_feature("observation.gaze")) return nullptr;
+namespace gp::io {
+namespace {
+
+struct Coverage {
   std::int64_t valid = 0, total = 0;
-  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
-    const std::int64_t ep = ds.episode_index_at(i);
-    if (has_valid) {
-      const Column c = ds.read_column(ep, "observation.gaze_valid");
-      for (double v : c.values) valid += v != 0.0 && !std::isnan(v);
-      total += static_cast<std::int64_t>(c.values.size());
-    } else {
-      const Column c = ds.read_column(ep, "observation.gaze");
-      const std::int64_t n = c.dim ? static_cast<std::int64_t>(c.values.size()) / c.dim : 0;
-      for (std::int64_t t = 0; t < n; ++t) {
-        bool ok = true;
-        for (std::int64_t k = 0; k < c.dim; ++k) ok &= std::isfinite(c.at(t, k));
-        valid += ok;
-      }
-      total += n;
+  void add(const std::map<std::string, Column>& cols) {
+    if (auto v = cols.find("observation.gaze_valid"); v != cols.end()) {
+      for (double x : v->second.values) valid += x != 0.0 && !std::isnan(x);
+      total += static_cast<std::int64_t>(v->second.values.size());
+      return;
+    }
+    auto g = cols.find("observation.gaze");
+    if (g == cols.end()) return;
+    const Column& c = g->second;
+    const std::int64_t n = c.dim ? static_cast<std::int64_t>(c.values.size()) / c.dim : 0;
+    for (std::int64_t t = 0; t < n; ++t) {
+      bool ok = true;
+      for (std::int64_t k = 0; k < c.dim; ++k) ok &= std::isfinite(c.at(t, k));
+      valid += ok;
+    }
+    total += n;
+  }
+  nlohmann::json value() const { return total ? static_cast<double>(valid) / static_cast<double>(total) : 0.0; }
+};
+
+std::string info_file(const LeRobotDataset& ds) { return (ds.root() / "meta" / "info.json").string(); }
+
+// Every numeric column of one episode: read (dtype/shape/index checked by the reader), and
+// each column's row count against the episode's length.
+std::map<std::string, Column> check_columns(const LeRobotDataset& ds, std::int64_t ep,
+                                            std::vector<std::string>& problems) {
+  std::map<std::string, Column> cols;
+  try {
+    cols = ds.read_columns(ep);
+  } catch (const UserError& e) {
+    problems.push_back(std::string("episode ") + std::to_string(ep) + ": " + e.what());
+    return {};
+  }
+  const std::int64_t length = ds.episode(ep).length;
+  for (const auto& [name, c] : cols) {
+    const auto rows = c.dim ? static_cast<std::int64_t>(c.values.size()) / c.dim : 0;
+    if (rows != length) {
+      problems.push_back("episode " + std::to_string(ep) + ": column '" + name + "' has " + std::to_string(rows) +
+                         " rows but the episodes metadata says length " + std::to_string(length));
     }
   }
-  return total ? static_cast<double>(valid) / static_cast<double>(total) : 0.0;
+  return cols;
 }
 
-nlohmann::json describe_dataset(const LeRobotDataset& ds) {
+// Decodes one camera of one episode (its first frame, or all of them) and compares frame sizes
+// and the frame count with the metadata.
+void check_video(const LeRobotDataset& ds, std::int64_t ep, const CameraInfo& cam, bool every_frame,
+                 std::vector<std::string>& problems) {
+  const std::string where = "episode " + std::to_string(ep) + ": camera '" + cam.key + "'";
+  try {
+    auto reader = ds.open_video(ep, cam.key);
+    ImageRGB8 img;
+    std::int64_t n = 0;
+    while (reader->next(img)) {
+      if (img.width != cam.width || img.height != cam.height) {
+        problems.push_back(where + ": frame " + std::to_string(n) + " decodes at " + std::to_string(img.width) + "x" +
+                           std::to_string(img.height) + " but " + info_file(ds) + " declares " +
+                           std::to_string(cam.width) + "x" + std::to_string(cam.height));
+        return;
+      }
+      ++n;
+      if (!every_frame) return;
+    }
+    if (n == 0 && ds.episode(ep).length > 0) problems.push_back(where + ": no frame decodes");
+  } catch (const UserError& e) {
+    problems.push_back(where + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+nlohmann::json describe_dataset(const LeRobotDataset& ds, InfoDepth depth) {
   nlohmann::json j;
   j["root"] = ds.root().string();
   j["codebase_version"] = ds.codebase_version();
@@ -43,7 +95,34 @@ nlohmann::json describe_dataset(const LeRobotDataset& ds) {
     j["cameras"].push_back({{"key", c.key}, {"width", c.width}, {"height", c.height}, {"codec", c.codec}});
   }
   j["tasks"] = ds.tasks();
-  j["gaze_coverage"] = gaze_coverage(ds);
+  j["depth"] = depth == InfoDepth::kEveryFile ? "every-file" : "summary";
+
+  std::vector<std::string> problems;
+  const nlohmann::json& info = ds.info();
+  std::int64_t frames = 0;
+  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) frames += ds.episode(ds.episode_index_at(i)).length;
+  if (info.contains("total_episodes") && info["total_episodes"].is_number_integer() &&
+      info["total_episodes"].get<std::int64_t>() != ds.num_episodes()) {
+    problems.push_back(info_file(ds) + ": total_episodes is " + info["total_episodes"].dump() +
+                       " but the episodes metadata lists " + std::to_string(ds.num_episodes()));
+  }
+  if (info.contains("total_frames") && info["total_frames"].is_number_integer() &&
+      info["total_frames"].get<std::int64_t>() != frames) {
+    problems.push_back(info_file(ds) + ": total_frames is " + info["total_frames"].dump() +
+                       " but the episodes' lengths add up to " + std::to_string(frames));
+  }
+  Coverage cov;
+  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
+    const std::int64_t ep = ds.episode_index_at(i);
+    cov.add(check_columns(ds, ep, problems));
+    for (const auto& cam : ds.cameras()) {
+      if (depth == InfoDepth::kEveryFile) check_video(ds, ep, cam, true, problems);
+      else if (i == 0) check_video(ds, ep, cam, false, problems);
+    }
+  }
+  const bool gaze = ds.has_feature("observation.gaze") || ds.has_feature("observation.gaze_valid");
+  j["gaze_coverage"] = gaze ? cov.value() : nlohmann::json(nullptr);
+  j["problems"] = problems;
   return j;
 }
 
@@ -74,6 +153,16 @@ std::string describe_text(const nlohmann::json& s) {
     o << buf << "\n";
   } else {
     o << "no gaze feature\n";
+  }
+  const auto problems = s.value("problems", nlohmann::json::array());
+  const std::string depth = s.value("depth", std::string("summary"));
+  if (problems.empty()) {
+    o << (depth == "every-file" ? "check:     every file read, no problems\n"
+                                : "check:     columns of every episode and each camera's first frame agree with "
+                                  "meta/info.json (info --check decodes every frame)\n");
+  } else {
+    o << "problems (" << problems.size() << "):\n";
+    for (const auto& p : problems) o << "  " << p.get<std::string>() << "\n";
   }
   return o.str();
 }
