@@ -93,7 +93,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--threads", o->threads, "I/O threads (0: max(2, cores))")->capture_default_str();
       app.add_flag("--background", o->background,
                    "compute cues on a worker thread: frame k gets the cue of the newest finished frame (k-1)");
-      app.add_option("--min-confidence", o->min_confidence, "draw no gaze crosshair below this confidence")
+      app.add_option("--min-confidence", o->min_confidence, "draw no gaze crosshair below this confidence (0-1: the prediction's 3x3 peak mass "
+                     "relative to a perfect prediction of the run's training target; the reply keeps it)")
           ->capture_default_str();
       return [o] { return run_serve(*o); };
     });

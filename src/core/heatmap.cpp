@@ -81,6 +81,30 @@ void softmax_inplace(std::span<float> values) {
   for (float& v : values) v *= inv;
 }
 
+double peak_mass_3x3(std::span<const float> probs, int width, int height) {
+  const GridPeak peak = find_peak(probs, width, height);
+  if (peak.x < 0) return 0.0;
+  double mass = 0.0;
+  for (int y = std::max(0, peak.y - 1); y <= std::min(height - 1, peak.y + 1); ++y) {
+    for (int x = std::max(0, peak.x - 1); x <= std::min(width - 1, peak.x + 1); ++x) {
+      const float v = probs[static_cast<std::size_t>(y) * width + x];
+      if (std::isfinite(v) && v > 0.0f) mass += v;
+    }
+  }
+  return mass;
+}
+
+double target_peak_mass_3x3(double sigma_cells, int width, int height) {
+  const std::vector<float> target =
+      gaussian_target(Vec2{width / 2 + 0.5, height / 2 + 0.5}, sigma_cells, width, height);
+  return peak_mass_3x3(target, width, height);
+}
+
+double heatmap_confidence(std::span<const float> probs, double sigma_cells, int width, int height) {
+  const double reference = target_peak_mass_3x3(sigma_cells, width, height);
+  return std::min(1.0, peak_mass_3x3(probs, width, height) / reference);
+}
+
 GridPeak find_peak(std::span<const float> values, int width, int height) {
   GP_CHECK(width > 0 && height > 0 && values.size() == static_cast<std::size_t>(width) * height,
            "heatmap span must hold width*height floats");

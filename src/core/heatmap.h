@@ -49,6 +49,23 @@ GridPeak find_peak(std::span<const float> values, int width, int height);
 // {NaN, NaN} if no value is finite (draw_crosshair then draws nothing).
 Vec2 soft_argmax_3x3(std::span<const float> probs, int width = kHeatmapSize, int height = kHeatmapSize);
 
+// Sum of `probs` over the 3x3 neighbourhood of the peak (find_peak; clipped at the borders),
+// negative and non-finite values counting as 0. 0 when no value is finite.
+double peak_mass_3x3(std::span<const float> probs, int width = kHeatmapSize, int height = kHeatmapSize);
+
+// The 3x3 peak mass of a perfect prediction of a training target: gaussian_target() of
+// `sigma_cells` centred on the centre cell of the grid. Off-centre targets (a gaze point between
+// cell centres, or near a border) put at most this much there. sigma 16 on 224x224: ~0.0056.
+// Throws gp::UserError when sigma <= 0.
+double target_peak_mass_3x3(double sigma_cells, int width = kHeatmapSize, int height = kHeatmapSize);
+
+// The predictor's confidence, in [0, 1] and comparable across runs whatever their sigma:
+// peak_mass_3x3(probs) / target_peak_mass_3x3(sigma_cells), clipped to 1. A prediction as
+// sharp as the training target scores about 1 (0.9 to 1 depending on where its centre falls in
+// the cell); a flat map scores at most 9 / (W * H) / target mass (sigma 16: 0.03).
+double heatmap_confidence(std::span<const float> probs, double sigma_cells, int width = kHeatmapSize,
+                          int height = kHeatmapSize);
+
 // Causal exponential moving average of 2-D points: s_0 = p_0, s_t = alpha p_t + (1-alpha) s_{t-1}.
 // Call reset() at every episode start. Non-finite samples are ignored (state unchanged).
 class Ema {

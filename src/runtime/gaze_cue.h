@@ -4,7 +4,8 @@
 // dataset exporter treat it like every other cue.
 //
 // next(frame, t) runs one streaming step and returns the EMA-smoothed gaze (frame pixels) and
-// its confidence (runtime/streaming_predictor.h). Cues whose confidence is below
+// its confidence in [0, 1] (runtime/streaming_predictor.h: the 3x3 peak mass relative to a
+// perfect prediction of the run's training target). Cues whose confidence is below
 // `min_confidence` come back with no point (nothing is drawn) but keep the confidence.
 // reset() starts a new episode (cache and EMA cleared). Not thread-safe (one per stream).
 
@@ -20,7 +21,7 @@ namespace gp::runtime {
 
 struct GazeCueOptions {
   StreamingOptions streaming{};
-  double min_confidence = 0.0;
+  double min_confidence = 0.0;  // in [0, 1]; 0 draws every cue
   std::shared_ptr<std::mutex> model_mutex;  // shared by every cue on one run; made if null
 };
 

@@ -38,6 +38,7 @@ StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run,
   mean_ = torch::tensor({0.48145466f, 0.4578275f, 0.40821073f}).view({1, 3, 1, 1}).to(f32);
   std_ = torch::tensor({0.26862954f, 0.26130258f, 0.27577711f}).view({1, 3, 1, 1}).to(f32);
   probs_.resize(static_cast<std::size_t>(grid_) * grid_);
+  target_peak_mass_ = target_peak_mass_3x3(run_->sigma, grid_, grid_);
 }
 
 void StreamingPredictor::set_instruction(std::string_view instruction) {
@@ -113,14 +114,8 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   std::memcpy(probs_.data(), probs.data_ptr<float>(), probs_.size() * sizeof(float));
 
   const Vec2 g = soft_argmax_3x3(probs_, grid_, grid_);  // grid coordinates
-  const GridPeak peak = find_peak(probs_, grid_, grid_);
-  double mass = 0.0;
-  for (int y = std::max(0, peak.y - 1); y <= std::min(grid_ - 1, peak.y + 1); ++y) {
-    for (int x = std::max(0, peak.x - 1); x <= std::min(grid_ - 1, peak.x + 1); ++x) {
-      mass += probs_[static_cast<std::size_t>(y) * grid_ + x];
-    }
-  }
-  out.confidence = mass;
+  out.peak_mass = peak_mass_3x3(probs_, grid_, grid_);
+  out.confidence = std::min(1.0, out.peak_mass / target_peak_mass_);
   out.raw = {g.x * frame.width / grid_, g.y * frame.height / grid_};
   out.gaze = ema_.update(out.raw);
   out.step_index = steps_++;

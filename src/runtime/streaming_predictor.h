@@ -15,9 +15,12 @@
 //
 // Output frame: `gaze` and `raw` are in pixels of the frame passed to step() (core/image.h
 // convention); the 224x224 grid maps to the frame by a plain per-axis scale (the encoder resizes
-// the whole frame, no crop). `confidence` is the probability mass in the 3x3 neighbourhood of
-// the heatmap's peak (in (0, 1]; a flat map gives ~9/50176) so callers can suppress unreliable
-// cues.
+// the whole frame, no crop). `peak_mass` is the probability mass in the 3x3 neighbourhood of the
+// heatmap's peak; `confidence` is that mass relative to what a perfect prediction of the run's
+// training target (the normalised Gaussian of run.json's sigma) puts in its own 3x3 peak cells,
+// clipped to [0, 1] (core/heatmap.h heatmap_confidence): about 1 when the prediction is as
+// sharp as the targets it was trained on, lower as it spreads, comparable across runs of any
+// sigma, so callers can suppress unreliable cues (`--min-confidence`).
 //
 // Devices: CPU (float32) and CUDA. On CUDA with `bf16` the shared run's modules are converted to
 // bfloat16 in place by the constructor (so every StreamingPredictor on one run must agree), and
@@ -49,7 +52,8 @@ struct StreamingOptions {
 struct GazeStep {
   Vec2 gaze;                // EMA-smoothed, frame pixels
   Vec2 raw;                 // soft-argmax before the EMA, frame pixels
-  double confidence = 0.0;  // heatmap mass in the 3x3 around the peak
+  double confidence = 0.0;  // [0, 1]: peak_mass relative to a perfect prediction of the target
+  double peak_mass = 0.0;   // probability mass in the 3x3 around the heatmap's peak
   double encode_ms = 0.0;   // preprocessing + CLIP vision + condition_frame
   double fuse_ms = 0.0;     // fuse_and_decode
   double readout_ms = 0.0;  // softmax + copy + soft-argmax + EMA
@@ -94,6 +98,7 @@ class StreamingPredictor {
   torch::Tensor host_rgb_;     // pinned [H,W,3] uint8 (CUDA) for the newest frame
   torch::Tensor mean_, std_;  // [1,3,1,1] on device
   std::vector<float> probs_;
+  double target_peak_mass_ = 1.0;  // target_peak_mass_3x3(run sigma)
   Ema ema_;
   std::int64_t steps_ = 0;
   std::int64_t text_encodings_ = 0;

@@ -140,7 +140,7 @@ std::string RequestProcessor::process_response(std::string_view upstream, const 
     pk.pack_nil();
   }
   pk.pack(std::string_view("confidence"));
-  if (step.drawn && step.cue.confidence) {
+  if (step.cue.confidence) {
     pk.pack_double(*step.cue.confidence);
   } else {
     pk.pack_nil();

@@ -14,7 +14,9 @@
 //   {"cue": str, "gaze": [x, y] | nil, "confidence": float | nil,
 //    "timing_ms": {"decode", "cue", "draw", "upstream", "total": float}}
 // gaze is in pixels of the head image as sent (core/image.h convention), i.e. the point the
-// crosshair was centred on; nil when the cue drew nothing.
+// crosshair was centred on; nil when the cue drew nothing. confidence is the cue's (the gaze
+// cue's, in [0, 1], runtime/streaming_predictor.h) whether or not a crosshair was drawn, so a
+// prediction suppressed by --min-confidence still reports it; nil for cues without one.
 //
 // Episodes: the cue source is reset (a new episode) on the first request, whenever the str value
 // of "prompt" changes, and after a gap longer than `episode_gap_s` between requests (robots

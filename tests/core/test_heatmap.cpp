@@ -202,5 +202,44 @@ TEST(Ema, IsCausalAndConverges) {
   EXPECT_THROW(Ema(1.5), UserError);
 }
 
+// The reference mass: a normalised sigma Gaussian has density ~1/(2 pi sigma^2) at its peak.
+TEST(Confidence, TargetPeakMassIsTheGaussiansOwn) {
+  for (double sigma : {8.0, 16.0, 24.0}) {
+    EXPECT_NEAR(target_peak_mass_3x3(sigma), 9.0 / (2 * M_PI * sigma * sigma), 0.02 * 9.0 / (2 * M_PI * sigma * sigma))
+        << sigma;
+  }
+  EXPECT_GT(target_peak_mass_3x3(1.0), 0.5);
+  EXPECT_THROW(target_peak_mass_3x3(0.0), UserError);
+}
+
+// A perfect prediction of any run's target scores ~1 wherever the gaze falls; a wider one and a
+// flat map score low, on the same scale whatever the run's sigma.
+TEST(Confidence, IsInZeroOneAndComparableAcrossSigmas) {
+  for (double sigma : {4.0, 8.0, 16.0, 24.0}) {
+    for (Vec2 c : {Vec2{112.5, 112.5}, Vec2{40.0, 170.3}, Vec2{200.9, 30.5}, Vec2{112.0, 112.0}}) {
+      const double conf = heatmap_confidence(gaussian_target(c, sigma), sigma);
+      EXPECT_GT(conf, 0.9) << sigma << " at " << c.x << "," << c.y;
+      EXPECT_LE(conf, 1.0);
+    }
+    // Twice as wide as the target: a quarter of the peak density.
+    EXPECT_NEAR(heatmap_confidence(gaussian_target({100.5, 90.5}, 2 * sigma), sigma), 0.25, 0.03) << sigma;
+  }
+  const std::vector<float> flat(224 * 224, 1.0f / (224 * 224));
+  // A flat map's peak is its first cell (ties), a corner: 4 cells of mass.
+  EXPECT_NEAR(heatmap_confidence(flat, 16.0), (4.0 / (224 * 224)) / target_peak_mass_3x3(16.0), 1e-6);
+  EXPECT_LT(heatmap_confidence(flat, 16.0), 0.05);
+  std::vector<float> point(224 * 224, 0.0f);
+  point[5 * 224 + 7] = 1.0f;
+  EXPECT_DOUBLE_EQ(heatmap_confidence(point, 16.0), 1.0);  // sharper than any target: clipped
+  EXPECT_DOUBLE_EQ(peak_mass_3x3(point), 1.0);
+  // Border peaks sum only the cells inside the grid; non-finite cells count as 0.
+  std::vector<float> corner(224 * 224, 0.0f);
+  corner[0] = 0.5f;
+  corner[1] = 0.25f;
+  corner[224] = 0.125f;
+  corner[224 * 224 - 1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_DOUBLE_EQ(peak_mass_3x3(corner), 0.875);
+}
+
 }  // namespace
 }  // namespace gp

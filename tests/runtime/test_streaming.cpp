@@ -67,8 +67,11 @@ TEST(StreamingPredictor, MatchesTheOfflineWindowForwardEveryFrame) {
     smoothed = k == 0 ? step.raw : Vec2{0.2 * step.raw.x + 0.8 * smoothed.x, 0.2 * step.raw.y + 0.8 * smoothed.y};
     EXPECT_NEAR(step.gaze.x, smoothed.x, 1e-9);
     EXPECT_NEAR(step.gaze.y, smoothed.y, 1e-9);
+    // Confidence: the 3x3 peak mass relative to a perfect prediction of the run's target.
+    EXPECT_NEAR(step.peak_mass, peak_mass_3x3(ref), 1e-5);
+    EXPECT_NEAR(step.confidence, std::min(1.0, peak_mass_3x3(ref) / target_peak_mass_3x3(run->sigma)), 1e-3);
     EXPECT_GT(step.confidence, 0.0);
-    EXPECT_LE(step.confidence, 1.0 + 1e-6);
+    EXPECT_LE(step.confidence, 1.0);
   }
   EXPECT_EQ(stream.text_encodings(), 1);
 }
@@ -113,12 +116,20 @@ TEST(GazeCue, ReportsConfidenceAndSuppressesBelowThreshold) {
   const Cue c = cue.next(f[0].view(), 0.0);
   ASSERT_TRUE(c.point && c.confidence);
   EXPECT_DOUBLE_EQ(*c.confidence, cue.last_step().confidence);
+  EXPECT_GT(*c.confidence, 0.0);
+  EXPECT_LT(*c.confidence, 1.0);  // an untrained head is flatter than its sigma-16 targets
+  // --min-confidence compares on the same scale: just above suppresses, just below draws.
   GazeCueOptions strict;
-  strict.min_confidence = 1.1;
+  strict.min_confidence = *c.confidence * 1.01;
   GazeCue picky(run, strict);
   const Cue none = picky.next(f[0].view(), 0.0);
   EXPECT_FALSE(none.point.has_value());
-  EXPECT_TRUE(none.confidence.has_value());
+  ASSERT_TRUE(none.confidence.has_value());
+  EXPECT_DOUBLE_EQ(*none.confidence, *c.confidence);
+  GazeCueOptions lenient;
+  lenient.min_confidence = *c.confidence * 0.99;
+  GazeCue easy(run, lenient);
+  EXPECT_TRUE(easy.next(f[0].view(), 0.0).point.has_value());
 }
 
 TEST(CueFactory, BuildsEveryCueBehindOneInterface) {

@@ -236,6 +236,41 @@ TEST(RequestProcessor, ResponseCarriesUpstreamPairsAndGazeprompt) {
   EXPECT_EQ(as_ndarray(*find_path(f.root(), "actions"), "actions").size, actions.size() * 4);
 }
 
+// A suppressed crosshair (the gaze cue below --min-confidence returns a confidence, no point):
+// the reply has gaze nil and still the prediction's confidence; cues without one reply nil.
+TEST(RequestProcessor, ReplyKeepsTheConfidenceOfASuppressedCue) {
+  class Suppressed : public CueSource {
+   public:
+    Cue next(ConstImageView, double) override { return {std::nullopt, 0.3125}; }
+    void reset() override {}
+    std::string name() const override { return "gaze"; }
+  };
+  const auto reply_for = [](std::unique_ptr<CueSource> cue) {
+    std::string frame = observation(test_image(64, 64, 1), {64, 64, 3}, test_image(224, 224, 2), "p");
+    const std::string before = frame;
+    RequestProcessor proc(options(), std::move(cue));
+    const StepInfo step = proc.process_request(frame.data(), frame.size(), 0.0);
+    EXPECT_FALSE(step.drawn);
+    EXPECT_EQ(frame, before);  // nothing drawn
+    msgpack::sbuffer up;
+    msgpack::packer<msgpack::sbuffer> pk(up);
+    pk.pack_map(1);
+    pk.pack(std::string("actions"));
+    pk.pack(1);
+    return proc.process_response(std::string_view(up.data(), up.size()), step, 1.0, 2.0);
+  };
+  const std::string reply = reply_for(std::make_unique<Suppressed>());
+  const Frame f = unpack_frame(reply.data(), reply.size(), "reply");
+  EXPECT_EQ(find_path(f.root(), "gazeprompt/gaze")->type, msgpack::type::NIL);
+  const msgpack::object* conf = find_path(f.root(), "gazeprompt/confidence");
+  ASSERT_NE(conf, nullptr);
+  ASSERT_EQ(conf->type, msgpack::type::FLOAT64);
+  EXPECT_DOUBLE_EQ(conf->as<double>(), 0.3125);
+  const std::string none = reply_for(make_position_cue("none"));
+  const Frame g = unpack_frame(none.data(), none.size(), "reply");
+  EXPECT_EQ(find_path(g.root(), "gazeprompt/confidence")->type, msgpack::type::NIL);
+}
+
 TEST(RequestProcessor, PositionCuesFromCoreWork) {
   for (const char* name : {"none", "random", "current", "kalman-future"}) {
     std::string frame = observation(test_image(224, 224, 1), {224, 224, 3}, test_image(224, 224, 2), "p");
