@@ -177,64 +177,100 @@ std::string predictor_section(const fs::path& run) {
   s << "<div class=\"row\"><div class=\"card\">"
     << svg::bar_chart("plot-error", cats, {pred, raw, centre, mean},
                       {"Gaze error, pixel L2 in the 2160-px head crop (lower is better)", "px", 0.0, width, 330})
-    << "</div><div class=\"card\">" << table.str() << "</div></div></section>";
+    << "</div><div class=\"card\">" << table.str() << "</div></div>";
+  // Error against the predictor's confidence (train/evaluate.h "confidence_bins"), when present.
+  if (j.contains("confidence_bins")) {
+    const std::string where = p.string() + ": confidence_bins";
+    if (!j["confidence_bins"].is_array()) throw UserError(where + " must be an array");
+    std::vector<std::string> bins;
+    svg::BarSeries ema{"predictor (EMA)", {}, {}, {}}, raw_err{"predictor (raw)", {}, {}, {}};
+    std::ostringstream counts;
+    for (const auto& b : j["confidence_bins"]) {
+      if (!b.is_object()) throw UserError(where + ": each bin must be an object");
+      const double n = num_field(b, "n_frames", where);
+      if (!(n > 0)) continue;
+      bins.push_back(fmt("%.1f", num_field(b, "lo", where)) + "-" + fmt("%.1f", num_field(b, "hi", where)));
+      ema.values.push_back(num_field(b, "l2_2160", where));
+      raw_err.values.push_back(num_field(b, "l2_2160_raw", where));
+      counts << (counts.tellp() > 0 ? ", " : "") << bins.back() << ": " << fmt("%.0f", n);
+    }
+    if (!bins.empty()) {
+      s << "<div class=\"row\"><div class=\"card\">"
+        << svg::bar_chart("plot-confidence", bins, {ema, raw_err},
+                          {"Gaze error by predictor confidence (validation frames)", "px", 0.0,
+                           std::max(520, 110 + 70 * static_cast<int>(bins.size())), 330})
+        << "<p class=\"note\">Frames per confidence bin: " << escape(counts.str()) << "</p></div></div>";
+    }
+  }
+  s << "</section>";
   return s.str();
 }
 
-std::string sigma_section(const fs::path& run) {
-  const fs::path p = run / "sigma_sweep.json";
-  const auto text = run.empty() ? std::nullopt : read_file(p);
+// Where the sweep table is: the explicit path (a file, or the directory `sweep-sigma --out`
+// wrote), else RUN/sigma_sweep.json, else RUN/../sigma_sweep.json (RUN is one of a sweep's
+// sigma_<s> runs). Empty when none exists.
+fs::path find_sigma_sweep(const ReportInputs& in) {
+  if (!in.sigma_sweep.empty()) {
+    const fs::path p = fs::is_directory(in.sigma_sweep) ? in.sigma_sweep / "sigma_sweep.json" : in.sigma_sweep;
+    if (!fs::is_regular_file(p)) throw UserError(p.string() + ": sigma sweep file not found");
+    return p;
+  }
+  if (in.run.empty()) return {};
+  for (const fs::path& p : {in.run / "sigma_sweep.json", fs::absolute(in.run).lexically_normal().parent_path() /
+                                                              "sigma_sweep.json"}) {
+    if (fs::is_regular_file(p)) return p;
+  }
+  return {};
+}
+
+std::string sigma_section(const ReportInputs& in) {
+  const fs::path p = find_sigma_sweep(in);
+  const auto text = p.empty() ? std::nullopt : read_file(p);
   if (!text) return "";
   const json j = parse_json(*text, p);
-  std::vector<std::pair<double, json>> points;  // sigma -> entry
-  if (j.is_array()) {
-    for (const auto& e : j) {
-      if (!e.is_object() || !e.contains("sigma") || !e["sigma"].is_number()) {
-        throw UserError(p.string() + ": each entry needs a numeric 'sigma'");
-      }
-      points.emplace_back(e["sigma"].get<double>(), e);
-    }
-  } else if (j.is_object()) {
-    for (const auto& [k, e] : j.items()) {
-      try {
-        points.emplace_back(std::stod(k), e);
-      } catch (const std::exception&) {
-        throw UserError(p.string() + ": key '" + k + "' is not a sigma value");
-      }
-    }
-  } else {
-    throw UserError(p.string() + ": expected an array or an object");
+  // sweep-sigma's file: {"rows": [{"sigma", "tasks": {t: e}, "mean": e}], ...}; or the bare array.
+  const json* entries = &j;
+  if (j.is_object()) {
+    if (!j.contains("rows") || !j["rows"].is_array()) throw UserError(p.string() + ": expected an array 'rows'");
+    entries = &j["rows"];
+  } else if (!j.is_array()) {
+    throw UserError(p.string() + ": expected an object with 'rows' or an array");
   }
+  std::vector<std::pair<double, json>> points;  // sigma -> entry
+  for (std::size_t i = 0; i < entries->size(); ++i) {
+    const json& e = (*entries)[i];
+    const std::string where = p.string() + ": rows[" + std::to_string(i) + "]";
+    if (!e.is_object() || !e.contains("sigma") || !e["sigma"].is_number() || !(e["sigma"].get<double>() > 0)) {
+      throw UserError(where + ": needs a positive numeric 'sigma'");
+    }
+    points.emplace_back(e["sigma"].get<double>(), e);
+  }
+  if (points.empty()) throw UserError(p.string() + ": no rows");
   std::sort(points.begin(), points.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  auto mean_of = [](const json& e) {
-    for (const char* key : {"mean_l2_2160", "l2_2160"}) {
-      if (e.contains(key) && e[key].is_number()) return e[key].get<double>();
-    }
-    if (e.contains("mean")) {
-      if (e["mean"].is_number()) return e["mean"].get<double>();
-      if (e["mean"].is_object() && e["mean"].contains("l2_2160")) return e["mean"]["l2_2160"].get<double>();
-    }
-    return std::nan("");
-  };
   svg::Series mean{"mean", {}, {}};
   std::map<std::string, svg::Series> per_task;
   for (const auto& [sigma, e] : points) {
+    const std::string where = p.string() + ": sigma " + fmt("%g", sigma);
     mean.x.push_back(sigma);
-    mean.y.push_back(mean_of(e));
-    if (e.contains("tasks") && e["tasks"].is_object()) {
+    const double m = e.contains("mean") ? num_field(e, "mean", where) : num_field(e, "mean_l2_2160", where);
+    if (!std::isfinite(m)) throw UserError(where + ": needs a numeric 'mean' (or 'mean_l2_2160')");
+    mean.y.push_back(m);
+    if (e.contains("tasks")) {
+      if (!e["tasks"].is_object()) throw UserError(where + ": 'tasks' must be an object");
       for (const auto& [t, v] : e["tasks"].items()) {
-        const double val = v.is_number() ? v.get<double>() : (v.is_object() && v.contains("l2_2160") ? v["l2_2160"].get<double>() : std::nan(""));
+        if (!v.is_number()) throw UserError(where + ": tasks." + t + " must be a number");
         auto& sr = per_task[t];
         sr.name = t;
         sr.x.push_back(sigma);
-        sr.y.push_back(val);
+        sr.y.push_back(v.get<double>());
       }
     }
   }
   std::vector<svg::Series> all = {mean};
   for (auto& [t, sr] : per_task) all.push_back(sr);
   std::ostringstream s;
-  s << "<section id=\"sigma\"><h2>Heatmap sigma sweep</h2><div class=\"card\" style=\"display:inline-block\">"
+  s << "<section id=\"sigma\"><h2>Heatmap sigma sweep</h2><p class=\"note\">" << escape(p.string())
+    << "</p><div class=\"card\" style=\"display:inline-block\">"
     << svg::line_chart("plot-sigma", all, {"Pixel L2 (2160 px) against target sigma", "sigma (grid cells)", "px", true, false, 620, 320})
     << "</div></section>";
   return s.str();
@@ -491,7 +527,7 @@ std::string render_report(const ReportInputs& in) {
     << kCss << "</style></head><body><header><h1>gazeprompt report</h1><p>run: "
     << escape(in.run.empty() ? "(none)" : in.run.string()) << " &middot; dataset: "
     << escape(in.dataset_label.empty() ? "(none)" : in.dataset_label) << "</p></header><main>";
-  s << training_section(in.run) << predictor_section(in.run) << samples_section(in) << sigma_section(in.run)
+  s << training_section(in.run) << predictor_section(in.run) << samples_section(in) << sigma_section(in)
     << anticipation_section(in) << rollouts_section(in);
   s << "</main></body></html>\n";
   return s.str();

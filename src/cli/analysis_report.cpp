@@ -15,13 +15,14 @@
 namespace {
 
 struct ReportOptions {
-  std::string run, dataset, rollouts, baseline, out;
+  std::string run, dataset, rollouts, baseline, out, sigma_sweep;
   int samples_per_task = 6;
 };
 
 int run_report(const ReportOptions& o) {
   gp::analysis::ReportInputs in;
   in.run = o.run;
+  in.sigma_sweep = o.sigma_sweep;
   in.dataset_label = o.dataset;
   in.samples_per_task = o.samples_per_task;
   if (!o.dataset.empty()) {
@@ -50,6 +51,9 @@ const bool registered = gp::cli::register_command(
     [](CLI::App& app) {
       auto o = std::make_shared<ReportOptions>();
       app.add_option("--run", o->run, "predictor run directory (metrics.jsonl, eval.json, eval_samples.json)");
+      app.add_option("--sigma-sweep", o->sigma_sweep,
+                     "sweep-sigma output directory or its sigma_sweep.json (default: RUN/sigma_sweep.json, "
+                     "else RUN/../sigma_sweep.json)");
       app.add_option("--dataset", o->dataset, "LeRobot dataset for the anticipation analysis");
       app.add_option("--rollouts", o->rollouts, "rollout CSV (method,task,success[,stage])");
       app.add_option("--baseline", o->baseline, "baseline method for comparisons (default: the first in the CSV)");

@@ -45,7 +45,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--camera", o->camera, "head camera key");
       app.add_flag("--no-samples", o->no_samples, "skip RUN/eval_samples");
       app.add_option("--per-frame", o->per_frame,
-                     "also write one CSV row per frame (episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px)");
+                     "also write one CSV row per frame (episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px,"
+                     "confidence)");
       return [o] { return run_eval(*o); };
     });
 

@@ -52,6 +52,7 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
   auto cond = torch::cat(cond_parts, 0);  // [L,196,D]
   std::set<std::int64_t> keep(keep_heatmaps.begin(), keep_heatmaps.end());
   EpisodePrediction out;
+  const double target_mass = target_peak_mass_3x3(run.sigma, s, s);
   Ema ema(ema_alpha);
   const double sx = static_cast<double>(source.width()) / s, sy = static_cast<double>(source.height()) / s;
   for (std::int64_t f0 = 0; f0 < ep.length; f0 += kChunk) {
@@ -69,6 +70,7 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
       const Vec2 raw{g.x * sx, g.y * sy};
       out.raw.push_back(raw);
       out.ema.push_back(ema.update(raw));
+      out.confidence.push_back(std::min(1.0, peak_mass_3x3(p, s, s) / target_mass));
       if (keep.count(f0 + i)) out.heatmaps.emplace_back(p.begin(), p.end());
     }
   }
@@ -97,8 +99,11 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
     double ema = 0, raw = 0, center = 0, mean = 0;
   };
   std::map<std::string, Acc> acc;
+  // Error against confidence over every evaluated frame: bins of width 0.1 on [0, 1].
+  constexpr int kBins = 10;
+  std::vector<Acc> by_conf(kBins);
   std::ostringstream csv;
-  csv << "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px\n";
+  csv << "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px,confidence\n";
   nlohmann::json samples = nlohmann::json::array();
   std::set<std::string> sampled_tasks;
   const auto sample_dir = run.dir / "eval_samples";
@@ -120,12 +125,17 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
       a.center += dist(center, g);
       a.mean += dist(mean, g);
       ++a.n;
+      const double conf = pred.confidence[static_cast<std::size_t>(f)];
+      Acc& b = by_conf[static_cast<std::size_t>(std::clamp(static_cast<int>(conf * kBins), 0, kBins - 1))];
+      b.ema += dist(pred.ema[static_cast<std::size_t>(f)], g);
+      b.raw += dist(pred.raw[static_cast<std::size_t>(f)], g);
+      ++b.n;
       if (!o.per_frame_csv.empty()) {
         const auto& p = pred.ema[static_cast<std::size_t>(f)];
         const auto& r = pred.raw[static_cast<std::size_t>(f)];
         char row[256];
-        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(f), g.x,
-                      g.y, p.x, p.y, r.x, r.y, dist(p, g));
+        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.4f\n", static_cast<long long>(f),
+                      g.x, g.y, p.x, p.y, r.x, r.y, dist(p, g), conf);
         csv << e << ',' << csv_field(ep.task) << row;
       }
     }
@@ -170,6 +180,16 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
     sum_m += a.mean / n;
   }
   const double k = static_cast<double>(std::max<std::size_t>(1, acc.size()));
+  nlohmann::json bins = nlohmann::json::array();
+  for (int i = 0; i < kBins; ++i) {
+    const Acc& b = by_conf[static_cast<std::size_t>(i)];
+    const double n = static_cast<double>(b.n);
+    bins.push_back({{"lo", i / static_cast<double>(kBins)},
+                    {"hi", (i + 1) / static_cast<double>(kBins)},
+                    {"n_frames", b.n},
+                    {"l2_2160", b.n ? nlohmann::json(b.ema / n * to2160) : nlohmann::json(nullptr)},
+                    {"l2_2160_raw", b.n ? nlohmann::json(b.raw / n * to2160) : nlohmann::json(nullptr)}});
+  }
   nlohmann::json result = {
       {"tasks", tasks},
       {"mean",
@@ -180,6 +200,7 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
         {"l2_224_raw", sum_raw / k * to224},
         {"baseline_center_l2_2160", sum_c / k * to2160},
         {"baseline_mean_l2_2160", sum_m / k * to2160}}},
+      {"confidence_bins", bins},
       {"episodes", split.val},
       {"run", run.dir.string()},
       {"dataset", o.dataset},

@@ -10,6 +10,9 @@
 //   {"tasks": {"t1": {"n_frames", "l2_2160", "l2_224", "l2_2160_raw", "l2_224_raw",
 //                     "baseline_center_l2_2160", "baseline_mean_l2_2160"}, ...},
 //    "mean": {same fields; n_frames summed, errors = unweighted mean over tasks},
+//    "confidence_bins": [{"lo", "hi", "n_frames", "l2_2160", "l2_2160_raw"} x 10]: every frame
+//      binned by its confidence (core/heatmap.h heatmap_confidence with the run's sigma, the
+//      value serve reports) in [lo, hi) (the last bin includes 1), errors null for empty bins,
 //    "episodes": [episode indices], "run": "...", "dataset": "..."}
 // eval_samples.json: [{"task","episode","frame_index","image","heatmap","gaze_true":[x,y],
 //   "gaze_pred":[x,y]}] with gaze in stored pixels (EMA'd prediction); images are PNGs under
@@ -30,6 +33,7 @@ namespace gp::train {
 struct EpisodePrediction {
   std::vector<Vec2> raw;  // soft-argmax readout, stored pixels
   std::vector<Vec2> ema;  // after causal EMA, stored pixels
+  std::vector<double> confidence;  // [0, 1] per frame, as the streaming runtime reports it
   std::vector<std::vector<float>> heatmaps;  // probabilities [224*224] for frames in keep_heatmaps
 };
 
@@ -45,7 +49,8 @@ struct EvalOptions {
   int sample_strip = 4;             // consecutive frames per task
   std::string dataset;              // recorded
   // When set, one CSV row per evaluated frame, written atomically:
-  // episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px (stored pixels; err = EMA).
+  // episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px,confidence (stored
+  // pixels; err = EMA).
   std::filesystem::path per_frame_csv;
 };
 

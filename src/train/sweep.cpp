@@ -33,7 +33,6 @@ nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::file
   std::filesystem::create_directories(out);
   if (base.cache_dir.empty()) base.cache_dir = out / "feature-cache";
   nlohmann::json rows = nlohmann::json::array();
-  std::vector<std::string> columns;
   for (double s : sigmas) {
     auto o = base;
     o.sigma = s;
@@ -53,21 +52,33 @@ nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::file
     for (const auto& [task, t] : ev["tasks"].items()) tasks[task] = t["l2_2160"];
     rows.push_back({{"sigma", s}, {"tasks", tasks}, {"mean", ev["mean"]["l2_2160"]}});
   }
+  const auto sweep = sigma_sweep_table(rows, std::filesystem::absolute(dataset).string());
+  write_sigma_sweep(out, sweep);
+  return sweep;
+}
+
+nlohmann::json sigma_sweep_table(const nlohmann::json& rows, const std::string& dataset) {
+  if (!rows.is_array() || rows.empty()) throw UserError("sigma sweep: no rows");
+  std::vector<std::string> columns;
+  std::vector<double> sigmas;
   for (const auto& [id, name] : kPaperColumns)
     if (rows[0]["tasks"].contains(id)) columns.push_back(id);
   for (const auto& [task, v] : rows[0]["tasks"].items())
     if (std::find(columns.begin(), columns.end(), task) == columns.end()) columns.push_back(task);
-  double best = INFINITY, best_sigma = sigmas[0];
-  for (const auto& r : rows)
+  double best = INFINITY, best_sigma = rows[0]["sigma"].get<double>();
+  for (const auto& r : rows) {
+    sigmas.push_back(r["sigma"].get<double>());
     if (r["mean"].get<double>() < best) {
       best = r["mean"];
       best_sigma = r["sigma"];
     }
-  nlohmann::json sweep = {{"sigmas", sigmas}, {"columns", columns}, {"rows", rows}, {"best_sigma", best_sigma},
-                          {"dataset", std::filesystem::absolute(dataset).string()}};
+  }
+  return {{"sigmas", sigmas}, {"columns", columns}, {"rows", rows}, {"best_sigma", best_sigma}, {"dataset", dataset}};
+}
+
+void write_sigma_sweep(const std::filesystem::path& out, const nlohmann::json& sweep) {
   write_json_atomic(out / "sigma_sweep.json", sweep);
   write_text_atomic(out / "sigma_sweep.md", sigma_table_markdown(sweep));
-  return sweep;
 }
 
 std::string sigma_table_markdown(const nlohmann::json& sweep) {

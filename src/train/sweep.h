@@ -8,6 +8,7 @@
 //                         Bus, Towel, Mean for t6, t5, t1, t2, t3, t4; other task ids follow),
 //                         best value per column in bold.
 #include <filesystem>
+#include <string>
 #include <vector>
 
 // GCC 12 reports a false -Wnull-dereference inside nlohmann-json's basic_json::value() once it
@@ -26,6 +27,13 @@ namespace gp::train {
 
 nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::filesystem::path& out,
                            const std::vector<double>& sigmas, const EncoderChoice& encoder, TrainOptions base);
+
+// The sweep JSON from its rows [{"sigma", "tasks": {task: l2_2160}, "mean"}] (in sweep order):
+// adds "sigmas", "columns", "best_sigma" and "dataset". Throws gp::UserError for no rows.
+nlohmann::json sigma_sweep_table(const nlohmann::json& rows, const std::string& dataset);
+
+// Writes OUT/sigma_sweep.json and OUT/sigma_sweep.md (atomically), the files `report` reads.
+void write_sigma_sweep(const std::filesystem::path& out, const nlohmann::json& sweep);
 
 // The markdown table of a sweep JSON.
 std::string sigma_table_markdown(const nlohmann::json& sweep);

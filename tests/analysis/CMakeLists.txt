@@ -10,3 +10,7 @@ if(TARGET gp_io)
   gp_add_gtest(NAME analysis_anticipation_sim_test SOURCES test_anticipation_sim.cpp LIBS gp_analysis gp_io
     LABELS slow TIMEOUT 900)
 endif()
+# sweep-sigma's writer (gp_train) feeding the report (this module).
+if(TARGET gp_train)
+  gp_add_gtest(NAME analysis_sweep_table_test SOURCES test_sweep_table.cpp LIBS gp_analysis gp_train LABELS unit)
+endif()

@@ -79,6 +79,13 @@ void write_run_fixture(const fs::path& run) {
   }
   eval["mean"] = {{"n_frames", 5850}, {"l2_2160", 96.8}, {"l2_224", 10.0}, {"l2_2160_raw", 104.5},
                   {"baseline_center_l2_2160", 470.0}, {"baseline_mean_l2_2160", 387.5}};
+  eval["confidence_bins"] = nlohmann::json::array();
+  for (int i = 0; i < 10; ++i) {
+    const bool empty = i < 2;
+    eval["confidence_bins"].push_back({{"lo", i / 10.0}, {"hi", (i + 1) / 10.0}, {"n_frames", empty ? 0 : 100 * i},
+                                       {"l2_2160", empty ? nlohmann::json(nullptr) : nlohmann::json(200.0 - 15 * i)},
+                                       {"l2_2160_raw", empty ? nlohmann::json(nullptr) : nlohmann::json(220.0 - 15 * i)}});
+  }
   std::ofstream(run / "eval.json") << eval.dump(2);
   nlohmann::json sweep = nlohmann::json::array();
   const double sigma_table[4][7] = {{4, 180.3, 94.4, 79.2, 105.4, 98.0, 62.5}, {8, 179.3, 95.7, 70.7, 117.5, 94.7, 54.1},

@@ -1,6 +1,7 @@
 #include "analysis/report.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -64,7 +65,8 @@ TEST_F(Report, SelfContainedWithEverySection) {
   in.leads = testing::lead_fixture();
   in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
   const std::string html = render_report(in);
-  for (const char* id : {"plot-loss", "plot-step-loss", "plot-error", "plot-sigma", "plot-anticipation-movement",
+  for (const char* id : {"plot-loss", "plot-step-loss", "plot-error", "plot-confidence", "plot-sigma",
+                         "plot-anticipation-movement",
                          "plot-anticipation-grasp", "plot-anticipation-release", "plot-rollouts", "plot-stages-0"}) {
     EXPECT_NE(html.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
   }
@@ -77,6 +79,53 @@ TEST_F(Report, SelfContainedWithEverySection) {
   EXPECT_NE(html.find("class=\"gaze-true\""), std::string::npos);
   EXPECT_NE(html.find("class=\"gaze-pred\""), std::string::npos);
   EXPECT_NE(html.find("72.0 [58.3, 82.5]"), std::string::npos);  // T1 gaze-prompt cell
+  // Empty confidence bins are left out; the others are drawn with their frame counts.
+  EXPECT_EQ(html.find("0.0-0.1: "), std::string::npos);
+  EXPECT_NE(html.find("0.2-0.3: 200, 0.3-0.4: 300"), std::string::npos);
+}
+
+// sweep-sigma's own file ({"rows": [...]}) is found next to one of its runs, in the sweep
+// directory given explicitly, and its sigmas and values are what the chart shows.
+TEST_F(Report, SigmaSweepInSweepSigmaFormatIsFoundAndDrawn) {
+  const fs::path sweep = dir_ / "sweep";
+  fs::create_directories(sweep / "sigma_8");
+  fs::remove(dir_ / "run" / "sigma_sweep.json");
+  fs::copy(dir_ / "run", sweep / "sigma_8", fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  nlohmann::json rows = nlohmann::json::array();
+  rows.push_back({{"sigma", 8.0}, {"tasks", {{"t5", 123.5}, {"t6", 150.0}}}, {"mean", 136.75}});
+  rows.push_back({{"sigma", 3.0}, {"tasks", {{"t5", 201.0}, {"t6", 180.0}}}, {"mean", 190.5}});
+  const nlohmann::json table = {{"sigmas", {8.0, 3.0}}, {"columns", {"t6", "t5"}}, {"rows", rows}, {"best_sigma", 8.0}};
+  std::ofstream(sweep / "sigma_sweep.json") << table.dump();
+  ReportInputs in;
+  in.run = dir_ / "run";
+  EXPECT_EQ(render_report(in).find("id=\"plot-sigma\""), std::string::npos);  // no sweep for this run
+  for (int how = 0; how < 3; ++how) {
+    ReportInputs r;
+    if (how == 0) r.run = sweep / "sigma_8";
+    if (how == 1) r.sigma_sweep = sweep;
+    if (how == 2) r.sigma_sweep = sweep / "sigma_sweep.json";
+    const std::string html = render_report(r);
+    const auto at = html.find("id=\"plot-sigma\"");
+    ASSERT_NE(at, std::string::npos) << how;
+    const std::string section = html.substr(at, html.find("</section>", at) - at);
+    for (const char* label : {">t5<", ">t6<", ">mean<"}) EXPECT_NE(section.find(label), std::string::npos) << label;
+    EXPECT_NE(section.find(">3<"), std::string::npos) << "sigma 3 on the axis";
+  }
+  ReportInputs missing;
+  missing.sigma_sweep = dir_ / "nowhere";
+  EXPECT_THROW(render_report(missing), UserError);
+  for (const char* bad : {R"({"sigmas": [8], "columns": []})", R"({"rows": [{"sigma": "8", "mean": 1}]})",
+                          R"({"rows": [{"sigma": 8}]})", R"({"rows": [{"sigma": 8, "mean": 1, "tasks": {"t1": "x"}}]})"}) {
+    std::ofstream(sweep / "sigma_sweep.json") << bad;
+    try {
+      ReportInputs r;
+      r.run = sweep / "sigma_8";
+      render_report(r);
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const UserError& e) {
+      EXPECT_NE(std::string(e.what()).find("sigma_sweep.json"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST_F(Report, MalformedRunFilesNameTheField) {
