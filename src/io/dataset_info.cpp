@@ -27,7 +27,10 @@ struct Coverage {
     }
     total += n;
   }
-  nlohmann::json value() const { return total ? static_cast<double>(valid) / static_cast<double>(total) : 0.0; }
+  // null when no frame was read (every episode's columns failed, or no frames).
+  nlohmann::json value() const {
+    return total ? nlohmann::json(static_cast<double>(valid) / static_cast<double>(total)) : nlohmann::json(nullptr);
+  }
 };
 
 std::string info_file(const LeRobotDataset& ds) { return (ds.root() / "meta" / "info.json").string(); }
@@ -151,6 +154,9 @@ std::string describe_text(const nlohmann::json& s) {
     char buf[32];
     std::snprintf(buf, sizeof(buf), "%.1f%%", 100.0 * s["gaze_coverage"].get<double>());
     o << buf << "\n";
+  } else if (s.contains("features") && (s["features"].contains("observation.gaze") ||
+                                         s["features"].contains("observation.gaze_valid"))) {
+    o << "not measured (no episode's columns read cleanly)\n";
   } else {
     o << "no gaze feature\n";
   }

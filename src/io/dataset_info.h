@@ -27,7 +27,7 @@ enum class InfoDepth {
 //  "features" (info.json's), "cameras": [{key, width, height, codec}], "tasks": [..],
 //  "gaze_coverage": fraction of frames with a valid gaze sample (observation.gaze_valid when
 //  present, else frames whose observation.gaze is finite) over the episodes that read
-//  cleanly, or null without gaze features,
+//  cleanly, or null without gaze features or when no episode read cleanly,
 //  "depth": "summary" | "every-file",
 //  "problems": [strings]}: each problem names the file (and episode, column or camera) and the
 // two values that disagree. A healthy dataset has no problems. Metadata that cannot be parsed

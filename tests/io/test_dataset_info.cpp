@@ -88,6 +88,9 @@ TEST_F(DatasetInfo, GazeShapeDisagreeingWithParquetIsNamed) {
   EXPECT_NE(p.find("column 'observation.gaze'"), std::string::npos) << p;
   EXPECT_NE(p.find("info.json shape says 3"), std::string::npos) << p;
   EXPECT_NE(describe_text(s).find("problems (3):"), std::string::npos);
+  // No episode read cleanly: coverage is not measured, not 0%.
+  EXPECT_TRUE(s["gaze_coverage"].is_null());
+  EXPECT_NE(describe_text(s).find("gaze coverage: not measured"), std::string::npos);
 }
 
 struct Damage {
