@@ -134,7 +134,7 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
         const auto& p = pred.ema[static_cast<std::size_t>(f)];
         const auto& r = pred.raw[static_cast<std::size_t>(f)];
         char row[256];
-        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.4f\n", static_cast<long long>(f),
+        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f\n", static_cast<long long>(f),
                       g.x, g.y, p.x, p.y, r.x, r.y, dist(p, g), conf);
         csv << e << ',' << csv_field(ep.task) << row;
       }

@@ -50,13 +50,25 @@ def test_demo_small(tmp_path):
                     "--json", str(json_path), "--per-frame", str(csv_path)], check=True, capture_output=True, timeout=600)
     ev = json.loads(json_path.read_text())
     lines = csv_path.read_text().splitlines()
-    assert lines[0] == "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px"
+    assert lines[0] == "episode,task,frame,gaze_x,gaze_y,pred_x,pred_y,raw_x,raw_y,err_px,confidence"
     rows = [line.split(",") for line in lines[1:]]
     assert len(rows) == sum(t["n_frames"] for t in ev["tasks"].values())
     for task, t in ev["tasks"].items():
         errs = [float(r[9]) for r in rows if r[1] == task]
         assert len(errs) == t["n_frames"]
         assert abs(sum(errs) / len(errs) - t["l2_224"]) < 1e-2, task  # the suite is stored at 224
+    # eval.json's confidence bins hold the CSV's frames binned by confidence (the CSV rounds the
+    # confidence to 6 decimals, so a frame at a bin edge may land next door).
+    conf = [float(r[10]) for r in rows]
+    assert all(0.0 <= c <= 1.0 for c in conf)
+    bins = ev["confidence_bins"]
+    assert sum(b["n_frames"] for b in bins) == len(rows)
+    for b in bins:
+        inside = [float(r[9]) for r, c in zip(rows, conf) if b["lo"] <= c < b["hi"] or (b["hi"] == 1.0 and c == 1.0)]
+        assert abs(len(inside) - b["n_frames"]) <= 2, b
+        if len(inside) >= 20:
+            assert abs(sum(inside) / len(inside) * 2160 / 224 - b["l2_2160"]) < 0.05 * b["l2_2160"] + 1, b
+    print("confidence bins:", [(b["lo"], b["n_frames"], b["l2_2160"]) for b in bins])
 
 
 def test_demo_rejects_an_unknown_codec(tmp_path):
