@@ -30,7 +30,10 @@ bool is_format_meta(const std::string& rel) {
 // Removes `.<name>.tmp-<pid>-...` directories beside `out` whose process is gone.
 std::int64_t remove_stale_temporaries(const fs::path& out, const std::function<void(const std::string&)>& log) {
   const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
-  const std::string prefix = "." + out.filename().string() + ".tmp-";
+  // Appended piecewise: `"." + string + ".tmp-"` trips GCC 12's false -Wrestrict (bug 105329).
+  std::string prefix = ".";
+  prefix += out.filename().string();
+  prefix += ".tmp-";
   std::error_code ec;
   std::int64_t removed = 0;
   if (!fs::is_directory(parent, ec)) return 0;

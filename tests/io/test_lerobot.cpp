@@ -93,7 +93,7 @@ TEST_P(RoundTrip, ColumnsFramesAndStats) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"),
-                         [](const auto& info) { return info.param == "v3.0" ? std::string("v30") : std::string("v21"); });
+                         [](const auto& param_info) { return param_info.param == "v3.0" ? std::string("v30") : std::string("v21"); });
 
 TEST(LeRobot, H264RoundTrip) {
   const fs::path dir = temp_dir("h264");

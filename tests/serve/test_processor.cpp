@@ -236,6 +236,41 @@ TEST(RequestProcessor, ResponseCarriesUpstreamPairsAndGazeprompt) {
   EXPECT_EQ(as_ndarray(*find_path(f.root(), "actions"), "actions").size, actions.size() * 4);
 }
 
+// A suppressed crosshair (the gaze cue below --min-confidence returns a confidence, no point):
+// the reply has gaze nil and still the prediction's confidence; cues without one reply nil.
+TEST(RequestProcessor, ReplyKeepsTheConfidenceOfASuppressedCue) {
+  class Suppressed : public CueSource {
+   public:
+    Cue next(ConstImageView, double) override { return {std::nullopt, 0.3125}; }
+    void reset() override {}
+    std::string name() const override { return "gaze"; }
+  };
+  const auto reply_for = [](std::unique_ptr<CueSource> cue) {
+    std::string frame = observation(test_image(64, 64, 1), {64, 64, 3}, test_image(224, 224, 2), "p");
+    const std::string before = frame;
+    RequestProcessor proc(options(), std::move(cue));
+    const StepInfo step = proc.process_request(frame.data(), frame.size(), 0.0);
+    EXPECT_FALSE(step.drawn);
+    EXPECT_EQ(frame, before);  // nothing drawn
+    msgpack::sbuffer up;
+    msgpack::packer<msgpack::sbuffer> pk(up);
+    pk.pack_map(1);
+    pk.pack(std::string("actions"));
+    pk.pack(1);
+    return proc.process_response(std::string_view(up.data(), up.size()), step, 1.0, 2.0);
+  };
+  const std::string reply = reply_for(std::make_unique<Suppressed>());
+  const Frame f = unpack_frame(reply.data(), reply.size(), "reply");
+  EXPECT_EQ(find_path(f.root(), "gazeprompt/gaze")->type, msgpack::type::NIL);
+  const msgpack::object* conf = find_path(f.root(), "gazeprompt/confidence");
+  ASSERT_NE(conf, nullptr);
+  ASSERT_EQ(conf->type, msgpack::type::FLOAT64);
+  EXPECT_DOUBLE_EQ(conf->as<double>(), 0.3125);
+  const std::string none = reply_for(make_position_cue("none"));
+  const Frame g = unpack_frame(none.data(), none.size(), "reply");
+  EXPECT_EQ(find_path(g.root(), "gazeprompt/confidence")->type, msgpack::type::NIL);
+}
+
 TEST(RequestProcessor, PositionCuesFromCoreWork) {
   for (const char* name : {"none", "random", "current", "kalman-future"}) {
     std::string frame = observation(test_image(224, 224, 1), {224, 224, 3}, test_image(224, 224, 2), "p");
@@ -250,6 +285,51 @@ TEST(RequestProcessor, PositionCuesFromCoreWork) {
     if (std::string(name) == "random") {
       EXPECT_TRUE(step.drawn);
     }
+  }
+}
+
+// One connection, several episodes (prompt change, pause): each episode's random crosshairs
+// are a new sequence, not a replay of the first episode's.
+TEST(RequestProcessor, RandomCueDrawsANewSequenceEachEpisode) {
+  ProcessorOptions o = options();
+  o.episode_gap_s = 2.0;
+  CueOptions co;
+  co.seed = 11;
+  RequestProcessor proc(o, make_position_cue("random", co));
+  const auto img = test_image(224, 224, 1);
+  const auto wrist = test_image(224, 224, 2);
+  auto episode = [&](const std::string& prompt, double t0) {
+    std::vector<Vec2> points;
+    for (int i = 0; i < 10; ++i) {
+      std::string frame = observation(img, {224, 224, 3}, wrist, prompt);
+      const StepInfo step = proc.process_request(frame.data(), frame.size(), t0 + 0.1 * i);
+      EXPECT_EQ(step.new_episode, i == 0) << prompt << " " << i;
+      EXPECT_TRUE(step.cue.point.has_value());
+      if (step.cue.point) points.push_back(*step.cue.point);
+    }
+    return points;
+  };
+  const auto first = episode("a", 0.0);
+  const auto second = episode("b", 1.5);  // prompt change
+  const auto third = episode("b", 10.0);  // pause longer than the gap
+  ASSERT_EQ(first.size(), 10u);
+  ASSERT_EQ(second.size(), 10u);
+  ASSERT_EQ(third.size(), 10u);
+  int replayed = 0;
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    replayed += first[i].x == second[i].x && first[i].y == second[i].y;
+    replayed += first[i].x == third[i].x && first[i].y == third[i].y;
+    replayed += second[i].x == third[i].x && second[i].y == third[i].y;
+  }
+  EXPECT_EQ(replayed, 0);
+  // The first episode is the seed's own sequence (what export draws for seed 11).
+  auto reference = make_position_cue("random", co);
+  std::vector<std::uint8_t> rgb = img;
+  const ConstImageView view(ImageView{rgb.data(), 224, 224, 3 * 224});
+  for (const Vec2& p : first) {
+    const Vec2 q = *reference->next(view, 0.0).point;
+    EXPECT_EQ(p.x, q.x);
+    EXPECT_EQ(p.y, q.y);
   }
 }
 
