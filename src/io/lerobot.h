@@ -147,6 +147,10 @@ struct DatasetSpec {
   std::map<std::string, nlohmann::json> video_info;
 };
 
+// One line of a v2.1 JSONL file (meta/*.jsonl) as lerobot writes it: Python json.dumps style,
+// ", " and ": " separators, keys in the object's order; no trailing newline.
+std::string jsonl_line(const nlohmann::ordered_json& value);
+
 // "v3.0" / "v2.1" (a --format value) returned as is; anything else is a UserError naming it.
 std::string parse_codebase_version(const std::string& name);
 

@@ -73,6 +73,38 @@ void write_json(const std::filesystem::path& path, const Json& value) {
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) { write_json(path, value); }
 void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value) { write_json(path, value); }
 
+namespace {
+void python_json(const nlohmann::ordered_json& v, std::string& out) {
+  if (v.is_object()) {
+    out += '{';
+    bool first = true;
+    for (const auto& [k, x] : v.items()) {
+      if (!first) out += ", ";
+      first = false;
+      out += nlohmann::ordered_json(k).dump();
+      out += ": ";
+      python_json(x, out);
+    }
+    out += '}';
+  } else if (v.is_array()) {
+    out += '[';
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (i) out += ", ";
+      python_json(v[i], out);
+    }
+    out += ']';
+  } else {
+    out += v.dump();
+  }
+}
+}  // namespace
+
+std::string python_json_line(const nlohmann::ordered_json& value) {
+  std::string out;
+  python_json(value, out);
+  return out;
+}
+
 void write_text_file(const std::filesystem::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw UserError(path.string() + ": cannot create");

@@ -22,6 +22,8 @@ std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path);
 // Writes JSON with 4-space indentation (as LeRobot does).
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);
 void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value);
+// One JSONL line as Python's json.dumps writes it (", " and ": " separators, keys in order).
+std::string python_json_line(const nlohmann::ordered_json& value);
 // Writes `text` as is (JSONL files).
 void write_text_file(const std::filesystem::path& path, const std::string& text);
 

@@ -320,6 +320,8 @@ nlohmann::json aggregate_stats(const std::vector<nlohmann::json>& entries) {
 
 }  // namespace
 
+std::string jsonl_line(const nlohmann::ordered_json& value) { return detail::python_json_line(value); }
+
 std::string parse_codebase_version(const std::string& name) {
   if (name == "v3.0" || name == "v2.1") return name;
   throw UserError("--format must be v3.0 or v2.1, got '" + name + "'");
@@ -928,7 +930,7 @@ void LeRobotWriter::finalize() {
       for (const auto& r : rows) {
         nlohmann::ordered_json o = nlohmann::ordered_json::object();
         for (const auto& k : order) o[k] = nlohmann::ordered_json::parse(r.at(k).dump());
-        text += o.dump() + "\n";
+        text += detail::python_json_line(o) + "\n";
       }
       detail::write_text_file(p, text);
     };
@@ -950,7 +952,7 @@ void LeRobotWriter::finalize() {
           st[name] = e;
         }
         o["stats"] = st;
-        text += o.dump() + "\n";
+        text += detail::python_json_line(o) + "\n";
       }
       detail::write_text_file(meta / "episodes_stats.jsonl", text);
     }

@@ -491,7 +491,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
         nlohmann::ordered_json entry = nlohmann::ordered_json::object();
         for (const char* k : {"min", "max", "mean", "std", "count"}) entry[k] = nlohmann::ordered_json::parse(s[k].dump());
         j["stats"][head] = entry;
-        text += j.dump() + "\n";
+        text += io::jsonl_line(j) + "\n";
       }
       detail::write_text_atomic(tmp / "meta" / "episodes_stats.jsonl", text);
     }

@@ -9,7 +9,10 @@ interpreter):
     equal to 0.3.x's load of the original;
 (d) a dataset lerobot 0.4.x wrote, `convert --to v2.1`, loads in 0.3.x: every column and frame
     equal to 0.4.x's load of the original;
-(e) `export --aux-targets` output loads in both (v2.1 in 0.3.x, v3.0 in 0.4.x).
+(e) `export --aux-targets` output loads in both (v2.1 in 0.3.x, v3.0 in 0.4.x);
+(f) our v2.1 files have the field set of a dataset lerobot 0.3.2 wrote itself: info.json keys
+    and features, file list, jsonl keys and text style, stats keys/shapes/types, parquet schema
+    and `huggingface` metadata.
 """
 
 import json
@@ -233,3 +236,53 @@ def test_aux_targets_load_in_both_lerobot_versions(gp_v30, tmp_path):
             else:
                 assert (hm[i] == 0).all(), (fmt, i)
         assert_same_columns(got, ref, COLUMNS)
+
+
+def test_v21_files_match_what_lerobot03_writes(tmp_path):
+    """The field set of our v2.1 output equals that of a dataset lerobot 0.3.2 wrote itself."""
+    import pyarrow.parquet as pq
+
+    theirs = tmp_path / "lr03"
+    run(PY03, TOOL, "write", theirs)
+    ours = tmp_path / "gp21"
+    run(BIN / "io_tool", "write", ours, 3, "av1", "v2.1")
+    ia = json.loads((ours / "meta/info.json").read_text())
+    ib = json.loads((theirs / "meta/info.json").read_text())
+    assert list(ia) == list(ib)
+    assert ia["data_path"] == ib["data_path"] and ia["video_path"] == ib["video_path"]
+    assert list(ia["features"]) == list(ib["features"])
+    for name, fb in ib["features"].items():
+        fa = ia["features"][name]
+        assert list(fa) == list(fb), name
+        assert (fa["dtype"], fa["shape"]) == (fb["dtype"], fb["shape"]), name
+        if "info" in fb:
+            assert list(fa["info"]) == list(fb["info"]), name
+            assert fa["info"] == fb["info"], name  # same size, codec, fps, pix_fmt
+    for k in ["total_episodes", "total_frames", "total_tasks", "total_videos", "total_chunks", "chunks_size", "fps", "splits"]:
+        assert ia[k] == ib[k], k
+    assert sorted(p.relative_to(ours).as_posix() for p in ours.rglob("*") if p.is_file()) == sorted(
+        p.relative_to(theirs).as_posix() for p in theirs.rglob("*") if p.is_file()
+    )
+    for rel in ["meta/episodes.jsonl", "meta/tasks.jsonl", "meta/episodes_stats.jsonl"]:
+        la = [json.loads(x) for x in (ours / rel).read_text().splitlines()]
+        lb = [json.loads(x) for x in (theirs / rel).read_text().splitlines()]
+        assert len(la) == len(lb), rel
+        for a, b in zip(la, lb):
+            assert list(a) == list(b), rel
+            if rel.endswith("stats.jsonl"):
+                assert list(a["stats"]) == list(b["stats"])
+                for f in b["stats"]:
+                    assert list(a["stats"][f]) == list(b["stats"][f]), f
+                    for k in b["stats"][f]:
+                        assert np.shape(a["stats"][f][k]) == np.shape(b["stats"][f][k]), (f, k)
+                        assert type(np.ravel(a["stats"][f][k])[0]) is type(np.ravel(b["stats"][f][k])[0]), (f, k)
+    sa = pq.read_schema(ours / "data/chunk-000/episode_000000.parquet")
+    sb = pq.read_schema(theirs / "data/chunk-000/episode_000000.parquet")
+    assert [(f.name, str(f.type)) for f in sa] == [(f.name, str(f.type)) for f in sb]
+    ha = json.loads(sa.metadata[b"huggingface"])["info"]["features"]
+    hb = json.loads(sb.metadata[b"huggingface"])["info"]["features"]
+    assert ha == hb  # "Sequence" with length, as datasets 3.x writes it
+    for f in theirs.rglob("*.jsonl"):  # the JSON text style too: Python's json.dumps, line by line
+        for mine, lr in [(ours / f.relative_to(theirs), f), (f, f)]:
+            for line in mine.read_text().splitlines():
+                assert line == json.dumps(json.loads(line)), (mine, line[:200])
