@@ -2,9 +2,11 @@
 
   lerobot03_tool.py write ROOT               a dataset written by lerobot 0.3.2 itself
                                              (LeRobotDataset.create / add_frame / save_episode)
-  lerobot03_tool.py load ROOT OUT.npz [H]    every frame as lerobot 0.3.2 loads it, with an
+  lerobot03_tool.py load ROOT OUT.npz [H [BACKEND]]
+                                             every frame as lerobot 0.3.2 loads it, with an
                                              action chunk of H steps through delta_timestamps
-                                             (as openpi's data loader asks for it)
+                                             (as openpi's data loader asks for it); video
+                                             backend pyav (default) or torchcodec
 The npz holds, per key, one array stacked over frames: numeric features, "action_chunk"
 [N, H, dim], "action_is_pad" [N, H], every camera as HWC uint8, and "task" strings.
 """
@@ -59,12 +61,12 @@ def write(root):
         ds.save_episode()
 
 
-def load(root, out, horizon):
+def load(root, out, horizon, backend="pyav"):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
     meta = LeRobotDatasetMetadata("local/test", root=root)
     ds = LeRobotDataset(
-        "local/test", root=root, delta_timestamps={"action": [t / meta.fps for t in range(horizon)]}, video_backend="pyav"
+        "local/test", root=root, delta_timestamps={"action": [t / meta.fps for t in range(horizon)]}, video_backend=backend
     )
     rows = {}
     for i in range(len(ds)):
@@ -88,6 +90,7 @@ if __name__ == "__main__":
     if cmd == "write":
         write(Path(sys.argv[2]))
     elif cmd == "load":
-        load(Path(sys.argv[2]), sys.argv[3], int(sys.argv[4]) if len(sys.argv) > 4 else 1)
+        load(Path(sys.argv[2]), sys.argv[3], int(sys.argv[4]) if len(sys.argv) > 4 else 1,
+             sys.argv[5] if len(sys.argv) > 5 else "pyav")
     else:
-        sys.exit("usage: lerobot03_tool.py write ROOT | load ROOT OUT.npz [H]")
+        sys.exit("usage: lerobot03_tool.py write ROOT | load ROOT OUT.npz [H [pyav|torchcodec]]")

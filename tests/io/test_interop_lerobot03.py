@@ -3,7 +3,8 @@ own environment (GP_PYTHON_LEROBOT03, tests/io/lerobot03_tool.py), and lerobot 0
 interpreter):
 
 (a) `export --format v2.1` output loads in 0.3.x with a 50-step action chunk (delta_timestamps,
-    as openpi asks for it): crosshair on the head frames, wrist frames untouched, columns equal;
+    as openpi asks for it), pyav and torchcodec: crosshair on the head frames, wrist frames
+    untouched, columns equal;
 (b) `convert --to v2.1` of a gazeprompt v3.0 dataset loads in 0.3.x: every column and frame;
 (c) a dataset lerobot 0.3.x wrote, `convert --to v3.0`, loads in 0.4.x: every column and frame
     equal to 0.3.x's load of the original;
@@ -41,8 +42,8 @@ def run(*args):
     return res
 
 
-def load03(root, out):
-    res = run(PY03, TOOL, "load", root, out, HORIZON)
+def load03(root, out, backend="pyav"):
+    res = run(PY03, TOOL, "load", root, out, HORIZON, backend)
     meta = json.loads(res.stdout.strip().splitlines()[-1])
     assert meta["codebase_version"] == "v2.1"
     return dict(np.load(out))
@@ -133,6 +134,11 @@ def test_export_v21_loads_in_lerobot03_with_action_chunks(gp_v30, tmp_path):
             else:
                 np.testing.assert_array_equal(got[cam][i], ref[cam][i], err_msg=f"{cam} frame {i}")
     assert drawn == 13  # t % 3 == 2 has no valid gaze in the fixture
+    # lerobot 0.3.2's default backend (openpi's too, when installed) decodes the same frames.
+    tc = load03(out, tmp_path / "exp_tc.npz", "torchcodec")
+    np.testing.assert_array_equal(tc["action_chunk"], got["action_chunk"])
+    for cam in CAMS:
+        assert mean_abs(tc[cam], got[cam]) < 1.0, cam
 
 
 def test_convert_v21_loads_in_lerobot03(gp_v30, tmp_path):
