@@ -214,6 +214,7 @@ nlohmann::json retype_leaf(const nlohmann::json& v, const std::string& dtype, bo
     for (const auto& x : v) a.push_back(retype_leaf(x, dtype, typed));
     return a;
   }
+  if (!v.is_boolean() && !v.is_number()) throw UserError("value " + v.dump() + " is not a number");
   const double x = v.is_boolean() ? (v.get<bool>() ? 1.0 : 0.0) : v.get<double>();
   if (typed && dtype == "bool") return x != 0.0;
   if (typed && dtype == "int64") return static_cast<std::int64_t>(std::llround(x));
@@ -230,7 +231,11 @@ nlohmann::json carried_keys(const nlohmann::json& all, const std::string& name, 
   for (const char* k : keys) {
     if (!e.contains(k) || !e[k].is_array()) continue;
     const std::string key = k;
-    out[k] = key == "count" ? retype_leaf(e[k], "int64", true) : retype_leaf(e[k], dtype, key == "min" || key == "max");
+    try {
+      out[k] = key == "count" ? retype_leaf(e[k], "int64", true) : retype_leaf(e[k], dtype, key == "min" || key == "max");
+    } catch (const UserError& err) {
+      throw UserError("stats '" + name + "/" + key + "' of the source: " + err.what());
+    }
   }
   return out;
 }

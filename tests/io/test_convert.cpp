@@ -206,9 +206,10 @@ TEST_F(BadV21, JsonlLineThatIsNotJson) {
 
 TEST_F(BadV21, EpisodeIndexGap) {
   std::string text = read(dir_ / "ds/meta/episodes.jsonl");
-  const auto pos = text.find("\"episode_index\":2");
+  const std::string from = "\"episode_index\": 2", to = "\"episode_index\": 3";
+  const auto pos = text.find(from);
   ASSERT_NE(pos, std::string::npos) << text;
-  text.replace(pos, 17, "\"episode_index\":3");
+  text.replace(pos, from.size(), to);
   write(dir_ / "ds/meta/episodes.jsonl", text);
   const std::string msg = convert_error();
   EXPECT_NE(msg.find("meta/episodes.jsonl: episode_index gap: expected episode 2, found 3"), std::string::npos) << msg;
