@@ -19,7 +19,7 @@ const bool registered = gp::cli::register_command(
       auto out = std::make_shared<std::string>();
       auto mask = std::make_shared<std::string>();
       app.add_option("--dataset", *dataset, "LeRobot dataset (v3.0 or v2.1)")->required();
-      app.add_option("--out", *out, "output norm_stats.json (replaced atomically)")->required();
+      app.add_option("--out", *out, "output norm_stats.json (replaced atomically; parent directories created)")->required();
       app.add_option("--state-key", o->state_key, "state feature (openpi's 'state')")->capture_default_str();
       app.add_option("--action-key", o->action_key, "action feature (openpi's 'actions')")->capture_default_str();
       app.add_option("--action-horizon", o->action_horizon,
@@ -36,17 +36,23 @@ const bool registered = gp::cli::register_command(
         const auto doc = gp::io::compute_norm_stats(*o);
         const std::filesystem::path p(*out);
         const std::filesystem::path tmp = p.string() + ".tmp-" + std::to_string(::getpid());
+        std::error_code ec;
+        if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
         {
           std::ofstream f(tmp, std::ios::trunc);
           if (!f) throw gp::UserError(tmp.string() + ": cannot create");
           f << doc.dump(2) << "\n";
-          if (!f.flush()) throw gp::UserError(tmp.string() + ": write failed");
+          if (!f.flush()) {
+            f.close();
+            std::filesystem::remove(tmp, ec);
+            throw gp::UserError(tmp.string() + ": write failed");
+          }
         }
-        std::error_code ec;
         std::filesystem::rename(tmp, p, ec);
         if (ec) {
+          const std::string why = ec.message();
           std::filesystem::remove(tmp, ec);
-          throw gp::UserError(p.string() + ": cannot write: " + ec.message());
+          throw gp::UserError(p.string() + ": cannot write: " + why);
         }
         std::printf("wrote %s: state [%zu], actions [%zu]\n", p.c_str(), doc["norm_stats"]["state"]["mean"].size(),
                     doc["norm_stats"]["actions"]["mean"].size());

@@ -102,7 +102,7 @@ def reference(frames, horizon, adapt, delta):
 @pytest.mark.parametrize("horizon,adapt,delta", [(1, False, False), (50, True, True), (50, False, True)])
 def test_norm_stats_match_numpy(sim, tmp_path, horizon, adapt, delta):
     root, frames = sim
-    out = tmp_path / "norm_stats.json"
+    out = tmp_path / "assets/pi0_cfg/local/sim/norm_stats.json"  # where openpi looks; made on the way
     args = [BIN / "gazeprompt", "norm-stats", "--dataset", root, "--out", out, "--action-horizon", horizon]
     if adapt:
         args.append("--aloha-adapt-to-pi")
