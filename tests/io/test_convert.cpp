@@ -80,7 +80,7 @@ TEST(Convert, V3ToV21AndBackIsLossless) {
   const fs::path dir = temp_dir("convert_rt");
   write_small(dir / "v3", 3, 2);
   std::vector<std::string> log;
-  ConvertOptions o{dir / "v3", dir / "v21", "v2.1", {}, [&](const std::string& l) { log.push_back(l); }};
+  ConvertOptions o{dir / "v3", dir / "v21", "v2.1", {}, [&](const std::string& l) { log.push_back(l); }, {}};
   const auto s = convert_dataset(o);
   EXPECT_EQ(s.from, "v3.0");
   EXPECT_EQ(s.episodes, 3);
@@ -100,7 +100,7 @@ TEST(Convert, V3ToV21AndBackIsLossless) {
     for (std::size_t i = 0; i < fa.size(); ++i) EXPECT_EQ(fa[i].data, fb[i].data);
   }
   // Back to v3.0: every v2.1 episode starts on a keyframe, so all packets are copied.
-  const auto s2 = convert_dataset({dir / "v21", dir / "v3b", "v3.0", {}, {}});
+  const auto s2 = convert_dataset({dir / "v21", dir / "v3b", "v3.0", {}, {}, {}});
   EXPECT_EQ(s2.videos_copied, 6);
   EXPECT_EQ(s2.videos_reencoded, 0);
   const auto v3b = LeRobotDataset::open(dir / "v3b");
@@ -116,7 +116,7 @@ TEST(Convert, RefusesExistingOutputAndRestartsAfterAKill) {
   write_small(dir / "v3", 2, 1);
   fs::create_directories(dir / "taken");
   try {
-    convert_dataset({dir / "v3", dir / "taken", "v2.1", {}, {}});
+    convert_dataset({dir / "v3", dir / "taken", "v2.1", {}, {}, {}});
     FAIL() << "overwrote";
   } catch (const UserError& e) {
     EXPECT_NE(std::string(e.what()).find("already exists"), std::string::npos) << e.what();
@@ -124,7 +124,7 @@ TEST(Convert, RefusesExistingOutputAndRestartsAfterAKill) {
   // A run killed mid-way leaves only its hidden temporary directory (no info.json at --out).
   const pid_t child = fork();
   if (child == 0) {
-    ConvertOptions o{dir / "v3", dir / "out", "v2.1", {}, [](const std::string&) { _exit(0); }};
+    ConvertOptions o{dir / "v3", dir / "out", "v2.1", {}, [](const std::string&) { _exit(0); }, {}};
     try {
       convert_dataset(o);
     } catch (...) {
@@ -137,7 +137,7 @@ TEST(Convert, RefusesExistingOutputAndRestartsAfterAKill) {
   int temps = 0;
   for (const auto& e : fs::directory_iterator(dir)) temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
   EXPECT_EQ(temps, 1);
-  const auto s = convert_dataset({dir / "v3", dir / "out", "v2.1", {}, {}});
+  const auto s = convert_dataset({dir / "v3", dir / "out", "v2.1", {}, {}, {}});
   EXPECT_EQ(s.stale_removed, 1);
   temps = 0;
   for (const auto& e : fs::directory_iterator(dir)) temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
@@ -169,7 +169,7 @@ class BadV21 : public ::testing::Test {
   std::string convert_error() const {
     std::string msg;
     try {
-      convert_dataset({dir_ / "ds", dir_ / "out", "v3.0", {}, {}});
+      convert_dataset({dir_ / "ds", dir_ / "out", "v3.0", {}, {}, {}});
     } catch (const UserError& e) {
       msg = e.what();
     }
