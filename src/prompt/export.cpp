@@ -137,20 +137,6 @@ void append_json(arrow::ArrayBuilder* b, const nlohmann::json& v, const std::str
   }
 }
 
-std::string format_video_path(std::string tmpl, const std::string& key, std::int64_t chunk, std::int64_t file) {
-  auto replace = [&](const std::string& from, const std::string& to) {
-    const auto pos = tmpl.find(from);
-    if (pos != std::string::npos) tmpl.replace(pos, from.size(), to);
-  };
-  char buf[16];
-  replace("{video_key}", key);
-  std::snprintf(buf, sizeof buf, "%03lld", static_cast<long long>(chunk));
-  replace("{chunk_index:03d}", buf);
-  std::snprintf(buf, sizeof buf, "%03lld", static_cast<long long>(file));
-  replace("{file_index:03d}", buf);
-  return tmpl;
-}
-
 struct EpisodeVideo {
   std::int64_t episode = 0;
   std::string path;  // the head MP4, relative to the dataset root
@@ -226,7 +212,11 @@ ExportSummary export_dataset(const ExportOptions& o) {
   // The output's layout: the input itself when the formats agree, else the input converted to
   // the target format without the head camera's videos (written below).
   const std::string target = io::parse_codebase_version(o.format);
-  const fs::path conv = o.out.parent_path() / ("." + o.out.filename().string() + ".convert");
+  // Appended piecewise: `"." + string + ...` trips GCC 12's false -Wrestrict (bug 105329).
+  std::string conv_name = ".";
+  conv_name += o.out.filename().string();
+  conv_name += ".convert";
+  const fs::path conv = o.out.parent_path() / conv_name;
   std::error_code cec;
   fs::remove_all(conv, cec);
   struct ConvGuard {
