@@ -287,9 +287,8 @@ struct LeRobotDataset::Impl {
           if (slash <= 6) continue;
           st[c.substr(6, slash - 6)][c.substr(slash + 1)] = detail::json_of(*t->GetColumnByName(c), r, fname + ": column '" + c + "'");
         }
-        for (const auto& [name, entry] : st.items()) {
-          check_stats(entry, name, fname + ": episode " + std::to_string(ep.episode_index));
-        }
+        // v3.0 stats are checked against info.json where they are used (info's checks, export's
+        // stats patching); a disagreement then names the data column, which is the likelier culprit.
         stats.push_back(std::move(st));
         auto [fit, inserted] = first_index.emplace(loc.data_path, ep.dataset_from_index);
         if (!inserted) fit->second = std::min(fit->second, ep.dataset_from_index);

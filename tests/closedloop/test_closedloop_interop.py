@@ -103,7 +103,7 @@ def test_rollout_sends_what_openpi_aloha_expects(tmp_path):
                               "--out", str(tmp_path / "r"), "--replan", "25", "--method", "hold"],
                              capture_output=True, text=True, timeout=120)
         assert res.returncode == 0, res.stderr
-        assert len(up.received) == 7  # ceil(165 steps / 25)
+        assert len(up.received) == 8  # ceil(195 steps (t5's 13 s limit) / 25)
         obs = up.received[0]
         assert set(obs) == {"images", "state", "prompt", "sim_oracle"}
         assert obs["images"]["cam_high"].shape == (3, 224, 224) and obs["images"]["cam_high"].dtype == np.uint8
@@ -111,7 +111,7 @@ def test_rollout_sends_what_openpi_aloha_expects(tmp_path):
         assert obs["state"].shape == (14,) and obs["state"].dtype == np.float32
         assert obs["prompt"] == "insert the toilet paper roll onto the spindle"
         assert obs["sim_oracle"]["task"] == "t5" and obs["sim_oracle"]["step"] == 0
-        assert [o["sim_oracle"]["step"] for o in up.received] == list(range(0, 165, 25))
+        assert [o["sim_oracle"]["step"] for o in up.received] == list(range(0, 195, 25))
         with open(tmp_path / "r" / "rollouts.csv") as f:
             rows = list(csv.DictReader(f))
         assert len(rows) == 1 and rows[0]["success"] == "0" and rows[0]["error"] == ""

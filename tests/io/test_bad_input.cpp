@@ -95,10 +95,9 @@ TEST_F(BadInput, BadFieldsInInfoJson) {
 
 TEST_F(BadInput, ShapeDisagreesWithInfoJson) {
   edit_info([](auto& j) { j["features"]["observation.state"]["shape"] = {5}; });
-  // The stored per-episode stats disagree first (checked at open), naming the episodes file.
   const std::string msg = load_all();
-  EXPECT_NE(msg.find("meta/episodes/chunk-000/file-000.parquet: episode 0: stats 'observation.state/"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("expected [5]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("data/chunk-000/file-000.parquet: column 'observation.state'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("info.json shape says 5"), std::string::npos) << msg;
 }
 
 TEST_F(BadInput, FeatureMissingFromParquet) {
