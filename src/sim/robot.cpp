@@ -27,6 +27,8 @@ ArmGeometry arm_geometry(int arm) {
   return g;
 }
 
+Vec3 rest_tip(int arm) { return {arm == kRightArm ? 0.26 : -0.26, -0.17, 0.22}; }
+
 ArmJoints inverse_kinematics(const ArmGeometry& g, Vec3 tip, double yaw, double gripper, double roll) {
   const Vec3 w = tip + Vec3{0.0, 0.0, g.l3};
   const double dx = w.x - g.base.x, dy = w.y - g.base.y;

@@ -39,7 +39,9 @@ struct ArmGeometry {
   double l3 = 0.10;  // wrist joint to fingertip centre
 };
 
-ArmGeometry arm_geometry(int arm);  // right arm at x > 0, left at x < 0, behind the table edge
+ArmGeometry arm_geometry(int arm);
+// Where each fingertip rests between tasks (and where every episode starts).
+Vec3 rest_tip(int arm);  // right arm at x > 0, left at x < 0, behind the table edge
 
 struct ArmJoints {
   std::array<double, 6> q{};  // waist, shoulder, elbow, forearm_roll, wrist_angle, wrist_rotate

@@ -24,8 +24,6 @@ const Rgb kOrange{255, 120, 0};
 const Rgb kRingRed{200, 30, 70};
 const Rgb kWhite{238, 238, 232};
 
-const std::array<double, 2> kRestX = {0.26, -0.26};
-Vec3 rest_tip(int arm) { return {kRestX[arm], -0.17, 0.22}; }
 
 double sample_lead(Rng& rng, const LeadDistribution& d) {
   return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s);

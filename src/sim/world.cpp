@@ -129,8 +129,7 @@ struct World::Impl {
     }
     if (scene.towel) s.towel_progress.assign(scene.towel->stages.size(), 0.0);
     for (int arm = 0; arm < 2; ++arm) {
-      const Vec3 rest{arm == kRightArm ? 0.26 : -0.26, -0.17, 0.22};
-      joints_to_state(inverse_kinematics(arm_geometry(arm), rest, 0.0, 1.0), arm, s.q);
+      joints_to_state(inverse_kinematics(arm_geometry(arm), rest_tip(arm), 0.0, 1.0), arm, s.q);
     }
     if (perturb.any()) perturb_scene(perturb);
   }
