@@ -34,7 +34,7 @@ if(GP_BUILD_TESTS)
 endif()
 
 # Modules in dependency order (ARCHITECTURE.md); each is a library target gp_<module>.
-foreach(module core io model train runtime serve sim prompt analysis closedloop)
+foreach(module core io model train runtime serve sim prompt analysis policy closedloop app)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/${module}/CMakeLists.txt)
     add_subdirectory(src/${module})
     if(GP_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/tests/${module}/CMakeLists.txt)

@@ -2,7 +2,7 @@
 # bench/<module>_bench.cpp is built when module gp_<module> exists.
 set(GP_BENCH_SOURCES harness.cpp)
 set(GP_BENCH_LIBS)
-foreach(module core io model train runtime serve sim prompt analysis closedloop)
+foreach(module core io model train runtime serve sim prompt analysis policy closedloop)
   if(TARGET gp_${module} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}_bench.cpp)
     list(APPEND GP_BENCH_SOURCES ${module}_bench.cpp)
     list(APPEND GP_BENCH_LIBS gp_${module})

@@ -2,7 +2,7 @@
 # and is built when its module exists; the files are compiled straight into the executable
 # so no static library can drop their registrations.
 set(GP_CLI_SOURCES main.cpp bench.cpp)
-set(GP_CLI_MODULES core io model train runtime serve sim prompt analysis closedloop)
+set(GP_CLI_MODULES core io model train runtime serve sim prompt analysis policy closedloop app)
 foreach(module ${GP_CLI_MODULES})
   if(TARGET gp_${module})
     file(GLOB module_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}_*.cpp)

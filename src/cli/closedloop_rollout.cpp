@@ -63,6 +63,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--record", o->record, "also write the episodes as a LeRobot dataset here");
       app.add_option("--format", r.record_format, "LeRobot version of --record: v3.0 or v2.1")->capture_default_str();
       app.add_flag("--video", r.video, "one head-view MP4 per episode under OUT/videos");
+      app.add_flag("--oracle-gaze", r.oracle_gaze,
+                   "draw the simulated operator's own gaze (the seed's plan, by time) on the head view of every request");
       app.add_option("--codec", o->codec, "video codec of --record and --video: h264 or av1")->capture_default_str();
       app.add_option("--fps", r.sim.fps, "world frames per second")->capture_default_str();
       app.add_option("--size", r.sim.head_size, "head view size in pixels")->capture_default_str();

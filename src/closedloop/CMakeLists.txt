@@ -10,4 +10,11 @@ target_link_libraries(gp_closedloop PUBLIC gp_sim gp_serve_codec gp_analysis gp_
                       PRIVATE gp_warnings)
 # serve/proxy.h is used only for its URL parser.
 target_link_libraries(gp_closedloop PRIVATE gp_serve)
+# A trained policy run behind policy-serve needs gp_policy (libtorch); only learned_policy.cpp sees it.
+if(TARGET gp_policy)
+  target_sources(gp_closedloop PRIVATE learned_policy.cpp)
+  target_link_libraries(gp_closedloop PRIVATE gp_policy)
+else()
+  target_sources(gp_closedloop PRIVATE builtin_policy_factory.cpp)
+endif()
 set_source_files_properties(ws_client.cpp policy_server.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

@@ -14,6 +14,7 @@
 #include "analysis/rollouts.h"
 #include "closedloop/policies.h"
 #include "closedloop/ws_client.h"
+#include "core/crosshair.h"
 #include "core/error.h"
 #include "io/lerobot.h"
 #include "serve/msgpack_numpy.h"
@@ -194,6 +195,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
     throw UserError("--seed " + std::to_string(o.seed) + " is a training seed (below " +
                     std::to_string(sim::kFirstEvalSeed) +
                     "); evaluation seeds start there (use --allow-training-seeds to evaluate on one anyway)");
+  if (o.oracle_gaze && !o.instruction.empty())
+    throw UserError("--oracle-gaze follows the operator of each seed's own instruction; it cannot be combined with --instruction");
   for (sim::TaskId t : o.tasks)
     if (!o.instruction.empty()) sim::World(t, 0, o.sim, o.instruction);  // validates the instruction per task
   std::filesystem::create_directories(o.out);
@@ -224,6 +227,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
       r.seed = sim::episode_seed(o.seed, task, e);
       const auto t0 = Clock::now();
       sim::World world(task, r.seed, o.sim, o.instruction, o.perturb);
+      std::optional<sim::EpisodeData> oracle;
+      if (o.oracle_gaze) oracle = sim::generate_episode(task, r.seed, o.sim);
       r.instruction = world.instruction();
       std::optional<io::VideoEncoder> video;
       const std::filesystem::path video_path =
@@ -248,6 +253,10 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
           if (ask || every_frame) world.render(obs.images);
           if (ask) {
             obs.state = world.state();
+            if (oracle && oracle->length > 0) {
+              const auto k = static_cast<std::size_t>(std::min(world.steps(), oracle->length - 1));
+              if (oracle->gaze_valid[k]) draw_crosshair(obs.images.head.view(), oracle->gaze[k]);
+            }
             const std::string req =
                 pack_observation(obs, o.layout, task, r.seed, world.steps(), o.sim.fps, scratch);
             const auto q0 = Clock::now();

@@ -54,6 +54,12 @@ struct RolloutOptions {
   io::VideoCodec codec = io::VideoCodec::kH264;
   sim::SimOptions sim;
   sim::Perturbations perturb;
+  // Oracle gaze (the benchmark's upper bound for the predictor): the head image of every request
+  // carries the crosshair (core/crosshair.h, as export draws it) at the simulated operator's own
+  // filtered gaze for the episode's seed at the current step: sim::generate_episode's gaze trace
+  // (the operator's plan for that seed, indexed by time; held at its last sample after the plan
+  // ends; no crosshair on frames where the tracker had no sample). Not with `instruction`.
+  bool oracle_gaze = false;
 };
 
 struct EpisodeResult {

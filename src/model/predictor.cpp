@@ -1,5 +1,7 @@
 #include "model/predictor.h"
 
+#include "model/module_weights.h"
+
 #include <unistd.h>
 
 #include <string>
@@ -168,34 +170,11 @@ std::int64_t predictor_parameter_count(const PredictorConfig& config) {
 }
 
 void save_predictor_weights(GazePredictor& model, const std::filesystem::path& path) {
-  torch::serialize::OutputArchive archive;
-  for (const auto& item : model->named_parameters()) archive.write(item.key(), item.value());
-  for (const auto& item : model->named_buffers()) archive.write(item.key(), item.value(), true);
-  const auto tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-  archive.save_to(tmp);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw UserError(path.string() + ": cannot write predictor weights: " + ec.message());
+  save_module_weights(*model, path, "predictor weights");
 }
 
 void load_predictor_weights(GazePredictor& model, const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw UserError(path.string() + ": predictor weights not found");
-  torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path.string());
-  } catch (const std::exception& e) {
-    throw UserError(path.string() + ": cannot read predictor weights: " + e.what());
-  }
-  torch::NoGradGuard no_grad;
-  for (auto& item : model->named_parameters()) {
-    torch::Tensor t;
-    if (!archive.try_read(item.key(), t))
-      throw UserError(path.string() + ": predictor weights lack '" + item.key() + "'");
-    if (t.sizes() != item.value().sizes())
-      throw UserError(path.string() + ": '" + item.key() + "' has shape " + std::to_string(t.numel()) +
-                      " elements, the configuration expects " + std::to_string(item.value().numel()));
-    item.value().copy_(t);
-  }
+  load_module_weights(*model, path, "predictor weights");
 }
 
 }  // namespace gp::model

@@ -168,6 +168,27 @@ TextTokens FrozenEncoders::encode_text(const std::string& instruction) {
   return r;
 }
 
+FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, const nlohmann::json& enc,
+                                      const std::string& source, torch::Device device) {
+  if (!enc.is_object()) throw UserError(source + ": field 'encoder' must be an object");
+  const std::string kind = enc.value("kind", "");
+  const std::string want_id = enc.value("identity", "");
+  std::filesystem::path enc_dir;
+  if (kind == "tiny") {
+    enc_dir = run_dir / "encoder";
+  } else if (kind == "clip") {
+    enc_dir = enc.value("clip_dir", "");
+  } else {
+    throw UserError(source + ": field 'encoder.kind' must be \"tiny\" or \"clip\", got " +
+                    enc.value("kind", nlohmann::json()).dump());
+  }
+  auto encoders = FrozenEncoders::load(enc_dir, device);
+  if (!want_id.empty() && encoders.identity() != want_id)
+    throw UserError(enc_dir.string() + ": encoder weights differ from the ones the run was trained with (identity " +
+                    encoders.identity() + ", " + source + " says " + want_id + ")");
+  return encoders;
+}
+
 PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Device device) {
   const auto run_json = run_dir / "run.json";
   std::ifstream in(run_json);
@@ -180,22 +201,7 @@ PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Dev
   }
   if (!run.contains("encoder") || !run["encoder"].is_object() || !run.contains("predictor"))
     throw UserError(run_json.string() + ": missing 'encoder' or 'predictor'");
-  const auto& enc = run["encoder"];
-  const std::string kind = enc.value("kind", "");
-  const std::string want_id = enc.value("identity", "");
-  std::filesystem::path enc_dir;
-  if (kind == "tiny") {
-    enc_dir = run_dir / "encoder";
-  } else if (kind == "clip") {
-    enc_dir = enc.value("clip_dir", "");
-  } else {
-    throw UserError(run_json.string() + ": field 'encoder.kind' must be \"tiny\" or \"clip\", got " +
-                    enc.value("kind", nlohmann::json()).dump());
-  }
-  auto encoders = FrozenEncoders::load(enc_dir, device);
-  if (!want_id.empty() && encoders.identity() != want_id)
-    throw UserError(enc_dir.string() + ": encoder weights differ from the ones the run was trained with (identity " +
-                    encoders.identity() + ", run.json says " + want_id + ")");
+  auto encoders = load_recorded_encoders(run_dir, run["encoder"], run_json.string(), device);
   auto cfg = PredictorConfig::from_json(run["predictor"]);
   GazePredictor head(cfg);
   load_predictor_weights(head, run_dir / "model.pt");

@@ -103,6 +103,12 @@ struct PredictorRun {
   double sigma = 16.0;
 };
 
+// The frozen encoders of a run directory from its "encoder" record (prepare_encoders in
+// train/encoder_choice.h writes it): kind "tiny" loads RUN/encoder, kind "clip" its clip_dir; a
+// recorded identity must match. `source` (the JSON file) is named in errors.
+FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, const nlohmann::json& record,
+                                      const std::string& source, torch::Device device);
+
 // Reads run.json, rebuilds the encoders (tiny: from RUN/encoder; clip: run.json's clip_dir,
 // whose identity must match), loads model.pt. UserError naming the file on any mismatch.
 PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Device device);

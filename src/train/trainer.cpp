@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/heatmap.h"
 #include "core/version.h"
+#include "train/checkpoint_dir.h"
 #include "train/feature_cache.h"
 #include "train/progress.h"
 #include "train/run_files.h"
@@ -141,30 +142,13 @@ struct State {
 
 void save_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt,
                      const State& st) {
-  const auto tmp = out / "checkpoint.tmp";
-  const auto dst = out / "checkpoint";
-  const auto old = out / "checkpoint.old";
-  std::filesystem::remove_all(tmp);
-  std::filesystem::create_directories(tmp);
-  model::save_predictor_weights(head, tmp / "head.pt");
-  torch::save(opt, (tmp / "optim.pt").string());
-  torch::save(at::detail::getDefaultCPUGenerator().get_state(), (tmp / "rng.pt").string());
   nlohmann::json j = {{"epochs_done", st.epochs_done}, {"step", st.step},         {"best_val_loss", st.best_val},
                       {"best_epoch", st.best_epoch},   {"bad_epochs", st.bad_epochs}, {"commit", git_commit()}};
-  write_json_atomic(tmp / "state.json", j);
-  std::filesystem::remove_all(old);
-  if (std::filesystem::exists(dst)) std::filesystem::rename(dst, old);
-  std::filesystem::rename(tmp, dst);
-  std::filesystem::remove_all(old);
+  save_checkpoint_dir(out, *head, opt, j, "head.pt", "predictor weights");
 }
 
 State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt) {
-  auto dir = out / "checkpoint";
-  if (!std::filesystem::exists(dir / "state.json") && std::filesystem::exists(out / "checkpoint.old" / "state.json"))
-    dir = out / "checkpoint.old";
-  if (!std::filesystem::exists(dir / "state.json"))
-    throw UserError((out / "checkpoint").string() + ": no checkpoint to resume from");
-  auto j = read_json(dir / "state.json");
+  const auto j = load_checkpoint_dir(out, *head, opt, "head.pt", "predictor weights");
   State st;
   st.epochs_done = j.at("epochs_done").get<int>();
   st.step = j.at("step").get<std::int64_t>();
@@ -172,35 +156,7 @@ State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& he
                                                   : std::numeric_limits<double>::infinity();
   st.best_epoch = j.at("best_epoch").get<int>();
   st.bad_epochs = j.at("bad_epochs").get<int>();
-  model::load_predictor_weights(head, dir / "head.pt");
-  torch::load(opt, (dir / "optim.pt").string());
-  torch::Tensor rng;
-  torch::load(rng, (dir / "rng.pt").string());
-  auto gen = at::detail::getDefaultCPUGenerator();
-  gen.set_state(rng);
   return st;
-}
-
-// Keeps the metrics lines written up to the checkpoint (a killed epoch's lines are dropped).
-void truncate_metrics(const std::filesystem::path& path, int epochs_done, std::int64_t steps) {
-  std::ifstream in(path);
-  if (!in) return;
-  std::vector<std::string> keep;
-  std::string line;
-  while (std::getline(in, line)) {
-    try {
-      auto j = nlohmann::json::parse(line);
-      const auto kind = j.value("kind", "");
-      if ((kind == "step" && j.value("step", std::int64_t{0}) < steps) ||
-          (kind == "epoch" && j.value("epoch", 0) < epochs_done))
-        keep.push_back(line);
-    } catch (const std::exception&) {
-    }
-  }
-  in.close();
-  std::string all;
-  for (const auto& l : keep) all += l + "\n";
-  write_text_atomic(path, all);
 }
 
 }  // namespace
@@ -264,7 +220,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
                                                   .weight_decay(o.weight_decay));
   State st;
   const auto metrics_path = o.out / "metrics.jsonl";
-  if (o.resume && std::filesystem::exists(o.out / "checkpoint" / "state.json")) {
+  if (o.resume && has_checkpoint_dir(o.out)) {
     st = load_checkpoint(o.out, head, opt);
     truncate_metrics(metrics_path, st.epochs_done, st.step);
   } else {

@@ -1,0 +1,454 @@
+#include "app/benchmark.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <thread>
+#include <tuple>
+
+#include "analysis/report.h"
+#include "analysis/rollouts.h"
+#include "closedloop/policies.h"
+#include "closedloop/policy_server.h"
+#include "closedloop/rollout.h"
+#include "core/error.h"
+#include "core/version.h"
+#include "policy/policy_train.h"
+#include "prompt/export.h"
+#include "runtime/cue_factory.h"
+#include "serve/proxy.h"
+#include "sim/suite.h"
+#include "train/checkpoint_dir.h"
+#include "train/data.h"
+#include "train/demo.h"
+#include "train/encoder_choice.h"
+#include "train/run_files.h"
+#include "train/trainer.h"
+
+namespace gp::app {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string hms(double s) {
+  const long t = static_cast<long>(s + 0.5);
+  char b[32];
+  std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  return b;
+}
+
+std::string key_of(const nlohmann::json& j) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : j.dump()) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+  return b;
+}
+
+struct Scale {
+  std::vector<sim::TaskId> suite_tasks;  // training suite and unified policies
+  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0;
+  bool per_task = false;      // per-task policies for t1 and t6
+  bool cue_ablation = false;  // t6 cue sources
+  bool swap = false;          // t1 instruction swap
+};
+
+Scale scale_of(const BenchmarkOptions& o) {
+  using sim::TaskId;
+  Scale s;
+  if (o.scale == "tiny") {
+    s = {{TaskId::kT6}, 4, 2, 1, 1, false, false, false};
+  } else if (o.scale == "quick") {
+    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 6, 6, false, false, false};
+  } else if (o.scale == "full") {
+    s = {sim::all_tasks(), 60, 50, 12, 8, true, true, true};
+  } else {
+    throw UserError("--scale must be tiny, quick or full, got '" + o.scale + "'");
+  }
+  if (o.episodes_per_task > 0) s.episodes = o.episodes_per_task;
+  if (o.rollouts > 0) s.rollouts = o.rollouts;
+  if (o.policy_epochs > 0) s.policy_epochs = o.policy_epochs;
+  if (o.predictor_epochs > 0) s.predictor_epochs = o.predictor_epochs;
+  if (s.episodes < 2) throw UserError("--episodes-per-task must be >= 2 (a train/validation split per task)");
+  return s;
+}
+
+std::vector<std::string> task_keys(const std::vector<sim::TaskId>& tasks) {
+  std::vector<std::string> k;
+  for (auto t : tasks) k.push_back(sim::task_key(t));
+  return k;
+}
+
+// The stage bookkeeping: OUT/<name>/stage.json {"key"} marks a finished stage.
+class Stages {
+ public:
+  Stages(fs::path out, int total, const BenchmarkOptions& o) : out_(std::move(out)), total_(total), o_(o) {}
+
+  // Runs `body` into OUT/<name> unless it is complete for `config`; returns the stage's key.
+  // `keep_partial`: an unfinished stage with the same key resumes in place (its body resumes).
+  std::string run(const std::string& name, const nlohmann::json& config, bool keep_partial,
+                  const std::function<void(const fs::path&)>& body) {
+    const fs::path dir = out_ / name;
+    const std::string key = key_of(config);
+    ++index_;
+    const fs::path stage_json = dir / "stage.json";
+    std::string have;
+    if (fs::exists(stage_json)) have = train::read_json(stage_json).value("key", "");
+    if (have == key) {
+      line(name, "up to date", 0.0);
+      return key;
+    }
+    const fs::path partial = dir / "stage.partial.json";
+    const bool resume = keep_partial && fs::exists(partial) && train::read_json(partial).value("key", "") == key;
+    if (!resume) fs::remove_all(dir);
+    fs::create_directories(dir);
+    train::write_json_atomic(partial, {{"key", key}, {"config", config}});
+    line(name, resume ? "resuming" : "running", 0.0);
+    const auto t0 = Clock::now();
+    body(dir);
+    const double secs = since(t0);
+    ran_seconds_ += secs;
+    ++ran_;
+    train::write_json_atomic(stage_json, {{"key", key}, {"config", config}, {"seconds", secs}, {"commit", git_commit()}});
+    fs::remove(partial);
+    line(name, "done", secs);
+    return key;
+  }
+
+ private:
+  void line(const std::string& name, const std::string& what, double secs) {
+    if (!o_.log) return;
+    const double elapsed = since(t0_);
+    std::string eta = "?";
+    if (ran_ > 0 && index_ < total_) eta = hms(ran_seconds_ / ran_ * (total_ - index_));
+    if (index_ >= total_ && what == "done") eta = "0:00:00";
+    char b[256];
+    std::snprintf(b, sizeof b, "benchmark [%d/%d] %-34s %-10s%s  elapsed %s  ETA %s", index_, total_, name.c_str(),
+                  what.c_str(), secs > 0 ? (" (" + hms(secs) + ")").c_str() : "", hms(elapsed).c_str(), eta.c_str());
+    o_.log(b);
+  }
+
+  fs::path out_;
+  int total_ = 0, index_ = 0, ran_ = 0;
+  double ran_seconds_ = 0.0;
+  const BenchmarkOptions& o_;
+  Clock::time_point t0_ = Clock::now();
+};
+
+// A policy server (and optionally the proxy in front of it) on loopback ports for one stage.
+class Servers {
+ public:
+  Servers(const fs::path& policy_run, const std::string& cue, const fs::path& predictor) {
+    closedloop::PolicyServerOptions p;
+    p.port = 0;
+    p.make_policy = closedloop::make_policy_factory(policy_run.string(), 10);
+    policy_ = std::make_unique<closedloop::PolicyServer>(std::move(p));
+    policy_thread_ = std::thread([this] { policy_->run(); });
+    url_ = "ws://127.0.0.1:" + std::to_string(policy_->port());
+    if (!cue.empty()) {
+      serve::ProxyOptions x;
+      x.upstream = url_;
+      x.port = 0;
+      x.threads = 2;
+      x.processor.head_key = "images/cam_high";
+      CueOptions co;
+      x.make_cue = runtime::make_cue_factory(cue, co, cue == "gaze" ? predictor.string() : std::string(), "cpu");
+      proxy_ = std::make_unique<serve::ProxyServer>(std::move(x));
+      proxy_thread_ = std::thread([this] { proxy_->run(); });
+      url_ = "ws://127.0.0.1:" + std::to_string(proxy_->port());
+    }
+  }
+  ~Servers() {
+    if (proxy_) {
+      proxy_->stop();
+      proxy_thread_.join();
+    }
+    policy_->stop();
+    policy_thread_.join();
+  }
+  const std::string& url() const { return url_; }
+
+ private:
+  std::unique_ptr<closedloop::PolicyServer> policy_;
+  std::unique_ptr<serve::ProxyServer> proxy_;
+  std::thread policy_thread_, proxy_thread_;
+  std::string url_;
+};
+
+// One evaluated condition.
+struct Condition {
+  std::string section;  // results.json section
+  std::string method;   // rollouts.csv method
+  std::string policy;   // policy stage name
+  std::string cue;      // proxy cue; empty: no proxy
+  bool oracle = false;
+  std::vector<sim::TaskId> tasks;
+  std::string instruction;  // empty: each seed's own
+};
+
+struct PolicySpec {
+  std::string name;     // stage name
+  std::string dataset;  // "suite" or an export stage name
+  std::vector<sim::TaskId> tasks;
+  double aux = 0.0;
+};
+
+// The paper's tab:main_results (success %, 50 rollouts per cell): vanilla, aux-loss, gaze-prompt.
+nlohmann::json paper_main_results() {
+  return {{"t1", {{"vanilla", 38}, {"aux-loss", 60}, {"gaze-prompt", 72}}},
+          {"t2", {{"vanilla", 30}, {"aux-loss", 44}, {"gaze-prompt", 52}}},
+          {"t3", {{"vanilla", 16}, {"aux-loss", 8}, {"gaze-prompt", 44}}},
+          {"t4", {{"vanilla", 42}, {"aux-loss", 20}, {"gaze-prompt", 44}}},
+          {"t5", {{"vanilla", 18}, {"aux-loss", 44}, {"gaze-prompt", 72}}},
+          {"t6", {{"vanilla", 14}, {"aux-loss", 24}, {"gaze-prompt", 52}}},
+          {"mean", {{"vanilla", 26.3}, {"aux-loss", 33.3}, {"gaze-prompt", 56.0}}}};
+}
+
+std::string markdown_section(const std::string& title, const analysis::RolloutTables& t, const nlohmann::json& paper) {
+  std::string md = "## " + title + "\n\n| method | task | n | success | rate % | Wilson 95% | paper % |\n|---|---|---|---|---|---|---|\n";
+  char b[256];
+  for (const auto& r : t.rates) {
+    std::string p = "";
+    const std::string task = r.task == analysis::kPooledTask ? "mean" : r.task;
+    if (paper.contains(task) && paper[task].contains(r.method)) p = paper[task][r.method].dump();
+    std::snprintf(b, sizeof b, "| %s | %s | %lld | %lld | %.1f | %.1f-%.1f | %s |\n", r.method.c_str(), r.task.c_str(),
+                  static_cast<long long>(r.n), static_cast<long long>(r.successes), r.rate, r.wilson_low,
+                  r.wilson_high, p.c_str());
+    md += b;
+  }
+  if (!t.comparisons.empty()) {
+    md += "\n| method | vs | task | delta pts | Fisher p | headroom gain % |\n|---|---|---|---|---|---|\n";
+    for (const auto& c : t.comparisons) {
+      std::snprintf(b, sizeof b, "| %s | %s | %s | %+.1f | %.3g | %.1f |\n", c.method.c_str(), c.baseline.c_str(),
+                    c.task.c_str(), c.delta_pts, c.p_fisher, c.headroom_gain);
+      md += b;
+    }
+  }
+  return md + "\n";
+}
+
+}  // namespace
+
+nlohmann::json run_benchmark(const BenchmarkOptions& o) {
+  const auto t0 = Clock::now();
+  const Scale sc = scale_of(o);
+  if (o.train_seed >= sim::kFirstEvalSeed)
+    throw UserError("--train-seed must be below 2^31 (the evaluation range starts there)");
+  if (o.eval_seed < sim::kFirstEvalSeed) throw UserError("--eval-seed must be >= 2^31 (an evaluation seed)");
+  fs::create_directories(o.out);
+  using sim::TaskId;
+
+  // --- what to build ---
+  std::vector<std::string> exports = {"gaze"};
+  if (sc.cue_ablation)
+    for (const char* c : {"kalman-future", "current", "random", "none"}) exports.push_back(c);
+  std::vector<PolicySpec> policies;
+  auto add_policies = [&](const std::string& suffix, const std::vector<TaskId>& tasks) {
+    policies.push_back({"policy-vanilla" + suffix, "suite", tasks, 0.0});
+    policies.push_back({"policy-gaze" + suffix, "export-gaze", tasks, 0.0});
+    policies.push_back({"policy-aux" + suffix, "suite", tasks, o.aux_gaze_weight});
+  };
+  add_policies("-unified", sc.suite_tasks);
+  if (sc.per_task)
+    for (TaskId t : {TaskId::kT1, TaskId::kT6}) add_policies("-" + sim::task_key(t), {t});
+  if (sc.cue_ablation)
+    for (std::size_t i = 1; i < exports.size(); ++i)
+      policies.push_back({"policy-cue-" + exports[i] + "-t6", "export-" + exports[i], {TaskId::kT6}, 0.0});
+
+  std::vector<Condition> conditions;
+  auto add_main = [&](const std::string& section, const std::string& suffix, const std::vector<TaskId>& tasks) {
+    conditions.push_back({section, "vanilla", "policy-vanilla" + suffix, "", false, tasks, ""});
+    conditions.push_back({section, "gaze-prompt", "policy-gaze" + suffix, "gaze", false, tasks, ""});
+    conditions.push_back({section, "aux-loss", "policy-aux" + suffix, "", false, tasks, ""});
+    conditions.push_back({section, "oracle-gaze", "policy-gaze" + suffix, "", true, tasks, ""});
+    conditions.push_back({section, "no-crosshair", "policy-gaze" + suffix, "none", false, tasks, ""});
+  };
+  add_main("unified", "-unified", sc.suite_tasks);
+  if (sc.per_task)
+    for (TaskId t : {TaskId::kT1, TaskId::kT6}) add_main("per-task", "-" + sim::task_key(t), {t});
+  if (sc.cue_ablation) {
+    conditions.push_back({"cue-ablation", "gaze-predictor", "policy-gaze-t6", "gaze", false, {TaskId::kT6}, ""});
+    for (std::size_t i = 1; i < exports.size(); ++i)
+      conditions.push_back({"cue-ablation", exports[i], "policy-cue-" + exports[i] + "-t6", exports[i], false,
+                            {TaskId::kT6}, ""});
+  }
+  if (sc.swap)
+    for (const auto& instr : sim::task_instructions(TaskId::kT1))
+      for (const auto& [m, p, cue] : std::vector<std::tuple<std::string, std::string, std::string>>{
+               {"vanilla", "policy-vanilla-t1", ""}, {"aux-loss", "policy-aux-t1", ""},
+               {"gaze-prompt", "policy-gaze-t1", "gaze"}})
+        conditions.push_back({"swap", m + " | " + instr, p, cue, false, {TaskId::kT1}, instr});
+
+  const int total = 2 + static_cast<int>(exports.size() + policies.size() + conditions.size());
+  Stages stages(o.out, total, o);
+  std::map<std::string, std::string> keys;
+
+  // --- the training suite ---
+  keys["suite"] = stages.run(
+      "suite", {{"tasks", task_keys(sc.suite_tasks)}, {"episodes", sc.episodes}, {"seed", o.train_seed}}, false,
+      [&](const fs::path& dir) {
+        sim::SuiteOptions so;
+        so.out = dir / "dataset";
+        so.tasks = sc.suite_tasks;
+        so.episodes_per_task = sc.episodes;
+        so.seed = o.train_seed;
+        sim::write_suite(so);
+      });
+  const fs::path suite = o.out / "suite" / "dataset";
+
+  // --- the gaze predictor (the demo's tiny-encoder configuration) ---
+  keys["predictor"] = stages.run(
+      "predictor", {{"suite", keys["suite"]}, {"epochs", sc.predictor_epochs}, {"seed", o.train_seed}}, true,
+      [&](const fs::path& dir) {
+        const train::DemoOptions d;
+        auto source = train::open_lerobot_gaze(suite);
+        train::TrainOptions to;
+        to.out = dir / "run";
+        to.cache_dir = dir / "feature-cache";
+        to.dataset = fs::absolute(suite).string();
+        to.seed = o.train_seed;
+        to.progress = o.progress;
+        to.instruction_contrast = d.instruction_contrast;
+        to.predictor = train::demo_predictor_config(d.head_width);
+        to.epochs = sc.predictor_epochs;
+        to.patience = d.patience;
+        to.lr = d.lr;
+        to.warmup_steps = d.warmup_steps;
+        to.batch_size = d.batch_size;
+        to.resume = train::has_checkpoint_dir(to.out);
+        std::unique_ptr<model::FrozenEncoders> enc;
+        to.encoder_json = train::prepare_encoders({"", "tiny"}, to.out, torch::kCPU, enc);
+        train::train_predictor(*source, *enc, to);
+      });
+  const fs::path predictor = o.out / "predictor" / "run";
+
+  // --- prompted exports ---
+  for (const auto& cue : exports) {
+    keys["export-" + cue] = stages.run("export-" + cue, {{"suite", keys["suite"]}, {"cue", cue}, {"seed", o.train_seed}},
+                                       false, [&](const fs::path& dir) {
+                                         prompt::ExportOptions eo;
+                                         eo.in = suite;
+                                         eo.out = dir / "dataset";
+                                         eo.cue = cue;
+                                         eo.seed = o.train_seed;
+                                         prompt::export_dataset(eo);
+                                       });
+  }
+
+  // --- policies ---
+  for (const auto& p : policies) {
+    const std::string data_key = keys.at(p.dataset);
+    keys[p.name] = stages.run(
+        p.name,
+        {{"dataset", p.dataset}, {"data_key", data_key}, {"tasks", task_keys(p.tasks)}, {"aux", p.aux},
+         {"epochs", sc.policy_epochs}, {"seed", o.train_seed}},
+        true, [&](const fs::path& dir) {
+          policy::PolicyTrainOptions po;
+          po.dataset = p.dataset == "suite" ? suite : o.out / p.dataset / "dataset";
+          po.out = dir / "run";
+          po.tasks = task_keys(p.tasks);
+          po.aux_gaze_weight = p.aux;
+          po.epochs = sc.policy_epochs;
+          po.seed = o.train_seed;
+          po.progress = o.progress;
+          po.resume = train::has_checkpoint_dir(po.out);
+          po.log = o.log;
+          policy::train_policy(po);
+        });
+  }
+
+  // --- rollouts ---
+  for (const auto& c : conditions) {
+    std::string name = "rollouts-" + c.section + "-" + c.method;
+    for (char& ch : name)
+      if (ch == ' ' || ch == '|') ch = '_';
+    const nlohmann::json config = {{"policy_key", keys.at(c.policy)},
+                                   {"predictor_key", c.cue == "gaze" ? keys["predictor"] : ""},
+                                   {"cue", c.cue},
+                                   {"oracle", c.oracle},
+                                   {"tasks", task_keys(c.tasks)},
+                                   {"instruction", c.instruction},
+                                   {"episodes", sc.rollouts},
+                                   {"seed", o.eval_seed},
+                                   {"replan", o.replan},
+                                   {"method", c.method}};
+    stages.run(name, config, true, [&](const fs::path& dir) {
+      Servers servers(o.out / c.policy / "run", c.cue, predictor);
+      closedloop::RolloutOptions ro;
+      ro.server = servers.url();
+      ro.tasks = c.tasks;
+      ro.episodes = sc.rollouts;
+      ro.seed = o.eval_seed;
+      ro.out = dir;
+      ro.method = c.method;
+      ro.instruction = c.instruction;
+      ro.replan = o.replan;
+      ro.oracle_gaze = c.oracle;
+      ro.timeout_s = 120.0;
+      closedloop::run_rollouts(ro);
+    });
+  }
+
+  // --- statistics and report ---
+  std::map<std::string, std::vector<analysis::Rollout>> by_section;
+  std::vector<std::string> section_order;
+  for (const auto& c : conditions) {
+    std::string name = "rollouts-" + c.section + "-" + c.method;
+    for (char& ch : name)
+      if (ch == ' ' || ch == '|') ch = '_';
+    auto rows = analysis::read_rollouts_csv(o.out / name / "rollouts.csv");
+    if (!by_section.count(c.section)) section_order.push_back(c.section);
+    auto& v = by_section[c.section];
+    v.insert(v.end(), rows.begin(), rows.end());
+  }
+  nlohmann::json sections = nlohmann::json::object();
+  std::string md = "# gazeprompt benchmark (" + o.scale + ")\n\n";
+  std::optional<analysis::RolloutTables> main_tables;
+  for (const auto& s : section_order) {
+    const std::optional<std::string> baseline =
+        s == "swap" ? std::nullopt : std::optional<std::string>(s == "cue-ablation" ? "none" : "vanilla");
+    const auto tables = analysis::summarize_rollouts(by_section[s], baseline);
+    sections[s] = analysis::to_json(tables);
+    md += markdown_section(s, tables, s == "swap" || s == "cue-ablation" ? nlohmann::json::object() : paper_main_results());
+    if (s == "unified") main_tables = tables;
+  }
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  nlohmann::json results = {{"scale", o.scale},
+                            {"commit", git_commit()},
+                            {"machine", {{"host", host}, {"hardware_threads", std::thread::hardware_concurrency()}}},
+                            {"wall_s", since(t0)},
+                            {"train_seed", o.train_seed},
+                            {"eval_seed", o.eval_seed},
+                            {"episodes_per_task", sc.episodes},
+                            {"rollouts_per_condition", sc.rollouts},
+                            {"policy_epochs", sc.policy_epochs},
+                            {"aux_gaze_weight", o.aux_gaze_weight},
+                            {"replan", o.replan},
+                            {"sections", sections},
+                            {"paper", {{"main_results", paper_main_results()}}}};
+  train::write_json_atomic(o.out / "results.json", results);
+  train::write_text_atomic(o.out / "results.md", md);
+  analysis::ReportInputs ri;
+  ri.run = predictor;
+  ri.dataset_label = "gazeprompt benchmark (" + o.scale + "), suite " + suite.string();
+  ri.rollouts = main_tables;
+  analysis::write_text_file_atomic(o.out / "report.html", analysis::render_report(ri));
+  if (o.log) o.log("benchmark: wrote " + (o.out / "results.json").string() + ", results.md and report.html in " + hms(since(t0)));
+  return results;
+}
+
+}  // namespace gp::app

@@ -1,0 +1,56 @@
+#pragma once
+// `gazeprompt benchmark`: the closed-loop benchmark (docs/benchmark.md). Everything from
+// nothing: the training suite (the scripted expert in the world), the gaze predictor, the
+// prompted exports, one visuomotor policy per method, and rollouts of every condition on
+// held-out evaluation seeds through the real openpi protocol (rollout client -> [gazeprompt
+// serve proxy] -> policy server, all in this process on loopback ports), then the statistics
+// (results.json) and the report.
+//
+// Conditions (method column of the rollouts):
+//   vanilla            policy trained on unmodified images, served directly
+//   gaze-prompt        policy trained on `export --cue gaze`, served through the proxy with
+//                      --cue gaze and the predictor trained on the same suite
+//   aux-loss           policy trained on unmodified images + KL of its language-to-vision
+//                      attention toward the recorded gaze, served directly
+//   oracle-gaze        the gaze-prompt policy with the simulated operator's own gaze drawn by the
+//                      rollout client (RolloutOptions::oracle_gaze)
+//   no-crosshair       the gaze-prompt policy through the proxy with --cue none
+// full scale adds per-task policies (t1, t6), the t6 cue sources (kalman-future, current,
+// random, none: trained on that export, served with that cue), the t1 instruction swap and the
+// unified six-task table.
+//
+// Stages write into OUT/<stage>/ and finish by writing OUT/<stage>/stage.json {"key": ...}; a
+// stage whose stage.json holds the key of its configuration and inputs is skipped, so an
+// interrupted benchmark resumes and a changed option reruns only what depends on it. Rollout
+// stages resume episode by episode (rollouts.csv).
+// Seeds: the suite uses `train_seed` (< 2^31); every condition is evaluated on the same
+// episodes of `eval_seed` (>= 2^31).
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace gp::app {
+
+struct BenchmarkOptions {
+  std::filesystem::path out = "gazeprompt-benchmark";
+  std::string scale = "quick";   // tiny (tests) | quick | full
+  int episodes_per_task = 0;     // training suite; 0: the scale's default
+  int rollouts = 0;              // per task and condition; 0: the scale's default
+  int policy_epochs = 0;         // 0: the scale's default
+  int predictor_epochs = 0;      // 0: the scale's default
+  double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
+  std::uint64_t train_seed = 0;
+  std::uint64_t eval_seed = (1ull << 31) + 7;
+  int replan = 5;                // actions executed per chunk
+  bool progress = false;
+  std::function<void(const std::string&)> log;  // a line per stage (elapsed, ETA)
+};
+
+// Runs (or resumes) the benchmark; returns results.json's content.
+nlohmann::json run_benchmark(const BenchmarkOptions& options);
+
+}  // namespace gp::app

@@ -1,0 +1,195 @@
+#include "policy/policy_data.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+
+#include "core/error.h"
+#include "io/lerobot.h"
+#include "prompt/export.h"
+#include "train/data.h"
+
+namespace gp::policy {
+
+namespace {
+
+// HWC uint8 -> the CHW slice `dst` ([3,H,W] contiguous).
+void copy_chw(const ImageRGB8& img, std::uint8_t* dst) {
+  const std::size_t plane = static_cast<std::size_t>(img.width) * img.height;
+  const std::uint8_t* s = img.data.data();
+  for (std::size_t i = 0; i < plane; ++i) {
+    dst[i] = s[3 * i];
+    dst[plane + i] = s[3 * i + 1];
+    dst[2 * plane + i] = s[3 * i + 2];
+  }
+}
+
+const io::CameraInfo& camera(const io::LeRobotDataset& ds, const std::string& key) {
+  for (const auto& c : ds.cameras())
+    if (c.key == key) return c;
+  throw UserError(ds.root().string() + ": the policy needs camera '" + key + "', which the dataset lacks");
+}
+
+void decode_camera(const io::LeRobotDataset& ds, std::int64_t ep, const std::string& key, std::int64_t length,
+                   torch::Tensor& out, std::int64_t first) {
+  auto reader = ds.open_video(ep, key);
+  ImageRGB8 img;
+  const std::size_t frame_bytes = static_cast<std::size_t>(out.size(1) * out.size(2) * out.size(3));
+  auto* base = out.data_ptr<std::uint8_t>();
+  for (std::int64_t t = 0; t < length; ++t) {
+    if (!reader->next(img))
+      throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key + " has " +
+                      std::to_string(t) + " frames, the episode " + std::to_string(length));
+    if (img.width != out.size(3) || img.height != out.size(2))
+      throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key + " frame is " +
+                      std::to_string(img.width) + "x" + std::to_string(img.height) + ", info.json says " +
+                      std::to_string(out.size(3)) + "x" + std::to_string(out.size(2)));
+    copy_chw(img, base + static_cast<std::size_t>(first + t) * frame_bytes);
+  }
+}
+
+}  // namespace
+
+PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions& options) {
+  const auto ds = io::LeRobotDataset::open(root);
+  const auto truth = train::read_sim_truth(root);
+  for (const char* f : {"observation.state", "action"})
+    if (!ds.has_feature(f)) throw UserError(root.string() + ": the policy needs feature '" + f + "'");
+  const auto& head = camera(ds, kHeadKey);
+  const auto& left = camera(ds, kLeftKey);
+  const auto& right = camera(ds, kRightKey);
+  if (left.width != right.width || left.height != right.height)
+    throw UserError(root.string() + ": the two wrist cameras differ in size");
+  const int g = options.gaze_grid;
+  const bool stored_heatmap =
+      g > 0 && ds.has_feature("observation.gaze_heatmap") &&
+      ds.features()["observation.gaze_heatmap"].value("shape", nlohmann::json::array()) == nlohmann::json::array({g * g});
+  if (g > 0 && !stored_heatmap && !ds.has_feature("observation.gaze"))
+    throw UserError(root.string() + ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
+                    std::to_string(g * g) + " values)");
+
+  PolicyData d;
+  d.root = root;
+  d.fps = ds.fps();
+  std::int64_t total = 0;
+  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
+    const auto& m = ds.episode(ds.episode_index_at(i));
+    PolicyEpisode e;
+    e.episode_index = m.episode_index;
+    e.instruction = m.tasks.empty() ? std::string() : m.tasks.front();
+    auto it = truth.find(m.episode_index);
+    e.task = it != truth.end() ? train::sim_truth_task(it->second) : "";
+    if (e.task.empty()) e.task = e.instruction;
+    if (!options.tasks.empty() && std::find(options.tasks.begin(), options.tasks.end(), e.task) == options.tasks.end())
+      continue;
+    e.first = total;
+    e.length = m.length;
+    total += m.length;
+    d.episodes.push_back(e);
+  }
+  if (d.episodes.empty()) throw UserError(root.string() + ": no episode of the requested tasks");
+
+  const auto u8 = torch::TensorOptions().dtype(torch::kUInt8);
+  d.head = torch::empty({total, 3, head.height, head.width}, u8);
+  d.left = torch::empty({total, 3, left.height, left.width}, u8);
+  d.right = torch::empty({total, 3, right.height, right.width}, u8);
+  d.state = torch::empty({total, 14});
+  d.action = torch::empty({total, 14});
+  if (g > 0) d.gaze_target = torch::zeros({total, static_cast<std::int64_t>(g) * g});
+  d.frame_instruction.resize(static_cast<std::size_t>(total));
+  std::map<std::string, std::int32_t> instruction_index;
+
+  std::int64_t done = 0;
+  for (const auto& e : d.episodes) {
+    const auto cols = ds.read_columns(e.episode_index);
+    auto fill = [&](const char* name, torch::Tensor& dst) {
+      const io::Column& c = cols.at(name);
+      if (c.dim != 14) throw UserError(root.string() + ": '" + name + "' has " + std::to_string(c.dim) + " values, the policy needs 14");
+      auto* p = dst.data_ptr<float>() + e.first * 14;
+      for (std::int64_t k = 0; k < e.length * 14; ++k) {
+        const double v = c.values[static_cast<std::size_t>(k)];
+        if (!std::isfinite(v))
+          throw UserError(root.string() + ": episode " + std::to_string(e.episode_index) + " '" + name + "' holds a non-finite value");
+        p[k] = static_cast<float>(v);
+      }
+    };
+    fill("observation.state", d.state);
+    fill("action", d.action);
+    if (g > 0) {
+      auto* p = d.gaze_target.data_ptr<float>() + e.first * g * g;
+      if (stored_heatmap) {
+        const io::Column& c = cols.at("observation.gaze_heatmap");
+        for (std::int64_t k = 0; k < e.length * g * g; ++k) p[k] = static_cast<float>(c.values[static_cast<std::size_t>(k)]);
+      } else {
+        const io::Column& gz = cols.at("observation.gaze");
+        auto valid = cols.find("observation.gaze_valid");
+        for (std::int64_t t = 0; t < e.length; ++t) {
+          std::optional<Vec2> pt;
+          const bool ok = valid == cols.end() || valid->second.at(t) != 0.0;
+          if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1))) pt = Vec2{gz.at(t, 0), gz.at(t, 1)};
+          const auto h = prompt::gaze_heatmap(pt, head.width, head.height, g, 1.0);
+          std::copy(h.begin(), h.end(), p + t * g * g);
+        }
+      }
+    }
+    auto [it, added] = instruction_index.emplace(e.instruction, static_cast<std::int32_t>(d.instructions.size()));
+    if (added) d.instructions.push_back(e.instruction);
+    std::fill(d.frame_instruction.begin() + e.first, d.frame_instruction.begin() + e.first + e.length, it->second);
+    decode_camera(ds, e.episode_index, kHeadKey, e.length, d.head, e.first);
+    decode_camera(ds, e.episode_index, kLeftKey, e.length, d.left, e.first);
+    decode_camera(ds, e.episode_index, kRightKey, e.length, d.right, e.first);
+    if (options.progress) options.progress(++done, static_cast<std::int64_t>(d.episodes.size()));
+  }
+  return d;
+}
+
+nlohmann::json NormStats::to_json() const {
+  return {{"state_mean", state_mean}, {"state_std", state_std}, {"action_mean", action_mean}, {"action_std", action_std}};
+}
+
+NormStats NormStats::from_json(const nlohmann::json& j, const std::string& source) {
+  NormStats s;
+  auto get = [&](const char* key, std::vector<float>& v) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 14)
+      throw UserError(source + ": field 'norm." + std::string(key) + "' must be an array of 14 numbers");
+    for (const auto& x : j[key]) {
+      if (!x.is_number()) throw UserError(source + ": field 'norm." + std::string(key) + "' must hold numbers");
+      v.push_back(x.get<float>());
+    }
+  };
+  get("state_mean", s.state_mean);
+  get("state_std", s.state_std);
+  get("action_mean", s.action_mean);
+  get("action_std", s.action_std);
+  return s;
+}
+
+NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& positions) {
+  std::vector<torch::Tensor> st, ac;
+  for (auto p : positions) {
+    const auto& e = data.episodes[static_cast<std::size_t>(p)];
+    st.push_back(data.state.narrow(0, e.first, e.length));
+    ac.push_back(data.action.narrow(0, e.first, e.length));
+  }
+  auto to_vec = [](const torch::Tensor& t) {
+    auto c = t.contiguous();
+    return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  };
+  const auto s = torch::cat(st), a = torch::cat(ac);
+  NormStats n;
+  n.state_mean = to_vec(s.mean(0));
+  n.state_std = to_vec(s.std(0).clamp_min(1e-3));
+  n.action_mean = to_vec(a.mean(0));
+  n.action_std = to_vec(a.std(0).clamp_min(1e-3));
+  return n;
+}
+
+torch::Tensor chunk_target(const PolicyData& data, std::int64_t position, std::int64_t row, int horizon) {
+  const auto& e = data.episodes[static_cast<std::size_t>(position)];
+  const std::int64_t last = e.first + e.length - 1;
+  auto idx = torch::arange(row, row + horizon, torch::kInt64).clamp_max(last);
+  return data.action.index_select(0, idx);
+}
+
+}  // namespace gp::policy

@@ -1,0 +1,72 @@
+#pragma once
+// A LeRobot dataset held in memory for policy training (docs/policy.md): every frame of the
+// three cameras as uint8 CHW tensors, state and action, the episode's instruction, and, for
+// the aux-loss method, a gaze target over the head patch grid.
+//
+// Cameras: observation.images.cam_high (head; its stored size is the policy's head_size),
+// observation.images.cam_left_wrist, observation.images.cam_right_wrist. Numeric features:
+// observation.state [14], action [14]. Gaze targets ([N, G*G], rows sum to 1, zero rows where
+// the tracker had no sample): the dataset's observation.gaze_heatmap when it has G*G values
+// (`export --aux-targets G`), else computed from observation.gaze / observation.gaze_valid with
+// prompt::gaze_heatmap (sigma 1 patch). A missing camera or feature is a gp::UserError naming
+// the dataset and the key.
+// Thread-safety: immutable after load.
+
+#include <torch/torch.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace gp::policy {
+
+inline constexpr const char* kHeadKey = "observation.images.cam_high";
+inline constexpr const char* kLeftKey = "observation.images.cam_left_wrist";
+inline constexpr const char* kRightKey = "observation.images.cam_right_wrist";
+
+struct PolicyEpisode {
+  std::int64_t episode_index = 0;
+  std::string task;         // "t1".."t6" from meta/sim_truth.json, else the instruction
+  std::string instruction;  // the episode's first task string
+  std::int64_t first = 0;   // row of its first frame in PolicyData's tensors
+  std::int64_t length = 0;
+};
+
+struct PolicyData {
+  std::filesystem::path root;
+  int fps = 15;
+  std::vector<PolicyEpisode> episodes;
+  torch::Tensor head, left, right;  // uint8 [N,3,H,W]
+  torch::Tensor state, action;      // float32 [N,14]
+  torch::Tensor gaze_target;        // float32 [N,G*G], undefined unless requested
+  std::vector<std::string> instructions;  // distinct, in order of first appearance
+  std::vector<std::int32_t> frame_instruction;  // [N] index into instructions
+  std::int64_t frames() const { return state.defined() ? state.size(0) : 0; }
+};
+
+struct LoadOptions {
+  std::vector<std::string> tasks;  // empty: every episode; else only these tasks ("t1", ...)
+  int gaze_grid = 0;               // > 0: fill gaze_target for a G x G grid
+  std::function<void(std::int64_t done, std::int64_t total)> progress;  // episodes decoded
+};
+
+PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions& options = {});
+
+struct NormStats {
+  std::vector<float> state_mean, state_std, action_mean, action_std;  // [14] each; std >= 1e-3
+  nlohmann::json to_json() const;
+  static NormStats from_json(const nlohmann::json& j, const std::string& source);
+};
+
+// Per-dimension mean and std over the rows of the given episodes.
+NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& episode_positions);
+
+// The action chunk target of row r: actions r .. r + horizon - 1 of its episode, the last
+// action repeated past the episode's end. [horizon, 14].
+torch::Tensor chunk_target(const PolicyData& data, std::int64_t episode_position, std::int64_t row, int horizon);
+
+}  // namespace gp::policy

@@ -1,0 +1,92 @@
+#pragma once
+// The closed-loop benchmark's visuomotor behaviour-cloning policy (docs/policy.md): three
+// camera images, the robot state and the instruction -> an action chunk.
+//
+//   head   uint8 [B,3,S,S] (S = head_size, the resolution the crosshair was drawn at)
+//          -> conv k=patch s=patch (C1) -> GELU -> conv 3x3 s2 (D) -> GELU -> conv 3x3 (D) -> GELU
+//          -> patch tokens X [B,G*G,D] (G = S / (2 patch): 14 at 224 with patch 8) + learned
+//          position embedding
+//   text   frozen CLIP text tokens [B,T,Dt] + mask [B,T] (the predictor's text tower) -> Linear D
+//   language-to-vision attention: the instruction tokens are the queries over X (heads H):
+//          A [B,H,T,G*G] = softmax(q k^T / sqrt(D/H)); out = masked mean over T of Wo(A v) [B,D].
+//          attention() = A averaged over heads and the real text tokens [B,G*G] (sums to 1): the
+//          map the aux-loss method pulls toward the recorded gaze.
+//   spatial X -> 1x1 conv (spatial_channels) -> flatten -> Linear (spatial_out)
+//   wrists uint8 [B,3,h,w] each -> conv k=wrist_patch s=wrist_patch (16) -> GELU -> conv 3x3 s2
+//          (32) -> GELU -> flatten -> Linear (wrist_out); separate weights per wrist
+//   state  normalised [B,14] -> Linear D
+//   trunk  concat(l2v, spatial, wrists, state, pooled text) -> (Linear trunk, GELU) x 2
+//          -> Linear horizon * action_dim -> normalised actions [B,horizon,action_dim]
+// Images are scaled to [-2, 2) ((x / 255 - 0.5) / 0.25). Normalisation of state and actions
+// (mean/std per dimension) is the caller's (policy/policy_run.h).
+// Thread-safety: one forward pass at a time per module.
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+namespace gp::policy {
+
+struct PolicyConfig {
+  int head_size = 224;
+  int wrist_width = 128;
+  int wrist_height = 96;
+  int patch = 8;
+  int wrist_patch = 8;
+  int dim = 64;  // D
+  int heads = 4;
+  int spatial_channels = 16;
+  int spatial_out = 256;
+  int wrist_out = 128;
+  int trunk = 512;
+  int horizon = 10;
+  int state_dim = 14;
+  int action_dim = 14;
+  int text_width = 64;  // Dt, set from the text tower
+
+  int grid() const { return head_size / (2 * patch); }
+  nlohmann::json to_json() const;
+  // Missing fields keep their defaults; non-positive or inconsistent sizes throw gp::UserError.
+  static PolicyConfig from_json(const nlohmann::json& j);
+};
+
+struct PolicyOutput {
+  torch::Tensor actions;    // [B,horizon,action_dim], normalised
+  torch::Tensor attention;  // [B,G*G], language-to-vision attention (rows sum to 1)
+};
+
+class VisuomotorPolicyImpl : public torch::nn::Module {
+ public:
+  explicit VisuomotorPolicyImpl(PolicyConfig config);
+  // head [B,3,S,S], left/right [B,3,h,w]: uint8 or float already scaled; state [B,14]
+  // normalised; text [B,T,Dt] float; text_mask [B,T] bool (>= 1 true per row).
+  PolicyOutput forward(const torch::Tensor& head, const torch::Tensor& left, const torch::Tensor& right,
+                       const torch::Tensor& state, const torch::Tensor& text, const torch::Tensor& text_mask);
+  const PolicyConfig& config() const { return config_; }
+  std::int64_t parameter_count() const;
+
+ private:
+  PolicyConfig config_;
+  torch::nn::Conv2d head1_{nullptr}, head2_{nullptr}, head3_{nullptr}, spatial_{nullptr};
+  torch::Tensor pos_;  // [G*G, D]
+  torch::nn::Linear text_proj_{nullptr}, q_{nullptr}, k_{nullptr}, v_{nullptr}, o_{nullptr}, spatial_fc_{nullptr};
+  torch::nn::LayerNorm ln_text_{nullptr}, ln_tokens_{nullptr};
+  torch::nn::Conv2d wl1_{nullptr}, wl2_{nullptr}, wr1_{nullptr}, wr2_{nullptr};
+  torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr}, out_{nullptr};
+};
+TORCH_MODULE(VisuomotorPolicy);
+
+// Mean absolute error over every element (the behaviour-cloning loss on normalised actions).
+torch::Tensor chunk_l1_loss(const torch::Tensor& pred, const torch::Tensor& target);
+// KL(target || attention) per row, averaged over rows whose target sums to > 0 (rows of all
+// zeros, frames without a valid gaze, are left out); 0 when there are none. [B,G*G] each.
+torch::Tensor attention_kl_loss(const torch::Tensor& attention, const torch::Tensor& target);
+
+void save_policy_weights(VisuomotorPolicy& model, const std::filesystem::path& path);  // atomic
+// gp::UserError naming the file when it is missing, unreadable or does not match the config.
+void load_policy_weights(VisuomotorPolicy& model, const std::filesystem::path& path);
+
+}  // namespace gp::policy
