@@ -1,0 +1,89 @@
+// `gazeprompt benchmark --scale tiny` end to end: every stage, every condition through the real
+// protocol (and the proxy where the condition has a cue), results.json, report; a second run
+// skips every stage; a changed rollout count reruns only the rollout stages.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "analysis/rollouts.h"
+#include "app/benchmark.h"
+#include "core/error.h"
+
+namespace fs = std::filesystem;
+
+namespace gp::app {
+namespace {
+
+TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
+  const fs::path out = fs::temp_directory_path() / ("gp_benchmark_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  std::vector<std::string> lines;
+  BenchmarkOptions o;
+  o.out = out;
+  o.scale = "tiny";
+  o.log = [&](const std::string& s) { lines.push_back(s); };
+  const auto r = run_benchmark(o);
+  ASSERT_TRUE(fs::exists(out / "results.json"));
+  ASSERT_TRUE(fs::exists(out / "report.html"));
+  ASSERT_TRUE(fs::exists(out / "results.md"));
+  const auto& rates = r["sections"]["unified"]["rates"];
+  std::set<std::string> methods;
+  for (const auto& row : rates) {
+    methods.insert(row["method"].get<std::string>());
+    EXPECT_EQ(row["task"], "t6");
+    EXPECT_EQ(row["n"], 2) << row.dump();  // 2 rollouts, none an error row
+  }
+  EXPECT_EQ(methods, (std::set<std::string>{"vanilla", "gaze-prompt", "aux-loss", "oracle-gaze", "no-crosshair"}));
+  EXPECT_FALSE(r["sections"]["unified"]["comparisons"].empty());
+  // Every condition evaluated the same episodes.
+  std::set<std::string> seeds;
+  for (const auto& m : methods) {
+    std::ifstream in(out / ("rollouts-unified-" + m) / "rollouts.csv");
+    std::string header, line, seeds_here;
+    std::getline(in, header);
+    while (std::getline(in, line)) {
+      const auto t = analysis::parse_csv_table(header + "\n" + line + "\n", "rollouts.csv");
+      seeds_here += t.rows[0][3] + ",";
+      EXPECT_TRUE(t.rows[0][10].empty()) << m << ": " << t.rows[0][10];
+    }
+    seeds.insert(seeds_here);
+  }
+  EXPECT_EQ(seeds.size(), 1u);
+
+  lines.clear();
+  run_benchmark(o);
+  int up_to_date = 0, ran = 0;
+  for (const auto& l : lines) {
+    up_to_date += l.find("up to date") != std::string::npos;
+    ran += l.find(" running") != std::string::npos;
+  }
+  EXPECT_EQ(ran, 0);
+  EXPECT_EQ(up_to_date, 2 + 1 + 3 + 5);  // suite, predictor, export, 3 policies, 5 conditions
+
+  lines.clear();
+  o.rollouts = 3;
+  const auto r3 = run_benchmark(o);
+  ran = 0;
+  for (const auto& l : lines)
+    if (l.find(" running") != std::string::npos) {
+      ++ran;
+      EXPECT_NE(l.find("rollouts-"), std::string::npos) << l;
+    }
+  EXPECT_EQ(ran, 5);
+  for (const auto& row : r3["sections"]["unified"]["rates"]) EXPECT_EQ(row["n"], 3);
+
+  BenchmarkOptions bad = o;
+  bad.scale = "huge";
+  EXPECT_THROW(run_benchmark(bad), UserError);
+  bad = o;
+  bad.eval_seed = 5;
+  EXPECT_THROW(run_benchmark(bad), UserError);
+  fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace gp::app

@@ -1,0 +1,214 @@
+// The visuomotor policy: shapes and losses, training on a small sim suite (the loss falls,
+// resume gives the uninterrupted weights), the runner, and the run served over the openpi
+// protocol to the closed-loop rollout client.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "closedloop/policies.h"
+#include "closedloop/policy_server.h"
+#include "closedloop/rollout.h"
+#include "core/error.h"
+#include "policy/policy_data.h"
+#include "policy/policy_model.h"
+#include "policy/policy_run.h"
+#include "policy/policy_train.h"
+#include "sim/suite.h"
+#include "sim/world.h"
+#include "train/run_files.h"
+
+namespace fs = std::filesystem;
+
+namespace gp::policy {
+namespace {
+
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("gp_policy_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+// A 3-episode t6 suite (about 300 frames), made once.
+const fs::path& suite() {
+  static const fs::path dir = [] {
+    const fs::path d = tmp("suite");
+    sim::SuiteOptions so;
+    so.out = d;
+    so.tasks = {sim::TaskId::kT6};
+    so.episodes_per_task = 3;
+    so.seed = 5;
+    sim::write_suite(so);
+    return d;
+  }();
+  return dir;
+}
+
+TEST(PolicyModel, ShapesAttentionAndConfig) {
+  PolicyConfig c;
+  c.text_width = 32;
+  torch::manual_seed(0);
+  VisuomotorPolicy m(c);
+  const int b = 2, g = c.grid();
+  auto out = m->forward(torch::randint(0, 256, {b, 3, 224, 224}, torch::kUInt8),
+                        torch::randint(0, 256, {b, 3, 96, 128}, torch::kUInt8),
+                        torch::randint(0, 256, {b, 3, 96, 128}, torch::kUInt8), torch::randn({b, 14}),
+                        torch::randn({b, 5, 32}), torch::tensor({{1, 1, 1, 0, 0}, {1, 1, 1, 1, 1}}).to(torch::kBool));
+  EXPECT_EQ(out.actions.sizes(), (std::vector<std::int64_t>{b, c.horizon, 14}));
+  ASSERT_EQ(out.attention.sizes(), (std::vector<std::int64_t>{b, g * g}));
+  for (int i = 0; i < b; ++i) EXPECT_NEAR(out.attention[i].sum().item<double>(), 1.0, 1e-5);
+  EXPECT_EQ(PolicyConfig::from_json(c.to_json()).to_json(), c.to_json());
+  EXPECT_THROW(PolicyConfig::from_json({{"head_size", 100}}), UserError);  // not a multiple of 16
+  EXPECT_THROW(PolicyConfig::from_json({{"dim", -4}}), UserError);
+}
+
+TEST(PolicyModel, Losses) {
+  auto t = torch::softmax(torch::randn({3, 196}), 1);
+  EXPECT_NEAR(attention_kl_loss(t, t).item<double>(), 0.0, 1e-6);
+  auto u = torch::full({3, 196}, 1.0 / 196);
+  const double kl = attention_kl_loss(u, t).item<double>();
+  EXPECT_GT(kl, 0.0);
+  // Zero rows (no valid gaze) are left out of the mean, not counted as zero KL.
+  auto t2 = torch::cat({t, torch::zeros({2, 196})});
+  auto u2 = torch::full({5, 196}, 1.0 / 196);
+  EXPECT_NEAR(attention_kl_loss(u2, t2).item<double>(), kl, 1e-5);
+  EXPECT_NEAR(chunk_l1_loss(torch::ones({2, 3}), torch::zeros({2, 3})).item<double>(), 1.0, 1e-7);
+}
+
+TEST(PolicyData, LoadsEveryFrameAndChunks) {
+  LoadOptions lo;
+  lo.gaze_grid = 14;
+  const auto d = load_policy_data(suite(), lo);
+  ASSERT_EQ(d.episodes.size(), 3u);
+  std::int64_t n = 0;
+  for (const auto& e : d.episodes) {
+    EXPECT_EQ(e.task, "t6");
+    EXPECT_EQ(e.first, n);
+    n += e.length;
+  }
+  EXPECT_EQ(d.frames(), n);
+  EXPECT_EQ(d.head.sizes(), (std::vector<std::int64_t>{n, 3, 224, 224}));
+  EXPECT_EQ(d.left.sizes(), (std::vector<std::int64_t>{n, 3, 96, 128}));
+  // Gaze targets: rows sum to 1 where the tracker had a sample, 0 elsewhere; most rows have one.
+  auto mass = d.gaze_target.sum(1);
+  const auto ones = (mass - 1.0).abs().lt(1e-4).sum().item<std::int64_t>();
+  const auto zeros = mass.abs().lt(1e-9).sum().item<std::int64_t>();
+  EXPECT_EQ(ones + zeros, n);
+  EXPECT_GT(ones, n * 8 / 10);
+  // The chunk past the episode's end repeats its last action.
+  const auto& e = d.episodes[0];
+  auto c = chunk_target(d, 0, e.first + e.length - 2, 5);
+  EXPECT_TRUE(torch::equal(c[1], d.action[e.first + e.length - 1]));
+  EXPECT_TRUE(torch::equal(c[4], d.action[e.first + e.length - 1]));
+  EXPECT_THROW(
+      {
+        LoadOptions bad;
+        bad.tasks = {"t3"};
+        load_policy_data(suite(), bad);
+      },
+      UserError);
+}
+
+PolicyTrainOptions small(const fs::path& out, int epochs) {
+  PolicyTrainOptions o;
+  o.dataset = suite();
+  o.out = out;
+  o.epochs = epochs;
+  o.batch_size = 32;
+  o.warmup_steps = 5;
+  o.val_fraction = 0.34;
+  o.aux_gaze_weight = 0.5;
+  o.seed = 3;
+  return o;
+}
+
+TEST(PolicyTrain, LossFallsAndResumeMatchesAnUninterruptedRun) {
+  const auto a = tmp("a"), b = tmp("b");
+  const auto ra = train_policy(small(a, 8));
+  EXPECT_EQ(ra.epochs_done, 8);
+  // metrics: the L1 of the last epoch is below that of the first steps
+  std::ifstream in(a / "metrics.jsonl");
+  std::string line;
+  std::vector<double> step_l1, epoch_l1;
+  bool has_kl = false;
+  while (std::getline(in, line)) {
+    auto j = nlohmann::json::parse(line);
+    if (j["kind"] == "step") {
+      step_l1.push_back(j["l1"]);
+      has_kl = has_kl || j.contains("kl");
+    }
+    if (j["kind"] == "epoch") epoch_l1.push_back(j["train_l1"]);
+  }
+  ASSERT_EQ(epoch_l1.size(), 8u);
+  EXPECT_TRUE(has_kl);
+  EXPECT_LT(epoch_l1.back(), epoch_l1.front() * 0.8);
+  EXPECT_TRUE(train::read_json(a / "run.json").contains("done"));
+
+  auto o = small(b, 8);
+  o.stop_after_epochs = 3;
+  train_policy(o);
+  EXPECT_FALSE(train::read_json(b / "run.json").contains("done"));
+  o.stop_after_epochs = 0;
+  o.resume = true;
+  const auto rb = train_policy(o);
+  EXPECT_EQ(rb.epochs_done, 8);
+  EXPECT_EQ(rb.steps, ra.steps);
+  VisuomotorPolicy ma(PolicyConfig::from_json(train::read_json(a / "run.json")["config"]));
+  VisuomotorPolicy mb(PolicyConfig::from_json(train::read_json(b / "run.json")["config"]));
+  load_policy_weights(ma, a / "checkpoint" / "model.pt");
+  load_policy_weights(mb, b / "checkpoint" / "model.pt");
+  auto pa = ma->named_parameters(), pb = mb->named_parameters();
+  for (const auto& item : pa) EXPECT_TRUE(torch::equal(item.value(), pb[item.key()])) << item.key();
+  fs::remove_all(b);
+}
+
+TEST(PolicyRun, ActsAndIsServedOverTheProtocol) {
+  const auto run = tmp("run");
+  train_policy(small(run, 1));
+  ASSERT_TRUE(PolicyRunner::is_policy_run(run));
+  auto r = PolicyRunner::load(run);
+  sim::World w(sim::TaskId::kT6, 11);
+  const auto obs = w.observe();
+  PolicyInput in;
+  in.head = obs.images.head.view();
+  in.left = obs.images.left_wrist.view();
+  in.right = obs.images.right_wrist.view();
+  for (int k = 0; k < 14; ++k) in.state[static_cast<std::size_t>(k)] = static_cast<float>(obs.state[static_cast<std::size_t>(k)]);
+  in.instruction = obs.instruction;
+  const auto a = r->act(in);
+  ASSERT_EQ(a.size(), static_cast<std::size_t>(r->horizon() * 14));
+  for (float v : a) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_EQ(r->last_attention().size(), 196u);
+  in.instruction = "a new instruction the policy never saw";
+  EXPECT_EQ(r->act(in).size(), a.size());
+  ImageRGB8 small_head(112, 112);
+  in.head = small_head.view();
+  EXPECT_THROW(r->act(in), UserError);
+  EXPECT_FALSE(PolicyRunner::is_policy_run(suite()));
+  EXPECT_THROW(PolicyRunner::load(suite()), UserError);
+
+  closedloop::PolicyServerOptions po;
+  po.port = 0;
+  po.make_policy = closedloop::make_policy_factory(run.string(), 10);
+  closedloop::PolicyServer server(std::move(po));
+  std::thread t([&] { server.run(); });
+  closedloop::RolloutOptions ro;
+  ro.server = "ws://127.0.0.1:" + std::to_string(server.port());
+  ro.tasks = {sim::TaskId::kT6};
+  ro.episodes = 2;
+  ro.out = run / "rollouts";
+  ro.method = "tiny";
+  const auto s = closedloop::run_rollouts(ro);
+  server.stop();
+  t.join();
+  EXPECT_EQ(s.run, 2);
+  EXPECT_EQ(s.errors, 0);
+  for (const auto& e : s.episodes) EXPECT_GT(e.requests, 0);
+}
+
+}  // namespace
+}  // namespace gp::policy
