@@ -165,12 +165,16 @@ NormStats NormStats::from_json(const nlohmann::json& j, const std::string& sourc
   return s;
 }
 
-NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& positions) {
+NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& positions,
+                             const torch::Tensor& delta_mask, const torch::Tensor& chunk_rows) {
   std::vector<torch::Tensor> st, ac;
   for (auto p : positions) {
     const auto& e = data.episodes[static_cast<std::size_t>(p)];
     st.push_back(data.state.narrow(0, e.first, e.length));
-    ac.push_back(data.action.narrow(0, e.first, e.length));
+    const auto rows = chunk_rows.narrow(0, e.first, e.length);  // [L,H]
+    const auto targets = data.action.index_select(0, rows.flatten()).view({e.length, rows.size(1), 14}) -
+                         (delta_mask * data.state.narrow(0, e.first, e.length)).unsqueeze(1);  // [L,H,14]
+    ac.push_back(targets.reshape({-1, 14}));
   }
   auto to_vec = [](const torch::Tensor& t) {
     auto c = t.contiguous();
@@ -185,11 +189,13 @@ NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int6
   return n;
 }
 
-torch::Tensor chunk_target(const PolicyData& data, std::int64_t position, std::int64_t row, int horizon) {
-  const auto& e = data.episodes[static_cast<std::size_t>(position)];
-  const std::int64_t last = e.first + e.length - 1;
-  auto idx = torch::arange(row, row + horizon, torch::kInt64).clamp_max(last);
-  return data.action.index_select(0, idx);
+torch::Tensor chunk_rows(const PolicyData& data, int horizon) {
+  auto rows = torch::empty({data.frames(), horizon}, torch::kInt64);
+  const auto base = torch::arange(0, horizon, torch::kInt64);
+  for (const auto& e : data.episodes)
+    for (std::int64_t t = 0; t < e.length; ++t)
+      rows[e.first + t].copy_((base + (e.first + t)).clamp_max(e.first + e.length - 1));
+  return rows;
 }
 
 }  // namespace gp::policy

@@ -62,11 +62,14 @@ struct NormStats {
   static NormStats from_json(const nlohmann::json& j, const std::string& source);
 };
 
-// Per-dimension mean and std over the rows of the given episodes.
-NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& episode_positions);
+// Per-dimension mean and std over the rows of the given episodes: of the state, and of every
+// chunk target action[chunk_rows[r][k]] - delta_mask * state[r] (policy_model.h delta_mask;
+// zeros: absolute actions), k = 0 .. horizon - 1.
+NormStats compute_norm_stats(const PolicyData& data, const std::vector<std::int64_t>& episode_positions,
+                             const torch::Tensor& delta_mask, const torch::Tensor& chunk_rows);
 
-// The action chunk target of row r: actions r .. r + horizon - 1 of its episode, the last
-// action repeated past the episode's end. [horizon, 14].
-torch::Tensor chunk_target(const PolicyData& data, std::int64_t episode_position, std::int64_t row, int horizon);
+// The rows of every row's action chunk: rows r .. r + horizon - 1 of its episode, the last one
+// repeated past the episode's end. int64 [N, horizon].
+torch::Tensor chunk_rows(const PolicyData& data, int horizon);
 
 }  // namespace gp::policy

@@ -15,7 +15,7 @@ nlohmann::json PolicyConfig::to_json() const {
           {"heads", heads},             {"spatial_channels", spatial_channels},
           {"spatial_out", spatial_out}, {"wrist_out", wrist_out},       {"trunk", trunk},
           {"horizon", horizon},         {"state_dim", state_dim},       {"action_dim", action_dim},
-          {"text_width", text_width}};
+          {"text_width", text_width},   {"delta_joints", delta_joints}};
 }
 
 PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
@@ -43,6 +43,10 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   get("state_dim", c.state_dim);
   get("action_dim", c.action_dim);
   get("text_width", c.text_width);
+  if (j.contains("delta_joints")) {
+    if (!j["delta_joints"].is_boolean()) throw UserError("policy config: 'delta_joints' must be a boolean");
+    c.delta_joints = j["delta_joints"].get<bool>();
+  }
   if (c.head_size % (2 * c.patch) != 0)
     throw UserError("policy config: head_size " + std::to_string(c.head_size) + " is not a multiple of 2 * patch (" +
                     std::to_string(2 * c.patch) + ")");
@@ -138,6 +142,13 @@ std::int64_t VisuomotorPolicyImpl::parameter_count() const {
   std::int64_t n = 0;
   for (const auto& p : parameters()) n += p.numel();
   return n;
+}
+
+torch::Tensor delta_mask(const PolicyConfig& config) {
+  auto m = torch::full({14}, config.delta_joints ? 1.0f : 0.0f);
+  m[6] = 0.0f;
+  m[13] = 0.0f;
+  return m;
 }
 
 torch::Tensor chunk_l1_loss(const torch::Tensor& pred, const torch::Tensor& target) {

@@ -18,7 +18,8 @@
 //   trunk  concat(l2v, spatial, wrists, state, pooled text) -> (Linear trunk, GELU) x 2
 //          -> Linear horizon * action_dim -> normalised actions [B,horizon,action_dim]
 // Images are scaled to [-2, 2) ((x / 255 - 0.5) / 0.25). Normalisation of state and actions
-// (mean/std per dimension) is the caller's (policy/policy_run.h).
+// (mean/std per dimension) and the delta_joints offset are the caller's (policy_train.h,
+// policy_run.h).
 // Thread-safety: one forward pass at a time per module.
 
 #include <torch/torch.h>
@@ -46,6 +47,9 @@ struct PolicyConfig {
   int state_dim = 14;
   int action_dim = 14;
   int text_width = 64;  // Dt, set from the text tower
+  // Joint actions relative to the current state (openpi's ALOHA delta actions): the chunk's
+  // arm-joint targets are action - state of the observed frame, the grippers (6, 13) absolute.
+  bool delta_joints = true;
 
   int grid() const { return head_size / (2 * patch); }
   nlohmann::json to_json() const;
@@ -78,6 +82,10 @@ class VisuomotorPolicyImpl : public torch::nn::Module {
   torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr}, out_{nullptr};
 };
 TORCH_MODULE(VisuomotorPolicy);
+
+// [14] float32: 1 on the arm joints when config.delta_joints, 0 on the grippers (and everywhere
+// otherwise); chunk targets are action - mask * state.
+torch::Tensor delta_mask(const PolicyConfig& config);
 
 // Mean absolute error over every element (the behaviour-cloning loss on normalised actions).
 torch::Tensor chunk_l1_loss(const torch::Tensor& pred, const torch::Tensor& target);

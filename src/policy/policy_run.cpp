@@ -20,7 +20,7 @@ struct PolicyRunner::Impl {
   std::unique_ptr<model::FrozenEncoders> encoders;
   VisuomotorPolicy model{nullptr};
   torch::Device device{torch::kCPU};
-  torch::Tensor s_mean, s_std, a_mean, a_std;
+  torch::Tensor s_mean, s_std, a_mean, a_std, dmask;
   std::map<std::string, model::TextTokens> text_cache;
   std::vector<float> attention;
   std::mutex mutex;
@@ -66,6 +66,7 @@ std::shared_ptr<PolicyRunner> PolicyRunner::load(const std::filesystem::path& di
   m.s_std = t(m.norm.state_std);
   m.a_mean = t(m.norm.action_mean);
   m.a_std = t(m.norm.action_std);
+  m.dmask = delta_mask(m.config).to(m.device);
   return r;
 }
 
@@ -104,11 +105,12 @@ std::vector<float> PolicyRunner::act(const PolicyInput& in) {
   auto state = torch::tensor(std::vector<float>(in.state.begin(), in.state.end()), torch::kFloat32)
                    .to(m.device)
                    .view({1, 14});
+  const auto raw_state = state;
   state = (state - m.s_mean) / m.s_std;
   auto it = m.text_cache.find(in.instruction);
   if (it == m.text_cache.end()) it = m.text_cache.emplace(in.instruction, m.encoders->encode_text(in.instruction)).first;
   auto out = m.model->forward(head, left, right, state, it->second.tokens, it->second.mask);
-  auto actions = (out.actions[0] * m.a_std + m.a_mean).contiguous().cpu();  // [H,14]
+  auto actions = (out.actions[0] * m.a_std + m.a_mean + m.dmask * raw_state).contiguous().cpu();  // [H,14]
   auto att = out.attention[0].contiguous().cpu();
   m.attention.assign(att.data_ptr<float>(), att.data_ptr<float>() + att.numel());
   return {actions.data_ptr<float>(), actions.data_ptr<float>() + actions.numel()};

@@ -112,22 +112,16 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   cfg.text_width = static_cast<int>(encoders->text_width());
   cfg = PolicyConfig::from_json(cfg.to_json());  // validates the sizes
   const auto [bank_tokens, bank_mask] = text_bank(*encoders, data.instructions);
+  const auto chunk_rows = policy::chunk_rows(data, cfg.horizon);  // [N,H]
   NormStats norm;
   if (o.resume && std::filesystem::exists(run_json))
     norm = NormStats::from_json(train::read_json(run_json).at("norm"), run_json.string());
   else
-    norm = compute_norm_stats(data, train_pos);
+    norm = compute_norm_stats(data, train_pos, delta_mask(cfg), chunk_rows);
   const auto s_mean = vec_tensor(norm.state_mean), s_std = vec_tensor(norm.state_std);
   const auto a_mean = vec_tensor(norm.action_mean), a_std = vec_tensor(norm.action_std);
   const auto state_n = (data.state - s_mean) / s_std;   // [N,14]
-  const auto action_n = (data.action - a_mean) / a_std;  // [N,14]
-  // chunk_rows[r] = the rows of r's action chunk.
-  auto chunk_rows = torch::empty({data.frames(), cfg.horizon}, torch::kInt64);
-  for (const auto& e : data.episodes) {
-    auto base = torch::arange(0, cfg.horizon, torch::kInt64);
-    for (std::int64_t t = 0; t < e.length; ++t)
-      chunk_rows[e.first + t].copy_((base + (e.first + t)).clamp_max(e.first + e.length - 1));
-  }
+  const auto dmask = delta_mask(cfg);  // [14]
   const auto instr_of = torch::tensor(std::vector<std::int64_t>(data.frame_instruction.begin(), data.frame_instruction.end()));
 
   std::vector<train::Sample> samples;
@@ -158,8 +152,9 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     const auto ins = instr_of.index_select(0, idx);
     b.text = bank_tokens.index_select(0, ins);
     b.mask = bank_mask.index_select(0, ins);
-    b.target = action_n.index_select(0, chunk_rows.index_select(0, idx).flatten())
-                   .view({static_cast<std::int64_t>(rows.size()), cfg.horizon, 14});
+    const auto raw = data.action.index_select(0, chunk_rows.index_select(0, idx).flatten())
+                         .view({static_cast<std::int64_t>(rows.size()), cfg.horizon, 14});  // [B,H,14]
+    b.target = (raw - (dmask * data.state.index_select(0, idx)).unsqueeze(1) - a_mean) / a_std;
     if (data.gaze_target.defined()) b.gaze = data.gaze_target.index_select(0, idx);
     return b;
   };
