@@ -72,7 +72,7 @@ Scale scale_of(const BenchmarkOptions& o) {
   if (o.scale == "tiny") {
     s = {{TaskId::kT6}, 4, 2, 1, 1, false, false, false};
   } else if (o.scale == "quick") {
-    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 6, 6, false, false, false};
+    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 10, 6, false, false, false};
   } else if (o.scale == "full") {
     s = {sim::all_tasks(), 60, 50, 12, 8, true, true, true};
   } else {
