@@ -63,6 +63,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--record", o->record, "also write the episodes as a LeRobot dataset here");
       app.add_option("--format", r.record_format, "LeRobot version of --record: v3.0 or v2.1")->capture_default_str();
       app.add_flag("--video", r.video, "one head-view MP4 per episode under OUT/videos");
+      app.add_flag("--stream", r.stream, "send every frame (a proxy sees them all); take a new chunk every --replan steps");
+      app.add_flag("--cue-log", r.cue_log, "OUT/cues.csv: the proxy's cue per request beside the operator's own gaze");
       app.add_flag("--oracle-gaze", r.oracle_gaze,
                    "draw the simulated operator's own gaze (the seed's plan, by time) on the head view of every request");
       app.add_option("--codec", o->codec, "video codec of --record and --video: h264 or av1")->capture_default_str();

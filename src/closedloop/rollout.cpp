@@ -1,5 +1,6 @@
 #include "closedloop/rollout.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -53,6 +54,23 @@ void pack_image(msgpack::packer<msgpack::sbuffer>& pk, const ImageRGB8& img, Ima
 }
 
 // The action chunk of a reply; throws gp::UserError naming what is wrong with it.
+// "x,y" of the reply's gazeprompt.gaze, or "," when the proxy drew nothing or is absent.
+std::string reply_cue(const std::string& reply) {
+  const serve::Frame f = serve::unpack_frame(reply.data(), reply.size(), "policy reply");
+  const msgpack::object* g = serve::find_path(f.root(), "gazeprompt/gaze");
+  if (g == nullptr || g->type != msgpack::type::ARRAY || g->via.array.size != 2) return ",";
+  std::string out;
+  for (std::uint32_t i = 0; i < 2; ++i) {
+    const msgpack::object& v = g->via.array.ptr[i];
+    double x = 0.0;
+    if (v.type == msgpack::type::FLOAT32 || v.type == msgpack::type::FLOAT64) x = v.via.f64;
+    else if (v.type == msgpack::type::POSITIVE_INTEGER) x = static_cast<double>(v.via.u64);
+    else return ",";
+    out += (i ? "," : "") + std::to_string(x);
+  }
+  return out;
+}
+
 std::vector<sim::State14> parse_actions(const std::string& reply) {
   const serve::Frame f = serve::unpack_frame(reply.data(), reply.size(), "policy reply");
   if (f.root().type != msgpack::type::MAP) throw UserError("policy reply: not a msgpack map");
@@ -228,7 +246,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
       const auto t0 = Clock::now();
       sim::World world(task, r.seed, o.sim, o.instruction, o.perturb);
       std::optional<sim::EpisodeData> oracle;
-      if (o.oracle_gaze) oracle = sim::generate_episode(task, r.seed, o.sim);
+      if (o.oracle_gaze || o.cue_log) oracle = sim::generate_episode(task, r.seed, o.sim);
+      std::string cue_rows;
       r.instruction = world.instruction();
       std::optional<io::VideoEncoder> video;
       const std::filesystem::path video_path =
@@ -249,23 +268,32 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
         const bool every_frame = writer.has_value() || video.has_value();
         io::FrameData frame;
         while (!world.done()) {
-          const bool ask = next >= chunk.size() || used >= o.replan;
+          const bool take = next >= chunk.size() || used >= o.replan;
+          const bool ask = take || o.stream;
           if (ask || every_frame) world.render(obs.images);
           if (ask) {
             obs.state = world.state();
-            if (oracle && oracle->length > 0) {
-              const auto k = static_cast<std::size_t>(std::min(world.steps(), oracle->length - 1));
-              if (oracle->gaze_valid[k]) draw_crosshair(obs.images.head.view(), oracle->gaze[k]);
-            }
+            const auto k = oracle ? static_cast<std::size_t>(std::clamp(world.steps(), 0, oracle->length - 1)) : 0;
+            if (o.oracle_gaze && oracle->length > 0 && oracle->gaze_valid[k])
+              draw_crosshair(obs.images.head.view(), oracle->gaze[k]);
             const std::string req =
                 pack_observation(obs, o.layout, task, r.seed, world.steps(), o.sim.fps, scratch);
             const auto q0 = Clock::now();
             const std::string reply = client.request(req);
             r.request_ms += std::chrono::duration<double, std::milli>(Clock::now() - q0).count();
             ++r.requests;
-            chunk = parse_actions(reply);
-            next = 0;
-            used = 0;
+            auto fresh = parse_actions(reply);
+            if (take) chunk = std::move(fresh);
+            if (o.cue_log && oracle->length > 0) {
+              cue_rows += analysis::csv_field(o.method) + "," + sim::task_key(task) + "," + std::to_string(e) + "," +
+                          std::to_string(world.steps()) + "," + reply_cue(reply) + "," +
+                          std::to_string(oracle->gaze[k].x) + "," + std::to_string(oracle->gaze[k].y) + "," +
+                          std::to_string(static_cast<int>(oracle->gaze_valid[k])) + "\n";
+            }
+            if (take) {
+              next = 0;
+              used = 0;
+            }
           }
           const sim::State14 a = chunk[next++];
           ++used;
@@ -304,6 +332,14 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
         writer->save_episode(world.instruction());
       }
       append_row(csv, o.method, r);
+      if (o.cue_log) {
+        const auto cues = o.out / "cues.csv";
+        const bool fresh = !std::filesystem::exists(cues);
+        std::ofstream f(cues, std::ios::app);
+        if (fresh) f << "method,task,episode,step,cue_x,cue_y,operator_x,operator_y,operator_valid\n";
+        f << cue_rows;
+        if (!f) throw UserError(cues.string() + ": cannot append");
+      }
       ++summary.run;
       if (!r.error.empty()) ++summary.errors;
       if (r.success) ++summary.successes;

@@ -60,6 +60,18 @@ struct RolloutOptions {
   // (the operator's plan for that seed, indexed by time; held at its last sample after the plan
   // ends; no crosshair on frames where the tracker had no sample). Not with `instruction`.
   bool oracle_gaze = false;
+  // Cue log (closed-loop cue quality): out/cues.csv, one row per request,
+  //   method,task,episode,step,cue_x,cue_y,operator_x,operator_y,operator_valid
+  // cue_x/y: the "gazeprompt" key's "gaze" of the reply (serve/processor.h; empty when the proxy
+  // drew nothing or is absent), head pixels; operator_*: the simulated operator's filtered gaze
+  // at that step (as for oracle_gaze). Rows are appended when the episode ends.
+  bool cue_log = false;
+  // Stream every frame: send an observation at every step (as a robot streaming its camera),
+  // but take a new chunk only every `replan` steps; the replies in between are discarded. The
+  // executed actions are those of the non-streaming client; what changes is that a proxy in
+  // between (gazeprompt serve) sees every frame, so the gaze predictor's 3-frame window holds
+  // consecutive frames, as in training (docs/benchmark.md: without it the window spans 3 requests).
+  bool stream = false;
 };
 
 struct EpisodeResult {
