@@ -115,6 +115,53 @@ TEST(ClosedLoop, ExpertSucceedsThroughTheProtocolAndTheProxy) {
   fs::remove_all(out);
 }
 
+// --stream sends every frame but executes the same actions; --cue-log logs a row per request
+// (the random cue through the proxy draws on every frame, so every row has a cue); --oracle-gaze
+// draws the operator's crosshair, which the expert ignores.
+TEST(ClosedLoop, StreamCueLogAndOracleGaze) {
+  Server server([] { return make_builtin_policy("expert", 10); });
+  serve::ProxyOptions po;
+  po.upstream = server.url();
+  po.port = 0;
+  po.processor.head_key = "images/cam_high";
+  po.make_cue = [] { return make_position_cue("random", CueOptions{}); };
+  serve::ProxyServer proxy(std::move(po));
+  std::thread pt([&] { proxy.run(); });
+  const std::string url = "ws://127.0.0.1:" + std::to_string(proxy.port());
+  const fs::path a = fresh_dir("plain"), b = fresh_dir("stream");
+  RolloutOptions o = options(url, a, 1);
+  o.tasks = {sim::TaskId::kT6};
+  const auto plain = run_rollouts(o);
+  o.out = b;
+  o.stream = true;
+  o.cue_log = true;
+  o.oracle_gaze = true;
+  const auto streamed = run_rollouts(o);
+  proxy.stop();
+  pt.join();
+  ASSERT_EQ(plain.episodes.size(), 1u);
+  ASSERT_EQ(streamed.episodes.size(), 1u);
+  const auto& p = plain.episodes[0];
+  const auto& q = streamed.episodes[0];
+  EXPECT_TRUE(p.success);
+  EXPECT_EQ(q.success, p.success);
+  EXPECT_EQ(q.steps, p.steps);
+  EXPECT_EQ(q.progress, p.progress);
+  EXPECT_EQ(q.requests, q.steps);
+  EXPECT_LT(p.requests, p.steps / 3);
+  const auto log = analysis::parse_csv_table(slurp(b / "cues.csv"), "cues.csv");
+  ASSERT_EQ(static_cast<int>(log.rows.size()), q.requests);
+  EXPECT_EQ(log.header[4], "cue_x");
+  int with_cue = 0;
+  for (const auto& r : log.rows) with_cue += !r[4].empty();
+  EXPECT_EQ(with_cue, q.requests);
+  RolloutOptions bad = o;
+  bad.instruction = "catch the rolling ping-pong ball and place it into the bin";
+  EXPECT_THROW(run_rollouts(bad), UserError);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
 TEST(ClosedLoop, ZeroPolicyNeverSucceeds) {
   Server server([] { return make_builtin_policy("zero", 10); });
   const fs::path out = fresh_dir("zero");
