@@ -2,13 +2,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
 #include <set>
+#include <sstream>
 #include <thread>
 #include <tuple>
 
@@ -384,6 +387,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                    {"episodes", sc.rollouts},
                                    {"seed", o.eval_seed},
                                    {"replan", o.replan},
+                                   {"stream", o.stream},
                                    {"method", c.method}};
     stages.run(name, config, true, [&](const fs::path& dir) {
       Servers servers(o.out / c.policy / "run", c.cue, predictor);
@@ -397,6 +401,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       ro.instruction = c.instruction;
       ro.replan = o.replan;
       ro.oracle_gaze = c.oracle;
+      ro.stream = o.stream;
+      ro.cue_log = !c.cue.empty() || c.oracle;
       ro.timeout_s = 120.0;
       closedloop::run_rollouts(ro);
     });
@@ -425,6 +431,34 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     md += markdown_section(s, tables, s == "swap" || s == "cue-ablation" ? nlohmann::json::object() : paper_main_results());
     if (s == "unified") main_tables = tables;
   }
+  // Closed-loop cue quality: per condition with a cue, the median distance (2160-px units) of
+  // the drawn cue from the operator's own gaze over the requests where both exist.
+  nlohmann::json cue_errors = nlohmann::json::object();
+  for (const auto& c : conditions) {
+    std::string name = "rollouts-" + c.section + "-" + c.method;
+    for (char& ch : name)
+      if (ch == ' ' || ch == '|') ch = '_';
+    const fs::path log = o.out / name / "cues.csv";
+    if (!fs::exists(log)) continue;
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const auto t = analysis::parse_csv_table(ss.str(), log.string());
+    std::map<std::string, std::vector<double>> by_task;
+    std::map<std::string, std::int64_t> requests;
+    for (const auto& r : t.rows) {
+      ++requests[r[1]];
+      if (r[4].empty() || r[8] != "1") continue;
+      const double dx = std::stod(r[4]) - std::stod(r[6]), dy = std::stod(r[5]) - std::stod(r[7]);
+      by_task[r[1]].push_back(std::hypot(dx, dy) * 2160.0 / 224.0);
+    }
+    nlohmann::json j = nlohmann::json::object();
+    for (auto& [task, v] : by_task) {
+      std::sort(v.begin(), v.end());
+      j[task] = {{"median_l2_2160", v[v.size() / 2]}, {"requests", requests[task]}, {"with_cue", v.size()}};
+    }
+    cue_errors[c.section + "/" + c.method] = j;
+  }
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
   nlohmann::json results = {{"scale", o.scale},
@@ -438,6 +472,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                             {"policy_epochs", sc.policy_epochs},
                             {"aux_gaze_weight", o.aux_gaze_weight},
                             {"replan", o.replan},
+                            {"stream", o.stream},
+                            {"cue_error", cue_errors},
                             {"sections", sections},
                             {"paper", {{"main_results", paper_main_results()}}}};
   train::write_json_atomic(o.out / "results.json", results);

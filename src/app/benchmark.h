@@ -46,6 +46,9 @@ struct BenchmarkOptions {
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;
   int replan = 5;                // actions executed per chunk
+  // Rollouts send every frame (closedloop RolloutOptions::stream): the proxy's gaze predictor
+  // then sees consecutive frames, as in training; the executed actions are unchanged.
+  bool stream = true;
   bool progress = false;
   std::function<void(const std::string&)> log;  // a line per stage (elapsed, ETA)
 };

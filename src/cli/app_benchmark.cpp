@@ -48,6 +48,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--eval-seed", o->eval_seed, "evaluation seed of every condition (>= 2^31)")->capture_default_str();
       app.add_option("--replan", o->replan, "actions executed from each chunk before asking again")
           ->capture_default_str();
+      app.add_flag("--stream,!--no-stream", o->stream,
+                   "rollouts send every frame (the proxy's predictor sees consecutive frames); default on");
       app.add_flag("--progress", o->progress, "progress bars even when stderr is not a terminal");
       app.add_flag("--no-progress", *no_progress, "no progress bars");
       return [o, no_progress] { return run(*o, *no_progress); };
