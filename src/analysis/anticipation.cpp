@@ -101,15 +101,25 @@ std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const 
   };
   // Initial state: closed if below the midpoint of the hysteresis band.
   bool closed = openness(gripper[0]) < 0.5 * (options.closed_below + options.open_above);
+  if (!(options.event_level >= options.closed_below && options.event_level <= options.open_above)) {
+    throw UserError("gripper event level " + std::to_string(options.event_level) + " must lie in [closed_below " +
+                    std::to_string(options.closed_below) + ", open_above " + std::to_string(options.open_above) + "]");
+  }
+  std::size_t earliest = 1;  // an event is placed no earlier than the frame after the previous one
   for (std::size_t t = 1; t < gripper.size(); ++t) {
     const double u = openness(gripper[t]);
-    if (!closed && u < options.closed_below) {
-      closed = true;
-      events.push_back({GripperEvent::Kind::kGrasp, static_cast<std::int64_t>(t)});
-    } else if (closed && u > options.open_above) {
-      closed = false;
-      events.push_back({GripperEvent::Kind::kRelease, static_cast<std::int64_t>(t)});
+    const bool close_now = !closed && u < options.closed_below;
+    const bool open_now = closed && u > options.open_above;
+    if (!close_now && !open_now) continue;
+    std::size_t s = t;
+    while (s > earliest) {
+      const double prev = openness(gripper[s - 1]);
+      if (close_now ? !(prev < options.event_level) : !(prev > options.event_level)) break;
+      --s;
     }
+    closed = close_now;
+    events.push_back({close_now ? GripperEvent::Kind::kGrasp : GripperEvent::Kind::kRelease, static_cast<std::int64_t>(s)});
+    earliest = t + 1;
   }
   return events;
 }
@@ -158,20 +168,25 @@ int pixel_diff(const ImageRGB8& a, const ImageRGB8& b, int i) {
 }
 
 // The 8-connected regions of mask == 1 with at least min_pixels pixels, largest first (the mask
-// is consumed); colour sums are taken from `before` / `after` (3 bytes per pixel) when given.
+// is consumed: visited pixels become 2, never 0); colour sums are taken from `before` / `after`
+// (3 bytes per pixel) when given, with the surround (mask == 0 within `ring` pixels).
 std::vector<ChangeBlob> blobs_of(std::vector<std::uint8_t>& changed, int w, int h, int min_pixels,
-                                 const std::uint8_t* before, const std::uint8_t* after) {
+                                 const std::uint8_t* before, const std::uint8_t* after, int ring = 0,
+                                 const std::uint8_t* event = nullptr, int event_threshold = 0) {
   std::vector<ChangeBlob> out;
-  std::vector<int> stack;
+  std::vector<int> stack, members;
+  std::vector<int> ring_mark(static_cast<std::size_t>(w) * h, -1);
   for (int start = 0; start < w * h; ++start) {
     if (changed[start] != 1) continue;
     changed[start] = 2;
     stack.assign(1, start);
+    members.clear();
     ChangeBlob b;
     double sx = 0.0, sy = 0.0;
     while (!stack.empty()) {
       const int i = stack.back();
       stack.pop_back();
+      members.push_back(i);
       const int x = i % w, y = i / w;
       ++b.pixels;
       sx += x + 0.5;
@@ -198,6 +213,44 @@ std::vector<ChangeBlob> blobs_of(std::vector<std::uint8_t>& changed, int w, int 
     for (int c = 0; c < 3; ++c) {
       b.before_rgb[c] /= n;
       b.after_rgb[c] /= n;
+    }
+    b.event_differs_before = b.event_differs_after = std::numeric_limits<double>::quiet_NaN();
+    if (event && before && after) {
+      std::int64_t db = 0, da = 0;
+      for (int i : members) {
+        int eb = 0, ea = 0;
+        for (int c = 0; c < 3; ++c) {
+          eb = std::max(eb, std::abs(int(event[3 * i + c]) - int(before[3 * i + c])));
+          ea = std::max(ea, std::abs(int(event[3 * i + c]) - int(after[3 * i + c])));
+        }
+        db += eb > event_threshold;
+        da += ea > event_threshold;
+      }
+      b.event_differs_before = static_cast<double>(db) / n;
+      b.event_differs_after = static_cast<double>(da) / n;
+    }
+    if (ring > 0 && before && after) {
+      for (int i : members) {
+        const int x = i % w, y = i / w;
+        for (int dy = -ring; dy <= ring; ++dy) {
+          for (int dx = -ring; dx <= ring; ++dx) {
+            const int nx = x + dx, ny = y + dy;
+            if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+            const int j = ny * w + nx;
+            if (changed[j] != 0 || ring_mark[j] == start) continue;
+            ring_mark[j] = start;
+            ++b.ring;
+            for (int c = 0; c < 3; ++c) {
+              b.before_ring_rgb[c] += before[3 * j + c];
+              b.after_ring_rgb[c] += after[3 * j + c];
+            }
+          }
+        }
+      }
+      for (int c = 0; c < 3 && b.ring > 0; ++c) {
+        b.before_ring_rgb[c] /= static_cast<double>(b.ring);
+        b.after_ring_rgb[c] /= static_cast<double>(b.ring);
+      }
     }
     out.push_back(b);
   }
@@ -252,10 +305,11 @@ void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double
 }  // namespace
 
 std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                            const ChangeOptions& o) {
+                                            const ChangeOptions& o, const ImageRGB8* event) {
   if (before.empty() || after.empty()) return {};
   for (const ImageRGB8& f : before) check_same_size(before[0], f);
   for (const ImageRGB8& f : after) check_same_size(before[0], f);
+  if (event) check_same_size(before[0], *event);
   const int w = before[0].width, h = before[0].height;
   std::vector<std::uint8_t> ma, sa, mb, sb;
   median_and_settled(before, o.static_threshold, o.stable_fraction, ma, sa);
@@ -266,7 +320,8 @@ std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, s
     for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(ma[3 * i + c]) - int(mb[3 * i + c])));
     changed[i] = sa[i] && sb[i] && d > o.changed_threshold;
   }
-  return blobs_of(changed, w, h, std::max(1, o.min_pixels), ma.data(), mb.data());
+  return blobs_of(changed, w, h, std::max(1, o.min_pixels), ma.data(), mb.data(), std::max(0, o.ring_pixels),
+                  event ? event->data.data() : nullptr, o.changed_threshold);
 }
 
 std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
@@ -280,6 +335,10 @@ double colour_distance(const std::array<double, 3>& a, const std::array<double, 
   double d = 0.0;
   for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(a[c] - b[c]));
   return d;
+}
+
+bool ChangeBlob::departure() const {
+  return ring > 0 && colour_distance(after_rgb, after_ring_rgb) < colour_distance(before_rgb, before_ring_rgb);
 }
 
 const char* lead_kind_name(LeadKind kind) {

@@ -67,10 +67,16 @@ struct GripperOptions {
   double open_above = 0.55;
   double min_range = 0.05;   // an episode whose gripper range is smaller has no events
   bool open_is_high = true;  // ALOHA: larger value = more open
+  // Where an event is placed: the thresholds decide THAT the state changed (no chatter); the
+  // event's frame is where the signal crossed this fraction of the range on its way there (the
+  // first frame of the run of frames beyond it that leads to the threshold crossing, and no
+  // earlier than the frame after the previous event). Must lie in [closed_below, open_above].
+  double event_level = 0.5;
 };
 
 // Close (grasp) and open (release) events of one gripper signal, in time order. The initial
-// state is whatever the first frame is; an event is each change of state.
+// state is whatever the first frame is; an event is each change of state, placed at its
+// event_level crossing.
 std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const GripperOptions& options = {});
 
 // Onset of the final sustained dwell near `anchor` before `event_frame`: among the maximal runs
@@ -111,19 +117,32 @@ struct ChangeOptions {
   int static_threshold = 20;   // max |channel difference| to the median for "settled"
   double stable_fraction = 0.6;
   int min_pixels = 4;
+  int ring_pixels = 2;  // width of the surround each changed region is compared with (ChangeBlob)
 };
 std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
                                            const ChangeOptions& options = {});
 
 // All changed regions of the same comparison (at least min_pixels each), largest first, with
-// the mean colour of each region in the `before` and `after` medians (RGB, 0..255).
+// the mean colour of each region in the `before` and `after` medians (RGB, 0..255), and the
+// mean colour of its surround (the unchanged pixels within ring_pixels of it, 8-connected
+// dilation) in each median.
 struct ChangeBlob {
   Vec2 centroid;
   std::int64_t pixels = 0;
   std::array<double, 3> before_rgb{0, 0, 0}, after_rgb{0, 0, 0};
+  std::array<double, 3> before_ring_rgb{0, 0, 0}, after_ring_rgb{0, 0, 0};
+  std::int64_t ring = 0;  // surround pixels (0: none, the ring colours are meaningless)
+  // With an event frame: the fraction of the region's pixels where that frame differs from the
+  // before / after median by more than changed_threshold (NaN without one). The event happens at
+  // its anchor, so the anchor's place is still occupied at the event (object or hand there:
+  // differs from the after median for a grasp, from the before median for a release).
+  double event_differs_before = 0.0, event_differs_after = 0.0;
+  // Something left this place: afterwards the region looks more like its surround than it did
+  // before (a departure, what a grasp leaves behind); otherwise something arrived (a release).
+  bool departure() const;
 };
 std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                            const ChangeOptions& options = {});
+                                            const ChangeOptions& options = {}, const ImageRGB8* event = nullptr);
 
 // Largest per-channel absolute difference of two mean colours.
 double colour_distance(const std::array<double, 3>& a, const std::array<double, 3>& b);
@@ -141,6 +160,8 @@ struct LeadSample {
   std::optional<double> lead_ms;  // empty: excluded
   std::string excluded_reason;    // why, when excluded ("dwell ongoing at start", "no onset", ...)
   std::optional<Vec2> anchor;     // grasp/release: the image-change anchor (head px), when found
+  int gripper = -1;               // grasp/release: the gripper state column; -1 for movement
+  std::optional<Vec2> change_anchor;  // the change's own centroid, before release pooling
 };
 
 struct LeadSummary {

@@ -89,11 +89,12 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
                            far = std::max<std::int64_t>(near + 1, frames_of(change_of(kind).far_s));
         Pending p{kind, g, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
-          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt});
+          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt, p.gripper});
           continue;
         }
         for (std::int64_t t = p.a0; t < p.a1; ++t) needed.insert(t);
         for (std::int64_t t = p.b0 + 1; t <= p.b1; ++t) needed.insert(t);
+        needed.insert(p.frame);
         pending.push_back(p);
       }
     }
@@ -140,23 +141,39 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
         }
       }
       if (!frames.count(p.a0) || !frames.count(p.b1)) continue;
-      const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind));
+      const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind),
+                                             &frames.at(p.frame));
       if (blobs.empty()) continue;
-      const ChangeBlob* pick = &blobs.front();
-      if (p.kind == LeadKind::kGrasp) {
+      // Candidates: departures for a grasp, arrivals for a release, whose place is occupied at
+      // the event; all changes when none is.
+      const bool grasp = p.kind == LeadKind::kGrasp;
+      const bool release_rules = grasp || o.release_direction_rules;
+      std::vector<const ChangeBlob*> cands;
+      for (const ChangeBlob& b : blobs) {
+        if (!release_rules) break;
+        if (o.anchor_direction && b.departure() != grasp) continue;
+        if (o.occupied_at_event > 0.0 && !((grasp ? b.event_differs_after : b.event_differs_before) >= o.occupied_at_event))
+          continue;
+        cands.push_back(&b);
+      }
+      if (cands.empty())
+        for (const ChangeBlob& b : blobs) cands.push_back(&b);
+      const ChangeBlob* pick = cands.front();
+      if (grasp) {
         carried[p.gripper] = pick->before_rgb;
-      } else if (held) {
+      } else if (held && o.release_colour_match) {
         double best = o.release_colour_tolerance;
-        for (const ChangeBlob& b : blobs) {
-          const double d = colour_distance(b.after_rgb, *held);
+        for (const ChangeBlob* b : cands) {
+          const double d = colour_distance(b->after_rgb, *held);
           if (d <= best) {
             best = d;
-            pick = &b;
+            pick = b;
           }
         }
       }
       anchors[i] = pick->centroid;
     }
+    const std::vector<std::optional<Vec2>> change_anchors = anchors;
     // Releases go to shared sites (bins, a stack): an object lands somewhere inside the site, so
     // each release anchor becomes the per-axis median of the episode's release anchors near it.
     if (o.pool_release_radius_2160 > 0.0) {
@@ -180,7 +197,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     }
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Pending& p = pending[i];
-      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", anchors[i]};
+      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", anchors[i], p.gripper, change_anchors[i]};
       if (!frames.count(p.a0) || !frames.count(p.b1)) {
         s.excluded_reason = "video shorter than the episode";
       } else if (const auto& anchor = anchors[i]) {
@@ -189,7 +206,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
           s.excluded_reason = "no sustained dwell near the anchor";
         } else if (*onset == 0) {
           s.excluded_reason = "dwell ongoing at start";
-        } else if (grasped_at[i] && *onset < *grasped_at[i]) {
+        } else if (o.exclude_release_dwell_before_grasp && grasped_at[i] && *onset < *grasped_at[i]) {
           s.excluded_reason = "dwell began before the object was grasped";
         } else {
           s.lead_ms = ms(p.frame - *onset);

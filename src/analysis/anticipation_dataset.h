@@ -44,6 +44,20 @@ struct DatasetLeadOptions {
   // colour of what the same gripper last grasped (within this many levels per channel); the
   // largest change otherwise.
   double release_colour_tolerance = 60.0;
+  // Anchor candidates: a grasp's are the changes that are departures (ChangeBlob::departure: the
+  // place looks like its surround afterwards), a release's the arrivals, so that what another
+  // arm (or this arm's own links) moved meanwhile is not taken for the object; and whose place
+  // is occupied at the event frame (at least occupied_at_event of its pixels differ there from
+  // the after median (grasp) / the before median (release): the gripper acts where the object
+  // is; 0: off). When no change qualifies, all are candidates. The grasp anchor is the largest
+  // candidate; the release anchor the colour match among them (below), else the largest.
+  bool anchor_direction = true;
+  double occupied_at_event = 0.5;
+  bool release_direction_rules = true;  // false: the two rules above apply to grasps only
+  bool release_colour_match = true;  // false: every release anchor is the largest change
+  // A release whose final dwell began before the same gripper's preceding closure is excluded
+  // ("dwell began before the object was grasped"); false keeps its lead.
+  bool exclude_release_dwell_before_grasp = true;
   bool movement = true;
   bool events = true;
   // Negative controls only: the gaze trace is delayed by this many frames before the analysis

@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 
 #include "analysis/anticipation.h"
+#include "analysis/anticipation_truth.h"
 #include "analysis/attention.h"
 #include "cli/command.h"
 #include "core/error.h"
@@ -22,10 +24,14 @@ struct AnticipationOptions {
   std::string dataset;
   bool json = false;
   bool per_episode = false;
+  std::string truth;
+  gp::analysis::TruthScoreOptions truth_options;
 #ifdef GP_ANALYSIS_HAVE_IO
   gp::analysis::DatasetLeadOptions lead;
 #endif
 };
+
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 std::string ms_text(double v) {
   if (!std::isfinite(v)) return "-";
@@ -36,10 +42,42 @@ std::string ms_text(double v) {
 
 int run_anticipation(const AnticipationOptions& o) {
 #ifdef GP_ANALYSIS_HAVE_IO
-  const auto samples = gp::analysis::dataset_leads(o.dataset, o.lead);
+  gp::analysis::DatasetLeadOptions lead = o.lead;
+  // The change thresholds are one set of options for both anchors; only the windows differ.
+  lead.release_change.changed_threshold = lead.change.changed_threshold;
+  lead.release_change.static_threshold = lead.change.static_threshold;
+  lead.release_change.stable_fraction = lead.change.stable_fraction;
+  lead.release_change.min_pixels = lead.change.min_pixels;
+  lead.release_change.ring_pixels = lead.change.ring_pixels;
+  const auto samples = gp::analysis::dataset_leads(o.dataset, lead);
   const auto summary = gp::analysis::summarize_leads(samples);
+  std::optional<gp::analysis::TruthScore> score;
+  if (!o.truth.empty()) score = gp::analysis::score_against_truth(samples, o.truth, o.truth_options);
   if (o.json) {
     nlohmann::json j;
+    if (score) {
+      j["truth"] = nlohmann::json::array();
+      for (const auto& k : score->kinds) {
+        j["truth"].push_back({{"kind", gp::analysis::lead_kind_name(k.kind)}, {"planted", k.planted}, {"measured", k.measured},
+                              {"measured_fraction", finite_or_null(k.measured_fraction)},
+                              {"mean_abs_error_frames", finite_or_null(k.mean_abs_error_frames)},
+                              {"median_abs_error_frames", finite_or_null(k.median_abs_error_frames)},
+                              {"mean_abs_error_all_frames", finite_or_null(k.mean_abs_error_all_frames)},
+                              {"anchor_median_px", finite_or_null(k.anchor_median_px)},
+                              {"change_anchor_median_px", finite_or_null(k.change_anchor_median_px)}});
+      }
+      if (o.per_episode) {
+        j["truth_events"] = nlohmann::json::array();
+        for (const auto& e : score->events) {
+          j["truth_events"].push_back(
+              {{"episode", e.episode}, {"kind", gp::analysis::lead_kind_name(e.kind)}, {"frame", e.frame},
+               {"planted_lead_frames", e.planted_lead_frames},
+               {"measured_lead_frames", e.measured_lead_frames ? nlohmann::json(*e.measured_lead_frames) : nlohmann::json(nullptr)},
+               {"measured_event_frame", e.measured_event_frame}, {"miss_reason", e.miss_reason},
+               {"anchor_distance_px", e.anchor_distance_px ? nlohmann::json(*e.anchor_distance_px) : nlohmann::json(nullptr)}});
+        }
+      }
+    }
     j["leads"] = nlohmann::json::array();
     for (const auto& s : summary) {
       j["leads"].push_back({{"task", s.task}, {"kind", gp::analysis::lead_kind_name(s.kind)}, {"n", s.n},
@@ -72,6 +110,26 @@ int run_anticipation(const AnticipationOptions& o) {
       std::printf("%-8lld %-9s %7lld %9s  %s\n", static_cast<long long>(s.episode), gp::analysis::lead_kind_name(s.kind),
                   static_cast<long long>(s.event_frame), s.lead_ms ? ms_text(*s.lead_ms).c_str() : "-",
                   s.excluded_reason.c_str());
+    }
+  }
+  if (score) {
+    std::printf("\nagainst %s (a miss counts in the fraction; 'all' counts a miss as its whole planted lead)\n",
+                o.truth.c_str());
+    std::printf("%-9s %8s %8s %9s %12s %12s %10s %10s\n", "event", "planted", "measured", "fraction", "mean_err_fr",
+                "all_err_fr", "anchor_px", "change_px");
+    for (const auto& k : score->kinds) {
+      std::printf("%-9s %8lld %8lld %9.3f %12.2f %12.2f %10.1f %10.1f\n", gp::analysis::lead_kind_name(k.kind),
+                  static_cast<long long>(k.planted), static_cast<long long>(k.measured), k.measured_fraction,
+                  k.mean_abs_error_frames, k.mean_abs_error_all_frames, k.anchor_median_px, k.change_anchor_median_px);
+    }
+    if (o.per_episode) {
+      std::printf("\n%-8s %-9s %7s %9s %9s  %s\n", "episode", "event", "frame", "planted", "measured", "miss");
+      for (const auto& e : score->events) {
+        std::printf("%-8lld %-9s %7lld %9.1f %9s  %s\n", static_cast<long long>(e.episode),
+                    gp::analysis::lead_kind_name(e.kind), static_cast<long long>(e.frame), e.planted_lead_frames,
+                    e.measured_lead_frames ? std::to_string(*e.measured_lead_frames).substr(0, 6).c_str() : "-",
+                    e.miss_reason.c_str());
+      }
     }
   }
   return 0;
@@ -138,8 +196,53 @@ const bool registered = gp::cli::register_command(
       a->add_option("--camera", l.camera, "head camera feature")->capture_default_str();
       a->add_option("--state-key", l.state_key, "state feature")->capture_default_str();
       a->add_option("--gaze-key", l.gaze_key, "gaze feature")->capture_default_str();
-      a->add_option("--change-near", l.change.near_s, "s around an event skipped by the anchor's frame windows")->capture_default_str();
-      a->add_option("--change-far", l.change.far_s, "s before/after an event where the anchor's frame windows end")->capture_default_str();
+      a->add_option("--valid-key", l.valid_key, "gaze validity feature (used when present)")->capture_default_str();
+      a->add_option("--closed-below", l.gripper.closed_below, "gripper closed below this fraction of its episode range")
+          ->capture_default_str();
+      a->add_option("--open-above", l.gripper.open_above, "gripper open above this fraction of its episode range")
+          ->capture_default_str();
+      a->add_option("--min-gripper-range", l.gripper.min_range, "an episode whose gripper range is smaller has no events")
+          ->capture_default_str();
+      a->add_flag("!--gripper-open-low", l.gripper.open_is_high, "smaller gripper value = more open (default: larger)");
+      a->add_option("--event-level", l.gripper.event_level,
+                    "an event's frame: where the gripper crossed this fraction of its range")
+          ->capture_default_str();
+      a->add_option("--change-near", l.change.near_s, "grasps: s around the event skipped by the anchor's frame windows")
+          ->capture_default_str();
+      a->add_option("--change-far", l.change.far_s, "grasps: s before/after the event where the anchor's windows end")
+          ->capture_default_str();
+      a->add_option("--release-near", l.release_change.near_s, "releases: s skipped around the event by the anchor's windows")
+          ->capture_default_str();
+      a->add_option("--release-far", l.release_change.far_s, "releases: s before/after the event where the windows end")
+          ->capture_default_str();
+      a->add_option("--change-threshold", l.change.changed_threshold,
+                    "levels between the two windows' medians for a changed pixel (grasps and releases)")
+          ->capture_default_str();
+      a->add_option("--static-threshold", l.change.static_threshold, "levels from its window's median for a settled frame")
+          ->capture_default_str();
+      a->add_option("--stable-fraction", l.change.stable_fraction, "fraction of a window's frames that must be settled")
+          ->capture_default_str();
+      a->add_option("--change-min-pixels", l.change.min_pixels, "smallest changed region kept")->capture_default_str();
+      a->add_option("--ring-pixels", l.change.ring_pixels, "width of the surround a changed region is compared with")
+          ->capture_default_str();
+      a->add_option("--occupied-at-event", l.occupied_at_event,
+                    "anchor candidates: fraction of pixels that differ at the event from the after (grasp) / before (release) median; 0: off")
+          ->capture_default_str();
+      a->add_flag("!--no-anchor-direction", l.anchor_direction,
+                  "anchor candidates are not restricted to departures (grasps) / arrivals (releases)");
+      a->add_flag("!--grasp-only-anchor-rules", l.release_direction_rules,
+                  "apply the direction and occupancy rules to grasp anchors only");
+      a->add_flag("!--no-release-colour-match", l.release_colour_match,
+                  "release anchor = the largest change, not the one that looks like the grasped object");
+      a->add_option("--pool-release-radius", l.pool_release_radius_2160,
+                    "release anchors pooled (per-axis median) within this, px of a 2160-px image; 0: off")
+          ->capture_default_str();
+      a->add_flag("!--keep-pre-grasp-release-dwells", l.exclude_release_dwell_before_grasp,
+                  "do not exclude a release whose dwell began before the gripper's grasp");
+      a->add_option("--truth", ant->truth, "score the leads against a simulator truth file (meta/sim_truth.json)");
+      a->add_option("--match-frames", ant->truth_options.match_frames,
+                    "--truth: max frames between a measured and a planted event")
+          ->capture_default_str();
       a->add_flag("!--no-movement", l.movement, "skip the movement-onset lead");
       a->add_flag("!--no-events", l.events, "skip the gripper-event leads");
 #endif

@@ -1,11 +1,16 @@
 #include "analysis/anticipation.h"
+#include "analysis/anticipation_truth.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <unistd.h>
 #include <random>
 #include <vector>
+
+#include "core/error.h"
 
 namespace gp::analysis {
 namespace {
@@ -238,6 +243,66 @@ TEST(Anticipation, WindowChangeBlobsSizesAndColours) {
   EXPECT_EQ(window_change_centroid(before, after)->x, blobs[0].centroid.x);
 }
 
+TEST(Anticipation, GripperEventPlacedAtItsLevelCrossing) {
+  // A slow close: 1.0, 0.9, ... 0.0 from frame 5. The hysteresis fires below 0.45 (frame 11,
+  // value 0.4); the event is placed where the signal crossed 0.5 (frame 11 reads 0.4 and frame
+  // 10 reads 0.5, which is not below 0.5, so frame 11), and with event_level 0.55 at frame 10.
+  std::vector<double> g(5, 1.0);
+  for (int t = 0; t <= 10; ++t) g.push_back(1.0 - 0.1 * t);
+  g.resize(30, 0.0);
+  for (int t = 0; t <= 10; ++t) g.push_back(0.1 * t);
+  g.resize(50, 1.0);
+  auto ev = gripper_events(g);
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0].frame, 11);
+  EXPECT_EQ(ev[1].frame, 36);  // 0.6 at frame 36 is the first above 0.5
+  GripperOptions o;
+  o.event_level = 0.55;
+  ev = gripper_events(g, o);
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0].frame, 10);  // 0.5 < 0.55
+  EXPECT_EQ(ev[1].frame, 36);  // 0.6 > 0.55
+  o.event_level = 0.7;  // outside [closed_below, open_above]
+  EXPECT_THROW(gripper_events(g, o), gp::UserError);
+}
+
+TEST(Anticipation, ChangeBlobDirectionAndOccupancy) {
+  // Table (grey 150) with a red object at A that leaves (a departure) and a blue one that
+  // arrives at B (an arrival); in the event frame a dark hand covers A.
+  const int w = 40, h = 30;
+  auto frame = [&](bool a_present, bool b_present, bool hand_on_a) {
+    ImageRGB8 img(w, h);
+    for (int i = 0; i < w * h; ++i) img.data[3 * i] = img.data[3 * i + 1] = img.data[3 * i + 2] = 150;
+    auto fill = [&](int x0, int y0, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+      for (int y = y0; y < y0 + 5; ++y)
+        for (int x = x0; x < x0 + 5; ++x) {
+          img.data[3 * (y * w + x)] = r;
+          img.data[3 * (y * w + x) + 1] = g;
+          img.data[3 * (y * w + x) + 2] = b;
+        }
+    };
+    if (a_present) fill(5, 5, 220, 30, 30);
+    if (b_present) fill(25, 20, 30, 30, 220);
+    if (hand_on_a) fill(5, 5, 20, 20, 20);
+    return img;
+  };
+  std::vector<ImageRGB8> before(5, frame(true, false, false)), after(5, frame(false, true, false));
+  const ImageRGB8 event = frame(true, false, true);
+  const auto blobs = window_change_blobs(before, after, ChangeOptions{}, &event);
+  ASSERT_EQ(blobs.size(), 2u);
+  const ChangeBlob& a = blobs[0].centroid.x < 20 ? blobs[0] : blobs[1];
+  const ChangeBlob& b = blobs[0].centroid.x < 20 ? blobs[1] : blobs[0];
+  EXPECT_TRUE(a.departure());
+  EXPECT_FALSE(b.departure());
+  EXPECT_GT(a.ring, 0);
+  EXPECT_NEAR(a.after_ring_rgb[0], 150.0, 1e-9);
+  EXPECT_DOUBLE_EQ(a.event_differs_after, 1.0);   // the hand covers A at the event
+  EXPECT_DOUBLE_EQ(b.event_differs_after, 1.0);   // B still empty at the event: differs from after
+  EXPECT_DOUBLE_EQ(b.event_differs_before, 0.0);  // ... and looks like before
+  const auto no_event = window_change_blobs(before, after);
+  EXPECT_TRUE(std::isnan(no_event[0].event_differs_after));
+}
+
 TEST(Anticipation, SummaryMeanMedianAndExclusions) {
   std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, "", std::nullopt},
                                {"T6", 1, LeadKind::kMovement, 50, 300.0, "", std::nullopt},
@@ -252,6 +317,56 @@ TEST(Anticipation, SummaryMeanMedianAndExclusions) {
   EXPECT_DOUBLE_EQ(out[0].median_ms, 300.0);
   EXPECT_EQ(out[1].task, "T3");
   EXPECT_STREQ(lead_kind_name(out[1].kind), "grasp");
+}
+
+TEST(Anticipation, TruthScoreCountsEveryPlantedEvent) {
+  // Episode 0 plants a movement lead (10 frames at onset 40), a right grasp (lead 15 at 100)
+  // and a left release (lead 6 at 150); the measurement gets the movement right, the grasp 2
+  // frames short at frame 99, misses the release (excluded) and has an extra grasp that no
+  // planted event wants.
+  const auto path = std::filesystem::temp_directory_path() / ("gp_truth_" + std::to_string(::getpid()) + ".json");
+  {
+    std::ofstream f(path);
+    f << R"({"episodes": [{"episode_index": 0, "fps": 15,
+      "movement_onset": {"frame": 40, "planted_lead_s": 0.6667, "anchor_px": null},
+      "events": [{"type": "grasp", "arm": "right", "frame": 100, "planted_lead_s": 1.0, "anchor_px": [10, 10]},
+                 {"type": "release", "arm": "left", "frame": 150, "planted_lead_s": 0.4, "anchor_px": [50, 50]},
+                 {"type": "grasp", "arm": "left", "frame": 170, "planted_lead_s": null, "anchor_px": [0, 0]}]}]})";
+  }
+  const double fr = 1000.0 / 15.0;
+  std::vector<LeadSample> m = {{"t", 0, LeadKind::kMovement, 40, 10 * fr, "", std::nullopt, -1},
+                               {"t", 0, LeadKind::kGrasp, 99, 13 * fr, "", Vec2{13, 14}, 6},
+                               {"t", 0, LeadKind::kGrasp, 101, 15 * fr, "", Vec2{10, 10}, 13},  // wrong arm
+                               {"t", 0, LeadKind::kRelease, 151, std::nullopt, "no sustained dwell", Vec2{50, 50}, 13}};
+  const TruthScore s = score_against_truth(m, path);
+  ASSERT_EQ(s.events.size(), 3u);
+  ASSERT_EQ(s.kinds.size(), 3u);
+  EXPECT_EQ(s.kinds[0].kind, LeadKind::kMovement);
+  EXPECT_NEAR(s.kinds[0].mean_abs_error_frames, 0.0, 0.01);
+  EXPECT_EQ(s.kinds[1].measured, 1);
+  EXPECT_NEAR(s.kinds[1].mean_abs_error_frames, 2.0, 1e-9);
+  EXPECT_NEAR(s.kinds[1].anchor_median_px, 5.0, 1e-9);
+  EXPECT_EQ(s.kinds[2].planted, 1);
+  EXPECT_EQ(s.kinds[2].measured, 0);
+  EXPECT_DOUBLE_EQ(s.kinds[2].measured_fraction, 0.0);
+  EXPECT_TRUE(std::isnan(s.kinds[2].mean_abs_error_frames));
+  EXPECT_NEAR(s.kinds[2].mean_abs_error_all_frames, 6.0, 1e-9);  // the miss counts its whole lead
+  EXPECT_EQ(s.events[2].miss_reason, "no sustained dwell");
+  // With a 0-frame match window the 1-frame-early grasp is a miss too.
+  const TruthScore strict = score_against_truth(m, path, TruthScoreOptions{.match_frames = 0});
+  EXPECT_EQ(strict.kinds[1].measured, 0);
+  EXPECT_EQ(strict.events[1].miss_reason, "no event detected");
+  {
+    std::ofstream f(path);
+    f << R"({"episodes": [{"episode_index": 0, "movement_onset": {}, "events": []}]})";
+  }
+  try {
+    score_against_truth(m, path);
+    ADD_FAILURE() << "a truth episode without fps was accepted";
+  } catch (const gp::UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("episodes[0]: missing field 'fps'"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
