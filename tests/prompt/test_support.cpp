@@ -53,7 +53,7 @@ std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, 
           std::uint8_t* p = head.view().pixel(x, y);
           const bool disc = std::hypot(x + 0.5 - g.x, y + 0.5 - g.y) < size / 10.0;
           p[0] = disc ? 250 : static_cast<std::uint8_t>(40 + 150 * x / size);
-          p[1] = disc ? 200 : static_cast<std::uint8_t>(60 + 100 * y / size);
+          p[1] = disc ? 120 : static_cast<std::uint8_t>(60 + 100 * y / size);
           p[2] = disc ? 30 : 90;
         }
       }
