@@ -264,7 +264,10 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
                                                   .weight_decay(o.weight_decay));
   State st;
   const auto metrics_path = o.out / "metrics.jsonl";
-  if (o.resume && std::filesystem::exists(o.out / "checkpoint" / "state.json")) {
+  // A kill between save_checkpoint's two renames leaves only checkpoint.old: resume from it.
+  const bool have_checkpoint = std::filesystem::exists(o.out / "checkpoint" / "state.json") ||
+                               std::filesystem::exists(o.out / "checkpoint.old" / "state.json");
+  if (o.resume && have_checkpoint) {
     st = load_checkpoint(o.out, head, opt);
     truncate_metrics(metrics_path, st.epochs_done, st.step);
   } else {

@@ -1,4 +1,7 @@
 #include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
 #include <torch/torch.h>
 
 #include <unistd.h>
@@ -156,6 +159,28 @@ TEST(Trainer, LossDecreasesOnSyntheticData) {
   EXPECT_TRUE(fs::exists(dir / "run" / "model.pt"));
   auto run = read_json(dir / "run" / "run.json");
   EXPECT_EQ(run["split"]["val"].size(), 2u);
+  fs::remove_all(dir);
+}
+
+// Label gpu (ctest test_train_gpu): a few training steps on CUDA decrease the loss. Skipped
+// without a device unless GP_REQUIRE_GPU is set.
+TEST(TrainerGpu, CudaStepsDecreaseTheLoss) {
+  if (!torch::cuda::is_available()) {
+    if (std::getenv("GP_REQUIRE_GPU") != nullptr) FAIL() << "GP_REQUIRE_GPU is set but CUDA is not available";
+    GTEST_SKIP() << "no CUDA device";
+  }
+  auto dir = fresh_dir("cuda_loss");
+  auto enc = model::FrozenEncoders::make_tiny(1, torch::kCUDA);
+  SyntheticSource src(3, 26, 112);
+  auto o = small_options(dir / "run", dir / "cache");
+  o.epochs = 5;
+  auto r = train_predictor(src, enc, o);
+  EXPECT_EQ(r.epochs_done, 5);
+  auto lines = epoch_lines(dir / "run" / "metrics.jsonl");
+  ASSERT_EQ(lines.size(), 5u);
+  std::printf("CUDA train loss: epoch 1 %.4f, epoch 5 %.4f\n", lines.front()["train_loss"].get<double>(),
+              lines.back()["train_loss"].get<double>());
+  EXPECT_LT(lines.back()["train_loss"].get<double>(), lines.front()["train_loss"].get<double>() - 0.05);
   fs::remove_all(dir);
 }
 

@@ -1,0 +1,78 @@
+# labels: unit
+"""SIGKILL a `gazeprompt sim` and a `gazeprompt export` at three seeded random points each, then:
+no output that loads as complete (the output directory does not exist, or `info --check`
+rejects it),
+a rerun into the same path succeeds, and its result equals an uninterrupted run's (the truth
+sidecar / the cue sidecar, byte for byte). The train kill test is tests/train/test_kill_train.py
+(label slow)."""
+import os
+import pathlib
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+
+BIN = os.path.join(os.environ.get("GP_BIN_DIR", "build/bin"), "gazeprompt")
+SEED = 1616  # kill points; chosen once, written here
+SIM = ["--tasks", "t3,t6", "--episodes-per-task", "2", "--seed", "5", "--codec", "h264", "--quiet"]
+
+
+def timed(cmd):
+    t0 = time.monotonic()
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    return time.monotonic() - t0
+
+
+def kill_at(cmd, seconds):
+    """Starts cmd, SIGKILLs it after `seconds`; True when it was still running then."""
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        p.wait(timeout=seconds)
+        return False
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        return True
+
+
+def loads_as_complete(path):
+    if not path.exists():
+        return False
+    return subprocess.run([BIN, "info", "--check", str(path)], capture_output=True).returncode == 0
+
+
+def check_kills(tmp, make_cmd, reference, compare, rng):
+    full = timed(make_cmd(reference))
+    killed = 0
+    for k in range(3):
+        out = tmp / f"killed{k}"
+        t = rng.uniform(0.1, 0.9) * full
+        if kill_at(make_cmd(out), t):
+            killed += 1
+            assert not loads_as_complete(out), f"{out} loads as complete after SIGKILL at {t:.2f} s of {full:.2f} s"
+        subprocess.run(make_cmd(out), check=True, capture_output=True, timeout=300)  # the rerun succeeds
+        assert loads_as_complete(out)
+        compare(reference, out)
+    # Each point is a fraction of an uninterrupted run, so at most a slow machine's jitter lets
+    # a run finish first; most must have been real kills.
+    assert killed >= 2, f"only {killed} of 3 runs were still running at their kill point ({full:.2f} s runs)"
+
+
+def same_file(rel):
+    def compare(a, b):
+        assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
+    return compare
+
+
+def test_kill_sim(tmp_path):
+    check_kills(tmp_path, lambda out: [BIN, "sim", "--out", str(out), *SIM], tmp_path / "reference",
+                same_file("meta/sim_truth.json"), random.Random(SEED))
+
+
+def test_kill_export(tmp_path):
+    src = tmp_path / "src"
+    subprocess.run([BIN, "sim", "--out", str(src), *SIM], check=True, capture_output=True, timeout=300)
+    cmd = lambda out: [BIN, "export", "--dataset", str(src), "--out", str(out), "--cue", "kalman-future", "--quiet"]
+    check_kills(tmp_path, cmd, tmp_path / "reference", same_file("meta/gazeprompt_cues.json"), random.Random(SEED + 1))
