@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/) with clang in build-fuzz/ (every library instrumented:
 # -fsanitize=fuzzer-no-link,address,undefined) and runs each for SECONDS (default 600) from a
-# copy of its committed seed corpus, one after another. Prints one line per target: seconds
-# run, executions, crashes (0 or 1: libFuzzer stops at the first), and where a crash input went.
+# copy of its committed seed corpus, one after another. Prints one line per target: seconds it
+# ran (libFuzzer stops at the first crash), executions, crash inputs, where they went.
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: fuzz/CMakeLists.txt; default all)
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -28,13 +28,15 @@ for t in "${targets[@]}"; do
   mkdir -p "$work/corpus" "$work/crashes"
   cp -n "$root/fuzz/corpus/$t/"* "$work/corpus/" 2>/dev/null
   log="$work/run.log"
+  t0=$(date +%s)
   ( cd "$work" && "$build/bin/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=4096 -max_len=65536 \
-      -artifact_prefix="$work/crashes/" corpus >"$log" 2>&1 )
+      -print_final_stats=1 -artifact_prefix="$work/crashes/" corpus >"$log" 2>&1 )
   rc=$?
+  ran=$(($(date +%s) - t0))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -n 1)
   [ -n "$execs" ] || execs=$(grep -o '^#[0-9]*' "$log" | tail -n 1 | tr -d '#')
   crashes=$(ls "$work/crashes" | wc -l)
-  echo "fuzz $t: ${seconds} s, ${execs:-?} executions, $crashes crash inputs (rc $rc) in $work/crashes"
+  echo "fuzz $t: ran ${ran} s of ${seconds} s, ${execs:-?} executions, $crashes crash inputs (rc $rc) in $work/crashes"
   [ "$crashes" -eq 0 ] && [ "$rc" -eq 0 ] || status=1
 done
 exit $status

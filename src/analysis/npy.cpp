@@ -18,7 +18,7 @@ std::string dict_value(const std::string& header, const std::string& key, const 
   ++v;
   while (v < header.size() && header[v] == ' ') ++v;
   std::size_t end = v;
-  if (header[v] == '(') {
+  if (v < header.size() && header[v] == '(') {
     end = header.find(')', v);
     if (end == std::string::npos) throw UserError(source + ": .npy header field 'shape' is not closed");
     return header.substr(v, end - v + 1);
@@ -62,6 +62,8 @@ NpyArray parse_npy(const std::string& b, const std::string& source) {
   NpyArray a;
   std::int64_t count = 1;
   {
+    if (shape_s.size() < 2 || shape_s.front() != '(' || shape_s.back() != ')')
+      throw UserError(source + ": .npy field 'shape' is not a tuple: '" + shape_s + "'");
     std::string inner = shape_s.substr(1, shape_s.size() - 2);
     std::stringstream ss(inner);
     std::string tok;
@@ -74,6 +76,9 @@ NpyArray parse_npy(const std::string& b, const std::string& source) {
         throw UserError(source + ": .npy field 'shape' is not a tuple of integers: " + shape_s);
       }
       if (a.shape.back() < 0) throw UserError(source + ": .npy field 'shape' has a negative size: " + shape_s);
+      // More values than the file has bytes cannot be stored in it (and would overflow).
+      if (a.shape.back() > 0 && count > static_cast<std::int64_t>(b.size()) / a.shape.back())
+        throw UserError(source + ": .npy field 'shape' " + shape_s + " holds more values than the file has bytes");
       count *= a.shape.back();
     }
   }

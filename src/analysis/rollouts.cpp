@@ -13,6 +13,8 @@
 namespace gp::analysis {
 namespace {
 
+constexpr long long kMaxStage = 1000;
+
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r");
   if (b == std::string::npos) return "";
@@ -151,9 +153,11 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
       } catch (const std::exception&) {
         used = 0;
       }
-      if (used != st.size() || v < 0) {
+      // The stage curve has one point per stage, so an absurd stage would allocate without
+      // bound (found by fuzz_rollouts); tasks have a handful of stages.
+      if (used != st.size() || v < 0 || v > kMaxStage) {
         throw UserError(where + ": column 'stage' (column " + std::to_string(col_stage + 1) +
-                        ") must be an integer >= 0, got '" + st + "'");
+                        ") must be an integer in [0, " + std::to_string(kMaxStage) + "], got '" + st + "'");
       }
       r.stage = v;
     }

@@ -11,7 +11,7 @@
 // ignored (kInformationalColumns), and an `error` column: a row whose error is non-empty is an
 // episode that could not be run (not a failure) and is left out of every count.
 // success is 0 or 1. stage (optional column; a row may leave it empty) is the highest stage the
-// rollout reached, an integer >= 0 (0 = none). The stage-wise curve of a
+// rollout reached, an integer in [0, 1000] (0 = none). The stage-wise curve of a
 // method on a task gives, for each k = 1..max stage, the percentage of rollouts that reached
 // at least stage k (fig:stagewise (a); per-item outcomes such as Bus Table's (b) are separate
 // tasks, e.g. "T3/plate"). Column order is taken from the header; extra columns are an error.

@@ -73,6 +73,20 @@ TEST_F(Attention, NpyRoundTripAndErrors) {
     EXPECT_NE(std::string(e.what()).find("i.npy: .npy field 'descr' is '<i8'"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_npy(f64.substr(0, f64.size() - 4), "t.npy"), UserError);  // truncated
+  // Found by fuzz_npy: an empty 'shape' value threw std::out_of_range, and a shape whose product
+  // overflows int64 was undefined behaviour; both are clear errors now.
+  auto with_header = [](const std::string& dict) {
+    return std::string("\x93NUMPY\x01\x00", 8) + static_cast<char>(dict.size()) + '\0' + dict;
+  };
+  try {
+    parse_npy(with_header("{'descr': '<f8', 'fortran_order': False, 'shape':}"), "e.npy");
+    ADD_FAILURE();
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("e.npy: .npy field 'shape' is not a tuple"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_npy(with_header("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 8), }"),
+                         "o.npy"),
+               UserError);
 }
 
 TEST_F(Attention, DivergenceOrdersShiftsAndMatchesStats) {

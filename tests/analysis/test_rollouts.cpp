@@ -145,7 +145,9 @@ TEST(Rollouts, BadCsvNamesLineAndColumn) {
   expect_error("method,task,success,colour\n", "unknown column 'colour'");
   expect_error("method,task,success\nv,\"T1,1\n", "bad.csv:2: unterminated quoted field");
   expect_error("method,task,success\nv,T1\n", "bad.csv:2: expected 3 columns, got 2");
-  expect_error("method,task,success,stage\nv,T1,1,-2\n", "bad.csv:2: column 'stage' (column 4) must be an integer >= 0");
+  expect_error("method,task,success,stage\nv,T1,1,-2\n", "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000]");
+  // Found by fuzz_rollouts: a huge stage made the stage curve allocate without bound.
+  expect_error("method,task,success,stage\nv,T1,1,80000000000000\n", "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000], got '80000000000000'");
   expect_error("method,task,success,stage\nv,T1,1,2x\n", "got '2x'");
   expect_error("method,task,success\n,T1,1\n", "bad.csv:2: column 'method' (column 1) is empty");
   expect_error("", "empty file");
