@@ -25,6 +25,7 @@ export GP_CLIP_BPE_GZ=$(ls "$venv"/lib/python3*/site-packages/open_clip/bpe_simp
 status=0
 for t in "${targets[@]}"; do
   work="$build/fuzz-work/$t"
+  rm -rf "$work/crashes"
   mkdir -p "$work/corpus" "$work/crashes"
   cp -n "$root/fuzz/corpus/$t/"* "$work/corpus/" 2>/dev/null
   log="$work/run.log"
