@@ -44,6 +44,7 @@ foreach(module core io model train runtime serve sim prompt analysis policy clos
 endforeach()
 add_subdirectory(bench)
 add_subdirectory(src/cli)
+add_subdirectory(fuzz)
 if(GP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

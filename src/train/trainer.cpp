@@ -220,6 +220,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
                                                   .weight_decay(o.weight_decay));
   State st;
   const auto metrics_path = o.out / "metrics.jsonl";
+  // A kill between the checkpoint's two renames leaves only checkpoint.old: resume from it.
   if (o.resume && has_checkpoint_dir(o.out)) {
     st = load_checkpoint(o.out, head, opt);
     truncate_metrics(metrics_path, st.epochs_done, st.step);
