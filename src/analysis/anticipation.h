@@ -161,7 +161,7 @@ struct LeadSample {
   std::string excluded_reason;    // why, when excluded ("dwell ongoing at start", "no onset", ...)
   std::optional<Vec2> anchor;     // grasp/release: the image-change anchor (head px), when found
   int gripper = -1;               // grasp/release: the gripper state column; -1 for movement
-  std::optional<Vec2> change_anchor;  // the change's own centroid, before release pooling
+  std::optional<Vec2> change_anchor{};  // the change's own centroid, before release pooling
 };
 
 struct LeadSummary {

@@ -66,7 +66,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     if (o.movement) {
       const LeadResult r = movement_lead(state.values, state.dim, joints, fps, gaze, valid, r_move, o.onset);
       out.push_back({task, meta.episode_index, LeadKind::kMovement, r.event_frame.value_or(-1),
-                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason, std::nullopt});
+                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason, std::nullopt, -1, std::nullopt});
     }
     if (!o.events) continue;
     // Gripper events of every selected arm, then the frames their anchors need.
@@ -89,7 +89,7 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
                            far = std::max<std::int64_t>(near + 1, frames_of(change_of(kind).far_s));
         Pending p{kind, g, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
-          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt, p.gripper});
+          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt, p.gripper, std::nullopt});
           continue;
         }
         for (std::int64_t t = p.a0; t < p.a1; ++t) needed.insert(t);
