@@ -22,6 +22,7 @@ function(gp_fuzz_target name)
     add_test(NAME fuzz_${name}_replay COMMAND ${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
     set_tests_properties(fuzz_${name}_replay PROPERTIES LABELS unit TIMEOUT 120
       ENVIRONMENT "GP_CLIP_BPE_GZ=${GP_CLIP_BPE_GZ}")
+    gp_gtest_properties(fuzz_${name}_replay)  # the skip rule every binary test carries (tests/support)
   endif()
   if(GP_FUZZ)
     add_executable(fuzz_${name} fuzz_${name}.cpp ${F_SOURCES})

@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 using testing::TempDir;
 using testing::write_tiny_dataset;
 
-constexpr int kEpisodes = 2, kFrames = 20, kSize = 224;
+constexpr int kEpisodes = 2, kFrames = 20, kSize = 224, kCompared = 11;
 
 struct Fixture {
   TempDir tmp;
@@ -51,12 +51,15 @@ TEST(CueCheckServe, PredictedGazeThroughServe) {
   ASSERT_EQ(std::system(cmd.c_str()), 0) << "training the tiny predictor failed: see " << (f.tmp.path / "train.log");
   ServeCueCheckOptions o;
   o.predictor_run = run.string();
-  o.fps = 5.0;  // room for a tiny-encoder prediction per request on a busy 2-core machine
+  // Room for a tiny-encoder prediction per request on a busy 2-core machine (at 5 fps the suite's
+  // parallel load made the worker drop frames: stale points).
+  o.fps = 2.5;
+  o.max_frames = kCompared + 1;
   const ServeCueCheckResult r = serve_cue_check(f.exported("gaze"), o);
   std::printf("gaze           compared %lld online %lld stale %lld mismatch %lld max diff %.4g px\n",
               static_cast<long long>(r.compared), static_cast<long long>(r.online_cues),
               static_cast<long long>(r.stale), static_cast<long long>(r.point_mismatch), r.max_point_diff_px);
-  EXPECT_EQ(r.compared, kEpisodes * (kFrames - 1));
+  EXPECT_EQ(r.compared, kEpisodes * kCompared);
   EXPECT_EQ(r.first_request_cues, 0);
   EXPECT_EQ(r.presence_mismatch, 0);
   EXPECT_EQ(r.stale, 0) << "frames dropped by the worker (prediction slower than the pacing)";

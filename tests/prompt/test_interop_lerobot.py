@@ -37,7 +37,7 @@ def test_doc_names_the_head_key():
 def test_export_loads_in_lerobot_with_the_crosshair(work):
     out = run("export", "--dataset", work / "sim", "--out", work / "gaze", "--cue", "gaze", "--quiet")
     assert "exported 1 episodes" in out
-    check = run("cue-check", "--dataset", work / "gaze")
+    check = run("cue-check", "--dataset", work / "gaze", "--in-process")  # the recorded gaze as exported
     assert "max difference 0 px" in check and "OK" in check
 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
