@@ -49,9 +49,14 @@ def check_kills(tmp, make_cmd, reference, compare, rng):
     for k in range(3):
         out = tmp / f"killed{k}"
         t = rng.uniform(0.1, 0.9) * full
-        if kill_at(make_cmd(out), t):
-            killed += 1
-            assert not loads_as_complete(out), f"{out} loads as complete after SIGKILL at {t:.2f} s of {full:.2f} s"
+        if not kill_at(make_cmd(out), t):
+            # It finished before its kill point (a faster moment of the machine): a complete
+            # output, which the command refuses to overwrite, so there is nothing to rerun.
+            assert loads_as_complete(out)
+            compare(reference, out)
+            continue
+        killed += 1
+        assert not loads_as_complete(out), f"{out} loads as complete after SIGKILL at {t:.2f} s of {full:.2f} s"
         subprocess.run(make_cmd(out), check=True, capture_output=True, timeout=300)  # the rerun succeeds
         assert loads_as_complete(out)
         compare(reference, out)
