@@ -13,7 +13,7 @@
 
 #include "bench/harness.h"
 #include "model/predictor_run.h"
-#include "train/demo.h"
+#include "app/demo.h"
 #include "train/evaluate.h"
 #include "train/feature_cache.h"
 #include "train/synthetic_source.h"
@@ -47,8 +47,8 @@ const bool registered = gp::bench::register_suite(
     [](gp::bench::Reporter& r, const std::vector<std::string>& args) {
       const int per_task = args.size() > 0 ? std::stoi(args[0]) : 3;
       const int length = args.size() > 1 ? std::stoi(args[1]) : 60;
-      const gp::train::DemoOptions demo_opts;
-      auto demo = gp::train::demo_predictor_config(demo_opts.head_width);
+      const gp::app::DemoOptions demo_opts;
+      auto demo = gp::app::demo_predictor_config(demo_opts.head_width);
       const auto tiny = gp::model::FrozenEncoders::tiny_config();
       demo.vision_width = static_cast<int>(tiny.vision.hidden_size);
       demo.text_width = static_cast<int>(tiny.text.hidden_size);
@@ -68,7 +68,7 @@ const bool registered = gp::bench::register_suite(
       o.batch_size = vitb16 ? 8 : demo_opts.batch_size;
       o.lr = 1e-3;
       o.warmup_steps = 5;
-      o.predictor = vitb16 ? gp::model::PredictorConfig{} : gp::train::demo_predictor_config(demo_opts.head_width);
+      o.predictor = vitb16 ? gp::model::PredictorConfig{} : gp::app::demo_predictor_config(demo_opts.head_width);
       o.encoder_json = {{"kind", enc_name}};
       // Cache fill (first run), then epochs with a warm cache vs recomputing every window.
       o.out = dir / "fill";

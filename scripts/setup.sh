@@ -12,7 +12,7 @@ cache=${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}
 apt_pkgs=(build-essential cmake ninja-build pkg-config git
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg libdav1d-dev libsvtav1enc-dev
   libboost-dev libboost-system-dev libmsgpack-cxx-dev libcli11-dev libspdlog-dev libfmt-dev
-  ccache nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libpng-dev zlib1g-dev chromium)
+  ccache nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libpng-dev zlib1g-dev chromium clang-format)
 
 missing=()
 for p in "${apt_pkgs[@]}"; do

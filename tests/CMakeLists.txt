@@ -5,3 +5,7 @@ foreach(script ${GP_CLI_TESTS})
   gp_add_pytest(NAME cli_${stem} SCRIPT ${script} LABELS unit)
 endforeach()
 add_subdirectory(support)
+
+# Every C++ file of the project is clang-formatted (.clang-format); scripts/format.sh fixes it.
+add_test(NAME format_check COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/format.sh --check)
+set_tests_properties(format_check PROPERTIES LABELS unit)

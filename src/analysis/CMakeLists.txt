@@ -1,28 +1,6 @@
 # gp_analysis: the paper's analyses (rollout statistics, anticipation timing, attention-map
-# divergence) and the self-contained HTML report. Pure array computations build on gp_core
-# alone; the parts that read datasets and images need gp_io and are added when it exists.
-set(GP_ANALYSIS_PURE rollouts.cpp anticipation.cpp anticipation_truth.cpp attention.cpp npy.cpp svg.cpp report.cpp png_encode.cpp)
-set(GP_ANALYSIS_WITH_IO anticipation_dataset.cpp attention_files.cpp)
-list(TRANSFORM GP_ANALYSIS_PURE PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
-list(TRANSFORM GP_ANALYSIS_WITH_IO PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
-set(GP_ANALYSIS_SOURCES)
-foreach(f ${GP_ANALYSIS_PURE})
-  if(EXISTS ${f})
-    list(APPEND GP_ANALYSIS_SOURCES ${f})
-  endif()
-endforeach()
+# divergence) and the self-contained HTML report.
+file(GLOB GP_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(gp_analysis STATIC ${GP_ANALYSIS_SOURCES})
 target_include_directories(gp_analysis PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(gp_analysis PUBLIC gp_core nlohmann_json::nlohmann_json PRIVATE gp_warnings)
-if(TARGET gp_io)
-  foreach(f ${GP_ANALYSIS_WITH_IO})
-    if(EXISTS ${f})
-      target_sources(gp_analysis PRIVATE ${f})
-    endif()
-  endforeach()
-  target_link_libraries(gp_analysis PUBLIC gp_io)
-  # Lets the CLI files that read datasets and images compile only when gp_io is built.
-  target_compile_definitions(gp_analysis PUBLIC GP_ANALYSIS_HAVE_IO=1)
-else()
-  message(STATUS "gp_analysis: no gp_io yet; dataset, image and report parts are left out")
-endif()
+target_link_libraries(gp_analysis PUBLIC gp_core gp_io gp_json nlohmann_json::nlohmann_json PRIVATE gp_warnings)

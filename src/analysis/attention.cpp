@@ -9,7 +9,8 @@
 #include <sstream>
 
 #include "analysis/npy.h"
-#include "analysis/png_encode.h"
+#include "core/files.h"
+#include "io/png.h"
 #include "analysis/report.h"
 #include "core/error.h"
 
@@ -57,12 +58,11 @@ std::array<double, 3> viridis(double t) {
   return {k[i][0] + f * (k[i + 1][0] - k[i][0]), k[i][1] + f * (k[i + 1][1] - k[i][1]), k[i][2] + f * (k[i + 1][2] - k[i][2])};
 }
 
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream b;
-  b << in.rdbuf();
-  return b.str();
+std::string png_bytes(const ImageRGB8& image) {
+  const std::vector<std::uint8_t> b = io::encode_png(image.view());
+  return {b.begin(), b.end()};
 }
+
 
 }  // namespace
 
@@ -160,13 +160,13 @@ std::vector<fs::path> write_attention_outputs(const fs::path& out_dir, const std
       std::copy_n(&hb.data[3 * y * kPanel], 3 * kPanel, &pair.data[3 * (y * pair.width + kPanel + kGap)]);
     }
     const fs::path png = out_dir / (ma.name + ".png");
-    write_png_file(png, pair);
+    io::write_png(png.string(), pair.view());
     written.push_back(png);
     // Overlay: the frame (if any) under each map at 55% opacity, as an SVG with data URIs.
     const fs::path frame = frames_dir.empty() ? fs::path() : frames_dir / (ma.name + ".png");
     std::string frame_uri;
     if (!frame.empty() && fs::exists(frame)) {
-      const std::string bytes = read_bytes(frame);
+      const std::string bytes = read_text_file(frame);
       png_size(bytes, frame.string());  // rejects a non-PNG file by name
       frame_uri = "data:image/png;base64," + base64_encode(bytes);
     }
@@ -182,20 +182,20 @@ std::vector<fs::path> write_attention_outputs(const fs::path& out_dir, const std
             << "\" preserveAspectRatio=\"none\" href=\"" << frame_uri << "\"/>";
       }
       svg << "<image x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel << "\" opacity=\""
-          << (frame_uri.empty() ? 1.0 : 0.55) << "\" href=\"data:image/png;base64," << base64_encode(encode_png(*maps[k]))
+          << (frame_uri.empty() ? 1.0 : 0.55) << "\" href=\"data:image/png;base64," << base64_encode(png_bytes(*maps[k]))
           << "\"/><text x=\"" << x + 4 << "\" y=\"" << kPanel + 16 << "\">" << (k ? "B" : "A") << "</text>";
     }
     char jsd[64];
     std::snprintf(jsd, sizeof jsd, "JSD %.4f", comparison.frames[i].jsd);
     svg << "<text x=\"" << 2 * kPanel + kGap << "\" y=\"" << kPanel + 16 << "\" text-anchor=\"end\">" << jsd << "</text></svg>\n";
     const fs::path svg_path = out_dir / (ma.name + ".svg");
-    write_text_file_atomic(svg_path, svg.str());
+    write_text_atomic(svg_path, svg.str());
     written.push_back(svg_path);
     j["frames"].push_back({{"name", ma.name}, {"jsd", comparison.frames[i].jsd}, {"image", png.filename().string()},
                            {"overlay", svg_path.filename().string()}});
   }
   const fs::path json_path = out_dir / "attention.json";
-  write_text_file_atomic(json_path, j.dump(2) + "\n");
+  write_text_atomic(json_path, j.dump(2) + "\n");
   written.push_back(json_path);
   return written;
 }

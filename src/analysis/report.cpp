@@ -509,17 +509,6 @@ std::pair<int, int> png_size(const std::string& b, const std::string& source) {
   return {w, h};
 }
 
-void write_text_file_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw UserError(path.string() + ": cannot write");
-    out << text;
-    if (!out) throw UserError(path.string() + ": write failed");
-  }
-  fs::rename(tmp, path);
-}
-
 std::string render_report(const ReportInputs& in) {
   std::ostringstream s;
   s << "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" "

@@ -51,9 +51,6 @@ struct ReportInputs {
 
 std::string render_report(const ReportInputs& inputs);
 
-// Writes via a temporary file and rename.
-void write_text_file_atomic(const std::filesystem::path& path, const std::string& text);
-
 // Base64 (RFC 4648, with padding).
 std::string base64_encode(const std::string& bytes);
 

@@ -29,9 +29,9 @@
 #include "sim/suite.h"
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
-#include "train/demo.h"
+#include "app/demo.h"
 #include "train/encoder_choice.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::app {
@@ -109,23 +109,23 @@ class Stages {
     ++index_;
     const fs::path stage_json = dir / "stage.json";
     std::string have;
-    if (fs::exists(stage_json)) have = train::read_json(stage_json).value("key", "");
+    if (fs::exists(stage_json)) have = gp::read_json_file(stage_json).value("key", "");
     if (have == key) {
       line(name, "up to date", 0.0);
       return key;
     }
     const fs::path partial = dir / "stage.partial.json";
-    const bool resume = keep_partial && fs::exists(partial) && train::read_json(partial).value("key", "") == key;
+    const bool resume = keep_partial && fs::exists(partial) && gp::read_json_file(partial).value("key", "") == key;
     if (!resume) fs::remove_all(dir);
     fs::create_directories(dir);
-    train::write_json_atomic(partial, {{"key", key}, {"config", config}});
+    gp::write_json_atomic(partial, nlohmann::json{{"key", key}, {"config", config}});
     line(name, resume ? "resuming" : "running", 0.0);
     const auto t0 = Clock::now();
     body(dir);
     const double secs = since(t0);
     ran_seconds_ += secs;
     ++ran_;
-    train::write_json_atomic(stage_json, {{"key", key}, {"config", config}, {"seconds", secs}, {"commit", git_commit()}});
+    gp::write_json_atomic(stage_json, nlohmann::json{{"key", key}, {"config", config}, {"seconds", secs}, {"commit", git_commit()}});
     fs::remove(partial);
     line(name, "done", secs);
     return key;
@@ -316,7 +316,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   keys["predictor"] = stages.run(
       "predictor", {{"suite", keys["suite"]}, {"epochs", sc.predictor_epochs}, {"seed", o.train_seed}}, true,
       [&](const fs::path& dir) {
-        const train::DemoOptions d;
+        const DemoOptions d;
         auto source = train::open_lerobot_gaze(suite);
         train::TrainOptions to;
         to.out = dir / "run";
@@ -325,7 +325,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         to.seed = o.train_seed;
         to.progress = o.progress;
         to.instruction_contrast = d.instruction_contrast;
-        to.predictor = train::demo_predictor_config(d.head_width);
+        to.predictor = demo_predictor_config(d.head_width);
         to.epochs = sc.predictor_epochs;
         to.patience = d.patience;
         to.lr = d.lr;
@@ -476,13 +476,13 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                             {"cue_error", cue_errors},
                             {"sections", sections},
                             {"paper", {{"main_results", paper_main_results()}}}};
-  train::write_json_atomic(o.out / "results.json", results);
-  train::write_text_atomic(o.out / "results.md", md);
+  gp::write_json_atomic(o.out / "results.json", results);
+  gp::write_text_atomic(o.out / "results.md", md);
   analysis::ReportInputs ri;
   ri.run = predictor;
   ri.dataset_label = "gazeprompt benchmark (" + o.scale + "), suite " + suite.string();
   ri.rollouts = main_tables;
-  analysis::write_text_file_atomic(o.out / "report.html", analysis::render_report(ri));
+  gp::write_text_atomic(o.out / "report.html", analysis::render_report(ri));
   if (o.log) o.log("benchmark: wrote " + (o.out / "results.json").string() + ", results.md and report.html in " + hms(since(t0)));
   return results;
 }

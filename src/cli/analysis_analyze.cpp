@@ -14,9 +14,7 @@
 #include "analysis/attention.h"
 #include "cli/command.h"
 #include "core/error.h"
-#ifdef GP_ANALYSIS_HAVE_IO
 #include "analysis/anticipation_dataset.h"
-#endif
 
 namespace {
 
@@ -26,9 +24,7 @@ struct AnticipationOptions {
   bool per_episode = false;
   std::string truth;
   gp::analysis::TruthScoreOptions truth_options;
-#ifdef GP_ANALYSIS_HAVE_IO
   gp::analysis::DatasetLeadOptions lead;
-#endif
 };
 
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -41,7 +37,6 @@ std::string ms_text(double v) {
 }
 
 int run_anticipation(const AnticipationOptions& o) {
-#ifdef GP_ANALYSIS_HAVE_IO
   gp::analysis::DatasetLeadOptions lead = o.lead;
   // The change thresholds are one set of options for both anchors; only the windows differ.
   lead.release_change.changed_threshold = lead.change.changed_threshold;
@@ -133,10 +128,6 @@ int run_anticipation(const AnticipationOptions& o) {
     }
   }
   return 0;
-#else
-  (void)o;
-  throw gp::UserError("this build has no dataset reader (gp_io); rebuild with the Arrow/FFmpeg dependencies");
-#endif
 }
 
 struct AttentionOptions {
@@ -180,7 +171,6 @@ const bool registered = gp::cli::register_command(
       a->add_option("--dataset", ant->dataset, "LeRobot dataset directory")->required();
       a->add_flag("--json", ant->json, "print {\"leads\": [...]} JSON");
       a->add_flag("--per-episode", ant->per_episode, "also list every event");
-#ifdef GP_ANALYSIS_HAVE_IO
       auto& l = ant->lead;
       a->add_option("--arm", l.arm, "arm whose movement onset is measured (right|left)")->capture_default_str();
       a->add_option("--joints", l.joints, "state columns for the onset (default: the arm's six joints)")->delimiter(',');
@@ -245,7 +235,6 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       a->add_flag("!--no-movement", l.movement, "skip the movement-onset lead");
       a->add_flag("!--no-events", l.events, "skip the gripper-event leads");
-#endif
       a->callback([which] { *which = 1; });
       auto att = std::make_shared<AttentionOptions>();
       CLI::App* t = app.add_subcommand("attention", "Jensen-Shannon divergence of two conditions' attention maps");

@@ -5,12 +5,11 @@
 #include <optional>
 #include <string>
 
+#include "core/files.h"
 #include "analysis/report.h"
 #include "analysis/rollouts.h"
 #include "cli/command.h"
-#ifdef GP_ANALYSIS_HAVE_IO
 #include "analysis/anticipation_dataset.h"
-#endif
 
 namespace {
 
@@ -26,12 +25,8 @@ int run_report(const ReportOptions& o) {
   in.dataset_label = o.dataset;
   in.samples_per_task = o.samples_per_task;
   if (!o.dataset.empty()) {
-#ifdef GP_ANALYSIS_HAVE_IO
     in.leads = gp::analysis::dataset_leads(o.dataset, gp::analysis::DatasetLeadOptions{});
     if (in.leads.empty()) in.anticipation_note = "The dataset has no measurable anticipation events.";
-#else
-    in.anticipation_note = "This build has no dataset reader (gp_io); anticipation was not computed.";
-#endif
   } else {
     in.anticipation_note = "No --dataset given.";
   }
@@ -41,7 +36,7 @@ int run_report(const ReportOptions& o) {
     if (!o.baseline.empty()) baseline = o.baseline;
     in.rollouts = gp::analysis::summarize_rollouts(rollouts, baseline ? baseline : std::optional<std::string>(rollouts.front().method));
   }
-  gp::analysis::write_text_file_atomic(o.out, gp::analysis::render_report(in));
+  gp::write_text_atomic(o.out, gp::analysis::render_report(in));
   std::printf("wrote %s\n", o.out.c_str());
   return 0;
 }

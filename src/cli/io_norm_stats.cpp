@@ -7,6 +7,7 @@
 
 #include "cli/command.h"
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/norm_stats.h"
 
 namespace {
@@ -35,25 +36,9 @@ const bool registered = gp::cli::register_command(
         if (!mask->empty()) o->delta_mask = gp::io::parse_bool_mask(*mask);
         const auto doc = gp::io::compute_norm_stats(*o);
         const std::filesystem::path p(*out);
-        const std::filesystem::path tmp = p.string() + ".tmp-" + std::to_string(::getpid());
         std::error_code ec;
         if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path(), ec);
-        {
-          std::ofstream f(tmp, std::ios::trunc);
-          if (!f) throw gp::UserError(tmp.string() + ": cannot create");
-          f << doc.dump(2) << "\n";
-          if (!f.flush()) {
-            f.close();
-            std::filesystem::remove(tmp, ec);
-            throw gp::UserError(tmp.string() + ": write failed");
-          }
-        }
-        std::filesystem::rename(tmp, p, ec);
-        if (ec) {
-          const std::string why = ec.message();
-          std::filesystem::remove(tmp, ec);
-          throw gp::UserError(p.string() + ": cannot write: " + why);
-        }
+        gp::write_json_atomic(p, doc);
         std::printf("wrote %s: state [%zu], actions [%zu]\n", p.c_str(), doc["norm_stats"]["state"]["mean"].size(),
                     doc["norm_stats"]["actions"]["mean"].size());
         return 0;

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/image.h"
 #include "io/png.h"
+#include "model/device.h"
 #include "model/checkpoint.h"
 #include "model/clip.h"
 #include "model/preprocess_torch.h"
@@ -74,7 +75,7 @@ int run_encode(const Options& o) {
   if (o.image.empty() && !o.has_text && o.inputs.empty()) {
     throw gp::UserError("encode: give --image, --text and/or --inputs");
   }
-  const torch::Device device(o.device);
+  const torch::Device device = parse_device(o.device);
   torch::Dtype dtype = torch::kFloat32;
   if (o.dtype == "bf16") {
     dtype = torch::kBFloat16;

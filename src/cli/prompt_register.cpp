@@ -11,7 +11,7 @@ namespace {
 struct Options {
   std::string recording, calibration, out, filter = "kalman";
   gp::KalmanConfig kalman = gp::prompt::gaze_kalman_defaults();
-  bool h264 = false;
+  std::string codec = "av1";
   std::string format = "v3.0";
   bool quiet = false;
 };
@@ -32,7 +32,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--kalman-gate", o->kalman.gate_px, "innovation gate, px")->capture_default_str();
       app.add_option("--kalman-max-coast", o->kalman.max_coast, "frames coasted before the track drops")
           ->capture_default_str();
-      app.add_flag("--h264", o->h264, "encode the dataset's videos with H.264 instead of AV1");
+      app.add_option("--codec", o->codec, "video codec of the dataset: av1 (LeRobot's default) or h264")
+          ->capture_default_str();
       app.add_option("--format", o->format, "LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
           ->check(CLI::IsMember({"v3.0", "v2.1"}))
           ->capture_default_str();
@@ -44,7 +45,7 @@ const bool registered = gp::cli::register_command(
         r.out = o->out;
         r.filter = gp::parse_trace_filter(o->filter);
         r.kalman = o->kalman;
-        if (o->h264) r.video.codec = gp::io::VideoCodec::kH264;
+        r.video.codec = gp::io::parse_video_codec(o->codec);
         r.format = o->format;
         r.progress = !o->quiet;
         const auto s = gp::prompt::register_recording(r);

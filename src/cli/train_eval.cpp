@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "model/device.h"
 #include "train/encoder_choice.h"
 #include "train/evaluate.h"
 
@@ -15,7 +16,7 @@ struct Options {
 
 int run_eval(const Options& o) {
   auto source = gp::train::open_lerobot_gaze(o.dataset, o.camera);
-  auto run = gp::model::load_predictor_run(o.predictor, gp::train::default_device());
+  auto run = gp::model::load_predictor_run(o.predictor, gp::model::default_device());
   gp::train::EvalOptions eo;
   eo.cache_dir = o.cache.empty() ? std::filesystem::path(o.predictor).parent_path() / "feature-cache" : std::filesystem::path(o.cache);
   eo.out_json = o.json;

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "model/device.h"
 #include "train/encoder_choice.h"
 #include "train/trainer.h"
 
@@ -21,7 +22,7 @@ int run_train(Options& o) {
   o.train.out = o.out;
   o.train.dataset = std::filesystem::absolute(o.dataset).string();
   o.train.cache_dir = o.cache.empty() ? std::filesystem::path(o.out).parent_path() / "feature-cache" : std::filesystem::path(o.cache);
-  o.train.encoder_json = gp::train::prepare_encoders(o.encoder, o.out, gp::train::default_device(), enc);
+  o.train.encoder_json = gp::train::prepare_encoders(o.encoder, o.out, gp::model::default_device(), enc);
   auto r = gp::train::train_predictor(*source, *enc, o.train);
   std::printf("trained %d epochs (%s), best epoch %d, val loss %.4f, %.1f s (features %.1f s: %lld computed, %lld "
               "from cache)\n",

@@ -16,7 +16,9 @@
 #include "closedloop/policies.h"
 #include "closedloop/ws_client.h"
 #include "core/crosshair.h"
+#include "core/cue_stream.h"
 #include "core/error.h"
+#include "core/files.h"
 #include "io/lerobot.h"
 #include "serve/msgpack_numpy.h"
 #include "sim/suite.h"
@@ -246,7 +248,15 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
       const auto t0 = Clock::now();
       sim::World world(task, r.seed, o.sim, o.instruction, o.perturb);
       std::optional<sim::EpisodeData> oracle;
+      std::optional<CueStream> oracle_cue;
       if (o.oracle_gaze || o.cue_log) oracle = sim::generate_episode(task, r.seed, o.sim);
+      if (o.oracle_gaze) {
+        std::vector<std::optional<Vec2>> points(static_cast<std::size_t>(oracle->length));
+        for (int k = 0; k < oracle->length; ++k)
+          if (oracle->gaze_valid[k]) points[static_cast<std::size_t>(k)] = oracle->gaze[k];
+        oracle_cue.emplace(make_recorded_cue(std::move(points), o.sim.fps));
+        oracle_cue->begin_episode(0.0);
+      }
       std::string cue_rows;
       r.instruction = world.instruction();
       std::optional<io::VideoEncoder> video;
@@ -274,8 +284,7 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
           if (ask) {
             obs.state = world.state();
             const auto k = oracle ? static_cast<std::size_t>(std::clamp(world.steps(), 0, oracle->length - 1)) : 0;
-            if (o.oracle_gaze && oracle->length > 0 && oracle->gaze_valid[k])
-              draw_crosshair(obs.images.head.view(), oracle->gaze[k]);
+            if (oracle_cue) oracle_cue->step(obs.images.head.view(), world.steps() / static_cast<double>(o.sim.fps));
             const std::string req =
                 pack_observation(obs, o.layout, task, r.seed, world.steps(), o.sim.fps, scratch);
             const auto q0 = Clock::now();
@@ -321,7 +330,7 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
       if (video) {
         if (r.error.empty()) {
           video->finish();
-          std::filesystem::rename(video_path.string() + ".tmp.mp4", video_path);
+          commit_temp(video_path.string() + ".tmp.mp4", video_path);
         } else {
           video.reset();
         }

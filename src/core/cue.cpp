@@ -1,5 +1,6 @@
 #include "core/cue.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -123,6 +124,38 @@ std::unique_ptr<CueSource> make_position_cue(const std::string& name, const CueO
   if (name == "none") return std::make_unique<NoCue>();
   throw UserError("unknown cue source '" + name +
                   "' (expected kalman-future, current, random or none; 'gaze' is built by the runtime)");
+}
+
+namespace {
+
+class RecordedCue final : public CueSource {
+ public:
+  RecordedCue(std::vector<std::optional<Vec2>> points, double fps) : points_(std::move(points)), fps_(fps) {}
+  Cue next(ConstImageView /*frame*/, double t_seconds) override {
+    if (fps_ > 0.0) {
+      if (points_.empty()) return {};
+      const double k = std::clamp(std::round(t_seconds * fps_), 0.0, static_cast<double>(points_.size() - 1));
+      return Cue{points_[static_cast<std::size_t>(k)], std::nullopt};
+    }
+    if (next_ >= points_.size())
+      throw UserError("recorded gaze cue: frame " + std::to_string(next_) + " asked for, but " +
+                      std::to_string(points_.size()) + " frames were recorded");
+    return Cue{points_[next_++], std::nullopt};
+  }
+  void reset() override { next_ = 0; }
+  std::string name() const override { return "gaze"; }
+
+ private:
+  std::vector<std::optional<Vec2>> points_;
+  double fps_ = 0.0;
+  std::size_t next_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<CueSource> make_recorded_cue(std::vector<std::optional<Vec2>> points, double fps) {
+  if (!(fps >= 0.0)) throw UserError("recorded gaze cue: fps must be >= 0, got " + std::to_string(fps));
+  return std::make_unique<RecordedCue>(std::move(points), fps);
 }
 
 }  // namespace gp

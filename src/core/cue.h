@@ -11,6 +11,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "core/image.h"
 
@@ -31,6 +33,9 @@ class CueSource {
   // sequence for each new episode (see CueOptions::seed).
   virtual void reset() = 0;
   virtual std::string name() const = 0;  // "gaze", "kalman-future", "current", "random", "none"
+  // The task instruction for the following next() calls. Sources that condition on it (the
+  // runtime's gaze cue) re-encode only when the text differs; the others ignore it.
+  virtual void set_instruction(std::string_view /*instruction*/) {}
 };
 
 struct CueOptions {
@@ -48,5 +53,12 @@ struct CueOptions {
 // Builds "kalman-future", "current", "random" or "none"; throws gp::UserError for other names
 // ("gaze" is built by gp::runtime, which owns the predictor).
 std::unique_ptr<CueSource> make_position_cue(const std::string& name, const CueOptions& options = {});
+
+// The recorded gaze of one episode as a source (name "gaze"; nullopt points draw nothing, e.g.
+// gaze_valid false), whatever the frame. fps == 0: the k-th next() since the last reset() returns
+// points[k] (export: one call per recorded frame); UserError past the end. fps > 0: next(frame, t)
+// returns the sample nearest t, points[round(t * fps)] clamped to the recording (a client that
+// asks only on some steps, as the closed-loop oracle does).
+std::unique_ptr<CueSource> make_recorded_cue(std::vector<std::optional<Vec2>> points, double fps = 0.0);
 
 }  // namespace gp

@@ -162,4 +162,14 @@ Vec2 Ema::update(Vec2 sample) {
   return *value_;
 }
 
+GazeReading read_gaze(std::span<const float> probs, int width, int height, int frame_width, int frame_height,
+                      double target_peak_mass) {
+  GazeReading r;
+  const Vec2 g = soft_argmax_3x3(probs, width, height);
+  r.point = {g.x * frame_width / width, g.y * frame_height / height};
+  r.peak_mass = peak_mass_3x3(probs, width, height);
+  r.confidence = std::min(1.0, r.peak_mass / target_peak_mass);
+  return r;
+}
+
 }  // namespace gp

@@ -66,6 +66,19 @@ double target_peak_mass_3x3(double sigma_cells, int width = kHeatmapSize, int he
 double heatmap_confidence(std::span<const float> probs, double sigma_cells, int width = kHeatmapSize,
                           int height = kHeatmapSize);
 
+// The one readout of a predicted gaze map (training's evaluation, streaming, the benchmark):
+// soft_argmax_3x3 in grid cells, scaled to the pixels of a frame_width x frame_height frame
+// (x * frame_width / width, y * frame_height / height), with the 3x3 peak mass and the
+// confidence min(1, peak mass / target_peak_mass) (target_peak_mass_3x3 of the run's sigma).
+// Smoothing (Ema below) is the caller's, as it carries state across frames.
+struct GazeReading {
+  Vec2 point;              // frame pixels
+  double peak_mass = 0.0;
+  double confidence = 0.0;
+};
+GazeReading read_gaze(std::span<const float> probs, int width, int height, int frame_width, int frame_height,
+                      double target_peak_mass);
+
 // Causal exponential moving average of 2-D points: s_0 = p_0, s_t = alpha p_t + (1-alpha) s_{t-1}.
 // Call reset() at every episode start. Non-finite samples are ignored (state unchanged).
 class Ema {

@@ -10,68 +10,6 @@
 
 namespace gp::io::detail {
 
-namespace {
-std::string read_text(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw UserError(path.string() + ": file not found");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError(path.string() + ": cannot open");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-}  // namespace
-
-nlohmann::json read_json_file(const std::filesystem::path& path) {
-  const std::string text = read_text(path);
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw UserError(path.string() + ": malformed JSON: " + e.what());
-  }
-}
-
-nlohmann::ordered_json read_ordered_json_file(const std::filesystem::path& path) {
-  const std::string text = read_text(path);
-  try {
-    return nlohmann::ordered_json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw UserError(path.string() + ": malformed JSON: " + e.what());
-  }
-}
-
-std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path) {
-  const std::string text = read_text(path);
-  std::vector<nlohmann::json> out;
-  std::istringstream in(text);
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    try {
-      out.push_back(nlohmann::json::parse(line));
-    } catch (const nlohmann::json::exception& e) {
-      throw UserError(path.string() + ":" + std::to_string(line_no) + ": malformed JSON line: " + e.what());
-    }
-    if (!out.back().is_object()) {
-      throw UserError(path.string() + ":" + std::to_string(line_no) + ": expected a JSON object");
-    }
-  }
-  return out;
-}
-
-template <class Json>
-void write_json(const std::filesystem::path& path, const Json& value) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw UserError(path.string() + ": cannot create");
-  out << value.dump(4) << "\n";
-  out.close();
-  if (!out) throw UserError(path.string() + ": write failed");
-}
-
-void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) { write_json(path, value); }
-void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value) { write_json(path, value); }
 
 namespace {
 void python_json(const nlohmann::ordered_json& v, std::string& out) {
@@ -105,12 +43,6 @@ std::string python_json_line(const nlohmann::ordered_json& value) {
   return out;
 }
 
-void write_text_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw UserError(path.string() + ": cannot create");
-  out << text;
-  if (!out.flush()) throw UserError(path.string() + ": write failed");
-}
 
 std::string format_template(const std::string& tmpl, const std::map<std::string, TemplateValue>& values,
                             const std::string& what) {

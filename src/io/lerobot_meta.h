@@ -13,19 +13,8 @@
 
 namespace gp::io::detail {
 
-// Reads and parses a JSON file; UserError naming the file when missing or malformed.
-nlohmann::json read_json_file(const std::filesystem::path& path);
-// Same, keeping the file's key order (info.json's feature order matters).
-nlohmann::ordered_json read_ordered_json_file(const std::filesystem::path& path);
-// Parses one JSON object per non-empty line.
-std::vector<nlohmann::json> read_jsonl_file(const std::filesystem::path& path);
-// Writes JSON with 4-space indentation (as LeRobot does).
-void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);
-void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& value);
 // One JSONL line as Python's json.dumps writes it (", " and ": " separators, keys in order).
 std::string python_json_line(const nlohmann::ordered_json& value);
-// Writes `text` as is (JSONL files).
-void write_text_file(const std::filesystem::path& path, const std::string& text);
 
 // Python str.format subset used by LeRobot's templates: "{name}" and "{name:0Nd}".
 using TemplateValue = std::variant<std::int64_t, std::string>;

@@ -4,6 +4,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/lerobot.h"
 #include "io/lerobot_meta.h"
 #include "io/parquet_util.h"
@@ -135,7 +136,7 @@ struct LeRobotDataset::Impl {
   }
 
   void load_info() {
-    const nlohmann::ordered_json ordered = detail::read_ordered_json_file(root / "meta/info.json");
+    const nlohmann::ordered_json ordered = read_json_file<nlohmann::ordered_json>(root / "meta/info.json");
     const std::string file = info_file();
     features = detail::parse_features(ordered, file);
     info = nlohmann::json::parse(ordered.dump());
@@ -322,7 +323,7 @@ struct LeRobotDataset::Impl {
 
   void load_v2() {
     const fs::path tasks_path = root / "meta/tasks.jsonl";
-    auto task_rows = detail::read_jsonl_file(tasks_path);
+    auto task_rows = read_jsonl_file(tasks_path);
     tasks.assign(task_rows.size(), "");
     for (const auto& row : task_rows) {
       const std::int64_t i = detail::get_int(row, "task_index", tasks_path.string(), 0);
@@ -332,7 +333,7 @@ struct LeRobotDataset::Impl {
       tasks[i] = row["task"].get<std::string>();
     }
     const fs::path ep_path = root / "meta/episodes.jsonl";
-    auto rows = detail::read_jsonl_file(ep_path);
+    auto rows = read_jsonl_file(ep_path);
     const std::string file = ep_path.string();
     const std::int64_t chunks_size = info.contains("chunks_size") ? detail::get_int(info, "chunks_size", info_file(), 1) : 1000;
     const std::string data_tmpl = info["data_path"].get<std::string>();
@@ -402,7 +403,7 @@ struct LeRobotDataset::Impl {
     if (fs::exists(stats_path, ec)) {
       const std::string sfile = stats_path.string();
       int line = 0;
-      for (const auto& row : detail::read_jsonl_file(stats_path)) {
+      for (const auto& row : read_jsonl_file(stats_path)) {
         ++line;
         const std::string where = sfile + ": line " + std::to_string(line);
         const std::int64_t index = detail::get_int(row, "episode_index", where, 0);

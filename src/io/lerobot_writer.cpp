@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/image_stats.h"
 #include "io/lerobot.h"
 #include "io/lerobot_meta.h"
@@ -614,12 +615,8 @@ LeRobotWriter::LeRobotWriter(fs::path root, DatasetSpec spec) : impl_(std::make_
 
   const fs::path parent = root.has_parent_path() ? root.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);
-  static std::atomic<int> counter{0};
-  std::string tmp_name(1, '.');
-  tmp_name += root.filename().string();
-  tmp_name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
-              std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 1000000);
-  w.tmp = parent / tmp_name;
+  remove_stale_temps(root);
+  w.tmp = temp_path_for(root);
   if (!fs::create_directories(w.tmp / "data", ec) || ec) {
     throw UserError(w.tmp.string() + ": cannot create temporary dataset directory: " + ec.message());
   }
@@ -918,7 +915,7 @@ void LeRobotWriter::finalize() {
   const char* vpath = w.v21 ? kVideoPathV21 : kVideoPath;
   info["video_path"] = w.spec.cameras.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(vpath);
   info["features"] = features;
-  detail::write_json_file(meta / "info.json", info);
+  write_json_atomic(meta / "info.json", info, 4);
 
   if (w.v21) {
     std::vector<nlohmann::json> task_rows;
@@ -937,7 +934,7 @@ void LeRobotWriter::finalize() {
         for (const auto& k : order) o[k] = nlohmann::ordered_json::parse(r.at(k).dump());
         text += detail::python_json_line(o) + "\n";
       }
-      detail::write_text_file(p, text);
+      write_text_atomic(p, text);
     };
     ordered_lines(meta / "tasks.jsonl", task_rows, {"task_index", "task"});
     ordered_lines(meta / "episodes.jsonl", w.episode_rows, {"episode_index", "tasks", "length"});
@@ -959,7 +956,7 @@ void LeRobotWriter::finalize() {
         o["stats"] = st;
         text += detail::python_json_line(o) + "\n";
       }
-      detail::write_text_file(meta / "episodes_stats.jsonl", text);
+      write_text_atomic(meta / "episodes_stats.jsonl", text);
     }
   } else {
   fs::create_directories(meta / "episodes/chunk-000");
@@ -1049,7 +1046,7 @@ void LeRobotWriter::finalize() {
       stats[w.spec.cameras[i].key] =
           w.hist_complete[i] ? w.total_hist[i].stats_json() : aggregate_stats(w.camera_episode_stats[i]);
     }
-    detail::write_json_file(meta / "stats.json", stats);
+    write_json_atomic(meta / "stats.json", stats, 4);
   }
   }
   for (const auto& [name, source] : w.meta_copies) {
@@ -1062,14 +1059,13 @@ void LeRobotWriter::finalize() {
   for (const auto& [name, content] : w.meta_files) {
     const fs::path p = meta / name;
     fs::create_directories(p.parent_path());
-    detail::write_json_file(p, content);
+    write_json_atomic(p, content, 4);
   }
 
   std::error_code ec;
   if (fs::exists(w.root, ec)) throw UserError(w.root.string() + ": output appeared while writing; not replaced");
-  fs::rename(w.tmp, w.root, ec);
-  if (ec) throw UserError(w.root.string() + ": cannot move the finished dataset into place: " + ec.message());
   w.finalized = true;
+  commit_temp(w.tmp, w.root);
 }
 
 }  // namespace gp::io

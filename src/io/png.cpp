@@ -1,7 +1,6 @@
 #include "io/png.h"
 
 #include <png.h>
-#include <unistd.h>
 
 #include <csetjmp>
 #include <cstdio>
@@ -12,6 +11,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/files.h"
 
 namespace gp::io {
 namespace {
@@ -75,16 +75,46 @@ bool read_pixels(png_structp png, png_bytep* rows, ErrorState& state) {
   return true;
 }
 
-bool write_pixels(png_structp png, png_infop info, std::FILE* file, int width, int height, png_bytep* rows,
-                  ErrorState& state) {
+void append_bytes(png_structp png, png_bytep data, png_size_t n) {
+  auto* out = static_cast<std::vector<std::uint8_t>*>(png_get_io_ptr(png));
+  out->insert(out->end(), data, data + n);
+}
+
+void flush_nothing(png_structp) {}
+
+bool write_pixels(png_structp png, png_infop info, std::vector<std::uint8_t>* out, int width, int height,
+                  int colour_type, png_bytep* rows, ErrorState& state) {
   if (setjmp(state.jump)) return false;
-  png_init_io(png, file);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
-               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_write_fn(png, out, append_bytes, flush_nothing);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, colour_type,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   png_write_image(png, rows);
   png_write_end(png, nullptr);
   return true;
+}
+
+std::vector<std::uint8_t> encode(const std::string& what, const std::uint8_t* data, int width, int height,
+                                 std::ptrdiff_t stride, int channels) {
+  if (data == nullptr || width <= 0 || height <= 0) {
+    throw UserError(what + ": cannot write an empty image (" + std::to_string(width) + "x" + std::to_string(height) +
+                    ")");
+  }
+  ErrorState state;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, on_error, on_warning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info) {
+    png_destroy_write_struct(&png, nullptr);
+    throw UserError(what + ": cannot create PNG writer");
+  }
+  std::vector<png_bytep> rows(static_cast<std::size_t>(height));
+  for (int y = 0; y < height; ++y) rows[y] = const_cast<png_bytep>(data + y * stride);
+  std::vector<std::uint8_t> out;
+  const bool ok = write_pixels(png, info, &out, width, height, channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY,
+                               rows.data(), state);
+  png_destroy_write_struct(&png, &info);
+  if (!ok) throw UserError(what + ": PNG encoding failed: " + state.message);
+  return out;
 }
 
 }  // namespace
@@ -125,43 +155,19 @@ ImageRGB8 read_png(const std::string& path) {
   return image;
 }
 
+std::vector<std::uint8_t> encode_png(ConstImageView image) {
+  return encode("PNG image", image.data, image.width, image.height, image.stride, 3);
+}
+
 void write_png(const std::string& path, ConstImageView image) {
-  if (image.data == nullptr || image.width <= 0 || image.height <= 0) {
-    throw UserError(path + ": cannot write an empty image (" + std::to_string(image.width) + "x" +
-                    std::to_string(image.height) + ")");
-  }
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  File file(std::fopen(tmp.c_str(), "wb"));
-  if (!file) throw UserError(path + ": cannot open for writing: " + std::strerror(errno));
-  auto fail = [&](const std::string& why) {
-    file.reset();
-    std::remove(tmp.c_str());
-    throw UserError(path + ": " + why);
-  };
-  ErrorState state;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, on_error, on_warning);
-  png_infop info = png ? png_create_info_struct(png) : nullptr;
-  if (!png || !info) {
-    png_destroy_write_struct(&png, nullptr);
-    fail("cannot create PNG writer");
-  }
-  std::vector<png_bytep> rows(static_cast<std::size_t>(image.height));
-  for (int y = 0; y < image.height; ++y) rows[y] = const_cast<png_bytep>(image.pixel(0, y));
-  const bool ok = write_pixels(png, info, file.get(), image.width, image.height, rows.data(), state);
-  png_destroy_write_struct(&png, &info);
-  if (!ok) fail(std::string("PNG write failed: ") + state.message);
-  if (std::fflush(file.get()) != 0 || ::fsync(::fileno(file.get())) != 0)
-    fail(std::string("write failed: ") + std::strerror(errno));
-  if (std::fclose(file.release()) != 0) {
-    std::remove(tmp.c_str());
-    throw UserError(path + ": write failed: " + std::strerror(errno));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw UserError(path + ": cannot rename temporary file into place: " + ec.message());
-  }
+  write_file_atomic(path, encode(path, image.data, image.width, image.height, image.stride, 3));
+}
+
+void write_png_gray(const std::string& path, std::span<const std::uint8_t> pixels, int width, int height) {
+  if (pixels.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(std::max(0, height)))
+    throw UserError(path + ": grey image of " + std::to_string(pixels.size()) + " bytes is not " +
+                    std::to_string(width) + "x" + std::to_string(height));
+  write_file_atomic(path, encode(path, pixels.data(), width, height, width, 1));
 }
 
 }  // namespace gp::io

@@ -6,17 +6,23 @@
 // replicated to R=G=B, and alpha is dropped (the colour samples are kept as stored, not
 // composited). Throws gp::UserError naming the path for a missing, unreadable or corrupt file.
 //
-// write_png writes 8-bit RGB, to `path + ".tmp-<pid>"` first and then renames it onto `path`,
-// so a failed or interrupted write never leaves a partial file at `path`. Throws gp::UserError
-// naming the path on failure. Both functions are thread-safe for distinct paths.
+// The project's one PNG writer. encode_png gives the file's bytes (8-bit RGB); write_png and
+// write_png_gray (8-bit grey, `pixels` tightly packed, width * height bytes) write them through
+// core/files.h, so a failed or interrupted write never leaves a partial file at `path`. Throws
+// gp::UserError naming the path on failure. All functions are thread-safe for distinct paths.
 
+#include <cstdint>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "core/image.h"
 
 namespace gp::io {
 
 ImageRGB8 read_png(const std::string& path);
+std::vector<std::uint8_t> encode_png(ConstImageView image);
 void write_png(const std::string& path, ConstImageView image);
+void write_png_gray(const std::string& path, std::span<const std::uint8_t> pixels, int width, int height);
 
 }  // namespace gp::io

@@ -5,6 +5,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "core/files.h"
 
 namespace gp::model {
 
@@ -12,11 +13,13 @@ void save_module_weights(const torch::nn::Module& module, const std::filesystem:
   torch::serialize::OutputArchive archive;
   for (const auto& item : module.named_parameters()) archive.write(item.key(), item.value());
   for (const auto& item : module.named_buffers()) archive.write(item.key(), item.value(), true);
-  const auto tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-  archive.save_to(tmp);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw UserError(path.string() + ": cannot write " + what + ": " + ec.message());
+  try {
+    write_atomic(path, [&](const std::filesystem::path& tmp) { archive.save_to(tmp.string()); });
+  } catch (const UserError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw UserError(path.string() + ": cannot write " + what + ": " + e.what());
+  }
 }
 
 void load_module_weights(torch::nn::Module& module, const std::filesystem::path& path, const std::string& what) {

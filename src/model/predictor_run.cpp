@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "model/preprocess_torch.h"
 #include "core/error.h"
 #include "model/checkpoint.h"
 #include "model/predictor_tokenizer.h"
@@ -131,6 +132,10 @@ FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch
   return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, id, device);
 }
 
+torch::Tensor gaze_probabilities(const torch::Tensor& logits) {
+  return torch::softmax(logits.flatten(1).to(torch::kFloat32), 1).to(torch::kCPU).contiguous();
+}
+
 torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames) {
   GP_CHECK(!frames.empty(), "encode_images: no frames");
   torch::InferenceMode guard;
@@ -139,20 +144,9 @@ torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames
   batch.reserve(frames.size());
   for (const auto& f : frames) {
     auto t = torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
-    auto x = t.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
-    if (f.height != s || f.width != s)
-      x = torch::nn::functional::interpolate(
-          x, torch::nn::functional::InterpolateFuncOptions()
-                 .size(std::vector<int64_t>{s, s})
-                 .mode(torch::kBilinear)
-                 .align_corners(false)
-                 .antialias(true));
-    batch.push_back(x);
+    batch.push_back(predictor_pixels(t, s));
   }
-  auto x = torch::cat(batch, 0).to(device_);  // [B,3,224,224]
-  const auto mean = torch::tensor({0.48145466f, 0.4578275f, 0.40821073f}, x.options()).view({1, 3, 1, 1});
-  const auto stdv = torch::tensor({0.26862954f, 0.26130258f, 0.27577711f}, x.options()).view({1, 3, 1, 1});
-  auto out = clip_.vision->forward((x - mean) / stdv);
+  auto out = clip_.vision->forward(torch::cat(batch, 0).to(device_));  // [B,3,224,224] -> [B,197,Dv]
   return out.last_hidden_state.slice(1, 1).clone();  // [B,196,Dv]
 }
 

@@ -106,6 +106,10 @@ struct PredictorRun {
 // The frozen encoders of a run directory from its "encoder" record (prepare_encoders in
 // train/encoder_choice.h writes it): kind "tiny" loads RUN/encoder, kind "clip" its clip_dir; a
 // recorded identity must match. `source` (the JSON file) is named in errors.
+// The predictor's logits [B, G, G] (any dtype, any device) as probabilities: softmax over the
+// G*G cells, float32 [B, G*G], contiguous on the CPU (the readout, core/heatmap.h read_gaze).
+torch::Tensor gaze_probabilities(const torch::Tensor& logits);
+
 FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, const nlohmann::json& record,
                                       const std::string& source, torch::Device device);
 

@@ -22,4 +22,21 @@ torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images, const
   return out;
 }
 
+torch::Tensor predictor_pixels(const torch::Tensor& rgb, std::int64_t size) {
+  GP_CHECK(rgb.dim() == 3 && rgb.size(2) == 3 && rgb.scalar_type() == torch::kUInt8, "predictor_pixels: uint8 [H, W, 3]");
+  static const ClipImageProcessorConfig clip;
+  auto x = rgb.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
+  if (x.size(2) != size || x.size(3) != size) {
+    x = torch::nn::functional::interpolate(x, torch::nn::functional::InterpolateFuncOptions()
+                                                  .size(std::vector<std::int64_t>{size, size})
+                                                  .mode(torch::kBilinear)
+                                                  .align_corners(false)
+                                                  .antialias(true));
+  }
+  // Per-channel scalars: no constant tensors to create (or copy to a device) on every call.
+  std::vector<torch::Tensor> planes;
+  for (int c = 0; c < 3; ++c) planes.push_back((x.select(1, c) - clip.mean[c]) / clip.std[c]);
+  return torch::stack(planes, 1);
+}
+
 }  // namespace gp::model

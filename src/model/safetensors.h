@@ -84,14 +84,10 @@ struct SafeTensorWrite {
 std::vector<std::uint8_t> serialize_safetensors(const std::vector<SafeTensorWrite>& tensors,
                                                 const std::map<std::string, std::string>& metadata = {});
 
-// Writes atomically: to `path` + ".tmp-<pid>", then renames. UserError on I/O failure or
+// Writes atomically (core/files.h). UserError on I/O failure or
 // invalid input (duplicate names, size mismatch, unknown dtype).
 void write_safetensors(const std::filesystem::path& path, const std::vector<SafeTensorWrite>& tensors,
                        const std::map<std::string, std::string>& metadata = {});
 
-// Reads a whole file; UserError naming the path when it cannot be read.
-std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path);
-// Writes bytes to path atomically (temp file + rename).
-void write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
 
 }  // namespace gp::model

@@ -1,4 +1,5 @@
 #include "policy/policy_run.h"
+#include "model/device.h"
 
 #include <fstream>
 #include <map>
@@ -9,7 +10,7 @@
 #include "policy/policy_data.h"
 #include "policy/policy_model.h"
 #include "runtime/cue_factory.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 
 namespace gp::policy {
 
@@ -44,12 +45,12 @@ std::shared_ptr<PolicyRunner> PolicyRunner::load(const std::filesystem::path& di
   const auto run_json = dir / "run.json";
   std::shared_ptr<PolicyRunner> r(new PolicyRunner());
   auto& m = *r->impl_;
-  m.run = train::read_json(run_json);
+  m.run = gp::read_json_file(run_json);
   if (!m.run.is_object() || m.run.value("kind", "") != "gazeprompt-policy")
     throw UserError(run_json.string() + ": not a policy run (field 'kind' must be \"gazeprompt-policy\")");
   for (const char* k : {"config", "norm", "encoder"})
     if (!m.run.contains(k)) throw UserError(run_json.string() + ": missing field '" + k + "'");
-  m.device = runtime::parse_device(device);
+  m.device = gp::model::parse_device(device);
   m.config = PolicyConfig::from_json(m.run["config"]);
   m.norm = NormStats::from_json(m.run["norm"], run_json.string());
   m.encoders = std::make_unique<model::FrozenEncoders>(

@@ -11,8 +11,8 @@
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
 #include "train/encoder_choice.h"
-#include "train/progress.h"
-#include "train/run_files.h"
+#include "core/progress.h"
+#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::policy {
@@ -66,7 +66,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   LoadOptions lo;
   lo.tasks = o.tasks;
   lo.gaze_grid = o.aux_gaze_weight > 0.0 ? cfg.grid() : 0;
-  train::ProgressBar load_bar(o.progress);
+  ProgressBar load_bar(o.progress);
   load_bar.start("decode", 0);
   lo.progress = [&](std::int64_t done, std::int64_t total) {
     if (done == 1) load_bar.start("decode", total);
@@ -96,7 +96,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     position_of[g.episode_index] = static_cast<std::int64_t>(i);
   }
   train::Split split;
-  if (o.resume && std::filesystem::exists(run_json)) split = train::Split::from_json(train::read_json(run_json).at("split"));
+  if (o.resume && std::filesystem::exists(run_json)) split = train::Split::from_json(gp::read_json_file(run_json).at("split"));
   else split = train::split_episodes(ge, o.val_fraction, o.seed);
   if (split.train.empty() || split.val.empty())
     throw UserError(o.dataset.string() + ": need at least 2 episodes of some task for a train/validation split");
@@ -115,7 +115,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   const auto chunk_rows = policy::chunk_rows(data, cfg.horizon);  // [N,H]
   NormStats norm;
   if (o.resume && std::filesystem::exists(run_json))
-    norm = NormStats::from_json(train::read_json(run_json).at("norm"), run_json.string());
+    norm = NormStats::from_json(gp::read_json_file(run_json).at("norm"), run_json.string());
   else
     norm = compute_norm_stats(data, train_pos, delta_mask(cfg), chunk_rows);
   const auto s_mean = vec_tensor(norm.state_mean), s_std = vec_tensor(norm.state_std);
@@ -202,7 +202,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     std::filesystem::remove(metrics_path);
     std::filesystem::remove_all(o.out / "checkpoint");
     std::filesystem::remove(o.out / "model.pt");
-    train::write_json_atomic(run_json, run);
+    gp::write_json_atomic(run_json, run);
   }
 
   const std::int64_t per_epoch = static_cast<std::int64_t>(samples.size());
@@ -210,7 +210,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   const std::int64_t total_steps = steps_per_epoch * o.epochs;
   std::FILE* metrics = std::fopen(metrics_path.c_str(), "a");
   if (metrics == nullptr) throw UserError(metrics_path.string() + ": cannot open for writing");
-  train::ProgressBar bar(o.progress);
+  ProgressBar bar(o.progress);
   double step_seconds = 0.0;
   std::int64_t steps_now = 0;
   int epochs_now = 0;
@@ -305,7 +305,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   result.step_ms = steps_now > 0 ? 1000.0 * step_seconds / static_cast<double>(steps_now) : 0.0;
   if (epochs_done >= o.epochs) {
     run["done"] = {{"epochs", epochs_done}, {"best_epoch", best_epoch}, {"best_val_l1", best_val}, {"steps", step}};
-    train::write_json_atomic(run_json, run);
+    gp::write_json_atomic(run_json, run);
   }
   return result;
 }

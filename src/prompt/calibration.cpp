@@ -4,16 +4,13 @@
 #include <set>
 
 #include "core/error.h"
-#include "prompt/json_util.h"
+#include "core/json_file.h"
 
 namespace gp::prompt {
 
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-using detail::field;
-using detail::integer;
-using detail::number;
 
 void only_keys(const nlohmann::json& obj, const std::set<std::string>& allowed, const std::string& where) {
   if (!obj.is_object()) throw UserError(where + ": must be an object, got " + obj.dump());
@@ -33,15 +30,15 @@ Vec3 vec3(const nlohmann::json& v, const std::string& where) {
 Calibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
   only_keys(j, {"sphere", "panorama", "camera_from_panorama", "fisheye", "raw", "crop", "view", "comment"}, source);
   Calibration c;
-  const auto& sphere = field(j, "sphere", source);
+  const auto& sphere = json_field(j, "sphere", source);
   only_keys(sphere, {"radius_m", "centre_m"}, source + ": sphere");
-  c.sphere_radius = number(sphere, "radius_m", source + ": sphere");
+  c.sphere_radius = json_number(sphere, "radius_m", source + ": sphere");
   if (sphere.contains("centre_m")) c.sphere_centre = vec3(sphere["centre_m"], source + ": field 'sphere.centre_m'");
 
-  const auto& pano = field(j, "panorama", source);
+  const auto& pano = json_field(j, "panorama", source);
   only_keys(pano, {"width", "height", "fov_deg"}, source + ": panorama");
-  c.pano_width = integer(pano, "width", source + ": panorama");
-  c.pano_height = integer(pano, "height", source + ": panorama");
+  c.pano_width = json_integer(pano, "width", source + ": panorama");
+  c.pano_height = json_integer(pano, "height", source + ": panorama");
   if (pano.contains("fov_deg")) {
     const auto& f = pano["fov_deg"];
     if (!f.is_array() || f.size() != 2 || !f[0].is_number() || !f[1].is_number())
@@ -62,15 +59,15 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
     }
   }
 
-  const auto& fe = field(j, "fisheye", source);
+  const auto& fe = json_field(j, "fisheye", source);
   only_keys(fe, {"model", "fx", "fy", "cx", "cy", "k", "max_theta_deg"}, source + ": fisheye");
-  const auto& model = field(fe, "model", source + ": fisheye");
+  const auto& model = json_field(fe, "model", source + ": fisheye");
   if (model == "equidistant") {
     c.fisheye.kind = FisheyeKind::kEquidistant;
     if (fe.contains("k")) throw UserError(source + ": field 'fisheye.k' is only for model kannala_brandt");
   } else if (model == "kannala_brandt") {
     c.fisheye.kind = FisheyeKind::kKannalaBrandt;
-    const auto& k = field(fe, "k", source + ": fisheye");
+    const auto& k = json_field(fe, "k", source + ": fisheye");
     if (!k.is_array() || k.size() != 4)
       throw UserError(source + ": field 'fisheye.k' must be [k1, k2, k3, k4], got " + k.dump());
     for (int i = 0; i < 4; ++i) {
@@ -81,28 +78,28 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
     throw UserError(source + ": field 'fisheye.model' must be \"equidistant\" or \"kannala_brandt\", got " +
                     model.dump());
   }
-  c.fisheye.fx = number(fe, "fx", source + ": fisheye");
-  c.fisheye.fy = number(fe, "fy", source + ": fisheye");
-  c.fisheye.cx = number(fe, "cx", source + ": fisheye");
-  c.fisheye.cy = number(fe, "cy", source + ": fisheye");
-  if (fe.contains("max_theta_deg")) c.fisheye.max_theta = number(fe, "max_theta_deg", source + ": fisheye") * kDeg;
+  c.fisheye.fx = json_number(fe, "fx", source + ": fisheye");
+  c.fisheye.fy = json_number(fe, "fy", source + ": fisheye");
+  c.fisheye.cx = json_number(fe, "cx", source + ": fisheye");
+  c.fisheye.cy = json_number(fe, "cy", source + ": fisheye");
+  if (fe.contains("max_theta_deg")) c.fisheye.max_theta = json_number(fe, "max_theta_deg", source + ": fisheye") * kDeg;
 
-  const auto& raw = field(j, "raw", source);
+  const auto& raw = json_field(j, "raw", source);
   only_keys(raw, {"width", "height"}, source + ": raw");
-  c.raw_width = integer(raw, "width", source + ": raw");
-  c.raw_height = integer(raw, "height", source + ": raw");
-  const auto& crop = field(j, "crop", source);
+  c.raw_width = json_integer(raw, "width", source + ": raw");
+  c.raw_height = json_integer(raw, "height", source + ": raw");
+  const auto& crop = json_field(j, "crop", source);
   only_keys(crop, {"x", "y", "width", "height"}, source + ": crop");
-  c.crop_x = number(crop, "x", source + ": crop");
-  c.crop_y = number(crop, "y", source + ": crop");
-  c.crop_width = number(crop, "width", source + ": crop");
-  c.crop_height = number(crop, "height", source + ": crop");
+  c.crop_x = json_number(crop, "x", source + ": crop");
+  c.crop_y = json_number(crop, "y", source + ": crop");
+  c.crop_width = json_number(crop, "width", source + ": crop");
+  c.crop_height = json_number(crop, "height", source + ": crop");
   c.view_width = static_cast<int>(c.crop_width);
   c.view_height = static_cast<int>(c.crop_height);
   if (j.contains("view")) {
     only_keys(j["view"], {"width", "height"}, source + ": view");
-    c.view_width = integer(j["view"], "width", source + ": view");
-    c.view_height = integer(j["view"], "height", source + ": view");
+    c.view_width = json_integer(j["view"], "width", source + ": view");
+    c.view_height = json_integer(j["view"], "height", source + ": view");
   }
   c.validate(source);
   return c;
@@ -134,11 +131,11 @@ nlohmann::json calibration_to_json(const Calibration& c) {
 }
 
 Calibration load_calibration(const std::filesystem::path& path) {
-  return calibration_from_json(detail::read_json_file(path), path.string());
+  return calibration_from_json(read_json_file(path), path.string());
 }
 
 void save_calibration(const Calibration& c, const std::filesystem::path& path) {
-  detail::write_json_atomic(path, calibration_to_json(c));
+  write_json_atomic(path, calibration_to_json(c));
 }
 
 }  // namespace gp::prompt

@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "core/cue.h"
+#include "core/cue_stream.h"
 #include "core/error.h"
 #include "io/lerobot.h"
 #include "prompt/export.h"
@@ -25,27 +26,17 @@ CueCheckResult cue_check(const std::filesystem::path& exported, const std::strin
       throw UserError(exported.string() + ": sidecar has " + std::to_string(want.size()) + " points for episode " +
                       std::to_string(ep) + ", the source has " + std::to_string(ds.episode(ep).length) + " frames");
     std::vector<std::optional<Vec2>> got(want.size());
-    if (side.cue == "gaze") {
-      const io::Column g = ds.read_column(ep, "observation.gaze");
-      const bool has_valid = ds.has_feature("observation.gaze_valid");
-      const io::Column v = has_valid ? ds.read_column(ep, "observation.gaze_valid") : io::Column{};
-      for (std::size_t i = 0; i < got.size(); ++i)
-        if (!has_valid || v.at(static_cast<std::int64_t>(i)) != 0.0) got[i] = Vec2{g.at(i, 0), g.at(i, 1)};
-    } else {
-      CueOptions co;
-      co.seed = side.seed + static_cast<unsigned long long>(ep);
-      co.horizon_s = side.horizon_s;
-      const auto online = make_position_cue(side.cue, co);
-      const io::Column ts = ds.read_column(ep, "timestamp");
-      auto reader = ds.open_video(ep, side.head_key);
-      ImageRGB8 frame;
-      std::size_t i = 0;
-      while (i < got.size() && reader->next(frame)) {
-        got[i] = online->next(frame.view(), ts.at(static_cast<std::int64_t>(i))).point;
-        ++i;
-      }
-      if (i != got.size()) throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded short");
+    CueStream online(export_cue_source(ds, ep, side.cue, side.seed, side.horizon_s));
+    online.begin_episode(0.0);
+    const io::Column ts = ds.read_column(ep, "timestamp");
+    auto reader = ds.open_video(ep, side.head_key);
+    ImageRGB8 frame;
+    std::size_t decoded = 0;
+    while (decoded < got.size() && reader->next(frame)) {
+      got[decoded] = online.cue(frame.view(), ts.at(static_cast<std::int64_t>(decoded))).point;
+      ++decoded;
     }
+    if (decoded != got.size()) throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded short");
     for (std::size_t i = 0; i < got.size(); ++i) {
       ++r.frames;
       if (got[i].has_value() != want[i].has_value()) {

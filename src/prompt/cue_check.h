@@ -3,10 +3,10 @@
 // to precompute training cues and to generate cues online"; the paper measured 0.706 px).
 //
 // cue_check() re-runs the ONLINE path over an exported dataset's source episodes: a fresh
-// CueSource per episode (make_position_cue, seeded as export seeds it) fed the decoded head
-// frames one at a time with their timestamps, exactly as serving feeds it, and compares every
-// point with the export's sidecar (meta/gazeprompt_cues.json). For --cue gaze the reference is
-// the source's observation.gaze / gaze_valid. Points are stored as JSON doubles that
+// core CueStream per episode around export_cue_source (prompt/export.h: seeded as export seeds
+// it; for --cue gaze the source's observation.gaze / gaze_valid) fed the decoded head frames one
+// at a time with their timestamps, exactly as serving feeds it, and compares every point with
+// the export's sidecar (meta/gazeprompt_cues.json). Points are stored as JSON doubles that
 // round-trip exactly, so for the same decoded frames the difference must be 0.
 //
 // Errors: gp::UserError naming the file or value.

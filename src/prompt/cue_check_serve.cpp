@@ -1,4 +1,5 @@
 #include "prompt/cue_check_serve.h"
+#include "model/device.h"
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/io_context.hpp>
@@ -23,7 +24,7 @@
 #include "serve/proxy.h"
 #ifdef GP_HAVE_RUNTIME
 #include "runtime/cue_factory.h"
-#include "runtime/prompt_aware.h"
+#include "core/cue_stream.h"
 #endif
 
 namespace gp::prompt {
@@ -278,7 +279,7 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
   if (gaze) {
     gaze_factory = runtime::make_cue_factory("gaze", co, o.predictor_run, o.device, o.background);
     offline_run = std::make_shared<model::PredictorRun>(
-        model::load_predictor_run(o.predictor_run, runtime::parse_device(o.device)));
+        model::load_predictor_run(o.predictor_run, gp::model::parse_device(o.device)));
   }
 #endif
   // Points equal up to float rounding count as equal for the predictor (its convolutions may
@@ -303,10 +304,11 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
     std::vector<std::optional<Vec2>> offline(n);
     if (gaze) {
 #ifdef GP_HAVE_RUNTIME
-      auto cue = runtime::make_cue("gaze", co, offline_run);
-      if (auto* p = dynamic_cast<runtime::PromptAware*>(cue.get())) p->set_instruction(task);
+      CueStream cue(runtime::make_cue("gaze", co, offline_run));
+      cue.set_instruction(task);
+      cue.begin_episode(0.0);
       const io::Column ts = src.read_column(ep, "timestamp");
-      for (std::size_t i = 0; i < n; ++i) offline[i] = cue->next(plain[i].view(), ts.at(static_cast<std::int64_t>(i))).point;
+      for (std::size_t i = 0; i < n; ++i) offline[i] = cue.cue(plain[i].view(), ts.at(static_cast<std::int64_t>(i))).point;
 #endif
     } else {
       for (std::size_t i = 0; i < n; ++i) offline[i] = side.points[k][i];
@@ -362,8 +364,9 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
     // clock should give up to the send-to-arrival latency.
     std::vector<std::optional<Vec2>> client_clock(n);
     if (side.cue == "kalman-future") {
-      const auto cue = make_position_cue(side.cue, co);
-      for (std::size_t i = 0; i < n; ++i) client_clock[i] = cue->next(plain[i].view(), sent_s[i] - sent_s[0]).point;
+      CueStream cue(make_position_cue(side.cue, co));
+      cue.begin_episode(sent_s[0]);
+      for (std::size_t i = 0; i < n; ++i) client_clock[i] = cue.cue(plain[i].view(), sent_s[i]).point;
     }
     r.requests += static_cast<std::int64_t>(n);
     if (online[0] && r.lag > 0) ++r.first_request_cues;

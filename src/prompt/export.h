@@ -20,9 +20,9 @@
 //                  core's CueSource (make_position_cue) fed the decoded head frames in order
 //                  with their dataset timestamps, exactly as serving feeds it; one fresh source
 //                  per episode, seeded seed + episode_index (random).
-// Pipeline: a decode thread, the cue + draw stage on the calling thread, an encode thread,
-// joined by bounded queues. Atomic: everything is written under OUT.partial and renamed to OUT
-// at the end; an interrupted export leaves no OUT.
+// Every frame goes through one core CueStream per episode (core/cue_stream.h, the path serving
+// draws through too), the dataset mechanics (decode/encode threads, stats, conversion, atomic
+// output: an interrupted export leaves no OUT) are io's rewrite_camera (io/edit.h).
 //
 // Errors: gp::UserError naming the file or value. Not thread-safe (one export per call).
 
@@ -35,7 +35,12 @@
 #include <string>
 #include <vector>
 
+#include "core/cue.h"
 #include "core/image.h"
+
+namespace gp::io {
+class LeRobotDataset;
+}
 
 namespace gp::prompt {
 
@@ -81,6 +86,14 @@ struct ExportSummary {
 };
 
 ExportSummary export_dataset(const ExportOptions& options);
+
+// The recorded gaze of an episode, frame by frame: observation.gaze, nullopt where
+// observation.gaze_valid is false. UserError naming the dataset without observation.gaze.
+std::vector<std::optional<Vec2>> recorded_gaze(const io::LeRobotDataset& dataset, std::int64_t episode);
+// The cue source export runs episode `episode` through (inside a CueStream): "gaze" is the
+// recorded gaze; the others are make_position_cue with seed + episode and horizon_s.
+std::unique_ptr<CueSource> export_cue_source(const io::LeRobotDataset& dataset, std::int64_t episode,
+                                             const std::string& cue, unsigned long long seed, double horizon_s);
 
 // Names accepted by --cue.
 const std::vector<std::string>& export_cue_names();

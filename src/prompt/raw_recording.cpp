@@ -10,13 +10,11 @@
 #include "io/video.h"
 #include "prompt/calibration.h"
 #include "prompt/image_ops.h"
-#include "prompt/json_util.h"
+#include "core/json_file.h"
 
 namespace gp::prompt {
 
 namespace fs = std::filesystem;
-using detail::field;
-using detail::integer;
 
 namespace {
 
@@ -47,13 +45,13 @@ void for_each_line(const fs::path& path, F&& f) {
 }
 
 double finite_number(const nlohmann::json& j, const std::string& name, const std::string& where) {
-  const double v = detail::number(j, name, where);
+  const double v = json_number(j, name, where);
   if (!std::isfinite(v)) throw UserError(where + ": field '" + name + "' must be finite");
   return v;
 }
 
 Vec3 vec3_field(const nlohmann::json& j, const std::string& name, const std::string& where) {
-  const auto& v = field(j, name, where);
+  const auto& v = json_field(j, name, where);
   if (!v.is_array() || v.size() != 3) throw UserError(where + ": field '" + name + "' must be [x, y, z], got " + v.dump());
   Vec3 out;
   double* dst[3] = {&out.x, &out.y, &out.z};
@@ -67,7 +65,7 @@ Vec3 vec3_field(const nlohmann::json& j, const std::string& name, const std::str
 
 std::vector<double> number_list(const nlohmann::json& j, const std::string& name, std::size_t dim,
                                 const std::string& where) {
-  const auto& v = field(j, name, where);
+  const auto& v = json_field(j, name, where);
   if (!v.is_array() || v.size() != dim)
     throw UserError(where + ": field '" + name + "' must be a list of " + std::to_string(dim) + " numbers, got " +
                     std::to_string(v.is_array() ? v.size() : 0) + " entries");
@@ -89,31 +87,31 @@ std::string json_number(double v) {
 
 RawRecording open_raw_recording(const fs::path& root) {
   const fs::path meta = root / "recording.json";
-  const nlohmann::json j = detail::read_json_file(meta);
+  const nlohmann::json j = read_json_file(meta);
   const std::string src = meta.string();
   if (!j.is_object() || j.value("format", "") != kFormat)
     throw UserError(src + ": field 'format' must be \"" + kFormat + "\"");
   if (j.value("version", 0) != 1) throw UserError(src + ": field 'version' must be 1, got " + j.value("version", nlohmann::json()).dump());
   RawRecording r;
   r.root = root;
-  r.fps = integer(j, "fps", src);
+  r.fps = json_integer(j, "fps", src);
   if (r.fps <= 0) throw UserError(src + ": field 'fps' must be positive, got " + std::to_string(r.fps));
   r.robot_type = j.value("robot_type", "aloha");
   r.calibration = j.value("calibration", "calibration.json");
-  r.head_camera = field(j, "head_camera", src).get<std::string>();
-  for (const auto& w : field(j, "wrist_cameras", src)) r.wrist_cameras.push_back(w.get<std::string>());
-  r.state_dim = integer(j, "state_dim", src);
-  r.action_dim = integer(j, "action_dim", src);
+  r.head_camera = json_field(j, "head_camera", src).get<std::string>();
+  for (const auto& w : json_field(j, "wrist_cameras", src)) r.wrist_cameras.push_back(w.get<std::string>());
+  r.state_dim = json_integer(j, "state_dim", src);
+  r.action_dim = json_integer(j, "action_dim", src);
   r.state_names = j.value("state_names", nlohmann::json());
   r.action_names = j.value("action_names", nlohmann::json());
-  const auto& eps = field(j, "episodes", src);
+  const auto& eps = json_field(j, "episodes", src);
   if (!eps.is_array() || eps.empty()) throw UserError(src + ": field 'episodes' must be a non-empty list");
   for (std::size_t i = 0; i < eps.size(); ++i) {
     const std::string where = src + ": episodes[" + std::to_string(i) + "]";
     RawEpisode e;
-    e.dir = field(eps[i], "dir", where).get<std::string>();
-    e.task = field(eps[i], "task", where).get<std::string>();
-    e.frames = integer(eps[i], "frames", where);
+    e.dir = json_field(eps[i], "dir", where).get<std::string>();
+    e.task = json_field(eps[i], "task", where).get<std::string>();
+    e.frames = json_integer(eps[i], "frames", where);
     if (e.frames <= 0) throw UserError(where + ": field 'frames' must be positive");
     r.episodes.push_back(e);
   }
@@ -135,11 +133,11 @@ std::vector<RawGazeSample> read_gaze(const RawRecording& r, const RawEpisode& e)
   std::vector<RawGazeSample> out;
   for_each_line(r.episode_dir(e) / "gaze.jsonl", [&](const nlohmann::json& j, const std::string& where) {
     RawGazeSample s;
-    s.frame = integer(j, "frame", where);
+    s.frame = json_integer(j, "frame", where);
     if (s.frame != static_cast<std::int64_t>(out.size()))
       throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " + std::to_string(out.size()));
     s.t_s = finite_number(j, "t", where);
-    const auto& valid = field(j, "valid", where);
+    const auto& valid = json_field(j, "valid", where);
     if (!valid.is_boolean()) throw UserError(where + ": field 'valid' must be true or false");
     s.valid = valid.get<bool>();
     if (s.valid) {
@@ -159,7 +157,7 @@ std::vector<RawRobotSample> read_robot(const RawRecording& r, const RawEpisode& 
   std::vector<RawRobotSample> out;
   for_each_line(r.episode_dir(e) / "robot.jsonl", [&](const nlohmann::json& j, const std::string& where) {
     RawRobotSample s;
-    s.frame = integer(j, "frame", where);
+    s.frame = json_integer(j, "frame", where);
     if (s.frame != static_cast<std::int64_t>(out.size()))
       throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " + std::to_string(out.size()));
     s.t_s = finite_number(j, "t", where);
@@ -225,7 +223,7 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
   if (!ds.has_feature(gaze_col)) {
     const fs::path tp = ds.root() / "meta" / "sim_truth.json";
     if (fs::exists(tp)) {
-      const nlohmann::json truth = detail::read_json_file(tp);
+      const nlohmann::json truth = read_json_file(tp);
       if (truth.contains("episodes") && truth["episodes"].is_array())
         for (const auto& e : truth["episodes"])
           if (e.contains("episode_index") && e.contains("gaze_raw") && e["gaze_raw"].is_array())
@@ -236,8 +234,8 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
   if (truth_raw.empty() && !ds.has_feature(gaze_col))
     throw UserError(ds.root().string() + ": no observation.gaze_raw or observation.gaze feature");
 
-  const fs::path tmp = out.string() + ".partial";
-  fs::remove_all(tmp);
+  remove_stale_temps(out);
+  const fs::path tmp = temp_path_for(out);
   fs::create_directories(tmp);
   RawWriteSummary summary;
   summary.gaze_source = gaze_col;
@@ -349,8 +347,8 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
     }
     if (options.progress) std::fprintf(stderr, "\n");
     save_calibration(calib, tmp / "calibration.json");
-    detail::write_json_atomic(tmp / "recording.json", raw_recording_to_json(rec));
-    fs::rename(tmp, out);
+    write_json_atomic(tmp / "recording.json", raw_recording_to_json(rec));
+    commit_temp(tmp, out);
   } catch (...) {
     std::error_code ec;
     fs::remove_all(tmp, ec);

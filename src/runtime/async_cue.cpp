@@ -61,7 +61,9 @@ void AsyncCue::reset() {
 void AsyncCue::set_instruction(std::string_view instruction) {
   {
     std::lock_guard<std::mutex> lock(m_);
-    instruction_ = std::string(instruction);
+    if (last_instruction_ && *last_instruction_ == instruction) return;
+    last_instruction_ = std::string(instruction);
+    instruction_ = last_instruction_;
   }
   wake_.notify_one();
 }
@@ -77,7 +79,6 @@ void AsyncCue::wait_idle() {
 }
 
 void AsyncCue::loop() {
-  auto* prompted = dynamic_cast<PromptAware*>(inner_.get());
   std::unique_lock<std::mutex> lock(m_);
   for (;;) {
     wake_.wait(lock, [&] { return stop_ || pending_ || reset_pending_ || instruction_; });
@@ -94,7 +95,7 @@ void AsyncCue::loop() {
     busy_ = true;
     lock.unlock();
     if (do_reset) inner_->reset();
-    if (instruction && prompted) prompted->set_instruction(*instruction);
+    if (instruction) inner_->set_instruction(*instruction);
     std::optional<Cue> cue;
     if (have_job) {
       try {

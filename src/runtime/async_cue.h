@@ -12,8 +12,8 @@
 // source are those given with each frame.
 //
 // reset() discards the waiting frame and any result still in flight and resets the inner
-// source on the worker before the next frame. set_instruction() is forwarded (in order) when the
-// inner source is PromptAware. Thread-safety: one caller thread; the destructor joins the worker.
+// source on the worker before the next frame. set_instruction() is forwarded to the inner source
+// (in order with the frames) when the text differs from the last one forwarded. Thread-safety: one caller thread; the destructor joins the worker.
 
 #include <condition_variable>
 #include <cstdint>
@@ -24,11 +24,10 @@
 #include <thread>
 
 #include "core/cue.h"
-#include "runtime/prompt_aware.h"
 
 namespace gp::runtime {
 
-class AsyncCue : public CueSource, public PromptAware {
+class AsyncCue : public CueSource {
  public:
   explicit AsyncCue(std::unique_ptr<CueSource> inner);
   ~AsyncCue() override;
@@ -56,6 +55,7 @@ class AsyncCue : public CueSource, public PromptAware {
   bool busy_ = false;
   bool reset_pending_ = false;
   std::optional<std::string> instruction_;
+  std::optional<std::string> last_instruction_;  // the caller's last set_instruction()
   struct Job {
     std::vector<std::uint8_t> rgb;
     int width = 0, height = 0;

@@ -3,22 +3,10 @@
 #include <atomic>
 
 #include "core/error.h"
+#include "model/device.h"
 #include "runtime/async_cue.h"
 
 namespace gp::runtime {
-
-torch::Device parse_device(const std::string& device) {
-  if (device == "cpu") return torch::kCPU;
-  if (device.rfind("cuda", 0) == 0) {
-    if (!torch::cuda::is_available()) throw UserError("--device " + device + ": CUDA is not available here");
-    try {
-      return torch::Device(device);
-    } catch (const std::exception&) {
-      throw UserError("--device '" + device + "': expected cpu, cuda or cuda:N");
-    }
-  }
-  throw UserError("--device '" + device + "': expected cpu, cuda or cuda:N");
-}
 
 std::unique_ptr<CueSource> make_cue(const std::string& name, const CueOptions& options,
                                     std::shared_ptr<model::PredictorRun> predictor_run,
@@ -39,7 +27,7 @@ std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& 
   gaze.min_confidence = min_confidence;
   if (name == "gaze") {
     if (predictor_run_dir.empty()) throw UserError("cue 'gaze' needs a predictor run (--predictor RUN)");
-    run = std::make_shared<model::PredictorRun>(model::load_predictor_run(predictor_run_dir, parse_device(device)));
+    run = std::make_shared<model::PredictorRun>(model::load_predictor_run(predictor_run_dir, model::parse_device(device)));
     gaze.model_mutex = std::make_shared<std::mutex>();
   } else {
     make_position_cue(name, options);  // validates the name now

@@ -28,7 +28,4 @@ std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& 
                                                              const std::string& device, bool background = false,
                                                              double min_confidence = 0.0);
 
-// "cpu" | "cuda" | "cuda:N" -> a torch device; gp::UserError otherwise or when CUDA is absent.
-torch::Device parse_device(const std::string& device);
-
 }  // namespace gp::runtime

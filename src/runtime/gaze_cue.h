@@ -1,6 +1,6 @@
 #pragma once
 // The predicted-gaze cue source (paper `sec:method:rendering` at deployment): a
-// StreamingPredictor behind gp::CueSource (core/cue.h) and PromptAware, so the proxy and the
+// StreamingPredictor behind gp::CueSource (core/cue.h), instruction included, so the proxy and the
 // dataset exporter treat it like every other cue.
 //
 // next(frame, t) runs one streaming step and returns the EMA-smoothed gaze (frame pixels) and
@@ -14,7 +14,6 @@
 #include <string>
 
 #include "core/cue.h"
-#include "runtime/prompt_aware.h"
 #include "runtime/streaming_predictor.h"
 
 namespace gp::runtime {
@@ -25,7 +24,7 @@ struct GazeCueOptions {
   std::shared_ptr<std::mutex> model_mutex;  // shared by every cue on one run; made if null
 };
 
-class GazeCue : public CueSource, public PromptAware {
+class GazeCue : public CueSource {
  public:
   GazeCue(std::shared_ptr<model::PredictorRun> run, GazeCueOptions options = {});
 

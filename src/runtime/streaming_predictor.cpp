@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "model/preprocess_torch.h"
 
 namespace gp::runtime {
 namespace {
@@ -34,9 +35,6 @@ StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run,
     clip.to(device_, torch::kBFloat16);
     run_->head->to(torch::kBFloat16);
   }
-  const auto f32 = torch::TensorOptions().dtype(torch::kFloat32).device(device_);
-  mean_ = torch::tensor({0.48145466f, 0.4578275f, 0.40821073f}).view({1, 3, 1, 1}).to(f32);
-  std_ = torch::tensor({0.26862954f, 0.26130258f, 0.27577711f}).view({1, 3, 1, 1}).to(f32);
   probs_.resize(static_cast<std::size_t>(grid_) * grid_);
   target_peak_mass_ = target_peak_mass_3x3(run_->sigma, grid_, grid_);
 }
@@ -62,7 +60,6 @@ void StreamingPredictor::encode_instruction_locked() {
 }
 
 torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
-  // Same arithmetic as FrozenEncoders::encode_images (tests/runtime checks the tokens agree).
   auto src = torch::from_blob(const_cast<std::uint8_t*>(frame.data), {frame.height, frame.width, 3},
                               {static_cast<std::int64_t>(frame.stride), 3, 1}, torch::kUInt8);  // [H,W,3]
   torch::Tensor rgb;
@@ -75,15 +72,7 @@ torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
   } else {
     rgb = src;
   }
-  auto x = rgb.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
-  if (frame.height != image_size_ || frame.width != image_size_) {
-    x = torch::nn::functional::interpolate(x, torch::nn::functional::InterpolateFuncOptions()
-                                                  .size(std::vector<std::int64_t>{image_size_, image_size_})
-                                                  .mode(torch::kBilinear)
-                                                  .align_corners(false)
-                                                  .antialias(true));
-  }
-  return ((x - mean_) / std_).to(dtype_);  // [1,3,224,224]
+  return model::predictor_pixels(rgb, image_size_).to(dtype_);  // [1,3,224,224]
 }
 
 GazeStep StreamingPredictor::step(ConstImageView frame) {
@@ -109,14 +98,14 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   const auto logits = run_->head->fuse_and_decode(torch::stack(cache_, 1));  // [1,N,196,D] -> [1,224,224]
   out.fuse_ms = ms_since(t1);
   const auto t2 = std::chrono::steady_clock::now();
-  const auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1).to(torch::kCPU).contiguous();  // [1,G*G]
+  const auto probs = model::gaze_probabilities(logits);  // [1,G*G]
   lock.unlock();
   std::memcpy(probs_.data(), probs.data_ptr<float>(), probs_.size() * sizeof(float));
 
-  const Vec2 g = soft_argmax_3x3(probs_, grid_, grid_);  // grid coordinates
-  out.peak_mass = peak_mass_3x3(probs_, grid_, grid_);
-  out.confidence = std::min(1.0, out.peak_mass / target_peak_mass_);
-  out.raw = {g.x * frame.width / grid_, g.y * frame.height / grid_};
+  const GazeReading reading = read_gaze(probs_, grid_, grid_, frame.width, frame.height, target_peak_mass_);
+  out.peak_mass = reading.peak_mass;
+  out.confidence = reading.confidence;
+  out.raw = reading.point;
   out.gaze = ema_.update(out.raw);
   out.step_index = steps_++;
   out.readout_ms = ms_since(t2);

@@ -96,7 +96,6 @@ class StreamingPredictor {
   torch::Tensor text_mask_;    // [1,T]
   std::vector<torch::Tensor> cache_;  // N x [1,196,D], oldest first
   torch::Tensor host_rgb_;     // pinned [H,W,3] uint8 (CUDA) for the newest frame
-  torch::Tensor mean_, std_;  // [1,3,1,1] on device
   std::vector<float> probs_;
   double target_peak_mass_ = 1.0;  // target_peak_mass_3x3(run sigma)
   Ema ema_;

@@ -4,7 +4,6 @@
 #include <cstring>
 
 #include "core/error.h"
-#include "runtime/prompt_aware.h"
 #include "serve/msgpack_numpy.h"
 
 namespace gp::serve {
@@ -33,15 +32,14 @@ ImageLayout parse_layout(std::string_view name) {
 }
 
 RequestProcessor::RequestProcessor(ProcessorOptions options, std::unique_ptr<CueSource> cue)
-    : options_(std::move(options)), cue_(std::move(cue)) {
-  GP_CHECK(cue_ != nullptr, "RequestProcessor needs a cue source");
+    : options_(std::move(options)), stream_(std::move(cue), CueStreamOptions{options_.style, options_.episode_gap_s}) {
   if (options_.head_key.empty()) throw UserError("--head-key: must name the head image key");
 }
 
 StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double t_seconds) {
   const auto t0 = std::chrono::steady_clock::now();
   StepInfo step;
-  step.cue_name = cue_->name();
+  step.cue_name = stream_.source().name();
   const Frame decoded = unpack_frame(frame, size, "request");
   const msgpack::object& root = decoded.root();
   if (root.type != msgpack::type::MAP) throw UserError("request: expected a msgpack map of observations");
@@ -73,17 +71,7 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
 
   std::optional<std::string_view> prompt;
   if (const msgpack::object* p = find_path(root, "prompt")) prompt = as_str(*p);
-  const bool gap = started_ && options_.episode_gap_s > 0.0 && t_seconds - last_request_s_ > options_.episode_gap_s;
-  const bool prompt_changed = started_ && prompt && *prompt != prompt_;
-  if (!started_ || gap || prompt_changed) {
-    cue_->reset();
-    episode_start_s_ = t_seconds;
-    step.new_episode = true;
-  }
-  started_ = true;
-  last_request_s_ = t_seconds;
-  if (prompt) prompt_.assign(prompt->data(), prompt->size());
-  if (auto* prompted = dynamic_cast<runtime::PromptAware*>(cue_.get())) prompted->set_instruction(prompt_);
+  step.new_episode = stream_.observe(t_seconds, prompt);
 
   // The ndarray's bytes live inside `frame`; the view is const only because the decoder is.
   auto* pixels = reinterpret_cast<std::uint8_t*>(frame) + (image.data - reinterpret_cast<const std::uint8_t*>(frame));
@@ -101,13 +89,13 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
   step.decode_ms = ms_since(t0);
 
   const auto t1 = std::chrono::steady_clock::now();
-  step.cue = cue_->next(ConstImageView(view), t_seconds - episode_start_s_);
+  step.cue = stream_.cue(ConstImageView(view), t_seconds);
   step.cue_ms = ms_since(t1);
 
   const auto t2 = std::chrono::steady_clock::now();
-  if (step.cue.point) {
-    step.drawn = draw_crosshair(view, *step.cue.point, options_.style);
-    if (step.drawn && chw) {
+  step.drawn = stream_.draw(view, step.cue);
+  if (step.drawn) {
+    if (chw) {
       // Only the crosshair's box changed; write back just those pixels.
       const PixelRect box = crosshair_bbox(step.width, step.height, *step.cue.point, options_.style);
       for (int y = box.y0; y < box.y1; ++y) {

@@ -21,9 +21,9 @@
 // Episodes: the cue source is reset (a new episode) on the first request, whenever the str value
 // of "prompt" changes, and after a gap longer than `episode_gap_s` between requests (robots
 // re-home between episodes; openpi's protocol has no reset message). Times passed to the cue
-// are seconds since the episode's first request. Cue sources that implement
-// runtime::PromptAware (the gaze cue) get the latest "prompt" before every next() (an empty
-// instruction until a request carries one).
+// are seconds since the episode's first request. The cue source gets the latest "prompt" before
+// every next() (CueSource::set_instruction; an empty instruction until a request carries one).
+// All of this is core's CueStream (core/cue_stream.h), the path export draws through too.
 //
 // Thread-safety: one RequestProcessor per connection; not thread-safe.
 
@@ -34,6 +34,7 @@
 
 #include "core/crosshair.h"
 #include "core/cue.h"
+#include "core/cue_stream.h"
 
 namespace gp::serve {
 
@@ -80,12 +81,8 @@ class RequestProcessor {
 
  private:
   ProcessorOptions options_;
-  std::unique_ptr<CueSource> cue_;
+  CueStream stream_;
   std::vector<std::uint8_t> scratch_;  // HWC copy of a CHW head image
-  bool started_ = false;
-  double episode_start_s_ = 0.0;
-  double last_request_s_ = 0.0;
-  std::string prompt_;
 };
 
 }  // namespace gp::serve

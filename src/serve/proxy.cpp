@@ -44,6 +44,30 @@ struct Shared {
   ProxyStats stats;
 };
 
+// One client connection and its own upstream connection, driven by completion handlers on the
+// accepted socket's strand (ProxyServer accepts onto make_strand), which every stream, the
+// resolver and the timer share: a Session's handlers never run concurrently even with several
+// I/O threads, and each stream has at most one read and one write outstanding. Every handler
+// holds `self`, so the Session lives while any operation is pending and dies with the last.
+//
+// Phases, in order:
+//   HTTP      read_http -> on_http: /healthz and non-upgrade requests get a plain HTTP answer;
+//             an upgrade request goes on (the client is not accepted yet, so a failing upstream
+//             can still be answered with HTTP 502).
+//   upstream  connect_upstream -> on_resolve -> on_upstream_connect -> on_upstream_handshake ->
+//             on_upstream_metadata (the policy's metadata frame, kept for the client) -> on_accept
+//             (client websocket accepted, metadata forwarded, RequestProcessor made).
+//   steady    two independent read loops: read_client (requests queue in pending_, at most
+//             kMaxQueued) and read_upstream (one reply per request). One request is in flight at
+//             a time: process_next (draw the cue, arm the timer) -> forward_upstream ->
+//             on_upstream_read (reply + "gazeprompt" key) -> client write -> on_client_write ->
+//             process_next. openpi's protocol is strictly request/reply, so replies match
+//             requests by order; request_id_ / replied_id_ tell a stale timer or an unsolicited
+//             frame from the current reply.
+//   ending    fail(message): once; closes the upstream, then sends the error as a text frame and
+//             a close frame as openpi's server does (after any client write in progress:
+//             error_pending_). end_session: the client went away; close both sockets.
+// closing_ makes every handler that runs after an ending return at once.
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket socket, std::shared_ptr<Shared> shared)

@@ -5,7 +5,7 @@
 
 #include "core/error.h"
 #include "model/module_weights.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 
 namespace gp::train {
 
@@ -40,7 +40,7 @@ nlohmann::json load_checkpoint_dir(const std::filesystem::path& out, torch::nn::
     dir = out / "checkpoint.old";
   if (!std::filesystem::exists(dir / "state.json"))
     throw UserError((out / "checkpoint").string() + ": no checkpoint to resume from");
-  auto state = read_json(dir / "state.json");
+  auto state = read_json_file(dir / "state.json");
   model::load_module_weights(module, dir / weights_name, what);
   try {
     torch::load(optimizer, (dir / "optim.pt").string());

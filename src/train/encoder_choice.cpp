@@ -3,11 +3,11 @@
 #include <cstdlib>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "model/checkpoint.h"
 
 namespace gp::train {
 
-torch::Device default_device() { return torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU); }
 
 std::filesystem::path packaged_bpe_file() {
   if (const char* env = std::getenv("GAZEPROMPT_CLIP_BPE"); env && *env) return env;
@@ -31,14 +31,14 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
   std::filesystem::create_directories(run_dir);
   const auto dir = run_dir / "encoder";
   if (!std::filesystem::exists(dir / "model.safetensors")) {
-    const auto tmp = run_dir / "encoder.tmp";
-    std::filesystem::remove_all(tmp);
-    model::save_clip(tmp, enc.clip());
-    // The tokenizer travels with the run so eval/serve rebuild the same ids.
-    if (const auto bpe = packaged_bpe_file(); !bpe.empty())
-      std::filesystem::copy_file(bpe, tmp / "bpe_simple_vocab_16e6.txt.gz");
+    remove_stale_temps(dir);
     std::filesystem::remove_all(dir);
-    std::filesystem::rename(tmp, dir);
+    write_atomic(dir, [&](const std::filesystem::path& tmp) {
+      model::save_clip(tmp, enc.clip());
+      // The tokenizer travels with the run so eval/serve rebuild the same ids.
+      if (const auto bpe = packaged_bpe_file(); !bpe.empty())
+        std::filesystem::copy_file(bpe, tmp / "bpe_simple_vocab_16e6.txt.gz");
+    });
   }
   // Reload from disk so training uses exactly what eval/serve will load.
   out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(dir, device));

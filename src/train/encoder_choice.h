@@ -27,7 +27,4 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
 // $GAZEPROMPT_CLIP_BPE); empty when neither exists.
 std::filesystem::path packaged_bpe_file();
 
-// CUDA when available, else CPU.
-torch::Device default_device();
-
 }  // namespace gp::train

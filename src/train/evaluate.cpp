@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "core/heatmap.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 #include "train/sample_images.h"
 
 namespace gp::train {
@@ -54,7 +54,6 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
   EpisodePrediction out;
   const double target_mass = target_peak_mass_3x3(run.sigma, s, s);
   Ema ema(ema_alpha);
-  const double sx = static_cast<double>(source.width()) / s, sy = static_cast<double>(source.height()) / s;
   for (std::int64_t f0 = 0; f0 < ep.length; f0 += kChunk) {
     const auto f1 = std::min(ep.length, f0 + kChunk);
     std::vector<torch::Tensor> windows;
@@ -63,14 +62,13 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
       windows.push_back(cond.index_select(0, idx));  // [N,196,D]
     }
     auto logits = run.head->fuse_and_decode(torch::stack(windows, 0));                      // [c,224,224]
-    auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1).to(torch::kCPU).contiguous();  // [c,224*224]
+    const auto probs = model::gaze_probabilities(logits);  // [c,224*224]
     for (std::int64_t i = 0; i < f1 - f0; ++i) {
       std::span<const float> p(probs[i].data_ptr<float>(), static_cast<std::size_t>(s) * s);
-      const Vec2 g = soft_argmax_3x3(p, s, s);
-      const Vec2 raw{g.x * sx, g.y * sy};
-      out.raw.push_back(raw);
-      out.ema.push_back(ema.update(raw));
-      out.confidence.push_back(std::min(1.0, peak_mass_3x3(p, s, s) / target_mass));
+      const GazeReading reading = read_gaze(p, s, s, source.width(), source.height(), target_mass);
+      out.raw.push_back(reading.point);
+      out.ema.push_back(ema.update(reading.point));
+      out.confidence.push_back(reading.confidence);
       if (keep.count(f0 + i)) out.heatmaps.emplace_back(p.begin(), p.end());
     }
   }

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/files.h"
 
 namespace gp::train {
 namespace {
@@ -85,9 +86,7 @@ void FeatureCache::store(std::int64_t episode_index, const Entry& e) const {
   ar.write("frames", torch::tensor(frames, torch::kInt64));
   ar.write("tokens", e.tokens);
   const auto path = directory() / ("ep" + std::to_string(episode_index) + ".pt");
-  const auto tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-  ar.save_to(tmp);
-  std::filesystem::rename(tmp, path);
+  write_atomic(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
 }
 
 void FeatureCache::ensure(std::int64_t episode_index, std::vector<std::int64_t> frames) {

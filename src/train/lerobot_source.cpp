@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "io/lerobot.h"
 #include "train/data.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 
 namespace gp::train {
 namespace {
@@ -125,7 +125,7 @@ std::map<std::int64_t, nlohmann::json> read_sim_truth(const std::filesystem::pat
   std::map<std::int64_t, nlohmann::json> out;
   const auto path = root / "meta" / "sim_truth.json";
   if (!std::filesystem::exists(path)) return out;
-  auto j = read_json(path);
+  auto j = read_json_file(path);
   const nlohmann::json* list = nullptr;
   if (j.is_array()) list = &j;
   else if (j.is_object() && j.contains("episodes") && j["episodes"].is_array()) list = &j["episodes"];

@@ -1,6 +1,5 @@
 #pragma once
-// PNG files for evaluation samples (written atomically). INTERIM: written with libpng here
-// until io's src/io/png.h exists on main; then these forward to it.
+// PNG files for evaluation samples, through io's PNG writer (atomic).
 #include <filesystem>
 #include <span>
 

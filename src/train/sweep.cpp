@@ -1,4 +1,5 @@
 #include "train/sweep.h"
+#include "model/device.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +9,7 @@
 
 #include "core/error.h"
 #include "train/evaluate.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 
 namespace gp::train {
 namespace {
@@ -39,11 +40,11 @@ nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::file
     o.out = out / ("sigma_" + sigma_name(s));
     o.dataset = std::filesystem::absolute(dataset).string();
     std::unique_ptr<model::FrozenEncoders> enc;
-    o.encoder_json = prepare_encoders(encoder, o.out, default_device(), enc);
+    o.encoder_json = prepare_encoders(encoder, o.out, model::default_device(), enc);
     std::fprintf(stderr, "sweep-sigma: sigma %s -> %s\n", sigma_name(s).c_str(), o.out.c_str());
     train_predictor(*source, *enc, o);
     enc.reset();
-    auto run = model::load_predictor_run(o.out, default_device());
+    auto run = model::load_predictor_run(o.out, model::default_device());
     EvalOptions eo;
     eo.cache_dir = base.cache_dir;
     eo.dataset = o.dataset;

@@ -18,8 +18,8 @@
 #include "core/version.h"
 #include "train/checkpoint_dir.h"
 #include "train/feature_cache.h"
-#include "train/progress.h"
-#include "train/run_files.h"
+#include "core/progress.h"
+#include "core/json_file.h"
 
 namespace gp::train {
 
@@ -170,7 +170,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
   // --- data: split, sampled timesteps (all recorded) ---
   Split split;
   if (o.resume && std::filesystem::exists(run_json)) {
-    split = Split::from_json(read_json(run_json).at("split"));
+    split = Split::from_json(read_json_file(run_json).at("split"));
   } else {
     split = split_episodes(source.episodes(), o.val_fraction, o.seed);
   }

@@ -7,7 +7,7 @@
 #include <random>
 #include <string>
 
-#include "analysis/png_encode.h"
+#include "io/png.h"
 
 namespace gp::analysis::testing {
 namespace fs = std::filesystem;
@@ -109,8 +109,8 @@ void write_run_fixture(const fs::path& run) {
       const double bx = 70.0 + 30 * i, by = 100.0 + 10 * i;
       const double px = bx + err(rng), py = by + err(rng);
       const std::string stem = std::string(task) + "_" + std::to_string(i);
-      write_png_file(run / "eval_samples" / (stem + ".png"), frame(i, bx, by));
-      write_png_file(run / "eval_samples" / (stem + "_heat.png"), heatmap(px, py, 14.0));
+      io::write_png((run / "eval_samples" / (stem + ".png")).string(), frame(i, bx, by).view());
+      io::write_png((run / "eval_samples" / (stem + "_heat.png")).string(), heatmap(px, py, 14.0).view());
       samples.push_back({{"task", task}, {"episode", 3 + i}, {"frame_index", 40 * i},
                          {"image", "eval_samples/" + stem + ".png"}, {"heatmap", "eval_samples/" + stem + "_heat.png"},
                          {"gaze_true", {bx, by}}, {"gaze_pred", {px, py}}});

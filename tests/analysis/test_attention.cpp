@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "analysis/npy.h"
-#include "analysis/png_encode.h"
+#include "io/png.h"
 #include "analysis/report.h"
 #include "core/error.h"
 
@@ -131,7 +131,7 @@ TEST_F(Attention, StackedFileAndMismatches) {
 TEST_F(Attention, WritesOverlaysAndCliReports) {
   write(dir_ / "a" / "f0.npy", encode_npy_f32({16, 16}, bump(4, 4)));
   write(dir_ / "b" / "f0.npy", encode_npy_f32({16, 16}, bump(11, 11)));
-  write_png_file(dir_ / "a" / "f0.png", ImageRGB8(224, 224));
+  io::write_png((dir_ / "a" / "f0.png").string(), ImageRGB8(224, 224).view());
   const auto a = load_attention_maps(dir_ / "a");
   const auto b = load_attention_maps(dir_ / "b");
   const auto c = compare_attention(a, b);

@@ -1,3 +1,4 @@
+#include "core/files.h"
 #include "analysis/report.h"
 
 #include <gtest/gtest.h>
@@ -9,7 +10,7 @@
 #include <sstream>
 #include <string>
 
-#include "analysis/png_encode.h"
+#include "io/png.h"
 #include "core/error.h"
 #include "report_fixture.h"
 #include "support/prerequisite.h"
@@ -54,7 +55,8 @@ TEST_F(Report, Base64AndPngSize) {
   EXPECT_EQ(base64_encode("fo"), "Zm8=");
   EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
   ImageRGB8 im(7, 3);
-  EXPECT_EQ(png_size(encode_png(im), "x"), (std::pair<int, int>{7, 3}));
+  const std::vector<std::uint8_t> png = io::encode_png(im.view());
+  EXPECT_EQ(png_size(std::string(png.begin(), png.end()), "x"), (std::pair<int, int>{7, 3}));
   EXPECT_THROW(png_size("GIF89a...........................", "x.gif"), UserError);
 }
 
@@ -159,7 +161,7 @@ TEST_F(Report, RendersInHeadlessChromium) {
   in.leads = testing::lead_fixture();
   in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
   const fs::path html = dir_ / "report.html";
-  write_text_file_atomic(html, render_report(in));
+  write_text_atomic(html, render_report(in));
   GP_REQUIRE(std::system("command -v chromium >/dev/null 2>&1") == 0, "chromium on PATH");
   const std::string flags = " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
                             " --enable-logging=stderr --v=0 ";

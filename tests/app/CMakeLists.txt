@@ -1,4 +1,5 @@
 if(NOT TARGET gp_app)
   return()
 endif()
+gp_add_pytest(NAME app_demo_smoke SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_demo_smoke.py LABELS interop TIMEOUT 900)
 gp_add_gtest(NAME app_benchmark_test SOURCES test_benchmark.cpp LIBS gp_app LABELS unit TIMEOUT 900)

@@ -5,6 +5,10 @@ gp_add_gtest(NAME io_lerobot_test SOURCES test_lerobot.cpp LIBS gp_io LABELS uni
 gp_add_gtest(NAME io_bad_input_test SOURCES test_bad_input.cpp LIBS gp_io LABELS unit)
 gp_add_gtest(NAME io_dataset_info_test SOURCES test_dataset_info.cpp LIBS gp_io LABELS unit)
 add_dependencies(io_dataset_info_test gazeprompt)
+# PNG I/O and `gazeprompt render` (io/png.h).
+find_package(PNG REQUIRED)
+gp_add_gtest(NAME io_png_test SOURCES test_png.cpp LIBS gp_io gp_core PNG::PNG LABELS unit TIMEOUT 120)
+add_dependencies(io_png_test gazeprompt)
 gp_add_gtest(NAME io_atomic_write_test SOURCES test_atomic_write.cpp LIBS gp_io LABELS unit)
 add_executable(io_tool io_tool.cpp)
 target_link_libraries(io_tool PRIVATE gp_io gp_warnings)

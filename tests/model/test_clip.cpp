@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "model/checkpoint.h"
 #include "model/clip.h"
+#include "core/files.h"
 #include "model/safetensors.h"
 
 using namespace gp::model;
@@ -90,9 +91,9 @@ TEST(Clip, CorruptFilesAreUserErrors) {
   torch::InferenceMode guard;
   const auto dir = temp_dir("corrupt");
   save_clip(dir, make_random_clip(tiny_clip_config(), 3));
-  const auto bytes = read_file_bytes(dir / "model.safetensors");
+  const auto bytes = gp::read_file_bytes(dir / "model.safetensors");
   for (std::size_t cut : {std::size_t{0}, std::size_t{5}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
-    write_file_atomic(dir / "model.safetensors", {bytes.data(), cut});
+    gp::write_file_atomic(dir / "model.safetensors", {bytes.data(), cut});
     EXPECT_THROW(load_clip(dir), gp::UserError) << cut;
   }
   fs::remove(dir / "model.safetensors");

@@ -20,7 +20,7 @@
 #include "policy/policy_train.h"
 #include "sim/suite.h"
 #include "sim/world.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 
 namespace fs = std::filesystem;
 
@@ -149,19 +149,19 @@ TEST(PolicyTrain, LossFallsAndResumeMatchesAnUninterruptedRun) {
   ASSERT_EQ(epoch_l1.size(), 8u);
   EXPECT_TRUE(has_kl);
   EXPECT_LT(epoch_l1.back(), epoch_l1.front() * 0.9);
-  EXPECT_TRUE(train::read_json(a / "run.json").contains("done"));
+  EXPECT_TRUE(gp::read_json_file(a / "run.json").contains("done"));
 
   auto o = small(b, 8);
   o.stop_after_epochs = 3;
   train_policy(o);
-  EXPECT_FALSE(train::read_json(b / "run.json").contains("done"));
+  EXPECT_FALSE(gp::read_json_file(b / "run.json").contains("done"));
   o.stop_after_epochs = 0;
   o.resume = true;
   const auto rb = train_policy(o);
   EXPECT_EQ(rb.epochs_done, 8);
   EXPECT_EQ(rb.steps, ra.steps);
-  VisuomotorPolicy ma(PolicyConfig::from_json(train::read_json(a / "run.json")["config"]));
-  VisuomotorPolicy mb(PolicyConfig::from_json(train::read_json(b / "run.json")["config"]));
+  VisuomotorPolicy ma(PolicyConfig::from_json(gp::read_json_file(a / "run.json")["config"]));
+  VisuomotorPolicy mb(PolicyConfig::from_json(gp::read_json_file(b / "run.json")["config"]));
   load_policy_weights(ma, a / "checkpoint" / "model.pt");
   load_policy_weights(mb, b / "checkpoint" / "model.pt");
   auto pa = ma->named_parameters(), pb = mb->named_parameters();

@@ -7,13 +7,14 @@
 #include "io/lerobot.h"
 #include "prompt/cue_check.h"
 #include "prompt/export.h"
-#include "prompt/json_util.h"
+#include "core/json_file.h"
 #include "test_support.h"
 
 namespace gp::prompt {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::temporaries_of;
 using testing::TempDir;
 using testing::write_tiny_dataset;
 
@@ -56,7 +57,7 @@ TEST(Export, GazeCueDrawsOnlyTheHeadViewAndCopiesTheRest) {
   EXPECT_EQ(s.drawn, 20);
   EXPECT_EQ(s.videos_encoded, 1);
   const fs::path in = x.tmp.path / "in", out = x.tmp.path / "out";
-  EXPECT_FALSE(fs::exists(x.tmp.path / "out.partial"));
+  EXPECT_EQ(temporaries_of(out), 0);
   // Every parquet data file, the wrist video, info.json and tasks are byte-identical.
   int compared = 0;
   for (const auto& e : fs::recursive_directory_iterator(in)) {
@@ -87,8 +88,8 @@ TEST(Export, GazeCueDrawsOnlyTheHeadViewAndCopiesTheRest) {
     }
   }
   // Stats: the head entry recomputed, the others untouched.
-  const auto si = detail::read_json_file(in / "meta/stats.json");
-  const auto so = detail::read_json_file(out / "meta/stats.json");
+  const auto si = read_json_file(in / "meta/stats.json");
+  const auto so = read_json_file(out / "meta/stats.json");
   EXPECT_EQ(si["observation.state"], so["observation.state"]);
   EXPECT_EQ(si["observation.images.cam_left_wrist"], so["observation.images.cam_left_wrist"]);
   EXPECT_NE(si["observation.images.cam_high"]["mean"], so["observation.images.cam_high"]["mean"]);
@@ -244,7 +245,7 @@ TEST(Export, BadInputLeavesNoOutput) {
   o.cue = "predicted";
   EXPECT_THROW(export_dataset(o), UserError);
   EXPECT_FALSE(fs::exists(o.out));
-  EXPECT_FALSE(fs::exists(x.tmp.path / "out.partial"));
+  EXPECT_EQ(temporaries_of(o.out), 0);
   fs::create_directories(o.out);
   o.cue = "gaze";
   EXPECT_THROW(export_dataset(o), UserError);  // never overwrites

@@ -72,7 +72,7 @@ def test_export_loads_in_lerobot_with_the_crosshair(work):
 
 def test_raw_recording_registers_back_to_the_sim_truth(work):
     run("make-raw", "--dataset", work / "sim", "--out", work / "raw", "--quiet")
-    out = run("register", "--recording", work / "raw", "--out", work / "reg", "--filter", "none", "--h264", "--quiet")
+    out = run("register", "--recording", work / "raw", "--out", work / "reg", "--filter", "none", "--codec", "h264", "--quiet")
     assert "registered 1 episodes" in out
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 

@@ -14,6 +14,7 @@ namespace gp::prompt {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::temporaries_of;
 using testing::TempDir;
 using testing::write_tiny_dataset;
 
@@ -53,7 +54,7 @@ TEST(Register, RawFromSimRegistersBackToTheTruth) {
   EXPECT_EQ(ws.invalid_gaze, 4);  // frames 3 and 10 of each episode
   EXPECT_TRUE(fs::exists(tmp.path / "raw/episode_000001/head.mp4"));
   EXPECT_TRUE(fs::exists(tmp.path / "raw/episode_000000/cam_left_wrist.mp4"));
-  EXPECT_FALSE(fs::exists(tmp.path / "raw.partial"));
+  EXPECT_EQ(temporaries_of(tmp.path / "raw"), 0);
 
   RegisterOptions ro;
   ro.recording = tmp.path / "raw";

@@ -42,7 +42,7 @@ def test_sim_raw_then_register(fmt):
         assert not os.path.exists(os.path.join(tmp, "again"))
 
         reg = os.path.join(tmp, "reg")
-        run("register", "--recording", raw, "--out", reg, "--filter", "none", "--h264", "--quiet", "--format", fmt)
+        run("register", "--recording", raw, "--out", reg, "--filter", "none", "--codec", "h264", "--quiet", "--format", fmt)
         with open(os.path.join(reg, "meta", "info.json")) as f:
             assert json.load(f)["codebase_version"] == fmt
         if fmt == "v2.1":

@@ -75,4 +75,12 @@ std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, 
   return out;
 }
 
+int temporaries_of(const std::filesystem::path& target) {
+  int n = 0;
+  const std::string prefix = target.filename().string() + ".tmp-";
+  for (const auto& e : std::filesystem::directory_iterator(target.parent_path()))
+    if (e.path().filename().string().rfind(prefix, 0) == 0) ++n;
+  return n;
+}
+
 }  // namespace gp::prompt::testing

@@ -12,7 +12,7 @@ namespace gp::runtime {
 namespace {
 
 // Returns the frame's first pixel value as x, so a cue identifies its frame.
-class TaggingCue : public CueSource, public PromptAware {
+class TaggingCue : public CueSource {
  public:
   TaggingCue(std::atomic<int>* resets, std::atomic<int>* calls, int delay_ms, std::string* instruction)
       : resets_(resets), calls_(calls), delay_ms_(delay_ms), instruction_(instruction) {}

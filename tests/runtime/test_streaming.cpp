@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/heatmap.h"
+#include "model/device.h"
 #include "runtime/cue_factory.h"
 #include "runtime/gaze_cue.h"
 #include "runtime/streaming_predictor.h"
@@ -141,7 +142,7 @@ TEST(CueFactory, BuildsEveryCueBehindOneInterface) {
   EXPECT_THROW(make_cue("gaze", {}, nullptr), UserError);
   EXPECT_THROW(make_cue("sparkles", {}, run), UserError);
   EXPECT_THROW(make_cue_factory("gaze", {}, "", "cpu"), UserError);
-  EXPECT_THROW(parse_device("tpu"), UserError);
+  EXPECT_THROW(gp::model::parse_device("tpu"), UserError);
   auto factory = make_cue_factory("random", {}, "", "cpu", /*background=*/true);
   EXPECT_EQ(factory()->name(), "random");
 }

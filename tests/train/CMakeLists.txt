@@ -8,7 +8,6 @@ set_tests_properties(test_train_trainer PROPERTIES LABELS "model" TIMEOUT 600
   ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_PYTHON=${GP_PYTHON}")
 gp_gtest_properties(test_train_trainer)
 gp_add_pytest(NAME train_cli SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_cli.py LABELS unit)
-gp_add_pytest(NAME train_demo_smoke SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_demo_smoke.py LABELS interop TIMEOUT 900)
 gp_add_pytest(NAME train_e2e SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_train_e2e.py LABELS slow)
 # ~3 min on a busy 2-core machine (sim, two tiny trainings, two evals): slow; the format contract
 # between sweep-sigma and report is also checked fast in tests/analysis/test_sweep_table.cpp.

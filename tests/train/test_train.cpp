@@ -16,7 +16,7 @@
 #include "train/synthetic_source.h"
 #include "train/data.h"
 #include "train/feature_cache.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::train {
@@ -157,7 +157,7 @@ TEST(Trainer, LossDecreasesOnSyntheticData) {
   ASSERT_EQ(lines.size(), 5u);
   EXPECT_LT(lines.back()["train_loss"].get<double>(), lines.front()["train_loss"].get<double>() - 0.05);
   EXPECT_TRUE(fs::exists(dir / "run" / "model.pt"));
-  auto run = read_json(dir / "run" / "run.json");
+  auto run = read_json_file(dir / "run" / "run.json");
   EXPECT_EQ(run["split"]["val"].size(), 2u);
   fs::remove_all(dir);
 }
@@ -200,8 +200,8 @@ TEST(Trainer, ResumeEqualsUninterrupted) {
   EXPECT_EQ(r2.epochs_done, 3);
   EXPECT_EQ(r2.frames_computed, 0);  // all features came from the cache
   for (const char* f : {"model.pt", "checkpoint/head.pt"}) {
-    model::GazePredictor a(model::PredictorConfig::from_json(read_json(dir / "full" / "run.json")["predictor"]));
-    model::GazePredictor b(model::PredictorConfig::from_json(read_json(dir / "part" / "run.json")["predictor"]));
+    model::GazePredictor a(model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
+    model::GazePredictor b(model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
     model::load_predictor_weights(a, dir / "full" / f);
     model::load_predictor_weights(b, dir / "part" / f);
     auto pa = a->parameters(), pb = b->parameters();
@@ -251,7 +251,7 @@ TEST(Trainer, InstructionContrastIsLoggedAndResumable) {
   }
   EXPECT_GT(steps, 0);
   EXPECT_GT(with_contrast, steps / 2);  // task "a" is half of every balanced batch
-  EXPECT_EQ(read_json(dir / "full" / "run.json")["optim"]["instruction_contrast"], 1.0);
+  EXPECT_EQ(read_json_file(dir / "full" / "run.json")["optim"]["instruction_contrast"], 1.0);
 
   auto part = small_options(dir / "part", dir / "cache");
   part.instruction_contrast = 1.0;
@@ -260,8 +260,8 @@ TEST(Trainer, InstructionContrastIsLoggedAndResumable) {
   part.stop_after_epochs = 0;
   part.resume = true;
   train_predictor(src, enc, part);
-  model::GazePredictor a(model::PredictorConfig::from_json(read_json(dir / "full" / "run.json")["predictor"]));
-  model::GazePredictor b(model::PredictorConfig::from_json(read_json(dir / "part" / "run.json")["predictor"]));
+  model::GazePredictor a(model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
+  model::GazePredictor b(model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
   model::load_predictor_weights(a, dir / "full" / "model.pt");
   model::load_predictor_weights(b, dir / "part" / "model.pt");
   auto pa = a->parameters(), pb = b->parameters();

@@ -2,7 +2,7 @@
 // `gazeprompt demo`: synthetic suite -> predictor training (tiny random CLIP unless a real one
 // is given) -> evaluation -> the instruction-swap check -> summary.json + summary.txt.
 //
-// OUT/dataset      the synthetic LeRobot suite (made by the caller's SuiteMaker; reused if present)
+// OUT/dataset      the synthetic LeRobot suite (sim::write_suite at fps / codec; reused if present)
 // OUT/run          the predictor run (run.json, model.pt, metrics.jsonl, eval.json, eval_samples/)
 // OUT/feature-cache
 // OUT/summary.json {"tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"},
@@ -12,6 +12,7 @@
 //                   "evaluation"} (suite: generation or the check that it exists; features and
 //                   training only when this call trained)}
 // OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
+// OUT/report.html  the HTML report of the run and the dataset
 //
 // Checks (held-out episodes, EMA readout): (1) on every task the predictor's L2 is below half
 // of the better of the two baselines; (2) on t1, with the instruction swapped ("red" <->
@@ -33,9 +34,10 @@
 #include <nlohmann/json.hpp>
 #pragma GCC diagnostic pop
 
+#include "io/video.h"
 #include "model/predictor.h"
 
-namespace gp::train {
+namespace gp::app {
 
 struct DemoOptions {
   std::filesystem::path out = "gazeprompt-demo";
@@ -51,6 +53,8 @@ struct DemoOptions {
   double instruction_contrast = 2.0;  // TrainOptions::instruction_contrast (tiny and --clip)
   bool progress = false;
   bool eval_only = false;  // evaluate and check OUT/run as it is (no training)
+  int fps = 15;                            // of the synthetic suite, when it is generated
+  io::VideoCodec codec = io::VideoCodec::kH264;  // ... (h264: fast to write)
 };
 
 // The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
@@ -58,10 +62,9 @@ struct DemoOptions {
 // layers, 224x224 logits), small enough to train on 2 CPU cores. W must be a multiple of 32.
 model::PredictorConfig demo_predictor_config(int width = 32);
 
-using SuiteMaker = std::function<void(const std::filesystem::path& dataset, int episodes_per_task, std::uint64_t seed)>;
-
-// Returns the summary JSON; "pass" says whether every check passed.
-nlohmann::json run_demo(const DemoOptions& options, const SuiteMaker& make_suite);
+// Returns the summary JSON; "pass" says whether every check passed. Also writes OUT/report.html
+// (analysis/report.h: the run's evaluation and the dataset's anticipation leads).
+nlohmann::json run_demo(const DemoOptions& options);
 
 struct SwapResult {
   double rate = 0.0;        // fraction of the frames on a bowl of the swapped colour
@@ -73,4 +76,4 @@ struct SwapResult {
 SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
                         const std::filesystem::path& cache_dir);
 
-}  // namespace gp::train
+}  // namespace gp::app

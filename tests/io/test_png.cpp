@@ -171,6 +171,28 @@ TEST(Png, FailedWriteLeavesNothing) {
   EXPECT_EQ(io::read_png(dir.file("x.png")).width, 2);
 }
 
+TEST(Png, GreyAndInMemoryEncodingsReadBack) {
+  TempDir dir;
+  std::vector<std::uint8_t> grey(5 * 3);
+  for (std::size_t i = 0; i < grey.size(); ++i) grey[i] = static_cast<std::uint8_t>(17 * i);
+  io::write_png_gray(dir.file("g.png"), grey, 5, 3);
+  const ImageRGB8 g = io::read_png(dir.file("g.png"));  // grey is replicated to R=G=B on reading
+  ASSERT_EQ(g.width, 5);
+  ASSERT_EQ(g.height, 3);
+  for (std::size_t i = 0; i < grey.size(); ++i)
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(g.data[3 * i + c], grey[i]);
+  EXPECT_THROW(io::write_png_gray(dir.file("bad.png"), grey, 4, 3), UserError);
+  EXPECT_FALSE(fs::exists(dir.file("bad.png")));
+
+  const ImageRGB8 img = pattern(6, 4);
+  const std::vector<std::uint8_t> bytes = io::encode_png(img.view());
+  std::ofstream(dir.file("mem.png"), std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  io::write_png(dir.file("file.png"), img.view());
+  EXPECT_EQ(slurp(dir.file("mem.png")), slurp(dir.file("file.png")));
+  EXPECT_EQ(io::read_png(dir.file("mem.png")).data, img.data);
+}
+
 // --- gazeprompt render -------------------------------------------------------------------
 
 std::string binary() {

@@ -1,4 +1,4 @@
-#include "train/demo.h"
+#include "app/demo.h"
 
 #include <algorithm>
 #include <chrono>
@@ -7,13 +7,20 @@
 #include <limits>
 #include <sstream>
 
+#include "analysis/anticipation_dataset.h"
+#include "analysis/report.h"
 #include "core/error.h"
+#include "core/files.h"
+#include "model/device.h"
+#include "sim/suite.h"
 #include "train/encoder_choice.h"
 #include "train/evaluate.h"
-#include "train/run_files.h"
+#include "core/json_file.h"
 #include "train/trainer.h"
 
-namespace gp::train {
+namespace gp::app {
+
+using namespace train;
 namespace {
 
 std::string swap_colour(const std::string& instruction) {
@@ -41,7 +48,7 @@ SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesys
                         const std::filesystem::path& cache_dir) {
   SwapResult result;
   auto source = open_lerobot_gaze(dataset);
-  auto run = model::load_predictor_run(run_dir, default_device());
+  auto run = model::load_predictor_run(run_dir, model::default_device());
   FeatureCache cache(cache_dir, run.encoders, *source);
   const auto split = Split::from_json(run.run.at("split"));
   std::int64_t hits = 0, frames = 0;
@@ -92,7 +99,7 @@ SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesys
   return result;
 }
 
-nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
+nlohmann::json run_demo(const DemoOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto dataset = o.out / "dataset";
   const auto run_dir = o.out / "run";
@@ -103,7 +110,13 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   if (!std::filesystem::exists(dataset / "meta" / "info.json")) {
     std::fprintf(stderr, "demo: generating the synthetic suite (%d episodes per task) in %s\n", o.episodes_per_task,
                  dataset.c_str());
-    make_suite(dataset, o.episodes_per_task, o.seed);
+    sim::SuiteOptions so;
+    so.out = dataset;
+    so.sim.fps = o.fps;
+    so.codec = o.codec;
+    so.episodes_per_task = o.episodes_per_task;
+    so.seed = o.seed;
+    sim::write_suite(so, [](const std::string& msg) { std::fprintf(stderr, "sim: %s\n", msg.c_str()); });
   }
   nlohmann::json stages = {{"suite", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   auto source = open_lerobot_gaze(dataset);
@@ -125,11 +138,11 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   int epochs_done = 0;
   if (o.eval_only) {
     if (std::filesystem::exists(run_dir / "checkpoint" / "state.json"))
-      epochs_done = read_json(run_dir / "checkpoint" / "state.json").value("epochs_done", 0);
+      epochs_done = read_json_file(run_dir / "checkpoint" / "state.json").value("epochs_done", 0);
     std::fprintf(stderr, "demo: evaluating the existing run %s\n", run_dir.c_str());
   } else {
     std::unique_ptr<model::FrozenEncoders> enc;
-    to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, default_device(), enc);
+    to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, model::default_device(), enc);
     std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
     auto tr = train_predictor(*source, *enc, to);
     enc.reset();
@@ -139,7 +152,7 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
     std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
   }
   const auto t_eval = std::chrono::steady_clock::now();
-  auto run = model::load_predictor_run(run_dir, default_device());
+  auto run = model::load_predictor_run(run_dir, model::default_device());
   EvalOptions eo;
   eo.cache_dir = cache_dir;
   eo.dataset = to.dataset;
@@ -183,7 +196,16 @@ nlohmann::json run_demo(const DemoOptions& o, const SuiteMaker& make_suite) {
   write_json_atomic(o.out / "summary.json", summary);
   write_text_atomic(o.out / "summary.txt", txt.str());
   std::fputs(txt.str().c_str(), stdout);
+
+  analysis::ReportInputs in;
+  in.run = run_dir;
+  in.dataset_label = dataset.string();
+  in.samples_per_task = 4;
+  in.leads = analysis::dataset_leads(dataset, analysis::DatasetLeadOptions{});
+  if (in.leads.empty()) in.anticipation_note = "No anticipation events were measured on this dataset.";
+  write_text_atomic(o.out / "report.html", analysis::render_report(in));
+  std::printf("report: %s\n", (o.out / "report.html").c_str());
   return summary;
 }
 
-}  // namespace gp::train
+}  // namespace gp::app

@@ -13,36 +13,21 @@
 
 namespace {
 
+// The proxy's own settings bind straight to serve::ProxyOptions (its defaults live there).
 struct Options {
-  std::string upstream;
+  gp::serve::ProxyOptions proxy;
   std::string predictor;
-  std::string head_key;
-  std::string host = "127.0.0.1";
-  int port = 8000;
   std::string cue = "gaze";
   unsigned long long seed = 0;
-  std::size_t max_message_bytes = 64u << 20;
-  double upstream_timeout_s = 60.0;
-  double episode_gap_s = 5.0;
   std::string layout = "auto";
   std::string device = "cpu";
-  int threads = 0;
   bool background = false;
   double min_confidence = 0.0;
 };
 
 int run_serve(const Options& o) {
-  gp::serve::ProxyOptions p;
-  p.upstream = o.upstream;
-  p.host = o.host;
-  if (o.port < 0 || o.port > 65535) throw gp::UserError("--port " + std::to_string(o.port) + ": out of range");
-  p.port = static_cast<unsigned short>(o.port);
-  p.max_message_bytes = o.max_message_bytes;
-  p.upstream_timeout_s = o.upstream_timeout_s;
-  p.threads = o.threads;
-  p.processor.head_key = o.head_key;
+  gp::serve::ProxyOptions p = o.proxy;
   p.processor.layout = gp::serve::parse_layout(o.layout);
-  p.processor.episode_gap_s = o.episode_gap_s;
   gp::CueOptions cue_options;
   cue_options.seed = o.seed;
 #if defined(GP_HAVE_RUNTIME)
@@ -62,8 +47,8 @@ int run_serve(const Options& o) {
   };
 #endif
   gp::serve::ProxyServer server(std::move(p));
-  std::printf("gazeprompt serve: listening on ws://%s:%u (upstream %s, cue %s, head key %s)\n", o.host.c_str(),
-              server.port(), o.upstream.c_str(), o.cue.c_str(), o.head_key.c_str());
+  std::printf("gazeprompt serve: listening on ws://%s:%u (upstream %s, cue %s, head key %s)\n", o.proxy.host.c_str(),
+              server.port(), o.proxy.upstream.c_str(), o.cue.c_str(), o.proxy.processor.head_key.c_str());
   std::fflush(stdout);
   server.run(/*handle_signals=*/true);
   const auto& s = server.stats();
@@ -75,22 +60,22 @@ int run_serve(const Options& o) {
 const bool registered = gp::cli::register_command(
     "serve", "openpi websocket proxy that draws gaze prompts on the head image", [](CLI::App& app) {
       auto o = std::make_shared<Options>();
-      app.add_option("--upstream", o->upstream, "policy server, ws://HOST:PORT")->required();
-      app.add_option("--head-key", o->head_key, "observation key of the head image, '/' for nesting")->required();
+      app.add_option("--upstream", o->proxy.upstream, "policy server, ws://HOST:PORT")->required();
+      app.add_option("--head-key", o->proxy.processor.head_key, "observation key of the head image, '/' for nesting")->required();
       app.add_option("--predictor", o->predictor, "predictor run directory (required for --cue gaze)");
       app.add_option("--cue", o->cue, "gaze | kalman-future | current | random | none")->capture_default_str();
-      app.add_option("--host", o->host, "bind address")->capture_default_str();
-      app.add_option("--port", o->port, "listen port (0: any free port)")->capture_default_str();
+      app.add_option("--host", o->proxy.host, "bind address")->capture_default_str();
+      app.add_option("--port", o->proxy.port, "listen port (0: any free port)")->capture_default_str();
       app.add_option("--seed", o->seed, "seed of the random cue")->capture_default_str();
-      app.add_option("--max-message-bytes", o->max_message_bytes, "largest request frame accepted")
+      app.add_option("--max-message-bytes", o->proxy.max_message_bytes, "largest request frame accepted")
           ->capture_default_str();
-      app.add_option("--upstream-timeout", o->upstream_timeout_s, "seconds to wait for the upstream")
+      app.add_option("--upstream-timeout", o->proxy.upstream_timeout_s, "seconds to wait for the upstream")
           ->capture_default_str();
-      app.add_option("--episode-gap", o->episode_gap_s, "a pause longer than this starts a new episode (s)")
+      app.add_option("--episode-gap", o->proxy.processor.episode_gap_s, "a pause longer than this starts a new episode (s)")
           ->capture_default_str();
       app.add_option("--layout", o->layout, "head image layout: auto | hwc | chw")->capture_default_str();
       app.add_option("--device", o->device, "predictor device: cpu | cuda")->capture_default_str();
-      app.add_option("--threads", o->threads, "I/O threads (0: max(2, cores))")->capture_default_str();
+      app.add_option("--threads", o->proxy.threads, "I/O threads (0: max(2, cores))")->capture_default_str();
       app.add_flag("--background", o->background,
                    "compute cues on a worker thread: frame k gets the cue of the newest finished frame (k-1)");
       app.add_option("--min-confidence", o->min_confidence, "draw no gaze crosshair below this confidence (0-1: the prediction's 3x3 peak mass "

@@ -1,8 +1,8 @@
-#include "train/progress.h"
+#include "core/progress.h"
 
 #include <cstdio>
 
-namespace gp::train {
+namespace gp {
 
 void ProgressBar::start(std::string label, std::int64_t total) {
   label_ = std::move(label);
@@ -15,7 +15,10 @@ void ProgressBar::start(std::string label, std::int64_t total) {
 void ProgressBar::update(std::int64_t done, const std::string& note) {
   done_ = done;
   if (!enabled_) return;
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  const auto now = std::chrono::steady_clock::now();
+  if (done > 0 && done < total_ && now - last_print_ < std::chrono::milliseconds(100)) return;
+  last_print_ = now;
+  const double secs = std::chrono::duration<double>(now - t0_).count();
   const double rate = secs > 0 ? static_cast<double>(done) / secs : 0.0;
   const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : 0.0;
   constexpr int kWidth = 20;
@@ -30,8 +33,9 @@ void ProgressBar::update(std::int64_t done, const std::string& note) {
 
 void ProgressBar::finish(const std::string& note) {
   if (!enabled_) return;
+  last_print_ = {};
   update(done_, note);
   std::fputc('\n', stderr);
 }
 
-}  // namespace gp::train
+}  // namespace gp
