@@ -1,7 +1,7 @@
 # gp_analysis: the paper's analyses (rollout statistics, anticipation timing, attention-map
 # divergence) and the self-contained HTML report. Pure array computations build on gp_core
 # alone; the parts that read datasets and images need gp_io and are added when it exists.
-set(GP_ANALYSIS_PURE rollouts.cpp anticipation.cpp anticipation_truth.cpp attention.cpp npy.cpp svg.cpp report.cpp png_encode.cpp)
+set(GP_ANALYSIS_PURE rollouts.cpp rollout_merge.cpp anticipation.cpp anticipation_truth.cpp attention.cpp npy.cpp svg.cpp report.cpp png_encode.cpp)
 set(GP_ANALYSIS_WITH_IO anticipation_dataset.cpp attention_files.cpp)
 list(TRANSFORM GP_ANALYSIS_PURE PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(TRANSFORM GP_ANALYSIS_WITH_IO PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)

@@ -7,6 +7,7 @@
 #include "cli/command.h"
 #include "closedloop/rollout.h"
 #include "core/error.h"
+#include "core/shard.h"
 #include "sim/suite.h"
 
 namespace {
@@ -20,6 +21,7 @@ struct Options {
   std::string perturb = "none";
   std::string codec = "h264";
   unsigned long long seed = gp::sim::kFirstEvalSeed;
+  std::string shard = "0/1";
   bool quiet = false;
 };
 
@@ -33,6 +35,7 @@ int run(Options& o) {
   r.perturb = gp::sim::parse_perturbations(o.perturb);
   r.codec = gp::io::parse_video_codec(o.codec);
   r.seed = o.seed;
+  r.shard = gp::Shard::parse(o.shard);
   const auto s = gp::closedloop::run_rollouts(r, [&](const std::string& line) {
     if (!o.quiet) std::printf("%s\n", line.c_str());
     std::fflush(stdout);
@@ -71,6 +74,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--fps", r.sim.fps, "world frames per second")->capture_default_str();
       app.add_option("--size", r.sim.head_size, "head view size in pixels")->capture_default_str();
       app.add_option("--perturb", o->perturb, "none, or distractors[=N],table (paper app:robustness)")
+          ->capture_default_str();
+      app.add_option("--shard", o->shard,
+                     "I/N: only the I-th of N contiguous ranges of the run's (task, episode) pairs, same seeds "
+                     "(docs/scale-out.md)")
           ->capture_default_str();
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
       return [o] { return run(*o); };

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "core/shard.h"
 #include "io/convert.h"
 
 namespace {
@@ -14,11 +15,15 @@ const bool registered = gp::cli::register_command(
       auto in = std::make_shared<std::string>();
       auto out = std::make_shared<std::string>();
       auto quiet = std::make_shared<bool>(false);
+      auto shard = std::make_shared<std::string>("0/1");
       app.add_option("--in", *in, "input LeRobot dataset (v3.0 or v2.1)")->required();
       app.add_option("--out", *out, "output dataset directory (must not exist)")->required();
       app.add_option("--to", o->to, "output format")->check(CLI::IsMember({"v3.0", "v2.1"}))->required();
       app.add_flag("--quiet", *quiet, "no log lines (re-encodes, removed temporaries)");
-      return [o, in, out, quiet] {
+      app.add_option("--shard", *shard, "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
+          ->capture_default_str();
+      return [o, in, out, quiet, shard] {
+        o->shard = gp::Shard::parse(*shard);
         o->in = *in;
         o->out = *out;
         if (!*quiet) o->log = [](const std::string& line) { std::fprintf(stderr, "convert: %s\n", line.c_str()); };

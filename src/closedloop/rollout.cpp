@@ -233,8 +233,11 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
 
   RolloutSummary summary;
   std::vector<std::uint8_t> scratch;
+  const auto pairs = static_cast<std::int64_t>(o.tasks.size()) * o.episodes;
+  std::int64_t pair = -1;
   for (sim::TaskId task : o.tasks) {
     for (int e = 0; e < o.episodes; ++e) {
+      if (!o.shard.contains(++pair, pairs)) continue;
       if (done.ok.count({o.method, sim::task_key(task), e})) {
         ++summary.skipped;
         continue;

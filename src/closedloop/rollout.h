@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/shard.h"
 #include "io/video.h"
 #include "sim/episode.h"
 #include "sim/world.h"
@@ -72,6 +73,11 @@ struct RolloutOptions {
   // between (gazeprompt serve) sees every frame, so the gaze predictor's 3-frame window holds
   // consecutive frames, as in training (docs/benchmark.md: without it the window spans 3 requests).
   bool stream = false;
+  // Only this shard (core/shard.h) of the run's (task, episode) pairs, in run order (tasks in
+  // the given order, episodes 0..episodes-1 within each): a contiguous range. Seeds stay those
+  // of the unsharded run (sim::episode_seed of the pair), so N shards run exactly the
+  // episodes of one run; `gazeprompt merge` joins their rollouts.csv files.
+  Shard shard{};
 };
 
 struct EpisodeResult {

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "core/shard.h"
 #include "io/lerobot.h"
 
 namespace gp::io {
@@ -44,6 +45,9 @@ struct ConvertOptions {
   std::vector<std::string> omit_videos;
   std::function<void(const std::string&)> log;  // one line per event; may be empty
   std::vector<ExtraFeature> extra_features;      // appended after the source's features
+  // Only this shard's episodes (core/shard.h: a contiguous range), renumbered from 0; a
+  // shard other than 1/1 also writes meta/gazeprompt_shard.json (io/merge.h) for the merge.
+  Shard shard{};
 };
 
 struct ConvertSummary {

@@ -1,0 +1,169 @@
+#include "io/dataset_copy.h"
+
+#include <signal.h>
+
+#include <cerrno>
+#include <set>
+#include <system_error>
+
+#include "core/error.h"
+#include "io/video.h"
+
+namespace gp::io::detail {
+namespace fs = std::filesystem;
+
+namespace {
+const std::set<std::string> kDefaultColumns = {"timestamp", "frame_index", "episode_index", "index", "task_index"};
+}  // namespace
+
+bool is_format_meta(const std::string& rel) {
+  static const std::set<std::string> kFiles = {"info.json",     "stats.json",          "tasks.parquet",
+                                               "tasks.jsonl",   "episodes.jsonl",      "episodes_stats.jsonl"};
+  return kFiles.count(rel) || rel.rfind("episodes/", 0) == 0;
+}
+
+std::int64_t remove_stale_temporaries(const fs::path& out, const std::function<void(const std::string&)>& log) {
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
+  // Appended piecewise: `"." + string + ".tmp-"` trips GCC 12's false -Wrestrict (bug 105329).
+  std::string prefix = ".";
+  prefix += out.filename().string();
+  prefix += ".tmp-";
+  std::error_code ec;
+  std::int64_t removed = 0;
+  if (!fs::is_directory(parent, ec)) return 0;
+  for (const auto& e : fs::directory_iterator(parent, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    long pid = 0;
+    try {
+      pid = std::stol(name.substr(prefix.size()));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (pid <= 0 || (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)) {
+      fs::remove_all(e.path(), ec);
+      if (log) log("removed the temporary directory of an interrupted run: " + e.path().string());
+      ++removed;
+    }
+  }
+  return removed;
+}
+
+DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
+  const std::string info_file = (ds.root() / "meta/info.json").string();
+  DatasetSpec spec;
+  spec.codebase_version = to;
+  spec.fps = ds.fps();
+  spec.robot_type = ds.info().value("robot_type", nlohmann::json()).is_string() ? ds.info()["robot_type"].get<std::string>() : "";
+  for (const auto& [name, f] : ds.features().items()) {
+    const std::string dtype = f.value("dtype", "");
+    if (dtype == "video" || kDefaultColumns.count(name)) continue;
+    if (dtype == "image" || dtype == "string") {
+      throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype + "', which convert does not carry");
+    }
+    if (dtype != "float32" && dtype != "float64" && dtype != "int64" && dtype != "bool") {
+      throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype +
+                      "'; convert writes float32, float64, int64 and bool features");
+    }
+    const auto& shape = f.at("shape");
+    if (!shape.is_array() || shape.size() != 1) {
+      throw UserError(info_file + ": feature '" + name + "' has shape " + shape.dump() + "; convert needs 1-D shapes");
+    }
+    spec.features.push_back({name, dtype, shape[0].get<std::int64_t>(), f.value("names", nlohmann::json())});
+  }
+  for (const char* d : {"timestamp", "frame_index", "episode_index", "index", "task_index"}) {
+    if (!ds.has_feature(d)) throw UserError(info_file + ": default column '" + std::string(d) + "' missing");
+  }
+  for (const auto& c : ds.cameras()) {
+    spec.cameras.push_back({c.key, c.width, c.height, c.codec});
+    const auto& finfo = ds.features()[c.key];
+    if (finfo.contains("info") && finfo["info"].is_object()) spec.video_info[c.key] = finfo["info"];
+  }
+  if (!ds.cameras().empty()) {
+    const auto& c = ds.cameras().front();
+    spec.video.codec = c.codec == "h264" ? VideoCodec::kH264 : VideoCodec::kAv1;
+    const auto& vi = spec.video_info.count(c.key) ? spec.video_info[c.key] : nlohmann::json::object();
+    if (vi.contains("video.crf") && vi["video.crf"].is_number_integer()) spec.video.crf = vi["video.crf"];
+    if (vi.contains("video.g") && vi["video.g"].is_number_integer()) spec.video.gop = vi["video.g"];
+    if (vi.contains("video.preset") && vi["video.preset"].is_number_integer()) spec.video.preset = vi["video.preset"];
+  }
+  spec.tasks = ds.tasks();
+  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
+    if (ds.episode_index_at(i) != i) {
+      throw UserError(ds.root().string() + ": episode_index gap: expected episode " + std::to_string(i) + ", found " +
+                      std::to_string(ds.episode_index_at(i)) + " (convert keeps indices 0..N-1)");
+    }
+  }
+  return spec;
+}
+
+EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const DatasetSpec& spec,
+                             std::map<std::string, std::vector<double>> values, const std::vector<std::int64_t>& task_map) {
+  const EpisodeMeta& meta = ds.episode(e);
+  auto cols = ds.read_columns(e);
+  EpisodeInput in;
+  in.length = meta.length;
+  in.values = std::move(values);
+  for (const auto& f : spec.features) {
+    if (!in.values.count(f.name)) in.values[f.name] = cols.at(f.name).values;
+  }
+  in.timestamp = cols.at("timestamp").values;
+  in.task_index = cols.at("task_index").values;
+  in.tasks = meta.tasks;
+  if (in.tasks.empty()) {
+    const auto ti = static_cast<std::size_t>(in.task_index.empty() ? 0 : in.task_index.front());
+    if (ti >= ds.tasks().size()) throw UserError(ds.root().string() + ": episode " + std::to_string(e) + " has no task");
+    in.tasks = {ds.tasks()[ti]};
+  }
+  for (double& t : in.task_index) {
+    if (!(t >= 0) || t >= static_cast<double>(ds.tasks().size())) {
+      throw UserError(ds.root().string() + ": episode " + std::to_string(e) + ": task_index " + std::to_string(t) +
+                      " is not in the tasks table");
+    }
+    if (!task_map.empty()) t = static_cast<double>(task_map[static_cast<std::size_t>(t)]);
+  }
+  in.stats = ds.episode_stats(e);
+  return in;
+}
+
+bool copyable_as_one_stream(const std::vector<std::pair<std::string, LeRobotDataset::VideoLocation>>& windows,
+                            std::string& why) {
+  const std::pair<std::string, LeRobotDataset::VideoLocation>* first = nullptr;
+  for (const auto& w : windows) {
+    const auto& loc = w.second;
+    if (!can_copy_segment(loc.file, loc.from_s, loc.to_s, &why)) {
+      why = w.first + ": " + why;
+      return false;
+    }
+    if (!first) {
+      first = &w;
+    } else if (loc.file != first->second.file && !same_codec_parameters(first->second.file, loc.file)) {
+      why = w.first + ": codec parameters differ from " + first->first + "'s";
+      return false;
+    }
+  }
+  return true;
+}
+
+VideoSegment episode_segment(const LeRobotDataset::VideoLocation& loc, const std::string& label,
+                             const std::function<void(const std::string&)>& log) {
+  VideoSegment seg{loc.file, loc.from_s, loc.to_s, false};
+  std::string why;
+  seg.copy = can_copy_segment(loc.file, loc.from_s, loc.to_s, &why);
+  if (!seg.copy && log) log("re-encoding " + label + " (" + why + ")");
+  return seg;
+}
+
+std::map<std::string, fs::path> extra_meta_files(const fs::path& root) {
+  std::map<std::string, fs::path> out;
+  const fs::path meta_dir = root / "meta";
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(meta_dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (!it->is_regular_file()) continue;
+    const std::string rel = fs::relative(it->path(), meta_dir).generic_string();
+    if (!is_format_meta(rel)) out[rel] = it->path();
+  }
+  return out;
+}
+
+}  // namespace gp::io::detail

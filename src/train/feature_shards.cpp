@@ -1,0 +1,135 @@
+#include "train/feature_shards.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <system_error>
+
+#include "core/error.h"
+#include "train/encoder_choice.h"
+#include "train/feature_cache.h"
+#include "train/run_files.h"
+
+namespace gp::train {
+namespace fs = std::filesystem;
+
+FeatureExtractSummary extract_features(const FeatureExtractOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto source = open_lerobot_gaze(o.dataset, o.camera);
+  std::unique_ptr<model::FrozenEncoders> enc;
+  const nlohmann::json encoder = prepare_encoders({o.clip_dir, o.encoder}, o.out, default_device(), enc);
+  FeatureCache cache(o.out, *enc, *source);
+  FeatureExtractSummary s;
+  s.key = cache.key();
+  const fs::path manifest_path = o.out / kFeatureManifest;
+  if (fs::exists(manifest_path)) {
+    const auto old = read_json(manifest_path);
+    if (old.value("key", "") != s.key || old.value("shard", "") != o.shard.to_string())
+      throw UserError(manifest_path.string() + ": holds shard " + old.value("shard", std::string("?")) + " with key " +
+                      old.value("key", std::string("?")) + ", not shard " + o.shard.to_string() + " with key " + s.key +
+                      "; use another --out");
+  }
+  const auto& episodes = source->episodes();
+  const auto n = static_cast<std::int64_t>(episodes.size());
+  nlohmann::json list = nlohmann::json::array();
+  for (std::int64_t i = o.shard.begin(n); i < o.shard.end(n); ++i) {
+    const GazeEpisode& ep = episodes[static_cast<std::size_t>(i)];
+    std::vector<std::int64_t> frames(static_cast<std::size_t>(ep.length));
+    for (std::int64_t f = 0; f < ep.length; ++f) frames[static_cast<std::size_t>(f)] = f;
+    const std::int64_t before = cache.frames_computed();
+    cache.ensure(ep.episode_index, frames);
+    s.frames += ep.length;
+    ++s.episodes;
+    list.push_back(ep.episode_index);
+    if (o.log)
+      o.log("episode " + std::to_string(ep.episode_index) + ": " + std::to_string(cache.frames_computed() - before) +
+            " of " + std::to_string(ep.length) + " frames encoded");
+  }
+  s.frames_computed = cache.frames_computed();
+  s.bytes_per_frame = 196 * enc->vision_width() * 2;
+  write_json_atomic(manifest_path, {{"format", "gazeprompt-features"},
+                                    {"key", s.key},
+                                    {"encoder", encoder},
+                                    {"dataset", o.dataset.string()},
+                                    {"shard", o.shard.to_string()},
+                                    {"index", o.shard.index},
+                                    {"count", o.shard.count},
+                                    {"episodes", list},
+                                    {"frames", s.frames}});
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return s;
+}
+
+FeatureMergeSummary merge_feature_shards(const std::vector<fs::path>& in, const fs::path& out) {
+  if (in.empty()) throw UserError("merge: no --in feature shards");
+  std::error_code ec;
+  if (fs::exists(out, ec)) throw UserError(out.string() + ": already exists; not overwritten");
+  std::vector<nlohmann::json> manifests;
+  std::map<std::int64_t, fs::path> by_index;
+  for (const auto& dir : in) {
+    const fs::path p = dir / kFeatureManifest;
+    nlohmann::json m = read_json(p);
+    if (m.value("format", "") != "gazeprompt-features" || !m.value("key", nlohmann::json()).is_string() ||
+        !m.value("count", nlohmann::json()).is_number_integer() || !m.value("index", nlohmann::json()).is_number_integer() ||
+        !m.value("episodes", nlohmann::json()).is_array())
+      throw UserError(p.string() + ": not a gazeprompt feature-shard manifest (format, key, index, count, episodes)");
+    const auto& first = manifests.empty() ? m : manifests.front();
+    for (const char* key : {"key", "count"}) {
+      if (m[key] != first[key])
+        throw UserError(p.string() + ": '" + key + "' is " + m[key].dump() + ", " + (in.front() / kFeatureManifest).string() +
+                        " has " + first[key].dump() + " (shards of another dataset, encoder or run)");
+    }
+    const std::int64_t index = m["index"];
+    if (by_index.count(index))
+      throw UserError(dir.string() + " and " + by_index[index].string() + " are both shard " + m.value("shard", std::string("?")));
+    by_index[index] = dir;
+    manifests.push_back(std::move(m));
+  }
+  const std::int64_t count = manifests.front()["count"];
+  for (std::int64_t i = 0; i < count; ++i) {
+    if (!by_index.count(i))
+      throw UserError("feature shard " + Shard{i, count}.to_string() + " is missing from --in (a merge needs all " +
+                      std::to_string(count) + ")");
+  }
+  const std::string key = manifests.front()["key"];
+  fs::path tmp = out;
+  tmp += ".tmp-" + std::to_string(::getpid());
+  fs::remove_all(tmp, ec);
+  fs::create_directories(tmp / key);
+  nlohmann::json episodes = nlohmann::json::array();
+  std::int64_t frames = 0;
+  try {
+    for (std::int64_t i = 0; i < count; ++i) {
+      const fs::path dir = by_index[i];
+      const nlohmann::json& m = *std::find_if(manifests.begin(), manifests.end(),
+                                              [&](const nlohmann::json& x) { return x["index"] == i; });
+      for (const auto& e : m["episodes"]) {
+        const std::string name = "ep" + std::to_string(e.get<std::int64_t>()) + ".pt";
+        if (fs::exists(tmp / key / name)) throw UserError(dir.string() + ": episode " + e.dump() + " is in two shards");
+        if (!fs::is_regular_file(dir / key / name))
+          throw UserError((dir / key / name).string() + ": listed in the manifest but missing");
+        fs::copy_file(dir / key / name, tmp / key / name);
+        episodes.push_back(e);
+      }
+      frames += m.value("frames", std::int64_t{0});
+    }
+    if (fs::is_directory(by_index[0] / "encoder")) fs::copy(by_index[0] / "encoder", tmp / "encoder", fs::copy_options::recursive);
+    nlohmann::json merged = manifests.front();
+    merged["shard"] = "0/1";
+    merged["index"] = 0;
+    merged["count"] = 1;
+    merged["episodes"] = episodes;
+    merged["frames"] = frames;
+    merged["merged_from"] = count;
+    write_json_atomic(tmp / kFeatureManifest, merged);
+    fs::rename(tmp, out);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  return {key, count, static_cast<std::int64_t>(episodes.size())};
+}
+
+}  // namespace gp::train

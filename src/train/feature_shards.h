@@ -1,0 +1,64 @@
+#pragma once
+// Frozen-feature extraction as a per-episode command (`gazeprompt features`, docs/scale-out.md)
+// and the merge of its shards. This header has no torch types.
+//
+// extract_features() fills a FeatureCache (train/feature_cache.h) rooted at `out` with every
+// frame of every episode of `shard` (core/shard.h: a contiguous range of the dataset's
+// episodes, by position), exactly the files `gazeprompt train --cache OUT` then reads without
+// computing anything: OUT/<key>/ep<episode_index>.pt, [K,196,Dv] float16 tokens. The key is
+// the same for every shard of one dataset and encoder. A tiny encoder is saved to OUT/encoder/
+// (as a training run saves it). OUT/features.json (kFeatureManifest), written last and
+// atomically, marks the shard complete:
+//   {"format": "gazeprompt-features", "key", "encoder": {...}, "dataset": "<path as given>",
+//    "shard": "I/N", "index", "count", "episodes": [episode indices], "frames": total}
+// A rerun into the same OUT after a kill keeps the episode files already written (each is
+// written atomically) and computes the rest.
+//
+// merge_feature_shards(): the union of the episode files of a complete set of shards of one
+// run (same key and N, each I once) in a new directory `out` (which must not exist), built in
+// `out`.tmp-<pid> and renamed; the manifest lists every episode and "shard": "0/1".
+//
+// Errors: gp::UserError naming the directory, file or value. Not thread-safe.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/shard.h"
+
+namespace gp::train {
+
+inline constexpr const char* kFeatureManifest = "features.json";
+
+struct FeatureExtractOptions {
+  std::filesystem::path dataset;
+  std::filesystem::path out;
+  std::string clip_dir;          // real CLIP weights; empty: `encoder`
+  std::string encoder = "tiny";  // as `gazeprompt train --encoder`
+  std::string camera;            // head camera key; empty: the cam_high/head camera
+  Shard shard{};
+  std::function<void(const std::string&)> log;  // one line per episode; may be empty
+};
+
+struct FeatureExtractSummary {
+  std::string key;
+  std::int64_t episodes = 0;
+  std::int64_t frames = 0;           // frames of the shard's episodes
+  std::int64_t frames_computed = 0;  // of those, encoded now (the rest were already cached)
+  std::int64_t bytes_per_frame = 0;  // stored token bytes per frame (196 * Dv * 2)
+  double seconds = 0.0;
+};
+
+FeatureExtractSummary extract_features(const FeatureExtractOptions& options);
+
+struct FeatureMergeSummary {
+  std::string key;
+  std::int64_t shards = 0;
+  std::int64_t episodes = 0;
+};
+
+FeatureMergeSummary merge_feature_shards(const std::vector<std::filesystem::path>& in, const std::filesystem::path& out);
+
+}  // namespace gp::train
