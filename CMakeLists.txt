@@ -23,6 +23,7 @@ option(GP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" 
 option(GP_BUILD_TESTS "Build the test suite" ON)
 set(GP_VENV "" CACHE PATH "Python environment made by scripts/setup.sh (torch, pyarrow, peers)")
 set(GP_VENV_LEROBOT03 "" CACHE PATH "Python environment with lerobot 0.3.2 made by scripts/setup.sh (v2.1 interop tests)")
+set(GP_VENV_DATATROVE "" CACHE PATH "Python environment with datatrove made by scripts/setup.sh (scale-out pipeline test)")
 
 include(cmake/Warnings.cmake)
 include(cmake/Dependencies.cmake)

@@ -27,6 +27,17 @@ if(NOT GP_VENV_LEROBOT03 STREQUAL "")
     message(FATAL_ERROR "GP_VENV_LEROBOT03=${GP_VENV_LEROBOT03} has no bin/python; run scripts/setup.sh")
   endif()
 endif()
+# The datatrove interpreter the scale-out pipeline test runs (GP_PYTHON_DATATROVE).
+set(GP_PYTHON_DATATROVE "")
+if(GP_VENV_DATATROVE STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV_DATATROVE})
+  set(GP_VENV_DATATROVE $ENV{GAZEPROMPT_VENV_DATATROVE} CACHE PATH "" FORCE)
+endif()
+if(NOT GP_VENV_DATATROVE STREQUAL "")
+  set(GP_PYTHON_DATATROVE ${GP_VENV_DATATROVE}/bin/python)
+  if(NOT EXISTS ${GP_PYTHON_DATATROVE})
+    message(FATAL_ERROR "GP_VENV_DATATROVE=${GP_VENV_DATATROVE} has no bin/python; run scripts/setup.sh")
+  endif()
+endif()
 
 # libtorch (from the torch wheel), imported by hand: TorchConfig.cmake insists on configuring
 # CUDA (nvcc, GPU arch detection) even though building against libtorch needs none of it.

@@ -36,13 +36,14 @@ function(gp_add_gtest)
   gp_gtest_properties(${T_NAME})
 endfunction()
 
-# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s] [NEEDS_LEROBOT03]): a Python
-# test run with the setup environment's interpreter against the built binaries (interop with
-# real peers). Without GP_VENV the test is not registered: a warning, or a configure error under
-# CI=true. NEEDS_LEROBOT03: it also calls lerobot 0.3.2's interpreter (GP_PYTHON_LEROBOT03);
-# without that environment the test is not registered (a configure warning says so).
+# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s] [NEEDS_LEROBOT03] [NEEDS_DATATROVE]):
+# a Python test run with the setup environment's interpreter against the built binaries (interop
+# with real peers). Without GP_VENV the test is not registered: a warning, or a configure error
+# under CI=true. NEEDS_LEROBOT03: it also calls lerobot 0.3.2's interpreter (GP_PYTHON_LEROBOT03);
+# NEEDS_DATATROVE: datatrove's (GP_PYTHON_DATATROVE). Without that environment the test is not
+# registered (a configure warning says so; a configure error under CI=true).
 function(gp_add_pytest)
-  cmake_parse_arguments(T "NEEDS_LEROBOT03" "NAME;SCRIPT;TIMEOUT" "LABELS" ${ARGN})
+  cmake_parse_arguments(T "NEEDS_LEROBOT03;NEEDS_DATATROVE" "NAME;SCRIPT;TIMEOUT" "LABELS" ${ARGN})
   if(GP_PYTHON STREQUAL "")
     if(GP_CI)
       message(FATAL_ERROR "CI=true but no GP_VENV (scripts/setup.sh's Python environment): "
@@ -59,10 +60,18 @@ function(gp_add_pytest)
     message(WARNING "no GP_VENV_LEROBOT03: skipping ${T_NAME}")
     return()
   endif()
+  if(T_NEEDS_DATATROVE AND GP_PYTHON_DATATROVE STREQUAL "" AND GP_CI)
+    message(FATAL_ERROR "CI=true but no GP_VENV_DATATROVE (scripts/setup.sh's datatrove environment): "
+                        "cannot register the pytest ${T_NAME}")
+  endif()
+  if(T_NEEDS_DATATROVE AND GP_PYTHON_DATATROVE STREQUAL "")
+    message(WARNING "no GP_VENV_DATATROVE: skipping ${T_NAME}")
+    return()
+  endif()
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
   add_test(NAME ${T_NAME} COMMAND ${GP_PYTHON} -m pytest -q -x -p no:cacheprovider ${T_SCRIPT})
   set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
-    ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_SOURCE_DIR=${CMAKE_SOURCE_DIR};GP_PYTHON_LEROBOT03=${GP_PYTHON_LEROBOT03};HF_HUB_OFFLINE=1;TOKENIZERS_PARALLELISM=false")
+    ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_SOURCE_DIR=${CMAKE_SOURCE_DIR};GP_PYTHON_LEROBOT03=${GP_PYTHON_LEROBOT03};GP_PYTHON_DATATROVE=${GP_PYTHON_DATATROVE};HF_HUB_OFFLINE=1;TOKENIZERS_PARALLELISM=false")
 endfunction()

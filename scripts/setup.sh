@@ -2,9 +2,11 @@
 # Installs everything gazeprompt needs: Debian packages, then a Python environment
 # (libtorch, Arrow/Parquet and the interop peers) in a machine-level cache keyed by
 # requirements.txt, and a second one with lerobot 0.3.2 (the LeRobot v2.1 reader openpi uses)
-# keyed by requirements-lerobot03.txt. Idempotent: a second run only checks and returns.
-# Prints the environments' paths on its last lines (GAZEPROMPT_VENV_LEROBOT03=..., then
-# GAZEPROMPT_VENV=...). GP_SKIP_LEROBOT03=1 skips the second environment.
+# keyed by requirements-lerobot03.txt, and a third with datatrove (the scale-out engine) keyed by
+# requirements-datatrove.txt. Idempotent: a second run only checks and returns.
+# Prints the environments' paths on its last lines (GAZEPROMPT_VENV_DATATROVE=...,
+# GAZEPROMPT_VENV_LEROBOT03=..., then GAZEPROMPT_VENV=...). GP_SKIP_LEROBOT03=1 skips the
+# second environment, GP_SKIP_DATATROVE=1 the third.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cache=${GAZEPROMPT_CACHE:-/var/cache/gazeprompt}
@@ -65,5 +67,23 @@ if [ "${GP_SKIP_LEROBOT03:-0}" != 1 ]; then
     touch "$venv03/.complete"
   fi
 fi
+# The datatrove environment for the scale-out pipeline and its test, same scheme.
+venvdt=""
+if [ "${GP_SKIP_DATATROVE:-0}" != 1 ]; then
+  keydt=$( (cat "$root/requirements-datatrove.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
+  venvdt="$cache/venv-datatrove-$keydt"
+  if [ ! -f "$venvdt/.complete" ]; then
+    echo "setup: creating Python environment $venvdt" >&2
+    rm -rf "$venvdt.tmp"
+    $py -m venv "$venvdt.tmp"
+    "$venvdt.tmp/bin/pip" install -q --upgrade pip >&2
+    "$venvdt.tmp/bin/pip" install -q -r "$root/requirements-datatrove.txt" >&2
+    rm -rf "$venvdt"
+    mv "$venvdt.tmp" "$venvdt"
+    grep -rlI --exclude-dir=lib "$venvdt.tmp" "$venvdt/bin" | xargs -r sed -i "s|$venvdt.tmp|$venvdt|g"
+    touch "$venvdt/.complete"
+  fi
+fi
+echo "GAZEPROMPT_VENV_DATATROVE=$venvdt"
 echo "GAZEPROMPT_VENV_LEROBOT03=$venv03"
 echo "GAZEPROMPT_VENV=$venv"

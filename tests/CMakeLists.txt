@@ -5,3 +5,8 @@ foreach(script ${GP_CLI_TESTS})
   gp_add_pytest(NAME cli_${stem} SCRIPT ${script} LABELS unit)
 endforeach()
 add_subdirectory(support)
+# The datatrove scale-out pipeline (scripts/datatrove_gazeprompt.py), in its own environment.
+if(TARGET gazeprompt)
+  gp_add_pytest(NAME scale_datatrove SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/scale/test_datatrove.py LABELS unit
+                TIMEOUT 600 NEEDS_DATATROVE)
+endif()
