@@ -13,3 +13,4 @@ gp_add_gtest(NAME io_convert_test SOURCES test_convert.cpp LIBS gp_io LABELS uni
 gp_add_pytest(NAME io_interop_lerobot03 SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_interop_lerobot03.py LABELS interop NEEDS_LEROBOT03)
 gp_add_pytest(NAME io_norm_stats SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_norm_stats.py LABELS unit)
 gp_add_pytest(NAME io_merge SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_merge.py LABELS unit)
+gp_add_pytest(NAME io_interop_merge SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_interop_merge.py LABELS interop NEEDS_LEROBOT03)
