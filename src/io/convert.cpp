@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "io/dataset_copy.h"
 #include "io/lerobot.h"
+#include "io/lerobot_meta.h"
 #include "io/merge.h"
 #include "io/video.h"
 
@@ -78,7 +79,16 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
     ++summary.episodes;
   }
   for (const auto& [rel, path] : detail::extra_meta_files(o.in)) {
-    if (o.shard.whole() || rel != kShardManifest) writer.add_meta_copy(rel, path);
+    if (o.shard.whole()) {
+      writer.add_meta_copy(rel, path);
+    } else if (rel != kShardManifest) {
+      // A shard keeps its own episodes' entries of per-episode files (sim_truth.json).
+      std::optional<nlohmann::json> sliced;
+      if (fs::path(rel).extension() == ".json")
+        sliced = detail::slice_episode_meta(detail::read_json_file(path), ds.num_episodes(), first, last);
+      if (sliced) writer.add_meta_file(rel, *sliced);
+      else writer.add_meta_copy(rel, path);
+    }
   }
   if (!o.shard.whole()) writer.add_meta_file(kShardManifest, shard_manifest(o.shard, o.in, ds.num_episodes()));
   writer.finalize();

@@ -46,7 +46,8 @@ struct ConvertOptions {
   std::function<void(const std::string&)> log;  // one line per event; may be empty
   std::vector<ExtraFeature> extra_features;      // appended after the source's features
   // Only this shard's episodes (core/shard.h: a contiguous range), renumbered from 0; a
-  // shard other than 1/1 also writes meta/gazeprompt_shard.json (io/merge.h) for the merge.
+  // shard other than 1/1 also writes meta/gazeprompt_shard.json (io/merge.h) for the merge,
+  // and keeps only its episodes' entries of per-episode meta JSON files (io/merge.h).
   Shard shard{};
 };
 

@@ -166,4 +166,56 @@ std::map<std::string, fs::path> extra_meta_files(const fs::path& root) {
   return out;
 }
 
+namespace {
+// True when j is {"episodes": [{"episode_index": 0, ...}, ..., {"episode_index": n-1, ...}], ...}.
+bool has_episode_layout(const nlohmann::json& j, std::int64_t n) {
+  if (!j.is_object() || !j.contains("episodes") || !j["episodes"].is_array()) return false;
+  const auto& e = j["episodes"];
+  if (static_cast<std::int64_t>(e.size()) != n) return false;
+  for (std::int64_t i = 0; i < n; ++i) {
+    const auto& x = e[static_cast<std::size_t>(i)];
+    if (!x.is_object() || !x.contains("episode_index") || !x["episode_index"].is_number_integer() ||
+        x["episode_index"].get<std::int64_t>() != i)
+      return false;
+  }
+  return true;
+}
+}  // namespace
+
+std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes, std::int64_t begin,
+                                                 std::int64_t end) {
+  if (!has_episode_layout(j, episodes)) return std::nullopt;
+  nlohmann::json out = j;
+  out["episodes"] = nlohmann::json::array();
+  for (std::int64_t i = begin; i < end; ++i) {
+    nlohmann::json e = j["episodes"][static_cast<std::size_t>(i)];
+    e["episode_index"] = i - begin;
+    out["episodes"].push_back(std::move(e));
+  }
+  return out;
+}
+
+std::optional<nlohmann::json> concat_episode_meta(const std::vector<nlohmann::json>& parts,
+                                                  const std::vector<std::int64_t>& counts) {
+  if (parts.empty() || parts.size() != counts.size()) return std::nullopt;
+  nlohmann::json rest = parts.front();
+  if (!rest.is_object()) return std::nullopt;
+  rest.erase("episodes");
+  nlohmann::json out = parts.front();
+  out["episodes"] = nlohmann::json::array();
+  std::int64_t offset = 0;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (!has_episode_layout(parts[k], counts[k])) return std::nullopt;
+    nlohmann::json other = parts[k];
+    other.erase("episodes");
+    if (other != rest) return std::nullopt;
+    for (nlohmann::json e : parts[k]["episodes"]) {
+      e["episode_index"] = e["episode_index"].get<std::int64_t>() + offset;
+      out["episodes"].push_back(std::move(e));
+    }
+    offset += counts[k];
+  }
+  return out;
+}
+
 }  // namespace gp::io::detail

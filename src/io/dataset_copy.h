@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,5 +49,18 @@ VideoSegment episode_segment(const LeRobotDataset::VideoLocation& loc, const std
 
 // Every file under ds's meta/ that is not a format file, as relative name -> path.
 std::map<std::string, std::filesystem::path> extra_meta_files(const std::filesystem::path& root);
+
+// Meta JSON files with one entry per episode (meta/sim_truth.json, gazeprompt_registration.json):
+// an object whose "episodes" is an array of objects, the i-th with "episode_index" i. Shards
+// carry their own episodes' entries, renumbered like the episodes; merges concatenate them.
+//
+// The entries of episodes [begin, end) renumbered from 0, the other keys unchanged; nullopt
+// when `j` does not have that layout for exactly `episodes` episodes.
+std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes, std::int64_t begin,
+                                                 std::int64_t end);
+// parts[k] holds counts[k] episodes; the concatenation, renumbered, when every part has the
+// layout and the same other keys; nullopt otherwise.
+std::optional<nlohmann::json> concat_episode_meta(const std::vector<nlohmann::json>& parts,
+                                                  const std::vector<std::int64_t>& counts);
 
 }  // namespace gp::io::detail

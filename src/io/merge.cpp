@@ -183,16 +183,36 @@ MergeSummary merge_datasets(const MergeOptions& o) {
     }
   }
 
-  // Extra meta files: identical wherever present, copied once.
-  std::map<std::string, fs::path> meta_copies;
+  // Extra meta files: per-episode JSON files in every input are concatenated; any other file
+  // must be identical wherever present and is copied once.
+  std::map<std::string, std::vector<fs::path>> meta_files;
   for (const auto& in : inputs) {
     for (const auto& [rel, path] : detail::extra_meta_files(in.path)) {
-      if (rel == kShardManifest) continue;
-      auto [it, fresh] = meta_copies.emplace(rel, path);
-      if (!fresh && file_bytes(it->second) != file_bytes(path))
-        throw UserError(path.string() + " differs from " + it->second.string() +
-                        "; merge copies only meta files that are identical in every input");
+      if (rel != kShardManifest) meta_files[rel].push_back(path);
     }
+  }
+  std::map<std::string, fs::path> meta_copies;
+  std::map<std::string, nlohmann::json> meta_concatenated;
+  for (const auto& [rel, paths] : meta_files) {
+    if (paths.size() == inputs.size() && fs::path(rel).extension() == ".json") {
+      std::vector<nlohmann::json> parts;
+      std::vector<std::int64_t> counts;
+      for (std::size_t k = 0; k < inputs.size(); ++k) {
+        parts.push_back(detail::read_json_file(paths[k]));
+        counts.push_back(inputs[k].ds.num_episodes());
+      }
+      if (auto joined = detail::concat_episode_meta(parts, counts)) {
+        meta_concatenated[rel] = std::move(*joined);
+        continue;
+      }
+    }
+    for (const auto& p : paths) {
+      if (file_bytes(p) != file_bytes(paths.front()))
+        throw UserError(p.string() + " differs from " + paths.front().string() +
+                        "; merge copies meta files that are identical in every input and concatenates per-episode "
+                        "JSON files ({\"episodes\": [{\"episode_index\": 0, ...}, ...]}) present in every input");
+    }
+    meta_copies[rel] = paths.front();
   }
 
   summary.stale_removed = detail::remove_stale_temporaries(o.out, o.log);
@@ -215,6 +235,7 @@ MergeSummary merge_datasets(const MergeOptions& o) {
     }
   }
   for (const auto& [rel, path] : meta_copies) writer.add_meta_copy(rel, path);
+  for (const auto& [rel, j] : meta_concatenated) writer.add_meta_file(rel, j);
   writer.finalize();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

@@ -18,8 +18,11 @@
 //     v2.1 out: per episode, when the episode starts on a keyframe; v3.0 out: per camera, when
 //     every episode of every input starts on a keyframe and all share codec parameters. Else
 //     decoded and re-encoded with the first input's recorded settings (logged).
-//   - Other files under meta/ (sim_truth.json, gazeprompt_cues.json, ...) must be identical in
-//     every input that has them and are copied once; the shard manifests are not copied.
+//   - Other files under meta/: a JSON file with one entry per episode ({"episodes": [{
+//     "episode_index": 0, ...}, ...]}, for each input exactly its episodes: sim_truth.json,
+//     gazeprompt_registration.json) that every input has is concatenated, renumbered; any
+//     other file must be identical in every input that has it and is copied once. The shard
+//     manifests are not copied.
 //
 // Atomic and restartable like convert: built in a hidden temporary directory beside `out`,
 // renamed at the end; an existing `out` is refused; a rerun removes a dead run's temporary.

@@ -2,8 +2,9 @@
 result:
 
 (a) a v3.0 sim suite cut into 3 v2.1 shards (`convert --shard I/3`, given to merge out of
-    order) merges into v2.1 with the same parquet columns, jsonl metadata and decoded frames
-    (frame hashes) as `convert` of the whole suite, and into v3.0 byte-identical to the merge of
+    order) merges into v2.1 with the same parquet columns, jsonl metadata, sim_truth.json (each
+    shard keeps its episodes' entries; the merge concatenates them) and decoded frames (frame
+    hashes) as `convert` of the whole suite, and into v3.0 byte-identical to the merge of
     that whole conversion; against the suite itself (written in one process) every data column
     is equal, numeric stats.json entries agree to 1e-9 relative (all keys), camera entries in
     count, mean, std, min and max; camera quantiles are the count-weighted mean of the episodes'
@@ -147,7 +148,7 @@ def test_unrelated_datasets_merge_with_tasks_unified(tmp_path):
     a = sim(tmp_path / "a", "--tasks", "t1,t3", "--episodes-per-task", "1", "--seed", "1")
     b = sim(tmp_path / "b", "--tasks", "t3,t5", "--episodes-per-task", "1", "--seed", "2")
     for d in (a, b):
-        (d / "meta/sim_truth.json").unlink()  # per-episode, so the two suites' files differ
+        (d / "meta/sim_truth.json").unlink()  # the suites' top-level "seed" differs: not concatenable
     merged = tmp_path / "ab"
     res = gp("merge", "--in", a, b, "--out", merged)
     assert "2 datasets" in res.stdout
