@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "core/shard.h"
 #include "core/smoother.h"
 #include "prompt/register.h"
 
@@ -13,6 +14,7 @@ struct Options {
   gp::KalmanConfig kalman = gp::prompt::gaze_kalman_defaults();
   bool h264 = false;
   std::string format = "v3.0";
+  std::string shard = "0/1";
   bool quiet = false;
 };
 
@@ -36,6 +38,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--format", o->format, "LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
           ->check(CLI::IsMember({"v3.0", "v2.1"}))
           ->capture_default_str();
+      app.add_option("--shard", o->shard, "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
+          ->capture_default_str();
       app.add_flag("--quiet", o->quiet, "no progress line");
       return [o] {
         gp::prompt::RegisterOptions r;
@@ -47,6 +51,7 @@ const bool registered = gp::cli::register_command(
         if (o->h264) r.video.codec = gp::io::VideoCodec::kH264;
         r.format = o->format;
         r.progress = !o->quiet;
+        r.shard = gp::Shard::parse(o->shard);
         const auto s = gp::prompt::register_recording(r);
         std::printf("registered %lld episodes, %lld frames: %lld with gaze (%.1f%%), filter %s\n",
                     static_cast<long long>(s.episodes), static_cast<long long>(s.frames),

@@ -37,6 +37,9 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
   }
   spec.omit_videos = o.omit_videos;
   const std::int64_t first = o.shard.begin(ds.num_episodes()), last = o.shard.end(ds.num_episodes());
+  if (first == last)
+    throw UserError("--shard " + o.shard.to_string() + ": selects none of the " + std::to_string(ds.num_episodes()) +
+                    " episodes of " + o.in.string());
 
   // Copy or re-encode, per camera (v3.0 target) or per episode and camera (v2.1 target).
   auto omitted = [&](const std::string& key) {
@@ -64,7 +67,7 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
       const auto cols = ds.read_columns(e);
       for (const auto& x : o.extra_features) computed[x.spec.name] = x.compute(cols, ds.episode(e).length);
     }
-    EpisodeInput in = detail::carried_episode(ds, e, spec, std::move(computed));
+    EpisodeInput in = detail::carried_episode(ds, e, spec, std::move(computed), {}, first > 0);
     for (const auto& c : ds.cameras()) {
       if (omitted(c.key)) continue;
       const auto loc = ds.video_location(e, c.key);

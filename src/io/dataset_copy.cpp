@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "io/lerobot_meta.h"
 #include "io/video.h"
 
 namespace gp::io::detail {
@@ -55,8 +56,10 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
   spec.codebase_version = to;
   spec.fps = ds.fps();
   spec.robot_type = ds.info().value("robot_type", nlohmann::json()).is_string() ? ds.info()["robot_type"].get<std::string>() : "";
-  for (const auto& [name, f] : ds.features().items()) {
-    const std::string dtype = f.value("dtype", "");
+  // info.json's own order (LeRobotDataset::features() sorts by name).
+  const nlohmann::ordered_json ordered = read_ordered_json_file(ds.root() / "meta/info.json");
+  for (const auto& [name, f] : ordered.at("features").items()) {
+    const std::string dtype = f.contains("dtype") && f["dtype"].is_string() ? f["dtype"].get<std::string>() : "";
     if (dtype == "video" || kDefaultColumns.count(name)) continue;
     if (dtype == "image" || dtype == "string") {
       throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype + "', which convert does not carry");
@@ -69,7 +72,7 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
     if (!shape.is_array() || shape.size() != 1) {
       throw UserError(info_file + ": feature '" + name + "' has shape " + shape.dump() + "; convert needs 1-D shapes");
     }
-    spec.features.push_back({name, dtype, shape[0].get<std::int64_t>(), f.value("names", nlohmann::json())});
+    spec.features.push_back({name, dtype, shape[0].get<std::int64_t>(), f.contains("names") ? nlohmann::json::parse(f["names"].dump()) : nlohmann::json()});
   }
   for (const char* d : {"timestamp", "frame_index", "episode_index", "index", "task_index"}) {
     if (!ds.has_feature(d)) throw UserError(info_file + ": default column '" + std::string(d) + "' missing");
@@ -98,7 +101,8 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
 }
 
 EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const DatasetSpec& spec,
-                             std::map<std::string, std::vector<double>> values, const std::vector<std::int64_t>& task_map) {
+                             std::map<std::string, std::vector<double>> values, const std::vector<std::int64_t>& task_map,
+                             bool renumbered) {
   const EpisodeMeta& meta = ds.episode(e);
   auto cols = ds.read_columns(e);
   EpisodeInput in;
@@ -123,6 +127,13 @@ EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const Dat
     if (!task_map.empty()) t = static_cast<double>(task_map[static_cast<std::size_t>(t)]);
   }
   in.stats = ds.episode_stats(e);
+  if (in.stats.is_object()) {
+    if (renumbered) {
+      in.stats.erase("episode_index");
+      in.stats.erase("index");
+    }
+    if (!task_map.empty()) in.stats.erase("task_index");
+  }
   return in;
 }
 

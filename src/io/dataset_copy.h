@@ -31,10 +31,12 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to);
 // Episode e of `ds` (columns, timestamps, task lists and stored stats) for spec's features
 // (values of features the source lacks must already be in `values`). task_index values are
 // mapped through `task_map` (source index -> output index; empty: unchanged) and checked
-// against the source's tasks table. Videos are left for the caller.
+// against the source's tasks table. renumbered: the episode gets another episode_index (and
+// global index) in the output, so their stored stats are dropped for the writer to compute,
+// as are task_index's when task_map is given. Videos are left for the caller.
 EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const DatasetSpec& spec,
                              std::map<std::string, std::vector<double>> values = {},
-                             const std::vector<std::int64_t>& task_map = {});
+                             const std::vector<std::int64_t>& task_map = {}, bool renumbered = false);
 
 // Whether the windows (label, location), in order, can be packet-copied into one stream (a v3.0
 // camera file): each starts on a keyframe without reordering and all files share codec

@@ -856,7 +856,17 @@ void LeRobotWriter::finalize() {
     auto given = w.spec.video_info.find(c.key);
     const bool encoded = w.mode == Impl::Mode::kFrames || (!w.v21 && !w.copiers[i] && !w.omitted(c.key));
     if (given != w.spec.video_info.end() && !encoded) {
-      vinfos.push_back(nlohmann::ordered_json::parse(given->second.dump()));
+      // DatasetSpec's json sorts keys; put the ones this writer writes back in its own order.
+      nlohmann::ordered_json block = nlohmann::ordered_json::object();
+      for (const char* k : {"video.height", "video.width", "video.codec", "video.pix_fmt", "video.is_depth_map", "video.fps",
+                            "video.channels", "has_audio", "is_depth_map", "video.g", "video.crf", "video.preset",
+                            "video.fast_decode", "video.encoder"}) {
+        if (given->second.contains(k)) block[k] = nlohmann::ordered_json::parse(given->second[k].dump());
+      }
+      for (const auto& [k, v] : given->second.items()) {
+        if (!block.contains(k)) block[k] = nlohmann::ordered_json::parse(v.dump());
+      }
+      vinfos.push_back(std::move(block));
       continue;
     }
     const VideoProbe pr = probe_video(w.video_file(c.key, 0));

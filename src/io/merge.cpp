@@ -220,7 +220,7 @@ MergeSummary merge_datasets(const MergeOptions& o) {
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     const Input& in = inputs[k];
     for (std::int64_t e = 0; e < in.ds.num_episodes(); ++e) {
-      EpisodeInput ep = detail::carried_episode(in.ds, e, spec, {}, task_maps[k]);
+      EpisodeInput ep = detail::carried_episode(in.ds, e, spec, {}, task_maps[k], /*renumbered=*/true);
       for (const auto& c : spec.cameras) {
         const auto loc = in.ds.video_location(e, c.key);
         const std::string label = in.path.string() + " episode " + std::to_string(e) + " of " + c.key;

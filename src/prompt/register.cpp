@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "io/merge.h"
 #include "io/video.h"
 #include "prompt/calibration.h"
 #include "prompt/image_ops.h"
@@ -52,7 +53,14 @@ std::vector<std::optional<Vec2>> register_episode_gaze(const Calibration& c, con
 }
 
 RegisterSummary register_recording(const RegisterOptions& options) {
-  const RawRecording rec = open_raw_recording(options.recording);
+  RawRecording rec = open_raw_recording(options.recording);
+  const auto recorded = static_cast<std::int64_t>(rec.episodes.size());
+  if (!options.shard.whole()) {
+    if (options.shard.begin(recorded) == options.shard.end(recorded))
+      throw UserError("--shard " + options.shard.to_string() + ": selects none of the " + std::to_string(recorded) +
+                      " episodes of " + options.recording.string());
+    rec.episodes = {rec.episodes.begin() + options.shard.begin(recorded), rec.episodes.begin() + options.shard.end(recorded)};
+  }
   const fs::path calib_path = options.calibration.empty() ? rec.root / rec.calibration : options.calibration;
   const Calibration calib = load_calibration(calib_path);
   if (calib.view_width % 2 || calib.view_height % 2)
@@ -174,6 +182,7 @@ RegisterSummary register_recording(const RegisterOptions& options) {
                          {{"r_x", kcfg.r_x}, {"r_y", kcfg.r_y}, {"sigma_a", kcfg.sigma_a}, {"gate_px", kcfg.gate_px},
                           {"max_coast", kcfg.max_coast}}},
                         {"episodes", episodes_report}});
+  if (!options.shard.whole()) writer.add_meta_file(io::kShardManifest, io::shard_manifest(options.shard, options.recording, recorded));
   writer.finalize();
   return summary;
 }

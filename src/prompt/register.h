@@ -26,6 +26,7 @@
 
 #include "core/geometry.h"
 #include "core/kalman.h"
+#include "core/shard.h"
 #include "core/smoother.h"
 #include "io/lerobot.h"
 #include "prompt/raw_recording.h"
@@ -47,6 +48,10 @@ struct RegisterOptions {
   io::VideoOptions video;  // dataset video encoding (LeRobot's AV1 defaults)
   std::string format = "v3.0";  // LeRobot codebase_version written: v3.0 or v2.1
   bool progress = false;
+  // Only this shard (core/shard.h) of the recording's episodes, in recording order, renumbered
+  // from 0, with meta/gazeprompt_shard.json for `gazeprompt merge` (io/merge.h). A shard that
+  // selects no episode is a UserError.
+  Shard shard{};
 };
 
 struct RegisterSummary {
