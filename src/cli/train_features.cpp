@@ -40,6 +40,9 @@ const bool registered = gp::cli::register_command(
       app.add_option("--camera", o->f.camera, "head camera key (default: the cam_high/head camera)");
       app.add_option("--shard", o->shard, "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
           ->capture_default_str();
+      app.add_flag("--all-frames", o->f.all_frames, "every frame (default: the frames train --seed SEED reads)");
+      app.add_option("--seed", o->f.seed, "the seed of the training run the cache is for")->capture_default_str();
+      app.add_option("--window", o->f.window, "frames per predictor sample (the predictor's N)")->capture_default_str();
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
       return [o] { return run(*o); };
     });

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <set>
 #include <system_error>
 
 #include "core/error.h"
@@ -23,29 +24,41 @@ FeatureExtractSummary extract_features(const FeatureExtractOptions& o) {
   FeatureCache cache(o.out, *enc, *source);
   FeatureExtractSummary s;
   s.key = cache.key();
+  if (o.window < 1) throw UserError("--window must be >= 1, got " + std::to_string(o.window));
+  const nlohmann::json frame_rule =
+      o.all_frames ? nlohmann::json("all") : nlohmann::json{{"seeds", {o.seed, o.seed + 1}}, {"window", o.window}};
   const fs::path manifest_path = o.out / kFeatureManifest;
   if (fs::exists(manifest_path)) {
     const auto old = read_json(manifest_path);
-    if (old.value("key", "") != s.key || old.value("shard", "") != o.shard.to_string())
+    if (old.value("key", "") != s.key || old.value("shard", "") != o.shard.to_string() ||
+        old.value("frame_rule", nlohmann::json()) != frame_rule)
       throw UserError(manifest_path.string() + ": holds shard " + old.value("shard", std::string("?")) + " with key " +
-                      old.value("key", std::string("?")) + ", not shard " + o.shard.to_string() + " with key " + s.key +
-                      "; use another --out");
+                      old.value("key", std::string("?")) + " (frames " + old.value("frame_rule", nlohmann::json()).dump() +
+                      "), not shard " + o.shard.to_string() + " with key " + s.key + " (frames " + frame_rule.dump() +
+                      "); use another --out");
   }
   const auto& episodes = source->episodes();
   const auto n = static_cast<std::int64_t>(episodes.size());
   nlohmann::json list = nlohmann::json::array();
   for (std::int64_t i = o.shard.begin(n); i < o.shard.end(n); ++i) {
     const GazeEpisode& ep = episodes[static_cast<std::size_t>(i)];
-    std::vector<std::int64_t> frames(static_cast<std::size_t>(ep.length));
-    for (std::int64_t f = 0; f < ep.length; ++f) frames[static_cast<std::size_t>(f)] = f;
+    std::set<std::int64_t> wanted;
+    if (o.all_frames) {
+      for (std::int64_t f = 0; f < ep.length; ++f) wanted.insert(f);
+    } else {
+      for (std::uint64_t seed : {o.seed, o.seed + 1})
+        for (const Sample& t : sample_timesteps(episodes, {ep.episode_index}, seed))
+          for (std::int64_t f : window_frames(t.frame, o.window)) wanted.insert(f);
+    }
+    const std::vector<std::int64_t> frames(wanted.begin(), wanted.end());
     const std::int64_t before = cache.frames_computed();
     cache.ensure(ep.episode_index, frames);
-    s.frames += ep.length;
+    s.frames += static_cast<std::int64_t>(frames.size());
     ++s.episodes;
     list.push_back(ep.episode_index);
     if (o.log)
       o.log("episode " + std::to_string(ep.episode_index) + ": " + std::to_string(cache.frames_computed() - before) +
-            " of " + std::to_string(ep.length) + " frames encoded");
+            " of " + std::to_string(frames.size()) + " frames encoded (episode length " + std::to_string(ep.length) + ")");
   }
   s.frames_computed = cache.frames_computed();
   s.bytes_per_frame = 196 * enc->vision_width() * 2;
@@ -57,7 +70,8 @@ FeatureExtractSummary extract_features(const FeatureExtractOptions& o) {
                                     {"index", o.shard.index},
                                     {"count", o.shard.count},
                                     {"episodes", list},
-                                    {"frames", s.frames}});
+                                    {"frames", s.frames},
+                                    {"frame_rule", frame_rule}});
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return s;
 }
@@ -76,10 +90,11 @@ FeatureMergeSummary merge_feature_shards(const std::vector<fs::path>& in, const 
         !m.value("episodes", nlohmann::json()).is_array())
       throw UserError(p.string() + ": not a gazeprompt feature-shard manifest (format, key, index, count, episodes)");
     const auto& first = manifests.empty() ? m : manifests.front();
-    for (const char* key : {"key", "count"}) {
-      if (m[key] != first[key])
-        throw UserError(p.string() + ": '" + key + "' is " + m[key].dump() + ", " + (in.front() / kFeatureManifest).string() +
-                        " has " + first[key].dump() + " (shards of another dataset, encoder or run)");
+    for (const char* key : {"key", "count", "frame_rule"}) {
+      if (m.value(key, nlohmann::json()) != first.value(key, nlohmann::json()))
+        throw UserError(p.string() + ": '" + key + "' is " + m.value(key, nlohmann::json()).dump() + ", " +
+                        (in.front() / kFeatureManifest).string() + " has " + first.value(key, nlohmann::json()).dump() +
+                        " (shards of another dataset, encoder or run)");
     }
     const std::int64_t index = m["index"];
     if (by_index.count(index))

@@ -20,3 +20,4 @@ add_test(NAME test_train_gpu COMMAND test_train --gtest_filter=TrainerGpu.*)
 set_tests_properties(test_train_gpu PROPERTIES LABELS "gpu" TIMEOUT 600
   ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_PYTHON=${GP_PYTHON}")
 gp_gtest_properties(test_train_gpu)
+gp_add_pytest(NAME train_features_shards SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_features_shards.py LABELS unit)
