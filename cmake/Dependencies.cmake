@@ -16,28 +16,21 @@ if(NOT GP_VENV STREQUAL "")
   endif()
   file(GLOB GP_SITE_PACKAGES LIST_DIRECTORIES true ${GP_VENV}/lib/python3*/site-packages)
 endif()
-# The lerobot 0.3.2 interpreter the v2.1 interop tests call (GP_PYTHON_LEROBOT03 in their env).
-set(GP_PYTHON_LEROBOT03 "")
-if(GP_VENV_LEROBOT03 STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV_LEROBOT03})
-  set(GP_VENV_LEROBOT03 $ENV{GAZEPROMPT_VENV_LEROBOT03} CACHE PATH "" FORCE)
-endif()
-if(NOT GP_VENV_LEROBOT03 STREQUAL "")
-  set(GP_PYTHON_LEROBOT03 ${GP_VENV_LEROBOT03}/bin/python)
-  if(NOT EXISTS ${GP_PYTHON_LEROBOT03})
-    message(FATAL_ERROR "GP_VENV_LEROBOT03=${GP_VENV_LEROBOT03} has no bin/python; run scripts/setup.sh")
+# Side environments' interpreters (scripts/setup.sh): lerobot 0.3.2's, which the v2.1 interop
+# tests call (GP_PYTHON_LEROBOT03 in their env), and datatrove's, which runs the scale-out
+# pipeline test (GP_PYTHON_DATATROVE). Each from -DGP_VENV_<NAME> or $GAZEPROMPT_VENV_<NAME>.
+foreach(side LEROBOT03 DATATROVE)
+  set(GP_PYTHON_${side} "")
+  if(GP_VENV_${side} STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV_${side}})
+    set(GP_VENV_${side} $ENV{GAZEPROMPT_VENV_${side}} CACHE PATH "" FORCE)
   endif()
-endif()
-# The datatrove interpreter the scale-out pipeline test runs (GP_PYTHON_DATATROVE).
-set(GP_PYTHON_DATATROVE "")
-if(GP_VENV_DATATROVE STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV_DATATROVE})
-  set(GP_VENV_DATATROVE $ENV{GAZEPROMPT_VENV_DATATROVE} CACHE PATH "" FORCE)
-endif()
-if(NOT GP_VENV_DATATROVE STREQUAL "")
-  set(GP_PYTHON_DATATROVE ${GP_VENV_DATATROVE}/bin/python)
-  if(NOT EXISTS ${GP_PYTHON_DATATROVE})
-    message(FATAL_ERROR "GP_VENV_DATATROVE=${GP_VENV_DATATROVE} has no bin/python; run scripts/setup.sh")
+  if(NOT GP_VENV_${side} STREQUAL "")
+    set(GP_PYTHON_${side} ${GP_VENV_${side}}/bin/python)
+    if(NOT EXISTS ${GP_PYTHON_${side}})
+      message(FATAL_ERROR "GP_VENV_${side}=${GP_VENV_${side}} has no bin/python; run scripts/setup.sh")
+    endif()
   endif()
-endif()
+endforeach()
 
 # libtorch (from the torch wheel), imported by hand: TorchConfig.cmake insists on configuring
 # CUDA (nvcc, GPU arch detection) even though building against libtorch needs none of it.

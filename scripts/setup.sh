@@ -50,39 +50,34 @@ if [ ! -f "$venv/.complete" ]; then
   touch "$venv/.complete"
 fi
 
-# The lerobot 0.3.2 environment for the v2.1 interop tests, same scheme (.complete last).
+# A side environment keyed by one requirements file and the Python version, same scheme as the
+# main one (.tmp, then .complete last): side_venv NAME FILE sets $side to its path.
+side_venv() {
+  local key
+  key=$( (cat "$root/$2"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
+  side="$cache/venv-$1-$key"
+  if [ ! -f "$side/.complete" ]; then
+    echo "setup: creating Python environment $side" >&2
+    rm -rf "$side.tmp"
+    $py -m venv "$side.tmp"
+    "$side.tmp/bin/pip" install -q --upgrade pip >&2
+    "$side.tmp/bin/pip" install -q -r "$root/$2" >&2
+    rm -rf "$side"
+    mv "$side.tmp" "$side"
+    grep -rlI --exclude-dir=lib "$side.tmp" "$side/bin" | xargs -r sed -i "s|$side.tmp|$side|g"
+    touch "$side/.complete"
+  fi
+}
+# lerobot 0.3.2 for the v2.1 interop tests; datatrove for the scale-out pipeline and its test.
 venv03=""
 if [ "${GP_SKIP_LEROBOT03:-0}" != 1 ]; then
-  key03=$( (cat "$root/requirements-lerobot03.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
-  venv03="$cache/venv-lerobot03-$key03"
-  if [ ! -f "$venv03/.complete" ]; then
-    echo "setup: creating Python environment $venv03" >&2
-    rm -rf "$venv03.tmp"
-    $py -m venv "$venv03.tmp"
-    "$venv03.tmp/bin/pip" install -q --upgrade pip >&2
-    "$venv03.tmp/bin/pip" install -q -r "$root/requirements-lerobot03.txt" >&2
-    rm -rf "$venv03"
-    mv "$venv03.tmp" "$venv03"
-    grep -rlI --exclude-dir=lib "$venv03.tmp" "$venv03/bin" | xargs -r sed -i "s|$venv03.tmp|$venv03|g"
-    touch "$venv03/.complete"
-  fi
+  side_venv lerobot03 requirements-lerobot03.txt
+  venv03=$side
 fi
-# The datatrove environment for the scale-out pipeline and its test, same scheme.
 venvdt=""
 if [ "${GP_SKIP_DATATROVE:-0}" != 1 ]; then
-  keydt=$( (cat "$root/requirements-datatrove.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
-  venvdt="$cache/venv-datatrove-$keydt"
-  if [ ! -f "$venvdt/.complete" ]; then
-    echo "setup: creating Python environment $venvdt" >&2
-    rm -rf "$venvdt.tmp"
-    $py -m venv "$venvdt.tmp"
-    "$venvdt.tmp/bin/pip" install -q --upgrade pip >&2
-    "$venvdt.tmp/bin/pip" install -q -r "$root/requirements-datatrove.txt" >&2
-    rm -rf "$venvdt"
-    mv "$venvdt.tmp" "$venvdt"
-    grep -rlI --exclude-dir=lib "$venvdt.tmp" "$venvdt/bin" | xargs -r sed -i "s|$venvdt.tmp|$venvdt|g"
-    touch "$venvdt/.complete"
-  fi
+  side_venv datatrove requirements-datatrove.txt
+  venvdt=$side
 fi
 echo "GAZEPROMPT_VENV_DATATROVE=$venvdt"
 echo "GAZEPROMPT_VENV_LEROBOT03=$venv03"

@@ -15,42 +15,25 @@ result:
     dataset, another fps, a meta file that differs, an existing --out.
 """
 import json
-import os
-import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-BIN = Path(os.environ.get("GP_BIN_DIR", "build/bin")) / "gazeprompt"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from gp_cli import files, frame_hashes, gp  # noqa: E402
+
 CAMS = ["observation.images.cam_high", "observation.images.cam_left_wrist", "observation.images.cam_right_wrist"]
 NUMERIC = ["action", "observation.state", "observation.gaze", "observation.gaze_valid", "timestamp", "frame_index",
            "episode_index", "index", "task_index"]
 REL = 1e-9
 
 
-def gp(*args, ok=True):
-    res = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if ok:
-        assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
-    return res
-
-
 def sim(out, *extra, fps=5):
     gp("sim", "--out", out, "--size", "64", "--fps", fps, "--quiet", *extra)
     return out
-
-
-def frame_hashes(mp4):
-    """Per-frame MD5 of the decoded RGB frames (ffmpeg's framemd5)."""
-    out = subprocess.run(["ffmpeg", "-v", "error", "-i", str(mp4), "-pix_fmt", "rgb24", "-f", "framemd5", "-"],
-                         capture_output=True, text=True, check=True).stdout
-    return [line.split(",")[-1].strip() for line in out.splitlines() if line and not line.startswith("#")]
-
-
-def files(root):
-    return sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file())
 
 
 def close(a, b, what):

@@ -4,24 +4,11 @@ metadata, info.json and gazeprompt_registration.json, and every episode video de
 same frames (frame hashes; the MP4 bytes differ only in container fields, since the merge copies
 packets into a new file while register's encoder wrote the original). A shard that selects no
 episode is refused by name."""
-import os
-import subprocess
+import sys
 from pathlib import Path
 
-BIN = Path(os.environ.get("GP_BIN_DIR", "build/bin")) / "gazeprompt"
-
-
-def gp(*args, ok=True):
-    res = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if ok:
-        assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
-    return res
-
-
-def frame_hashes(mp4):
-    out = subprocess.run(["ffmpeg", "-v", "error", "-i", str(mp4), "-pix_fmt", "rgb24", "-f", "framemd5", "-"],
-                         capture_output=True, text=True, check=True).stdout
-    return [line.split(",")[-1].strip() for line in out.splitlines() if line and not line.startswith("#")]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from gp_cli import files, frame_hashes, gp  # noqa: E402
 
 
 def test_register_shards_merge_to_the_whole_registration(tmp_path):
@@ -36,8 +23,8 @@ def test_register_shards_merge_to_the_whole_registration(tmp_path):
         gp("register", "--recording", raw, "--out", s, "--format", "v2.1", "--shard", f"{i}/3", "--quiet")
     merged = tmp_path / "merged"
     gp("merge", "--in", *shards, "--out", merged)
-    names = sorted(p.relative_to(whole) for p in whole.rglob("*") if p.is_file())
-    assert names == sorted(p.relative_to(merged) for p in merged.rglob("*") if p.is_file())
+    names = files(whole)
+    assert names == files(merged)
     videos = [n for n in names if n.suffix == ".mp4"]
     assert len(videos) == 12
     for n in names:

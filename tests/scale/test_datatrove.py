@@ -8,10 +8,14 @@ import os
 import pathlib
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
 import torch
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "support"))
+from gp_cli import feature_tokens, files  # noqa: E402
 
 BIN = os.path.abspath(os.path.join(os.environ.get("GP_BIN_DIR", "build/bin"), "gazeprompt"))
 SRC = os.environ.get("GP_SOURCE_DIR", ".")
@@ -36,16 +40,6 @@ def find_process(*needles):
         if argv and argv[0].endswith(b"gazeprompt") and all(n.encode() in argv for n in needles):
             return int(d.name)
     return None
-
-
-def files(root):
-    return sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file())
-
-
-def load_features(path):
-    m = torch.jit.load(str(path))
-    p = dict(m.named_parameters())
-    return p["frames"], p["tokens"]
 
 
 @pytest.fixture(scope="module")
@@ -100,8 +94,8 @@ def test_killed_worker_rerun_equals_one_process(dataset, tmp_path):
     pts = [f for f in files(fa) if f.suffix == ".pt"]
     assert len(pts) == 4 and pts == [f for f in files(fb) if f.suffix == ".pt"]
     for f in pts:
-        frames_a, tokens_a = load_features(fa / f)
-        frames_b, tokens_b = load_features(fb / f)
+        frames_a, tokens_a = feature_tokens(fa / f)
+        frames_b, tokens_b = feature_tokens(fb / f)
         assert torch.equal(frames_a, frames_b)
         assert tokens_a.shape == tokens_b.shape and tokens_a.shape[0] > 0
         assert (tokens_a.float() - tokens_b.float()).abs().max().item() <= 1e-3, f

@@ -3,26 +3,14 @@ of a tiny-encoder feature cache, merged, hold the same episode files as one unsh
 same frames, tokens equal to tolerance), and `gazeprompt train --cache` with the same --seed then
 encodes no frame; shards of different frame rules are refused by name."""
 import json
-import os
 import re
-import subprocess
+import sys
 from pathlib import Path
 
 import torch
 
-BIN = Path(os.environ.get("GP_BIN_DIR", "build/bin")) / "gazeprompt"
-
-
-def gp(*args, ok=True):
-    res = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if ok:
-        assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
-    return res
-
-
-def tokens(path):
-    p = dict(torch.jit.load(str(path)).named_parameters())
-    return p["frames"], p["tokens"]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from gp_cli import feature_tokens as tokens, gp  # noqa: E402
 
 
 def test_feature_shards_merge_and_feed_training(tmp_path):
