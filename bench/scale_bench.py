@@ -8,7 +8,7 @@ processes over shards of one dataset, and the cost of `gazeprompt merge` per epi
 Measures, on a sim suite made first (untimed):
   export    `gazeprompt export --cue gaze --format v2.1` of the whole v2.1 suite by one process
             vs. the N v2.1 shards (`convert --shard I/N`, untimed) exported by N processes at once
-            (export has no --shard yet: docs/scale-out.md); encoder threads split like the cores;
+            (what `export --shard` does after its conversion); encoder threads split like the cores;
   features  `gazeprompt features --encoder tiny` (the frames a training run reads) of the whole
             suite by one process vs. `--shard I/N` by N processes at once;
   merge     `gazeprompt merge` of the N v2.1 shards into v3.0 and into v2.1 (packet copies), and

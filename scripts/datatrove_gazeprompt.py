@@ -11,9 +11,10 @@ and `rollout` resume inside an existing output).
 
 Steps (each takes the gazeprompt binary as `binary`, default "gazeprompt" on PATH):
   ConvertShards(dataset, shards, to="v2.1")      gazeprompt convert --shard
+  ExportShards(dataset, shards, cue="gaze")      gazeprompt export --shard (v2.1)
   FeatureShards(dataset, shards, encoder="tiny") gazeprompt features --shard (or clip=DIR)
   CommandShards(args, shards, name, kind)        any other per-episode command
-                                                 (register, export, rollout), args without
+                                                 (register, rollout), args without
                                                  --out/--shard
   MergeShards(shards, out, to=None)              gazeprompt merge of every shard-* folder
 
@@ -80,6 +81,12 @@ class CommandShards(PipelineStep):
 class ConvertShards(CommandShards):
     def __init__(self, dataset, shards, to="v2.1", binary="gazeprompt"):
         super().__init__(["convert", "--in", dataset, "--to", to, "--quiet"], shards, "convert", "dataset", binary)
+
+
+class ExportShards(CommandShards):
+    def __init__(self, dataset, shards, cue="gaze", seed=0, binary="gazeprompt"):
+        super().__init__(["export", "--dataset", dataset, "--cue", cue, "--seed", str(seed), "--format", "v2.1",
+                          "--quiet"], shards, "export", "dataset", binary)
 
 
 class FeatureShards(CommandShards):

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "core/shard.h"
 #include "prompt/export.h"
 
 namespace {
@@ -13,6 +14,7 @@ const bool registered = gp::cli::register_command(
       auto o = std::make_shared<gp::prompt::ExportOptions>();
       auto in = std::make_shared<std::string>();
       auto out = std::make_shared<std::string>();
+      auto shard = std::make_shared<std::string>("0/1");
       auto quiet = std::make_shared<bool>(false);
       app.add_option("--dataset", *in, "input LeRobot dataset (v3.0 or v2.1)")->required();
       app.add_option("--out", *out, "output dataset directory (must not exist)")->required();
@@ -33,7 +35,10 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       app.add_option("--aux-sigma", o->aux_sigma, "--aux-targets Gaussian sigma, in patches")->capture_default_str();
       app.add_flag("--quiet", *quiet, "no progress bar");
-      return [o, in, out, quiet] {
+      app.add_option("--shard", *shard, "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
+          ->capture_default_str();
+      return [o, in, out, quiet, shard] {
+        o->shard = gp::Shard::parse(*shard);
         o->in = *in;
         o->out = *out;
         o->progress = !*quiet;

@@ -2,6 +2,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <set>
 #include <system_error>
@@ -209,17 +210,32 @@ std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::i
 std::optional<nlohmann::json> concat_episode_meta(const std::vector<nlohmann::json>& parts,
                                                   const std::vector<std::int64_t>& counts) {
   if (parts.empty() || parts.size() != counts.size()) return std::nullopt;
-  nlohmann::json rest = parts.front();
-  if (!rest.is_object()) return std::nullopt;
-  rest.erase("episodes");
+  // The keys besides "episodes" and an integer-valued "summary" must agree.
+  auto rest_of = [](const nlohmann::json& j) {
+    nlohmann::json r = j;
+    r.erase("episodes");
+    if (r.contains("summary") && r["summary"].is_object() &&
+        std::all_of(r["summary"].begin(), r["summary"].end(), [](const nlohmann::json& v) { return v.is_number_integer(); }))
+      r.erase("summary");
+    return r;
+  };
+  if (!parts.front().is_object()) return std::nullopt;
+  const nlohmann::json rest = rest_of(parts.front());
   nlohmann::json out = parts.front();
   out["episodes"] = nlohmann::json::array();
+  const bool summed = !rest.contains("summary") && out.contains("summary");
+  if (summed) {
+    for (auto& v : out["summary"]) v = 0;
+  }
   std::int64_t offset = 0;
   for (std::size_t k = 0; k < parts.size(); ++k) {
     if (!has_episode_layout(parts[k], counts[k])) return std::nullopt;
-    nlohmann::json other = parts[k];
-    other.erase("episodes");
-    if (other != rest) return std::nullopt;
+    if (rest_of(parts[k]) != rest) return std::nullopt;
+    if (summed) {
+      for (const auto& [key, v] : parts[k]["summary"].items()) {
+        out["summary"][key] = out["summary"].value(key, std::int64_t{0}) + v.get<std::int64_t>();
+      }
+    }
     for (nlohmann::json e : parts[k]["episodes"]) {
       e["episode_index"] = e["episode_index"].get<std::int64_t>() + offset;
       out["episodes"].push_back(std::move(e));

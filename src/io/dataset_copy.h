@@ -61,7 +61,8 @@ std::map<std::string, std::filesystem::path> extra_meta_files(const std::filesys
 std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes, std::int64_t begin,
                                                  std::int64_t end);
 // parts[k] holds counts[k] episodes; the concatenation, renumbered, when every part has the
-// layout and the same other keys; nullopt otherwise.
+// layout and the same other keys, except a "summary" object of integers (per-part totals, as
+// export's cue sidecar has), which is summed; nullopt otherwise.
 std::optional<nlohmann::json> concat_episode_meta(const std::vector<nlohmann::json>& parts,
                                                   const std::vector<std::int64_t>& counts);
 

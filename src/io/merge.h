@@ -20,7 +20,8 @@
 //     decoded and re-encoded with the first input's recorded settings (logged).
 //   - Other files under meta/: a JSON file with one entry per episode ({"episodes": [{
 //     "episode_index": 0, ...}, ...]}, for each input exactly its episodes: sim_truth.json,
-//     gazeprompt_registration.json) that every input has is concatenated, renumbered; any
+//     gazeprompt_registration.json, gazeprompt_cues.json, whose integer "summary" totals are
+//     summed) that every input has is concatenated, renumbered; any
 //     other file must be identical in every input that has it and is copied once. The shard
 //     manifests are not copied.
 //

@@ -232,7 +232,9 @@ ExportSummary export_dataset(const ExportOptions& o) {
   if (o.aux_grid > 0 && !(o.aux_sigma > 0)) throw UserError("--aux-sigma must be positive, got " + std::to_string(o.aux_sigma));
   if (o.aux_grid > 0 && !ds.has_feature("observation.gaze"))
     throw UserError(o.in.string() + ": --aux-targets needs the observation.gaze feature");
-  if (target != ds.codebase_version() || o.aux_grid > 0) {
+  // A shard's layout is the converted shard: its episode e is the input's episode e + first_ep.
+  const std::int64_t first_ep = o.shard.begin(ds.num_episodes());
+  if (target != ds.codebase_version() || o.aux_grid > 0 || !o.shard.whole()) {
     io::ConvertOptions co;
     if (o.aux_grid > 0) {
       const int w = cam->width, h = cam->height, g = o.aux_grid;
@@ -258,6 +260,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
     co.out = conv;
     co.to = target;
     co.omit_videos = {head};
+    co.shard = o.shard;
     if (o.log) co.log = o.log;
     conv_guard.p = conv;
     const auto cs = io::convert_dataset(co);
@@ -294,7 +297,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
         throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " starts at " +
                         std::to_string(videos[i].from_ts) + " s in " + p + ", expected " + std::to_string(expect_from) +
                         " s (frames not contiguous at 1/fps)");
-      expect_from += static_cast<double>(ds.episode(videos[i].episode).length) / ds.fps();
+      expect_from += static_cast<double>(ds.episode(videos[i].episode + first_ep).length) / ds.fps();
     }
   }
   const std::set<std::string> head_files(group_paths.begin(), group_paths.end());
@@ -335,22 +338,22 @@ ExportSummary export_dataset(const ExportOptions& o) {
     BoundedQueue<Frame> decoded(depth), drawn(depth);
     std::exception_ptr decode_error, encode_error;
     std::int64_t total_frames = 0;
-    for (const auto& v : videos) total_frames += ds.episode(v.episode).length;
+    for (const auto& v : videos) total_frames += ds.episode(v.episode + first_ep).length;
 
     std::thread decoder([&] {
       try {
         for (std::size_t i = 0; i < videos.size(); ++i) {
-          auto reader = ds.open_video(videos[i].episode, head);
+          auto reader = ds.open_video(videos[i].episode + first_ep, head);
           std::int64_t k = 0;
           ImageRGB8 img;
           while (reader->next(img)) {
             if (!decoded.push({group_of[i], videos[i].episode, k++, std::move(img)})) return;
             img = ImageRGB8();
           }
-          if (k != ds.episode(videos[i].episode).length)
-            throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " has " +
+          if (k != ds.episode(videos[i].episode + first_ep).length)
+            throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode + first_ep) + " has " +
                             std::to_string(k) + " head frames, meta says " +
-                            std::to_string(ds.episode(videos[i].episode).length));
+                            std::to_string(ds.episode(videos[i].episode + first_ep).length));
         }
       } catch (...) {
         decode_error = std::current_exception();
@@ -393,14 +396,14 @@ ExportSummary export_dataset(const ExportOptions& o) {
       while (auto f = decoded.pop()) {
         if (f->episode != current_episode) {
           current_episode = f->episode;
-          timestamps = ds.read_column(current_episode, "timestamp");
+          timestamps = ds.read_column(current_episode + first_ep, "timestamp");
           if (o.cue == "gaze") {
-            gaze = ds.read_column(current_episode, "observation.gaze");
+            gaze = ds.read_column(current_episode + first_ep, "observation.gaze");
             has_valid = ds.has_feature("observation.gaze_valid");
-            if (has_valid) gaze_valid = ds.read_column(current_episode, "observation.gaze_valid");
+            if (has_valid) gaze_valid = ds.read_column(current_episode + first_ep, "observation.gaze_valid");
           } else {
             CueOptions co;
-            co.seed = o.seed + static_cast<unsigned long long>(current_episode);
+            co.seed = o.seed + static_cast<unsigned long long>(current_episode + first_ep);
             co.horizon_s = o.horizon_s;
             source = make_position_cue(o.cue, co);
           }

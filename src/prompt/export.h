@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/shard.h"
 
 namespace gp::prompt {
 
@@ -59,6 +60,11 @@ struct ExportOptions {
   // through conversion (data parquet and stats rewritten).
   int aux_grid = 0;
   double aux_sigma = 1.0;
+  // Only this shard (core/shard.h) of the input's episodes, renumbered from 0 (always through
+  // conversion, io/convert.h), with meta/gazeprompt_shard.json for `gazeprompt merge`. Each
+  // episode's cue and frames are those of an unsharded export (the random cue is seeded with
+  // seed + the input's episode index); the cue sidecar lists the shard's episodes and totals.
+  Shard shard{};
 };
 
 // One frame's observation.gaze_heatmap (see ExportOptions::aux_grid); empty gaze -> zeros.

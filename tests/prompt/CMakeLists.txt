@@ -11,4 +11,4 @@ if(TARGET gp_cue_check)
   gp_add_gtest(NAME prompt_test_cue_check_serve_gaze SOURCES test_cue_check_serve_gaze.cpp test_support.cpp
     LIBS gp_cue_check LABELS unit)
 endif()
-gp_add_pytest(NAME prompt_register_shard SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_register_shard.py LABELS unit)
+gp_add_pytest(NAME prompt_shards SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_shards.py LABELS unit)
