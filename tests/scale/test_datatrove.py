@@ -68,9 +68,16 @@ def test_killed_worker_rerun_equals_one_process(dataset, tmp_path):
         killed = find_process("features", "--shard", "1/2")
         if killed is None:
             time.sleep(0.01)
-        else:
-            time.sleep(0.5)  # let it write a part of its cache first
+            continue
+        # Let it write a part of its cache first (its first episode file), at most 2 s.
+        part = work / "shards" / "features" / "shard-00001"
+        until = time.monotonic() + 2
+        while time.monotonic() < until and not any(part.glob("*/ep*.pt")):
+            time.sleep(0.01)
+        try:
             os.kill(killed, signal.SIGKILL)
+        except ProcessLookupError:
+            pytest.fail("rank 1's features finished before it could be killed; use a larger dataset")
     rc = p.wait(timeout=600)
     assert killed is not None, "rank 1's `gazeprompt features` never ran"
     assert rc != 0, "the pipeline succeeded although a rank was killed"
