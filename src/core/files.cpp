@@ -18,14 +18,19 @@ namespace fs = std::filesystem;
 
 fs::path temp_path_for(const fs::path& target) {
   static std::atomic<unsigned long> counter{0};
-  fs::path tmp = target;
-  tmp += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
-  return tmp;
+  // Appended piecewise: `"." + string + ...` trips GCC 12's false -Wrestrict (bug 105329).
+  std::string name = ".";
+  name += target.filename().string();
+  name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
+  return target.parent_path() / name;
 }
 
-void remove_stale_temps(const fs::path& target) {
+std::int64_t remove_stale_temps(const fs::path& target, const std::function<void(const std::string&)>& log) {
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const std::string prefix = target.filename().string() + ".tmp-";
+  std::string prefix = ".";
+  prefix += target.filename().string();
+  prefix += ".tmp-";
+  std::int64_t removed = 0;
   std::error_code ec;
   for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
@@ -38,7 +43,10 @@ void remove_stale_temps(const fs::path& target) {
     if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
     std::error_code rm;
     fs::remove_all(it->path(), rm);
+    if (log) log("removed the temporary of an interrupted run: " + it->path().string());
+    ++removed;
   }
+  return removed;
 }
 
 void commit_temp(const fs::path& tmp, const fs::path& target) {

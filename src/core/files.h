@@ -1,8 +1,8 @@
 #pragma once
 // Files written so that no reader ever sees a half-written one, and read with errors that name
-// them. The one temporary-name rule of the project: temp_path_for(target) is
-// "<target>.tmp-<pid>-<n>" in the target's own directory (so the final rename is atomic on
-// POSIX), unique per process and call. A writer fills the temporary and renames it over the
+// them. The one temporary-name rule of the project: temp_path_for(target) is the hidden
+// ".<name>.tmp-<pid>-<n>" in the target's own directory (so the final rename is atomic on POSIX),
+// unique per process and call. A writer fills the temporary and renames it over the
 // target only once complete; on any failure the temporary is removed and the target is left as
 // it was.
 //
@@ -23,8 +23,9 @@ std::filesystem::path temp_path_for(const std::filesystem::path& target);
 
 // Removes the temporaries of `target` left by processes that no longer run (a killed writer);
 // those of live processes are kept. Writers of large outputs (datasets, run folders) call it
-// before they start.
-void remove_stale_temps(const std::filesystem::path& target);
+// before they start. Returns how many were removed; `log` (may be empty) gets one line each.
+std::int64_t remove_stale_temps(const std::filesystem::path& target,
+                                const std::function<void(const std::string&)>& log = {});
 
 // Renames `tmp` (a file, or a directory when `target` does not exist) onto `target`; on failure
 // removes `tmp` and throws.

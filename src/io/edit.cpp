@@ -239,13 +239,16 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
     }
   } conv_guard;
   fs::path layout_root = o.in;
-  if (target != ds.codebase_version() || !o.extra_features.empty()) {
+  // A shard's layout is the converted shard: its episode e is the input's episode e + first_ep.
+  const std::int64_t first_ep = o.shard.begin(ds.num_episodes());
+  if (target != ds.codebase_version() || !o.extra_features.empty() || !o.shard.whole()) {
     ConvertOptions co;
     co.in = o.in;
     co.out = conv;
     co.to = target;
     co.omit_videos = {head};
     co.extra_features = o.extra_features;
+    co.shard = o.shard;
     if (o.log) co.log = o.log;
     conv_guard.p = conv;
     const auto cs = convert_dataset(co);
@@ -281,7 +284,7 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
         throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " starts at " +
                         std::to_string(videos[i].from_ts) + " s in " + p + ", expected " + std::to_string(expect_from) +
                         " s (frames not contiguous at 1/fps)");
-      expect_from += static_cast<double>(ds.episode(videos[i].episode).length) / ds.fps();
+      expect_from += static_cast<double>(ds.episode(videos[i].episode + first_ep).length) / ds.fps();
     }
   }
   std::set<std::string> skip(group_paths.begin(), group_paths.end());
@@ -312,22 +315,22 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
     BoundedQueue<Frame> decoded(depth), edited(depth);
     std::exception_ptr decode_error, encode_error;
     std::int64_t total_frames = 0;
-    for (const auto& v : videos) total_frames += ds.episode(v.episode).length;
+    for (const auto& v : videos) total_frames += ds.episode(v.episode + first_ep).length;
 
     std::thread decoder([&] {
       try {
         for (std::size_t i = 0; i < videos.size(); ++i) {
-          auto reader = ds.open_video(videos[i].episode, head);
+          const std::int64_t source = videos[i].episode + first_ep;
+          auto reader = ds.open_video(source, head);
           std::int64_t k = 0;
           ImageRGB8 img;
           while (reader->next(img)) {
             if (!decoded.push({group_of[i], videos[i].episode, k++, std::move(img)})) return;
             img = ImageRGB8();
           }
-          if (k != ds.episode(videos[i].episode).length)
-            throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " has " +
-                            std::to_string(k) + " frames of " + head + ", meta says " +
-                            std::to_string(ds.episode(videos[i].episode).length));
+          if (k != ds.episode(source).length)
+            throw UserError(o.in.string() + ": episode " + std::to_string(source) + " has " + std::to_string(k) +
+                            " frames of " + head + ", meta says " + std::to_string(ds.episode(source).length));
         }
       } catch (...) {
         decode_error = std::current_exception();
@@ -365,10 +368,10 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
       while (auto f = decoded.pop()) {
         if (f->episode != current_episode) {
           current_episode = f->episode;
-          timestamps = ds.read_column(current_episode, "timestamp");
+          timestamps = ds.read_column(current_episode + first_ep, "timestamp");
           ++summary.episodes;
         }
-        fn(EditFrame{f->episode, f->index, timestamps.at(f->index), f->image.view()});
+        fn(EditFrame{f->episode, f->episode + first_ep, f->index, timestamps.at(f->index), f->image.view()});
         hists[current_episode].add(f->image.view());
         ++summary.frames;
         if (o.progress) o.progress(summary.frames, total_frames);

@@ -37,12 +37,14 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/shard.h"
 #include "io/convert.h"
 
 namespace gp::io {
 
 struct EditFrame {
-  std::int64_t episode = 0;  // episode_index
+  std::int64_t episode = 0;         // episode_index in the output
+  std::int64_t source_episode = 0;  // ... in the input (differs for a shard)
   std::int64_t index = 0;    // frame within the episode, 0-based
   double timestamp = 0.0;    // the data parquet's timestamp of the frame, seconds
   ImageView image;           // RGB8 HWC, the camera's size; edit in place
@@ -55,6 +57,9 @@ struct CameraEditOptions {
   std::string format;  // output codebase_version "v3.0" | "v2.1"; "" keeps the input's
   std::vector<ExtraFeature> extra_features{};
   std::set<std::string> replaced_files{};
+  // Only this shard (core/shard.h) of the input's episodes, renumbered from 0 in the output
+  // (always through conversion, which writes meta/gazeprompt_shard.json for `gazeprompt merge`).
+  Shard shard{};
   int queue_depth = 8;      // frames in flight between stages
   int encoder_threads = 0;  // 0: the encoder chooses
   std::function<void(const std::string&)> log{};                 // conversion log lines; may be empty

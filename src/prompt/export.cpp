@@ -82,6 +82,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
   eo.encoder_threads = o.encoder_threads;
   eo.log = o.log;
   eo.replaced_files = {"meta/gazeprompt_cues.json"};
+  eo.shard = o.shard;
   if (o.aux_grid > 0) {
     const io::CameraInfo* cam = nullptr;
     for (const auto& c : ds.cameras())
@@ -121,7 +122,7 @@ ExportSummary export_dataset(const ExportOptions& o) {
   const auto edit = [&](const io::EditFrame& f) {
     if (f.episode != current_episode) {
       current_episode = f.episode;
-      stream.emplace(export_cue_source(ds, f.episode, o.cue, o.seed, o.horizon_s));
+      stream.emplace(export_cue_source(ds, f.source_episode, o.cue, o.seed, o.horizon_s));
       stream->begin_episode(0.0);
       cue_episodes.push_back({{"episode_index", f.episode}, {"points", nlohmann::json::array()}});
     }

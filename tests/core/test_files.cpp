@@ -45,7 +45,7 @@ TEST(Files, TempNamesAreUniqueBesideTheTarget) {
   const fs::path a = temp_path_for(target), b = temp_path_for(target);
   EXPECT_NE(a, b);
   EXPECT_EQ(a.parent_path(), target.parent_path());
-  const std::string prefix = "out.json.tmp-" + std::to_string(::getpid()) + "-";
+  const std::string prefix = ".out.json.tmp-" + std::to_string(::getpid()) + "-";
   EXPECT_EQ(a.filename().string().rfind(prefix, 0), 0u) << a;
 }
 
@@ -90,13 +90,16 @@ TEST(Files, StaleTemporariesOfDeadProcessesAreRemoved) {
   ASSERT_GT(child, 0);
   int status = 0;
   ::waitpid(child, &status, 0);  // a pid that no longer runs
-  const fs::path dead = d.path / ("out.tmp-" + std::to_string(child) + "-0");
+  const fs::path dead = d.path / (".out.tmp-" + std::to_string(child) + "-0");
   const fs::path live = temp_path_for(target);  // this process's own
-  const fs::path other = d.path / "outer.tmp-1-0";
+  const fs::path other = d.path / ".outer.tmp-1-0";
   fs::create_directories(dead / "sub");
   fs::create_directories(live);
   fs::create_directories(other);
-  remove_stale_temps(target);
+  std::vector<std::string> lines;
+  EXPECT_EQ(remove_stale_temps(target, [&](const std::string& s) { lines.push_back(s); }), 1);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_NE(lines[0].find(dead.filename().string()), std::string::npos);
   EXPECT_FALSE(fs::exists(dead));
   EXPECT_TRUE(fs::exists(live));
   EXPECT_TRUE(fs::exists(other));  // another target's
