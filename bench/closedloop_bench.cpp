@@ -2,10 +2,9 @@
 // policy's own time (packing the observation, the websocket round trip on loopback, the
 // server's decode and reply, parsing the chunk).
 #include <chrono>
+#include <msgpack.hpp>
 #include <thread>
 #include <vector>
-
-#include <msgpack.hpp>
 
 #include "bench/harness.h"
 #include "closedloop/policies.h"
@@ -35,14 +34,14 @@ const bool registered = gp::bench::register_suite(
         const int n = r.options().repetitions > 0 ? 50 * r.options().repetitions : 300;
         for (int i = 0; i < n; ++i) {
           const auto t0 = std::chrono::steady_clock::now();
-          const std::string req =
-              gp::closedloop::pack_observation(obs, gp::closedloop::ImageLayout::kChw, world.task(), world.seed(), i, 15,
-                                               scratch);
+          const std::string req = gp::closedloop::pack_observation(
+              obs, gp::closedloop::ImageLayout::kChw, world.task(), world.seed(), i, 15, scratch);
           const std::string reply = client.request(req);
           const gp::serve::Frame f = gp::serve::unpack_frame(reply.data(), reply.size(), "reply");
           const auto* a = gp::serve::find_path(f.root(), "actions");
           gp::bench::do_not_optimize(gp::serve::as_ndarray(*a, "actions").data[0]);
-          const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+          const double us =
+              std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
           const auto* timing = gp::serve::find_path(f.root(), "server_timing/infer_ms");
           const double infer_us = timing != nullptr ? timing->as<double>() * 1000.0 : 0.0;
           if (i >= 20) {
@@ -51,9 +50,11 @@ const bool registered = gp::bench::register_suite(
           }
         }
         r.record("closedloop_request_overhead", "us", overhead_us,
-                 {{"what", "request round trip minus the server's infer time; three views (224 head, 2x 128x96), "
-                           "CHW, loopback, zero policy"}});
-        r.record("closedloop_request_total", "us", total_us, {{"what", "the same round trips, policy time included"}});
+                 {{"what",
+                   "request round trip minus the server's infer time; three views (224 head, 2x 128x96), "
+                   "CHW, loopback, zero policy"}});
+        r.record("closedloop_request_total", "us", total_us,
+                 {{"what", "the same round trips, policy time included"}});
       }
       server.stop();
       t.join();

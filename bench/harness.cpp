@@ -31,8 +31,8 @@ bool Reporter::selected(const std::string& name) const {
   return options_.filter.empty() || name.find(options_.filter) != std::string::npos;
 }
 
-double Reporter::time_ns(const std::string& name, const std::function<void()>& body,
-                         nlohmann::json extra, int repetitions) {
+double Reporter::time_ns(const std::string& name, const std::function<void()>& body, nlohmann::json extra,
+                         int repetitions) {
   if (!selected(name)) return 0.0;
   using clock = std::chrono::steady_clock;
   if (options_.repetitions > 0) repetitions = options_.repetitions;

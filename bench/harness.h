@@ -6,10 +6,9 @@
 // plus any extra fields; without --json, an aligned table.
 // Suites self-register like CLI subcommands (see bench/CMakeLists.txt).
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -17,9 +16,9 @@ namespace gp::bench {
 
 struct Options {
   bool json = false;
-  int repetitions = 0;  // 0: each measurement picks its own default
+  int repetitions = 0;      // 0: each measurement picks its own default
   double min_time_s = 0.2;  // per repetition, the body is looped until this much time passes
-  std::string filter;  // substring of the measurement name; empty runs all
+  std::string filter;       // substring of the measurement name; empty runs all
 };
 
 class Reporter {

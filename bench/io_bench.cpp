@@ -5,11 +5,12 @@
 // Records: io/decode_sequential (frames/s over every camera of every episode, each frame
 // decoded once, RGB24 out), io/read_columns (frames/s of numeric columns), io/write (frames/s
 // of LeRobotWriter incl. AV1 encoding; only when it writes).
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <string>
-#include <unistd.h>
 
 #include "bench/harness.h"
 #include "io/lerobot.h"
@@ -109,7 +110,9 @@ void run_io(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     }
     columns.push_back(static_cast<double>(rows) / seconds_since(t0));
   }
-  nlohmann::json extra = {{"dataset", root.string()}, {"frames", frames}, {"cameras", ds.cameras().size()},
+  nlohmann::json extra = {{"dataset", root.string()},
+                          {"frames", frames},
+                          {"cameras", ds.cameras().size()},
                           {"episodes", ds.num_episodes()}};
   if (!ds.cameras().empty()) {
     extra["width"] = ds.cameras()[0].width;
@@ -121,8 +124,10 @@ void run_io(gp::bench::Reporter& r, const std::vector<std::string>& args) {
   if (!tmp.empty()) fs::remove_all(tmp);
 }
 
-const bool registered = gp::bench::register_suite(
-    "io", "LeRobot dataset I/O: sequential video decode, column reads, writing (args: [DATASET] | write DIR [EPISODES FRAMES SIZE])",
-    run_io);
+const bool registered =
+    gp::bench::register_suite("io",
+                              "LeRobot dataset I/O: sequential video decode, column reads, writing (args: "
+                              "[DATASET] | write DIR [EPISODES FRAMES SIZE])",
+                              run_io);
 
 }  // namespace

@@ -2,7 +2,6 @@
 // `gazeprompt` does not link every benchmark. `gazeprompt bench ARGS...` runs this program, found
 // beside the `gazeprompt` binary, with the same ARGS.
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -20,7 +19,8 @@ int main(int argc, char** argv) {
   bool list = false;
   app.add_option("suites", suites, "suite to run, optionally followed by suite arguments");
   app.add_flag("--json", options.json, "one JSON object per measurement per line");
-  app.add_option("--repetitions", options.repetitions, "repetitions per measurement (default: per measurement)");
+  app.add_option("--repetitions", options.repetitions,
+                 "repetitions per measurement (default: per measurement)");
   app.add_option("--min-time", options.min_time_s, "seconds per repetition")->check(CLI::PositiveNumber);
   app.add_option("--filter", options.filter, "only measurements whose name contains this");
   app.add_flag("--list", list, "list the suites");

@@ -32,10 +32,14 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
   for (const auto& a : args) {  // key=value
     const auto eq = a.find('=');
     const std::string key = a.substr(0, eq), value = eq == std::string::npos ? "" : a.substr(eq + 1);
-    if (key == "threads") threads = std::stoi(value);
-    else if (key == "device") device_name = value;
-    else if (key == "big_reps") big_reps = std::stoi(value);
-    else throw std::invalid_argument("bench model: unknown argument '" + a + "' (threads=, device=, big_reps=)");
+    if (key == "threads")
+      threads = std::stoi(value);
+    else if (key == "device")
+      device_name = value;
+    else if (key == "big_reps")
+      big_reps = std::stoi(value);
+    else
+      throw std::invalid_argument("bench model: unknown argument '" + a + "' (threads=, device=, big_reps=)");
   }
   if (threads > 0) torch::set_num_threads(threads);
   const torch::Device device(device_name);
@@ -56,8 +60,11 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
         gp::bench::do_not_optimize(out.pooled.data_ptr());
       };
       const double gflop = vision_gflop(config.vision, batch);
-      nlohmann::json extra = {{"batch", batch}, {"dtype", dt}, {"device", device_name},
-                              {"threads", torch::get_num_threads()}, {"gflop", gflop}};
+      nlohmann::json extra = {{"batch", batch},
+                              {"dtype", dt},
+                              {"device", device_name},
+                              {"threads", torch::get_num_threads()},
+                              {"gflop", gflop}};
       if (batch == 1) {
         rep.time_ns(name, body, extra, 7);
       } else {
@@ -66,7 +73,8 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
         for (int r = 0; r < big_reps; ++r) {
           const auto t0 = std::chrono::steady_clock::now();
           body();
-          samples.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
+          samples.push_back(
+              std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
         }
         std::sort(samples.begin(), samples.end());
         rep.record(name, "ns", samples, extra);
@@ -75,6 +83,7 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
   }
 }
 
-const bool registered = gp::bench::register_suite("model", "CLIP ViT-B/16 vision tower, batch 1/64, fp32/bf16", run);
+const bool registered =
+    gp::bench::register_suite("model", "CLIP ViT-B/16 vision tower, batch 1/64, fp32/bf16", run);
 
 }  // namespace

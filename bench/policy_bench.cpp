@@ -30,25 +30,31 @@ const bool registered = gp::bench::register_suite(
       auto mask = torch::ones({batch, 8}, torch::kBool);
       auto target = torch::randn({batch, cfg.horizon, 14});
       auto gaze = torch::softmax(torch::randn({batch, g * g}), 1);
-      const nlohmann::json extra = {{"batch", batch},
-                                    {"params", model->parameter_count()},
-                                    {"threads", torch::get_num_threads()}};
+      const nlohmann::json extra = {
+          {"batch", batch}, {"params", model->parameter_count()}, {"threads", torch::get_num_threads()}};
       model->train();
-      r.time_ns("policy.train_step.b" + std::to_string(batch), [&] {
-        auto out = model->forward(head, left, right, state, text, mask);
-        auto loss = gp::policy::chunk_l1_loss(out.actions, target) + 0.1 * gp::policy::attention_kl_loss(out.attention, gaze);
-        opt.zero_grad();
-        loss.backward();
-        opt.step();
-      }, extra, 5);
+      r.time_ns(
+          "policy.train_step.b" + std::to_string(batch),
+          [&] {
+            auto out = model->forward(head, left, right, state, text, mask);
+            auto loss = gp::policy::chunk_l1_loss(out.actions, target) +
+                        0.1 * gp::policy::attention_kl_loss(out.attention, gaze);
+            opt.zero_grad();
+            loss.backward();
+            opt.step();
+          },
+          extra, 5);
       model->eval();
       auto h1 = head.slice(0, 0, 1), l1 = left.slice(0, 0, 1), r1 = right.slice(0, 0, 1);
       auto s1 = state.slice(0, 0, 1), t1 = text.slice(0, 0, 1), m1 = mask.slice(0, 0, 1);
-      r.time_ns("policy.act.b1", [&] {
-        torch::InferenceMode guard;
-        auto out = model->forward(h1, l1, r1, s1, t1, m1);
-        gp::bench::do_not_optimize(out.actions.data_ptr<float>());
-      }, {{"params", model->parameter_count()}, {"threads", torch::get_num_threads()}}, 9);
+      r.time_ns(
+          "policy.act.b1",
+          [&] {
+            torch::InferenceMode guard;
+            auto out = model->forward(h1, l1, r1, s1, t1, m1);
+            gp::bench::do_not_optimize(out.actions.data_ptr<float>());
+          },
+          {{"params", model->parameter_count()}, {"threads", torch::get_num_threads()}}, 9);
     });
 
 }  // namespace

@@ -2,6 +2,8 @@
 // second through decode -> cue -> crosshair -> encode) against a bare `ffmpeg` transcode of
 // the same head video files with the same codec settings, measured in one run.
 // Without dataset= a synthetic dataset (2 episodes x 150 frames, 224x224 AV1) is written first.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,7 +11,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-#include <unistd.h>
 
 #include "bench/harness.h"
 #include "core/crosshair.h"
@@ -24,7 +25,8 @@ namespace fs = std::filesystem;
 fs::path synthetic_dataset(const fs::path& root) {
   gp::io::DatasetSpec spec;
   spec.fps = 15;
-  spec.features = {{"observation.gaze", "float32", 2, nullptr}, {"observation.gaze_valid", "bool", 1, nullptr}};
+  spec.features = {{"observation.gaze", "float32", 2, nullptr},
+                   {"observation.gaze_valid", "bool", 1, nullptr}};
   spec.cameras = {{"observation.images.cam_high", 224, 224, ""}};
   gp::io::LeRobotWriter w(root, spec);
   gp::ImageRGB8 img(224, 224);
@@ -54,7 +56,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 const bool registered = gp::bench::register_suite(
-    "prompt", "export throughput vs a bare ffmpeg transcode of the same head video ([dataset=DIR] [cue=NAME])",
+    "prompt",
+    "export throughput vs a bare ffmpeg transcode of the same head video ([dataset=DIR] [cue=NAME])",
     [](gp::bench::Reporter& r, const std::vector<std::string>& args) {
       fs::path dataset;
       std::string cue = "gaze";
@@ -76,7 +79,8 @@ const bool registered = gp::bench::register_suite(
         head = cam->key;
       }
       const auto& finfo = ds.features()[head].value("info", nlohmann::json::object());
-      const int crf = finfo.value("video.crf", 30), gop = finfo.value("video.g", 2), preset = finfo.value("video.preset", 12);
+      const int crf = finfo.value("video.crf", 30), gop = finfo.value("video.g", 2),
+                preset = finfo.value("video.preset", 12);
       const int reps = r.options().repetitions > 0 ? r.options().repetitions : 3;
 
       std::vector<double> export_fps, ffmpeg_fps;
@@ -101,18 +105,20 @@ const bool registered = gp::bench::register_suite(
           if (!e.is_regular_file() || e.path().extension() != ".mp4") continue;
           const std::string codec = cam->codec == "h264" ? "libx264" : "libsvtav1";
           const std::string preset_arg = cam->codec == "h264" ? "" : " -preset " + std::to_string(preset);
-          const std::string cmd = "ffmpeg -nostdin -y -loglevel error -i '" + e.path().string() + "' -c:v " + codec +
-                                  " -g " + std::to_string(gop) + " -crf " + std::to_string(crf) + preset_arg +
-                                  " -pix_fmt yuv420p '" + (tmp / "ref.mp4").string() + "'";
-          if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "bench prompt: ffmpeg failed: %s\n", cmd.c_str());
+          const std::string cmd = "ffmpeg -nostdin -y -loglevel error -i '" + e.path().string() + "' -c:v " +
+                                  codec + " -g " + std::to_string(gop) + " -crf " + std::to_string(crf) +
+                                  preset_arg + " -pix_fmt yuv420p '" + (tmp / "ref.mp4").string() + "'";
+          if (std::system(cmd.c_str()) != 0)
+            std::fprintf(stderr, "bench prompt: ffmpeg failed: %s\n", cmd.c_str());
         }
         ffmpeg_fps.push_back(frames / seconds_since(t1));
       }
       std::sort(export_fps.begin(), export_fps.end());
       std::sort(ffmpeg_fps.begin(), ffmpeg_fps.end());
       const double ratio = ffmpeg_fps[ffmpeg_fps.size() / 2] / export_fps[export_fps.size() / 2];
-      nlohmann::json extra = {{"frames", frames}, {"cue", cue}, {"codec", cam->codec}, {"crf", crf}, {"g", gop},
-                              {"preset", preset}, {"width", cam->width}, {"height", cam->height}};
+      nlohmann::json extra = {
+          {"frames", frames}, {"cue", cue},       {"codec", cam->codec}, {"crf", crf},
+          {"g", gop},         {"preset", preset}, {"width", cam->width}, {"height", cam->height}};
       r.record("export_fps", "frames/s", export_fps, extra);
       r.record("ffmpeg_transcode_fps", "frames/s", ffmpeg_fps, extra);
       extra["definition"] = "median ffmpeg frames/s / median export frames/s (target <= 1.25)";

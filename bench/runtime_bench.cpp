@@ -68,7 +68,8 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     nlohmann::json extra = common;
     extra["device"] = m.device.str();
     extra["dtype"] = m.bf16 ? "bf16" : "fp32";
-    r.time_ns(m.name, [&] { last = stream.step(frames[k++ % frames.size()].view()); }, extra, 7);
+    r.time_ns(
+        m.name, [&] { last = stream.step(frames[k++ % frames.size()].view()); }, extra, 7);
   }
 
   const std::string async_name = "runtime/step_vitb16_cpu_async_caller";
@@ -81,7 +82,8 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
       cue.wait_idle();  // a robot step is longer than the prediction
       const auto t0 = std::chrono::steady_clock::now();
       gp::bench::do_not_optimize(cue.next(frames[i % frames.size()].view(), 0.1 * i).point.has_value());
-      samples.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
+      samples.push_back(
+          std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
     }
     nlohmann::json extra = common;
     extra["note"] = "time next() takes on the caller's thread; the cue returned is frame k-1's";

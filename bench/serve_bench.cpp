@@ -11,12 +11,11 @@
 // Args: [requests per mode (default 400)]
 // GCC 12 reports -Wnull-dereference inside Asio's scheduler after inlining (not this code).
 #pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <algorithm>
+#include <atomic>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
-
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <random>
 #include <thread>
@@ -72,7 +71,8 @@ std::string observation_frame() {
 // The upstream: accepts connections until the io_context stops; a thread per connection.
 class Upstream {
  public:
-  Upstream() : acceptor_(ioc_, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0)), reply_(packed_reply()) {
+  Upstream()
+      : acceptor_(ioc_, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0)), reply_(packed_reply()) {
     thread_ = std::thread([this] { loop(); });
   }
   ~Upstream() {
@@ -171,10 +171,13 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     gp::serve::RequestProcessor proc(popts, gp::make_position_cue(cue));
     std::string scratch = frame;
     double t = 0.0;
-    r.time_ns("serve/process_request_" + cue, [&] {
-      std::copy(frame.begin(), frame.end(), scratch.begin());
-      gp::bench::do_not_optimize(proc.process_request(scratch.data(), scratch.size(), t += 0.01).drawn);
-    }, {{"frame_bytes", frame.size()}, {"note", "includes a 450 KB memcpy restoring the frame"}});
+    r.time_ns(
+        "serve/process_request_" + cue,
+        [&] {
+          std::copy(frame.begin(), frame.end(), scratch.begin());
+          gp::bench::do_not_optimize(proc.process_request(scratch.data(), scratch.size(), t += 0.01).drawn);
+        },
+        {{"frame_bytes", frame.size()}, {"note", "includes a 450 KB memcpy restoring the frame"}});
   }
 
   std::vector<double> direct;
@@ -204,9 +207,11 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
           }
           for (int i = 0; i < 20; ++i) via.push_back(to_proxy.round_trip_us(frame));
         }
-        if (first) r.record("serve/roundtrip_direct", "us", direct, {{"frame_bytes", frame.size()}, {"images", 3}});
+        if (first)
+          r.record("serve/roundtrip_direct", "us", direct, {{"frame_bytes", frame.size()}, {"images", 3}});
         r.record("serve/roundtrip_proxy_" + cue, "us", via,
-                 {{"frame_bytes", frame.size()}, {"images", 3},
+                 {{"frame_bytes", frame.size()},
+                  {"images", 3},
                   {"added_us_median", median(via) - median(direct)},
                   {"ratio_median", median(via) / median(direct)}});
       }

@@ -115,7 +115,8 @@ const bool registered = gp::bench::register_suite(
           std::filesystem::remove_all(so.out);
         }
         r.record(name, "frames/s", fps,
-                 {{"what", std::string("6 tasks x 1 episode, ") + (av1 ? "AV1" : "H.264") + ", whole dataset written"}});
+                 {{"what", std::string("6 tasks x 1 episode, ") + (av1 ? "AV1" : "H.264") +
+                               ", whole dataset written"}});
       }
 #endif
     });

@@ -3,7 +3,6 @@
 // Args: [episodes_per_task=3] [length=60] [vitb16]: with `vitb16` the epoch comparison uses
 // random-weight ViT-B/16 encoders and the paper's head (batch 8, one repetition) and stops there.
 #include <torch/torch.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -11,9 +10,9 @@
 #include <filesystem>
 #include <string>
 
+#include "app/demo.h"
 #include "bench/harness.h"
 #include "model/predictor_run.h"
-#include "app/demo.h"
 #include "train/evaluate.h"
 #include "train/feature_cache.h"
 #include "train/synthetic_source.h"
@@ -24,7 +23,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 void step_bench(gp::bench::Reporter& r, const std::string& name, gp::model::PredictorConfig cfg, int batch) {
   torch::manual_seed(0);
@@ -34,12 +35,18 @@ void step_bench(gp::bench::Reporter& r, const std::string& name, gp::model::Pred
   auto txt = torch::randn({batch, 6, cfg.text_width});
   auto msk = torch::ones({batch, 6}, torch::kBool);
   auto target = torch::softmax(torch::randn({batch, 224 * 224}), 1);
-  r.time_ns(name, [&] {
-    opt.zero_grad();
-    auto loss = -(target * torch::log_softmax(head->forward(vis, txt, msk).flatten(1), 1)).sum(1).mean();
-    loss.backward();
-    opt.step();
-  }, {{"batch", batch}, {"trainable_params", head->parameter_count()}, {"threads", torch::get_num_threads()}}, 5);
+  r.time_ns(
+      name,
+      [&] {
+        opt.zero_grad();
+        auto loss = -(target * torch::log_softmax(head->forward(vis, txt, msk).flatten(1), 1)).sum(1).mean();
+        loss.backward();
+        opt.step();
+      },
+      {{"batch", batch},
+       {"trainable_params", head->parameter_count()},
+       {"threads", torch::get_num_threads()}},
+      5);
 }
 
 const bool registered = gp::bench::register_suite(
@@ -52,12 +59,14 @@ const bool registered = gp::bench::register_suite(
       const auto tiny = gp::model::FrozenEncoders::tiny_config();
       demo.vision_width = static_cast<int>(tiny.vision.hidden_size);
       demo.text_width = static_cast<int>(tiny.text.hidden_size);
-      step_bench(r, "train.step.demo_head.b" + std::to_string(demo_opts.batch_size), demo, demo_opts.batch_size);
+      step_bench(r, "train.step.demo_head.b" + std::to_string(demo_opts.batch_size), demo,
+                 demo_opts.batch_size);
       gp::model::PredictorConfig paper;  // ViT-B/16 widths, 2.87M params
       step_bench(r, "train.step.paper_head_vitb16.b8", paper, 8);
 
       const bool vitb16 = args.size() > 2 && args[2] == "vitb16";
-      auto enc = vitb16 ? gp::model::FrozenEncoders::make_random_vitb16(1, torch::kCPU) : gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
+      auto enc = vitb16 ? gp::model::FrozenEncoders::make_random_vitb16(1, torch::kCPU)
+                        : gp::model::FrozenEncoders::make_tiny(1, torch::kCPU);
       const std::string enc_name = vitb16 ? "vitb16-random" : "tiny";
       gp::train::SyntheticSource src(per_task, length, 224);
       const auto dir = fs::temp_directory_path() / ("gp_bench_train_" + std::to_string(::getpid()));
@@ -68,7 +77,8 @@ const bool registered = gp::bench::register_suite(
       o.batch_size = vitb16 ? 8 : demo_opts.batch_size;
       o.lr = 1e-3;
       o.warmup_steps = 5;
-      o.predictor = vitb16 ? gp::model::PredictorConfig{} : gp::app::demo_predictor_config(demo_opts.head_width);
+      o.predictor =
+          vitb16 ? gp::model::PredictorConfig{} : gp::app::demo_predictor_config(demo_opts.head_width);
       o.encoder_json = {{"kind", enc_name}};
       // Cache fill (first run), then epochs with a warm cache vs recomputing every window.
       o.out = dir / "fill";
@@ -90,8 +100,10 @@ const bool registered = gp::bench::register_suite(
       std::sort(cached.begin(), cached.end());
       std::sort(recomputed.begin(), recomputed.end());
       const auto mid = cached.size() / 2;
-      const nlohmann::json extra = {{"episodes", src.episodes().size()}, {"steps_per_epoch", fill.steps},
-                                    {"cache_fill_s", fill.feature_seconds}, {"encoder", enc_name}};
+      const nlohmann::json extra = {{"episodes", src.episodes().size()},
+                                    {"steps_per_epoch", fill.steps},
+                                    {"cache_fill_s", fill.feature_seconds},
+                                    {"encoder", enc_name}};
       r.record("train.epoch.cached_features", "s", cached, extra);
       r.record("train.epoch.recomputed_features", "s", recomputed,
                {{"speedup_cached_vs_recomputed", recomputed[mid] / cached[mid]}, {"encoder", enc_name}});
@@ -113,9 +125,10 @@ const bool registered = gp::bench::register_suite(
       std::vector<std::int64_t> all;
       for (std::int64_t f = 0; f < ep.length; ++f) all.push_back(f);
       cache.ensure(ep.episode_index, all);
-      const double ns = r.time_ns("train.eval.episode", [&] {
-        gp::train::predict_episode(run, cache, src, ep.episode_index, ep.instruction);
-      }, {{"frames", ep.length}}, 5);
+      const double ns = r.time_ns(
+          "train.eval.episode",
+          [&] { gp::train::predict_episode(run, cache, src, ep.episode_index, ep.instruction); },
+          {{"frames", ep.length}}, 5);
       r.record("train.eval.frames_per_s", "frames/s", {ep.length / (ns * 1e-9)}, {{"head", "demo"}});
       fs::remove_all(dir);
     });

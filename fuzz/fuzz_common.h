@@ -38,7 +38,8 @@ inline std::vector<std::string> split_parts(std::string_view text) {
 
 // A scratch directory for this process, emptied on each call.
 inline std::filesystem::path scratch_dir(const char* name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("gp_fuzz_" + std::string(name) + "_" + std::to_string(::getpid()));
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("gp_fuzz_" + std::string(name) + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

@@ -10,7 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::filesystem::remove_all(dir / "meta");
   const auto parts = gp::fuzz::split_parts(gp::fuzz::as_text(data, size));
   const char* names[] = {"info.json", "episodes.jsonl", "tasks.jsonl"};
-  for (std::size_t i = 0; i < parts.size() && i < 3; ++i) gp::fuzz::write_file(dir / "meta" / names[i], parts[i]);
+  for (std::size_t i = 0; i < parts.size() && i < 3; ++i)
+    gp::fuzz::write_file(dir / "meta" / names[i], parts[i]);
   try {
     const auto ds = gp::io::LeRobotDataset::open(dir, false);
     for (std::int64_t e = 0; e < ds.num_episodes(); ++e) (void)ds.episode(e);

@@ -8,7 +8,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const auto dir = gp::fuzz::scratch_dir("raw_recording");
-  static const std::string calibration = gp::prompt::calibration_to_json(gp::prompt::sim_calibration(224)).dump();
+  static const std::string calibration =
+      gp::prompt::calibration_to_json(gp::prompt::sim_calibration(224)).dump();
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   gp::fuzz::write_file(dir / "calibration.json", calibration);

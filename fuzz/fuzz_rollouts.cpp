@@ -5,7 +5,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
-    const auto rollouts = gp::analysis::parse_rollouts_csv(std::string(gp::fuzz::as_text(data, size)), "fuzz.csv");
+    const auto rollouts =
+        gp::analysis::parse_rollouts_csv(std::string(gp::fuzz::as_text(data, size)), "fuzz.csv");
     const auto tables = gp::analysis::summarize_rollouts(rollouts, std::nullopt);
     (void)gp::analysis::format_tables(tables);
   } catch (const gp::UserError&) {

@@ -9,7 +9,8 @@
 #include "model/tokenizer.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::unique_ptr<gp::model::ClipTokenizer> tok = []() -> std::unique_ptr<gp::model::ClipTokenizer> {
+  static const std::unique_ptr<gp::model::ClipTokenizer> tok =
+      []() -> std::unique_ptr<gp::model::ClipTokenizer> {
     const char* p = std::getenv("GP_CLIP_BPE_GZ");
     if (p == nullptr) return nullptr;
     return std::make_unique<gp::model::ClipTokenizer>(gp::model::ClipTokenizer::from_bpe_gz(p));

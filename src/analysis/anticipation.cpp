@@ -29,13 +29,16 @@ void check_lengths(std::span<const Vec2> gaze, std::span<const std::uint8_t> val
 }  // namespace
 
 std::optional<std::int64_t> movement_onset(std::span<const double> state, std::int64_t dim,
-                                           std::span<const int> joints, double fps, const OnsetOptions& options) {
+                                           std::span<const int> joints, double fps,
+                                           const OnsetOptions& options) {
   if (dim <= 0 || state.size() % static_cast<std::size_t>(dim) != 0) {
-    throw UserError("movement_onset: state size " + std::to_string(state.size()) + " is not a multiple of dim " +
-                    std::to_string(dim));
+    throw UserError("movement_onset: state size " + std::to_string(state.size()) +
+                    " is not a multiple of dim " + std::to_string(dim));
   }
   for (int j : joints) {
-    if (j < 0 || j >= dim) throw UserError("movement_onset: joint index " + std::to_string(j) + " outside the state's " + std::to_string(dim) + " dimensions");
+    if (j < 0 || j >= dim)
+      throw UserError("movement_onset: joint index " + std::to_string(j) + " outside the state's " +
+                      std::to_string(dim) + " dimensions");
   }
   const auto frames = static_cast<std::int64_t>(state.size()) / dim;
   int run = 0;
@@ -48,8 +51,9 @@ std::optional<std::int64_t> movement_onset(std::span<const double> state, std::i
   return std::nullopt;
 }
 
-std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
-                                                   std::int64_t t, Vec2 centre, double radius) {
+std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze,
+                                                   std::span<const std::uint8_t> valid, std::int64_t t,
+                                                   Vec2 centre, double radius) {
   check_lengths(gaze, valid);
   if (t < 0 || t >= static_cast<std::int64_t>(gaze.size())) return std::nullopt;
   if (is_valid(valid, t) && !within(gaze[t], centre, radius)) return std::nullopt;
@@ -62,9 +66,9 @@ std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze, s
   return start;
 }
 
-LeadResult movement_lead(std::span<const double> state, std::int64_t dim, std::span<const int> joints, double fps,
-                         std::span<const Vec2> gaze, std::span<const std::uint8_t> valid, double radius,
-                         const OnsetOptions& options) {
+LeadResult movement_lead(std::span<const double> state, std::int64_t dim, std::span<const int> joints,
+                         double fps, std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
+                         double radius, const OnsetOptions& options) {
   check_lengths(gaze, valid);
   LeadResult r;
   r.event_frame = movement_onset(state, dim, joints, fps, options);
@@ -102,8 +106,9 @@ std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const 
   // Initial state: closed if below the midpoint of the hysteresis band.
   bool closed = openness(gripper[0]) < 0.5 * (options.closed_below + options.open_above);
   if (!(options.event_level >= options.closed_below && options.event_level <= options.open_above)) {
-    throw UserError("gripper event level " + std::to_string(options.event_level) + " must lie in [closed_below " +
-                    std::to_string(options.closed_below) + ", open_above " + std::to_string(options.open_above) + "]");
+    throw UserError("gripper event level " + std::to_string(options.event_level) +
+                    " must lie in [closed_below " + std::to_string(options.closed_below) + ", open_above " +
+                    std::to_string(options.open_above) + "]");
   }
   std::size_t earliest = 1;  // an event is placed no earlier than the frame after the previous one
   for (std::size_t t = 1; t < gripper.size(); ++t) {
@@ -118,14 +123,16 @@ std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const 
       --s;
     }
     closed = close_now;
-    events.push_back({close_now ? GripperEvent::Kind::kGrasp : GripperEvent::Kind::kRelease, static_cast<std::int64_t>(s)});
+    events.push_back({close_now ? GripperEvent::Kind::kGrasp : GripperEvent::Kind::kRelease,
+                      static_cast<std::int64_t>(s)});
     earliest = t + 1;
   }
   return events;
 }
 
 std::optional<std::int64_t> final_dwell_onset(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
-                                              std::int64_t event_frame, Vec2 anchor, double radius, int min_frames) {
+                                              std::int64_t event_frame, Vec2 anchor, double radius,
+                                              int min_frames) {
   check_lengths(gaze, valid);
   const auto frames = static_cast<std::int64_t>(gaze.size());
   std::optional<std::int64_t> best;
@@ -157,7 +164,8 @@ namespace {
 void check_same_size(const ImageRGB8& a, const ImageRGB8& b) {
   if (a.width != b.width || a.height != b.height) {
     throw UserError("image difference: frames differ in size (" + std::to_string(a.width) + "x" +
-                    std::to_string(a.height) + " vs " + std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
+                    std::to_string(a.height) + " vs " + std::to_string(b.width) + "x" +
+                    std::to_string(b.height) + ")");
   }
 }
 
@@ -254,7 +262,8 @@ std::vector<ChangeBlob> blobs_of(std::vector<std::uint8_t>& changed, int w, int 
     }
     out.push_back(b);
   }
-  std::stable_sort(out.begin(), out.end(), [](const ChangeBlob& a, const ChangeBlob& b) { return a.pixels > b.pixels; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const ChangeBlob& a, const ChangeBlob& b) { return a.pixels > b.pixels; });
   return out;
 }
 
@@ -266,7 +275,8 @@ std::optional<Vec2> largest_blob_centroid(std::vector<std::uint8_t>& changed, in
 
 }  // namespace
 
-std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options) {
+std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after,
+                                            const DiffOptions& options) {
   check_same_size(before, after);
   const int w = before.width, h = before.height;
   std::vector<std::uint8_t> changed(static_cast<std::size_t>(w) * h, 0);
@@ -278,8 +288,8 @@ namespace {
 
 // Per-pixel, per-channel median of the frames, and whether each pixel is settled (at least
 // `fraction` of the frames within `tolerance` of the median in every channel).
-void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double fraction, std::vector<std::uint8_t>& median,
-                        std::vector<std::uint8_t>& settled) {
+void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double fraction,
+                        std::vector<std::uint8_t>& median, std::vector<std::uint8_t>& settled) {
   const int n = static_cast<int>(frames.size());
   const int pixels = frames[0].width * frames[0].height;
   median.assign(static_cast<std::size_t>(pixels) * 3, 0);
@@ -295,7 +305,8 @@ void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double
     int close = 0;
     for (int k = 0; k < n; ++k) {
       int d = 0;
-      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(frames[k].data[3 * i + c]) - int(median[3 * i + c])));
+      for (int c = 0; c < 3; ++c)
+        d = std::max(d, std::abs(int(frames[k].data[3 * i + c]) - int(median[3 * i + c])));
       close += d <= tolerance;
     }
     settled[i] = close >= need;
@@ -304,8 +315,9 @@ void median_and_settled(std::span<const ImageRGB8> frames, int tolerance, double
 
 }  // namespace
 
-std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                            const ChangeOptions& o, const ImageRGB8* event) {
+std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before,
+                                            std::span<const ImageRGB8> after, const ChangeOptions& o,
+                                            const ImageRGB8* event) {
   if (before.empty() || after.empty()) return {};
   for (const ImageRGB8& f : before) check_same_size(before[0], f);
   for (const ImageRGB8& f : after) check_same_size(before[0], f);
@@ -324,8 +336,8 @@ std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, s
                   event ? event->data.data() : nullptr, o.changed_threshold);
 }
 
-std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                           const ChangeOptions& o) {
+std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before,
+                                           std::span<const ImageRGB8> after, const ChangeOptions& o) {
   const auto blobs = window_change_blobs(before, after, o);
   if (blobs.empty()) return std::nullopt;
   return blobs.front().centroid;
@@ -338,7 +350,8 @@ double colour_distance(const std::array<double, 3>& a, const std::array<double, 
 }
 
 bool ChangeBlob::departure() const {
-  return ring > 0 && colour_distance(after_rgb, after_ring_rgb) < colour_distance(before_rgb, before_ring_rgb);
+  return ring > 0 &&
+         colour_distance(after_rgb, after_ring_rgb) < colour_distance(before_rgb, before_ring_rgb);
 }
 
 const char* lead_kind_name(LeadKind kind) {
@@ -357,7 +370,8 @@ std::vector<LeadSummary> summarize_leads(const std::vector<LeadSample>& samples)
   std::vector<LeadSummary> out;
   std::vector<std::vector<double>> values;
   for (const LeadSample& s : samples) {
-    auto it = std::find_if(out.begin(), out.end(), [&](const LeadSummary& x) { return x.task == s.task && x.kind == s.kind; });
+    auto it = std::find_if(out.begin(), out.end(),
+                           [&](const LeadSummary& x) { return x.task == s.task && x.kind == s.kind; });
     if (it == out.end()) {
       out.push_back({s.task, s.kind, 0, 0, 0.0, 0.0});
       values.emplace_back();

@@ -31,14 +31,16 @@ struct OnsetOptions {
 // exceeds the threshold. state: [T, dim] row-major; joints: column indices into it. Velocity of
 // frame t is (state[t] - state[t-1]) * fps, for t >= 1 (frame 0 has none). nullopt: no onset.
 std::optional<std::int64_t> movement_onset(std::span<const double> state, std::int64_t dim,
-                                           std::span<const int> joints, double fps, const OnsetOptions& options = {});
+                                           std::span<const int> joints, double fps,
+                                           const OnsetOptions& options = {});
 
 // Start of the final continuous dwell within `radius` px of `centre` that contains frame `t`:
 // the smallest s <= t such that every frame in [s, t] is within the radius. Frames whose
 // `valid` entry is false (tracker dropout; empty span = all valid) neither break nor count as
 // leaving the dwell. nullopt when frame t itself is outside the radius.
-std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
-                                                   std::int64_t t, Vec2 centre, double radius);
+std::optional<std::int64_t> dwell_start_containing(std::span<const Vec2> gaze,
+                                                   std::span<const std::uint8_t> valid, std::int64_t t,
+                                                   Vec2 centre, double radius);
 
 // Movement lead of one episode: onset t (movement_onset), g0 = gaze at t (the last valid
 // sample at or before t), s = dwell_start_containing(g0, radius); lead = t - s frames.
@@ -49,9 +51,9 @@ struct LeadResult {
   std::optional<std::int64_t> lead_frames;
   std::string excluded_reason;
 };
-LeadResult movement_lead(std::span<const double> state, std::int64_t dim, std::span<const int> joints, double fps,
-                         std::span<const Vec2> gaze, std::span<const std::uint8_t> valid, double radius,
-                         const OnsetOptions& options = {});
+LeadResult movement_lead(std::span<const double> state, std::int64_t dim, std::span<const int> joints,
+                         double fps, std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
+                         double radius, const OnsetOptions& options = {});
 
 // --- gripper events (T3 style) ---------------------------------------------------------
 
@@ -85,20 +87,22 @@ std::vector<GripperEvent> gripper_events(std::span<const double> gripper, const 
 // that starts last; returns its first frame. Invalid frames (valid[t] == 0) are skipped (they
 // neither extend nor break a run). nullopt when there is none.
 std::optional<std::int64_t> final_dwell_onset(std::span<const Vec2> gaze, std::span<const std::uint8_t> valid,
-                                              std::int64_t event_frame, Vec2 anchor, double radius, int min_frames);
+                                              std::int64_t event_frame, Vec2 anchor, double radius,
+                                              int min_frames);
 
 // --- image-difference anchors ------------------------------------------------------------
 
 struct DiffOptions {
-  int threshold = 40;        // per-pixel max |channel difference| counted as changed
-  int min_pixels = 4;        // smaller blobs are noise
+  int threshold = 40;  // per-pixel max |channel difference| counted as changed
+  int min_pixels = 4;  // smaller blobs are noise
 };
 
 // Centroid (pixel coordinates of core/image.h) of the largest 8-connected region of pixels
 // that differ between two equally sized frames; nullopt when nothing changed enough. Used as a
 // gaze-independent anchor: the region that changes around a grasp is where the object was,
 // around a release where it was put down.
-std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after, const DiffOptions& options = {});
+std::optional<Vec2> largest_change_centroid(const ImageRGB8& before, const ImageRGB8& after,
+                                            const DiffOptions& options = {});
 
 // Persistent change around an event, from two windows of head frames: `before` = frames
 // [event - far, event - near), `after` = frames (event + near, event + far] (near skips the
@@ -119,7 +123,8 @@ struct ChangeOptions {
   int min_pixels = 4;
   int ring_pixels = 2;  // width of the surround each changed region is compared with (ChangeBlob)
 };
-std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
+std::optional<Vec2> window_change_centroid(std::span<const ImageRGB8> before,
+                                           std::span<const ImageRGB8> after,
                                            const ChangeOptions& options = {});
 
 // All changed regions of the same comparison (at least min_pixels each), largest first, with
@@ -141,8 +146,10 @@ struct ChangeBlob {
   // before (a departure, what a grasp leaves behind); otherwise something arrived (a release).
   bool departure() const;
 };
-std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before, std::span<const ImageRGB8> after,
-                                            const ChangeOptions& options = {}, const ImageRGB8* event = nullptr);
+std::vector<ChangeBlob> window_change_blobs(std::span<const ImageRGB8> before,
+                                            std::span<const ImageRGB8> after,
+                                            const ChangeOptions& options = {},
+                                            const ImageRGB8* event = nullptr);
 
 // Largest per-channel absolute difference of two mean colours.
 double colour_distance(const std::array<double, 3>& a, const std::array<double, 3>& b);
@@ -157,10 +164,10 @@ struct LeadSample {
   std::int64_t episode = 0;
   LeadKind kind = LeadKind::kMovement;
   std::int64_t event_frame = 0;
-  std::optional<double> lead_ms;  // empty: excluded
-  std::string excluded_reason;    // why, when excluded ("dwell ongoing at start", "no onset", ...)
-  std::optional<Vec2> anchor;     // grasp/release: the image-change anchor (head px), when found
-  int gripper = -1;               // grasp/release: the gripper state column; -1 for movement
+  std::optional<double> lead_ms;        // empty: excluded
+  std::string excluded_reason;          // why, when excluded ("dwell ongoing at start", "no onset", ...)
+  std::optional<Vec2> anchor;           // grasp/release: the image-change anchor (head px), when found
+  int gripper = -1;                     // grasp/release: the gripper state column; -1 for movement
   std::optional<Vec2> change_anchor{};  // the change's own centroid, before release pooling
 };
 

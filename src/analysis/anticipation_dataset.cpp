@@ -13,7 +13,8 @@ namespace gp::analysis {
 namespace {
 
 std::vector<Vec2> gaze_points(const io::Column& c, const std::string& key) {
-  if (c.dim != 2) throw UserError("feature '" + key + "' must have 2 values per frame, has " + std::to_string(c.dim));
+  if (c.dim != 2)
+    throw UserError("feature '" + key + "' must have 2 values per frame, has " + std::to_string(c.dim));
   std::vector<Vec2> g(c.values.size() / 2);
   for (std::size_t t = 0; t < g.size(); ++t) g[t] = {c.values[2 * t], c.values[2 * t + 1]};
   return g;
@@ -28,12 +29,14 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
   for (const auto& c : ds.cameras()) {
     if (c.key == o.camera) camera = &c;
   }
-  if (camera == nullptr) throw UserError(root.string() + ": no camera '" + o.camera + "' (set the head camera key)");
+  if (camera == nullptr)
+    throw UserError(root.string() + ": no camera '" + o.camera + "' (set the head camera key)");
   const double scale = camera->width / 2160.0;
   const double r_move = o.movement_radius_2160 * scale, r_event = o.event_radius_2160 * scale;
   std::vector<int> joints = o.joints;
   if (joints.empty()) {
-    if (o.arm != "right" && o.arm != "left") throw UserError("arm must be 'right' or 'left', got '" + o.arm + "'");
+    if (o.arm != "right" && o.arm != "left")
+      throw UserError("arm must be 'right' or 'left', got '" + o.arm + "'");
     const int base = o.arm == "right" ? 0 : 7;
     for (int j = 0; j < 6; ++j) joints.push_back(base + j);
   }
@@ -66,7 +69,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     if (o.movement) {
       const LeadResult r = movement_lead(state.values, state.dim, joints, fps, gaze, valid, r_move, o.onset);
       out.push_back({task, meta.episode_index, LeadKind::kMovement, r.event_frame.value_or(-1),
-                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt, r.excluded_reason, std::nullopt, -1, std::nullopt});
+                     r.lead_frames ? std::optional<double>(ms(*r.lead_frames)) : std::nullopt,
+                     r.excluded_reason, std::nullopt, -1, std::nullopt});
     }
     if (!o.events) continue;
     // Gripper events of every selected arm, then the frames their anchors need.
@@ -78,9 +82,13 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     };
     std::vector<Pending> pending;
     std::set<std::int64_t> needed;
-    const auto change_of = [&o](LeadKind k) -> const ChangeOptions& { return k == LeadKind::kGrasp ? o.change : o.release_change; };
+    const auto change_of = [&o](LeadKind k) -> const ChangeOptions& {
+      return k == LeadKind::kGrasp ? o.change : o.release_change;
+    };
     for (int g : o.grippers) {
-      if (g < 0 || g >= state.dim) throw UserError("gripper column " + std::to_string(g) + " outside the state's " + std::to_string(state.dim) + " dimensions");
+      if (g < 0 || g >= state.dim)
+        throw UserError("gripper column " + std::to_string(g) + " outside the state's " +
+                        std::to_string(state.dim) + " dimensions");
       std::vector<double> grip(static_cast<std::size_t>(length));
       for (std::int64_t t = 0; t < length; ++t) grip[t] = state.at(t, g);
       for (const GripperEvent& ev : gripper_events(grip, o.gripper)) {
@@ -89,7 +97,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
                            far = std::max<std::int64_t>(near + 1, frames_of(change_of(kind).far_s));
         Pending p{kind, g, ev.frame, ev.frame - far, ev.frame - near, ev.frame + near, ev.frame + far};
         if (p.a0 < 0 || p.b1 >= length) {
-          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt, "event too close to the episode's ends", std::nullopt, p.gripper, std::nullopt});
+          out.push_back({task, meta.episode_index, p.kind, p.frame, std::nullopt,
+                         "event too close to the episode's ends", std::nullopt, p.gripper, std::nullopt});
           continue;
         }
         for (std::int64_t t = p.a0; t < p.a1; ++t) needed.insert(t);
@@ -110,7 +119,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
         ++t;
       }
     }
-    std::sort(pending.begin(), pending.end(), [](const Pending& a, const Pending& b) { return a.frame < b.frame; });
+    std::sort(pending.begin(), pending.end(),
+              [](const Pending& a, const Pending& b) { return a.frame < b.frame; });
     const auto window = [&frames](std::int64_t from, std::int64_t to) {
       std::vector<ImageRGB8> w;
       for (std::int64_t t = from; t < to; ++t) w.push_back(frames.at(t));
@@ -141,8 +151,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
         }
       }
       if (!frames.count(p.a0) || !frames.count(p.b1)) continue;
-      const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1), change_of(p.kind),
-                                             &frames.at(p.frame));
+      const auto blobs = window_change_blobs(window(p.a0, p.a1), window(p.b0 + 1, p.b1 + 1),
+                                             change_of(p.kind), &frames.at(p.frame));
       if (blobs.empty()) continue;
       // Candidates: departures for a grasp, arrivals for a release, whose place is occupied at
       // the event; all changes when none is.
@@ -152,7 +162,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
       for (const ChangeBlob& b : blobs) {
         if (!release_rules) break;
         if (o.anchor_direction && b.departure() != grasp) continue;
-        if (o.occupied_at_event > 0.0 && !((grasp ? b.event_differs_after : b.event_differs_before) >= o.occupied_at_event))
+        if (o.occupied_at_event > 0.0 &&
+            !((grasp ? b.event_differs_after : b.event_differs_before) >= o.occupied_at_event))
           continue;
         cands.push_back(&b);
       }
@@ -197,7 +208,8 @@ std::vector<LeadSample> dataset_leads(const std::filesystem::path& root, const D
     }
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Pending& p = pending[i];
-      LeadSample s{task, meta.episode_index, p.kind, p.frame, std::nullopt, "", anchors[i], p.gripper, change_anchors[i]};
+      LeadSample s{task, meta.episode_index, p.kind,    p.frame,          std::nullopt,
+                   "",   anchors[i],         p.gripper, change_anchors[i]};
       if (!frames.count(p.a0) || !frames.count(p.b1)) {
         s.excluded_reason = "video shorter than the episode";
       } else if (const auto& anchor = anchors[i]) {

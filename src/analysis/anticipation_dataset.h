@@ -29,8 +29,8 @@ struct DatasetLeadOptions {
   std::string gaze_key = "observation.gaze";
   std::string valid_key = "observation.gaze_valid";  // used when present
   std::string camera = "observation.images.cam_high";
-  std::string arm = "right";     // movement-onset arm: right (state 0..5) or left (7..12)
-  std::vector<int> joints;       // overrides the arm's six joints when non-empty
+  std::string arm = "right";            // movement-onset arm: right (state 0..5) or left (7..12)
+  std::vector<int> joints;              // overrides the arm's six joints when non-empty
   std::vector<int> grippers = {6, 13};  // gripper columns whose events are measured
   OnsetOptions onset;
   double movement_radius_2160 = 200.0;
@@ -38,7 +38,7 @@ struct DatasetLeadOptions {
   double pool_release_radius_2160 = 300.0;  // release anchors pooled within this (0: off)
   int min_dwell_frames = 5;
   GripperOptions gripper;
-  ChangeOptions change;          // grasp anchors
+  ChangeOptions change;                                       // grasp anchors
   ChangeOptions release_change{.near_s = 0.3, .far_s = 1.3};  // release anchors
   // A release anchor is the changed region whose colour after the release is nearest to the
   // colour of what the same gripper last grasped (within this many levels per channel); the
@@ -54,7 +54,7 @@ struct DatasetLeadOptions {
   bool anchor_direction = true;
   double occupied_at_event = 0.5;
   bool release_direction_rules = true;  // false: the two rules above apply to grasps only
-  bool release_colour_match = true;  // false: every release anchor is the largest change
+  bool release_colour_match = true;     // false: every release anchor is the largest change
   // A release whose final dwell began before the same gripper's preceding closure is excluded
   // ("dwell began before the object was grasped"); false keeps its lead.
   bool exclude_release_dwell_before_grasp = true;

@@ -1,13 +1,13 @@
 #include "analysis/anticipation_truth.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_file.h"
 
 namespace gp::analysis {
 namespace {
@@ -42,14 +42,7 @@ double median_of(std::vector<double> v) {
 
 TruthScore score_against_truth(const std::vector<LeadSample>& samples, const std::filesystem::path& path,
                                const TruthScoreOptions& o) {
-  std::ifstream in(path);
-  if (!in) throw UserError(path.string() + ": cannot read the truth file");
-  nlohmann::json truth;
-  try {
-    truth = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw UserError(path.string() + ": not JSON (" + e.what() + ")");
-  }
+  const nlohmann::json truth = read_json_file(path);
   const std::string file = path.string();
   const auto& episodes = field(truth, "episodes", file);
   if (!episodes.is_array()) throw UserError(file + ": field 'episodes' must be an array");
@@ -75,16 +68,20 @@ TruthScore score_against_truth(const std::vector<LeadSample>& samples, const std
       if (field(ev, "planted_lead_s", w).is_null()) continue;
       const std::string type = field(ev, "type", w).get<std::string>();
       const std::string arm = field(ev, "arm", w).get<std::string>();
-      if (type != "grasp" && type != "release") throw UserError(w + ": type must be grasp or release, got '" + type + "'");
-      if (arm != "right" && arm != "left") throw UserError(w + ": arm must be right or left, got '" + arm + "'");
+      if (type != "grasp" && type != "release")
+        throw UserError(w + ": type must be grasp or release, got '" + type + "'");
+      if (arm != "right" && arm != "left")
+        throw UserError(w + ": arm must be right or left, got '" + arm + "'");
       std::optional<Vec2> anchor;
       const auto& a = field(ev, "anchor_px", w);
       if (a.is_array() && a.size() == 2) anchor = Vec2{a[0].get<double>(), a[1].get<double>()};
       planted.push_back({type == "grasp" ? LeadKind::kGrasp : LeadKind::kRelease,
                          arm == "right" ? o.right_gripper : o.left_gripper,
-                         static_cast<std::int64_t>(number(ev, "frame", w)), number(ev, "planted_lead_s", w) * fps, anchor});
+                         static_cast<std::int64_t>(number(ev, "frame", w)),
+                         number(ev, "planted_lead_s", w) * fps, anchor});
     }
-    std::stable_sort(planted.begin(), planted.end(), [](const Planted& a, const Planted& b) { return a.frame < b.frame; });
+    std::stable_sort(planted.begin(), planted.end(),
+                     [](const Planted& a, const Planted& b) { return a.frame < b.frame; });
     std::vector<const LeadSample*> pool;
     for (const LeadSample& s : samples)
       if (s.episode == index) pool.push_back(&s);
@@ -107,9 +104,11 @@ TruthScore score_against_truth(const std::vector<LeadSample>& samples, const std
         te.measured_event_frame = s.event_frame;
         if (s.lead_ms) {
           te.measured_lead_frames = *s.lead_ms * fps / 1000.0;
-          if (s.anchor && p.anchor) te.anchor_distance_px = std::hypot(s.anchor->x - p.anchor->x, s.anchor->y - p.anchor->y);
+          if (s.anchor && p.anchor)
+            te.anchor_distance_px = std::hypot(s.anchor->x - p.anchor->x, s.anchor->y - p.anchor->y);
           if (s.change_anchor && p.anchor) {
-            te.change_anchor_distance_px = std::hypot(s.change_anchor->x - p.anchor->x, s.change_anchor->y - p.anchor->y);
+            te.change_anchor_distance_px =
+                std::hypot(s.change_anchor->x - p.anchor->x, s.change_anchor->y - p.anchor->y);
           }
         } else {
           te.miss_reason = s.excluded_reason.empty() ? "excluded" : s.excluded_reason;

@@ -1,18 +1,17 @@
 #include "analysis/attention.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "analysis/npy.h"
-#include "core/files.h"
-#include "io/png.h"
 #include "analysis/report.h"
 #include "core/error.h"
+#include "core/files.h"
+#include "io/png.h"
 
 namespace gp::analysis {
 namespace fs = std::filesystem;
@@ -31,18 +30,20 @@ std::vector<AttentionMap> maps_from_file(const fs::path& file, bool single_name)
   const NpyArray a = read_npy(file);
   std::vector<AttentionMap> out;
   if (a.shape.size() == 2) {
-    out.push_back(map_from(single_name ? file.stem().string() : "frame_0", a.shape[0], a.shape[1], a.values.data()));
+    out.push_back(
+        map_from(single_name ? file.stem().string() : "frame_0", a.shape[0], a.shape[1], a.values.data()));
   } else if (a.shape.size() == 3) {
     if (!single_name && a.shape[0] > 0) {
       for (std::int64_t i = 0; i < a.shape[0]; ++i) {
-        out.push_back(map_from("frame_" + std::to_string(i), a.shape[1], a.shape[2], a.values.data() + i * a.shape[1] * a.shape[2]));
+        out.push_back(map_from("frame_" + std::to_string(i), a.shape[1], a.shape[2],
+                               a.values.data() + i * a.shape[1] * a.shape[2]));
       }
     } else {
       throw UserError(file.string() + ": a per-frame map must have shape [H, W], got 3 dimensions");
     }
   } else {
-    throw UserError(file.string() + ": expected shape [H, W] or [N, H, W], got " + std::to_string(a.shape.size()) +
-                    " dimensions");
+    throw UserError(file.string() + ": expected shape [H, W] or [N, H, W], got " +
+                    std::to_string(a.shape.size()) + " dimensions");
   }
   for (const auto& m : out) {
     if (m.height == 0 || m.width == 0) throw UserError(file.string() + ": empty map");
@@ -55,14 +56,14 @@ std::array<double, 3> viridis(double t) {
   t = std::clamp(t, 0.0, 1.0) * 4.0;
   const int i = std::min(3, static_cast<int>(t));
   const double f = t - i;
-  return {k[i][0] + f * (k[i + 1][0] - k[i][0]), k[i][1] + f * (k[i + 1][1] - k[i][1]), k[i][2] + f * (k[i + 1][2] - k[i][2])};
+  return {k[i][0] + f * (k[i + 1][0] - k[i][0]), k[i][1] + f * (k[i + 1][1] - k[i][1]),
+          k[i][2] + f * (k[i + 1][2] - k[i][2])};
 }
 
 std::string png_bytes(const ImageRGB8& image) {
   const std::vector<std::uint8_t> b = io::encode_png(image.view());
   return {b.begin(), b.end()};
 }
-
 
 }  // namespace
 
@@ -93,20 +94,24 @@ AttentionComparison compare_attention(const std::vector<AttentionMap>& a, const 
   c.base = base;
   for (const auto& ma : a) {
     auto it = by_name.find(ma.name);
-    if (it == by_name.end()) throw UserError("attention map '" + ma.name + "' of condition A has no counterpart in B");
+    if (it == by_name.end())
+      throw UserError("attention map '" + ma.name + "' of condition A has no counterpart in B");
     const AttentionMap& mb = *it->second;
     if (ma.height != mb.height || ma.width != mb.width) {
       throw UserError("attention map '" + ma.name + "': shapes differ (" + std::to_string(ma.height) + "x" +
-                      std::to_string(ma.width) + " vs " + std::to_string(mb.height) + "x" + std::to_string(mb.width) + ")");
+                      std::to_string(ma.width) + " vs " + std::to_string(mb.height) + "x" +
+                      std::to_string(mb.width) + ")");
     }
     try {
-      c.frames.push_back({ma.name, stats::js_divergence(std::span<const float>(ma.values), std::span<const float>(mb.values), base)});
+      c.frames.push_back({ma.name, stats::js_divergence(std::span<const float>(ma.values),
+                                                        std::span<const float>(mb.values), base)});
     } catch (const UserError& e) {
       throw UserError("attention map '" + ma.name + "': " + e.what());
     }
   }
   if (a.size() != b.size()) {
-    throw UserError("conditions differ in frame count (A " + std::to_string(a.size()) + ", B " + std::to_string(b.size()) + ")");
+    throw UserError("conditions differ in frame count (A " + std::to_string(a.size()) + ", B " +
+                    std::to_string(b.size()) + ")");
   }
   double sum = 0.0;
   for (const auto& f : c.frames) sum += f.jsd;
@@ -129,16 +134,19 @@ ImageRGB8 render_heatmap(const AttentionMap& m, int size) {
       const int x0 = static_cast<int>(fx), x1 = std::min(x0 + 1, m.width - 1);
       const double wx = fx - x0;
       auto at = [&](int yy, int xx) { return static_cast<double>(m.values[yy * m.width + xx]); };
-      const double v = (1 - wy) * ((1 - wx) * at(y0, x0) + wx * at(y0, x1)) + wy * ((1 - wx) * at(y1, x0) + wx * at(y1, x1));
+      const double v = (1 - wy) * ((1 - wx) * at(y0, x0) + wx * at(y0, x1)) +
+                       wy * ((1 - wx) * at(y1, x0) + wx * at(y1, x1));
       const auto c = viridis(v / vmax);
-      for (int k = 0; k < 3; ++k) im.data[3 * (y * size + x) + k] = static_cast<std::uint8_t>(std::lround(c[k]));
+      for (int k = 0; k < 3; ++k)
+        im.data[3 * (y * size + x) + k] = static_cast<std::uint8_t>(std::lround(c[k]));
     }
   }
   return im;
 }
 
 std::vector<fs::path> write_attention_outputs(const fs::path& out_dir, const std::vector<AttentionMap>& a,
-                                              const std::vector<AttentionMap>& b, const AttentionComparison& comparison,
+                                              const std::vector<AttentionMap>& b,
+                                              const AttentionComparison& comparison,
                                               const fs::path& frames_dir) {
   fs::create_directories(out_dir);
   std::map<std::string, const AttentionMap*> by_name;
@@ -171,27 +179,32 @@ std::vector<fs::path> write_attention_outputs(const fs::path& out_dir, const std
       frame_uri = "data:image/png;base64," + base64_encode(bytes);
     }
     std::ostringstream svg;
-    svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << 2 * kPanel + kGap << "\" height=\"" << kPanel + 22
-        << "\" font-family=\"sans-serif\" font-size=\"12\">";
+    svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << 2 * kPanel + kGap << "\" height=\""
+        << kPanel + 22 << "\" font-family=\"sans-serif\" font-size=\"12\">";
     const ImageRGB8* maps[2] = {&ha, &hb};
     for (int k = 0; k < 2; ++k) {
       const int x = k * (kPanel + kGap);
-      svg << "<rect x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel << "\" fill=\"#333\"/>";
+      svg << "<rect x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel
+          << "\" fill=\"#333\"/>";
       if (!frame_uri.empty()) {
         svg << "<image x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel
             << "\" preserveAspectRatio=\"none\" href=\"" << frame_uri << "\"/>";
       }
-      svg << "<image x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel << "\" opacity=\""
-          << (frame_uri.empty() ? 1.0 : 0.55) << "\" href=\"data:image/png;base64," << base64_encode(png_bytes(*maps[k]))
-          << "\"/><text x=\"" << x + 4 << "\" y=\"" << kPanel + 16 << "\">" << (k ? "B" : "A") << "</text>";
+      svg << "<image x=\"" << x << "\" y=\"0\" width=\"" << kPanel << "\" height=\"" << kPanel
+          << "\" opacity=\"" << (frame_uri.empty() ? 1.0 : 0.55) << "\" href=\"data:image/png;base64,"
+          << base64_encode(png_bytes(*maps[k])) << "\"/><text x=\"" << x + 4 << "\" y=\"" << kPanel + 16
+          << "\">" << (k ? "B" : "A") << "</text>";
     }
     char jsd[64];
     std::snprintf(jsd, sizeof jsd, "JSD %.4f", comparison.frames[i].jsd);
-    svg << "<text x=\"" << 2 * kPanel + kGap << "\" y=\"" << kPanel + 16 << "\" text-anchor=\"end\">" << jsd << "</text></svg>\n";
+    svg << "<text x=\"" << 2 * kPanel + kGap << "\" y=\"" << kPanel + 16 << "\" text-anchor=\"end\">" << jsd
+        << "</text></svg>\n";
     const fs::path svg_path = out_dir / (ma.name + ".svg");
     write_text_atomic(svg_path, svg.str());
     written.push_back(svg_path);
-    j["frames"].push_back({{"name", ma.name}, {"jsd", comparison.frames[i].jsd}, {"image", png.filename().string()},
+    j["frames"].push_back({{"name", ma.name},
+                           {"jsd", comparison.frames[i].jsd},
+                           {"image", png.filename().string()},
                            {"overlay", svg_path.filename().string()}});
   }
   const fs::path json_path = out_dir / "attention.json";

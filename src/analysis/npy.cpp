@@ -32,7 +32,8 @@ std::string dict_value(const std::string& header, const std::string& key, const 
 }  // namespace
 
 NpyArray parse_npy(const std::string& b, const std::string& source) {
-  if (b.size() < 10 || b.compare(0, 6, "\x93NUMPY") != 0) throw UserError(source + ": not a .npy file (bad magic)");
+  if (b.size() < 10 || b.compare(0, 6, "\x93NUMPY") != 0)
+    throw UserError(source + ": not a .npy file (bad magic)");
   const int major = static_cast<unsigned char>(b[6]);
   std::size_t header_len = 0, offset = 0;
   if (major == 1) {
@@ -40,7 +41,8 @@ NpyArray parse_npy(const std::string& b, const std::string& source) {
     offset = 10;
   } else if (major == 2 || major == 3) {
     if (b.size() < 12) throw UserError(source + ": truncated .npy header");
-    for (int i = 0; i < 4; ++i) header_len |= static_cast<std::size_t>(static_cast<unsigned char>(b[8 + i])) << (8 * i);
+    for (int i = 0; i < 4; ++i)
+      header_len |= static_cast<std::size_t>(static_cast<unsigned char>(b[8 + i])) << (8 * i);
     offset = 12;
   } else {
     throw UserError(source + ": unsupported .npy format version " + std::to_string(major));
@@ -58,7 +60,8 @@ NpyArray parse_npy(const std::string& b, const std::string& source) {
   } else {
     throw UserError(source + ": .npy field 'descr' is " + descr + "; expected '<f4' or '<f8'");
   }
-  if (fortran != "False") throw UserError(source + ": .npy field 'fortran_order' is " + fortran + "; only C order is supported");
+  if (fortran != "False")
+    throw UserError(source + ": .npy field 'fortran_order' is " + fortran + "; only C order is supported");
   NpyArray a;
   std::int64_t count = 1;
   {
@@ -75,10 +78,12 @@ NpyArray parse_npy(const std::string& b, const std::string& source) {
       } catch (const std::exception&) {
         throw UserError(source + ": .npy field 'shape' is not a tuple of integers: " + shape_s);
       }
-      if (a.shape.back() < 0) throw UserError(source + ": .npy field 'shape' has a negative size: " + shape_s);
+      if (a.shape.back() < 0)
+        throw UserError(source + ": .npy field 'shape' has a negative size: " + shape_s);
       // More values than the file has bytes cannot be stored in it (and would overflow).
       if (a.shape.back() > 0 && count > static_cast<std::int64_t>(b.size()) / a.shape.back())
-        throw UserError(source + ": .npy field 'shape' " + shape_s + " holds more values than the file has bytes");
+        throw UserError(source + ": .npy field 'shape' " + shape_s +
+                        " holds more values than the file has bytes");
       count *= a.shape.back();
     }
   }

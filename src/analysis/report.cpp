@@ -1,12 +1,11 @@
 #include "analysis/report.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "analysis/svg.h"
@@ -93,10 +92,11 @@ std::string gaze_true_marker(double x, double y, double r) {
 }
 std::string gaze_pred_marker(double x, double y, double r) {
   std::ostringstream s;
-  s << "<g class=\"gaze-pred\" stroke-linecap=\"round\"><path d=\"M" << x - r << "," << y - r << "L" << x + r << ","
-    << y + r << "M" << x - r << "," << y + r << "L" << x + r << "," << y - r << "\" stroke=\"#fff\" stroke-width=\""
-    << r * 0.75 << "\"/><path d=\"M" << x - r << "," << y - r << "L" << x + r << "," << y + r << "M" << x - r << ","
-    << y + r << "L" << x + r << "," << y - r << "\" stroke=\"#D55E00\" stroke-width=\"" << r * 0.4 << "\"/></g>";
+  s << "<g class=\"gaze-pred\" stroke-linecap=\"round\"><path d=\"M" << x - r << "," << y - r << "L" << x + r
+    << "," << y + r << "M" << x - r << "," << y + r << "L" << x + r << "," << y - r
+    << "\" stroke=\"#fff\" stroke-width=\"" << r * 0.75 << "\"/><path d=\"M" << x - r << "," << y - r << "L"
+    << x + r << "," << y + r << "M" << x - r << "," << y + r << "L" << x + r << "," << y - r
+    << "\" stroke=\"#D55E00\" stroke-width=\"" << r * 0.4 << "\"/></g>";
   return s.str();
 }
 
@@ -131,9 +131,11 @@ std::string training_section(const fs::path& run) {
     }
   }
   s << "<div class=\"row\"><div class=\"card\">"
-    << svg::line_chart("plot-loss", {train, val}, {"Loss per epoch", "epoch", "cross-entropy", true, false, 560, 320})
+    << svg::line_chart("plot-loss", {train, val},
+                       {"Loss per epoch", "epoch", "cross-entropy", true, false, 560, 320})
     << "</div><div class=\"card\">"
-    << svg::line_chart("plot-step-loss", {step}, {"Training loss per step", "step", "cross-entropy", false, false, 560, 320})
+    << svg::line_chart("plot-step-loss", {step},
+                       {"Training loss per step", "step", "cross-entropy", false, false, 560, 320})
     << "</div></div></section>";
   return s.str();
 }
@@ -148,17 +150,20 @@ std::string predictor_section(const fs::path& run) {
     return s.str();
   }
   const json j = parse_json(*text, p);
-  if (!j.contains("tasks") || !j["tasks"].is_object()) throw UserError(p.string() + ": field 'tasks' must be an object");
+  if (!j.contains("tasks") || !j["tasks"].is_object())
+    throw UserError(p.string() + ": field 'tasks' must be an object");
   std::vector<std::string> cats;
   svg::BarSeries pred{"predictor (EMA)", {}, {}, {}}, raw{"predictor (raw)", {}, {}, {}},
       centre{"image centre", {}, {}, {}}, mean{"dataset mean", {}, {}, {}};
   std::ostringstream table;
-  table << "<table><tr><th>task</th><th>frames</th><th>L2 (2160 px)</th><th>raw</th><th>L2 (224 px)</th><th>centre</th>"
+  table << "<table><tr><th>task</th><th>frames</th><th>L2 (2160 px)</th><th>raw</th><th>L2 (224 "
+           "px)</th><th>centre</th>"
            "<th>mean</th></tr>";
   auto row = [&](const std::string& name, const json& t, const std::string& where) {
-    table << "<tr><td>" << escape(name) << "</td><td>" << fmt("%.0f", num_field(t, "n_frames", where)) << "</td><td>"
-          << fmt("%.1f", num_field(t, "l2_2160", where)) << "</td><td>" << fmt("%.1f", num_field(t, "l2_2160_raw", where))
-          << "</td><td>" << fmt("%.1f", num_field(t, "l2_224", where)) << "</td><td>"
+    table << "<tr><td>" << escape(name) << "</td><td>" << fmt("%.0f", num_field(t, "n_frames", where))
+          << "</td><td>" << fmt("%.1f", num_field(t, "l2_2160", where)) << "</td><td>"
+          << fmt("%.1f", num_field(t, "l2_2160_raw", where)) << "</td><td>"
+          << fmt("%.1f", num_field(t, "l2_224", where)) << "</td><td>"
           << fmt("%.1f", num_field(t, "baseline_center_l2_2160", where)) << "</td><td>"
           << fmt("%.1f", num_field(t, "baseline_mean_l2_2160", where)) << "</td></tr>";
   };
@@ -175,8 +180,9 @@ std::string predictor_section(const fs::path& run) {
   table << "</table>";
   const int width = std::max(520, 110 + 90 * static_cast<int>(cats.size()));
   s << "<div class=\"row\"><div class=\"card\">"
-    << svg::bar_chart("plot-error", cats, {pred, raw, centre, mean},
-                      {"Gaze error, pixel L2 in the 2160-px head crop (lower is better)", "px", 0.0, width, 330})
+    << svg::bar_chart(
+           "plot-error", cats, {pred, raw, centre, mean},
+           {"Gaze error, pixel L2 in the 2160-px head crop (lower is better)", "px", 0.0, width, 330})
     << "</div><div class=\"card\">" << table.str() << "</div></div>";
   // Error against the predictor's confidence (train/evaluate.h "confidence_bins"), when present.
   if (j.contains("confidence_bins")) {
@@ -211,13 +217,14 @@ std::string predictor_section(const fs::path& run) {
 // sigma_<s> runs). Empty when none exists.
 fs::path find_sigma_sweep(const ReportInputs& in) {
   if (!in.sigma_sweep.empty()) {
-    const fs::path p = fs::is_directory(in.sigma_sweep) ? in.sigma_sweep / "sigma_sweep.json" : in.sigma_sweep;
+    const fs::path p =
+        fs::is_directory(in.sigma_sweep) ? in.sigma_sweep / "sigma_sweep.json" : in.sigma_sweep;
     if (!fs::is_regular_file(p)) throw UserError(p.string() + ": sigma sweep file not found");
     return p;
   }
   if (in.run.empty()) return {};
-  for (const fs::path& p : {in.run / "sigma_sweep.json", fs::absolute(in.run).lexically_normal().parent_path() /
-                                                              "sigma_sweep.json"}) {
+  for (const fs::path& p : {in.run / "sigma_sweep.json",
+                            fs::absolute(in.run).lexically_normal().parent_path() / "sigma_sweep.json"}) {
     if (fs::is_regular_file(p)) return p;
   }
   return {};
@@ -231,7 +238,8 @@ std::string sigma_section(const ReportInputs& in) {
   // sweep-sigma's file: {"rows": [{"sigma", "tasks": {t: e}, "mean": e}], ...}; or the bare array.
   const json* entries = &j;
   if (j.is_object()) {
-    if (!j.contains("rows") || !j["rows"].is_array()) throw UserError(p.string() + ": expected an array 'rows'");
+    if (!j.contains("rows") || !j["rows"].is_array())
+      throw UserError(p.string() + ": expected an array 'rows'");
     entries = &j["rows"];
   } else if (!j.is_array()) {
     throw UserError(p.string() + ": expected an object with 'rows' or an array");
@@ -240,7 +248,8 @@ std::string sigma_section(const ReportInputs& in) {
   for (std::size_t i = 0; i < entries->size(); ++i) {
     const json& e = (*entries)[i];
     const std::string where = p.string() + ": rows[" + std::to_string(i) + "]";
-    if (!e.is_object() || !e.contains("sigma") || !e["sigma"].is_number() || !(e["sigma"].get<double>() > 0)) {
+    if (!e.is_object() || !e.contains("sigma") || !e["sigma"].is_number() ||
+        !(e["sigma"].get<double>() > 0)) {
       throw UserError(where + ": needs a positive numeric 'sigma'");
     }
     points.emplace_back(e["sigma"].get<double>(), e);
@@ -271,7 +280,9 @@ std::string sigma_section(const ReportInputs& in) {
   std::ostringstream s;
   s << "<section id=\"sigma\"><h2>Heatmap sigma sweep</h2><p class=\"note\">" << escape(p.string())
     << "</p><div class=\"card\" style=\"display:inline-block\">"
-    << svg::line_chart("plot-sigma", all, {"Pixel L2 (2160 px) against target sigma", "sigma (grid cells)", "px", true, false, 620, 320})
+    << svg::line_chart(
+           "plot-sigma", all,
+           {"Pixel L2 (2160 px) against target sigma", "sigma (grid cells)", "px", true, false, 620, 320})
     << "</div></section>";
   return s.str();
 }
@@ -280,7 +291,8 @@ std::string anticipation_section(const ReportInputs& in) {
   std::ostringstream s;
   s << "<section id=\"anticipation\"><h2>Gaze anticipation</h2>";
   if (in.leads.empty()) {
-    s << "<p class=\"note\">" << escape(in.anticipation_note.empty() ? "No anticipation analysis." : in.anticipation_note)
+    s << "<p class=\"note\">"
+      << escape(in.anticipation_note.empty() ? "No anticipation analysis." : in.anticipation_note)
       << "</p></section>";
     return s.str();
   }
@@ -299,18 +311,21 @@ std::string anticipation_section(const ReportInputs& in) {
     if (order.empty()) continue;
     std::vector<svg::Series> series;
     for (const auto& t : order) series.push_back(by_task[t]);
-    const std::string title = std::string("Gaze lead before ") +
-                              (kind == LeadKind::kMovement ? "arm-movement onset"
-                               : kind == LeadKind::kGrasp  ? "gripper closure (next object)"
-                                                           : "gripper opening (placement)");
+    const std::string title =
+        std::string("Gaze lead before ") + (kind == LeadKind::kMovement ? "arm-movement onset"
+                                            : kind == LeadKind::kGrasp  ? "gripper closure (next object)"
+                                                                        : "gripper opening (placement)");
     s << "<div class=\"card\">"
-      << svg::histogram(std::string("plot-anticipation-") + lead_kind_name(kind), series, {title, "lead (ms)", 20, 440, 270})
+      << svg::histogram(std::string("plot-anticipation-") + lead_kind_name(kind), series,
+                        {title, "lead (ms)", 20, 440, 270})
       << "</div>";
   }
-  s << "</div><table><tr><th>task</th><th>event</th><th>n</th><th>excluded</th><th>mean (ms)</th><th>median (ms)</th></tr>";
+  s << "</div><table><tr><th>task</th><th>event</th><th>n</th><th>excluded</th><th>mean (ms)</th><th>median "
+       "(ms)</th></tr>";
   for (const auto& r : summary) {
-    s << "<tr><td>" << escape(r.task) << "</td><td>" << lead_kind_name(r.kind) << "</td><td>" << r.n << "</td><td>"
-      << r.excluded << "</td><td>" << fmt("%.0f", r.mean_ms) << "</td><td>" << fmt("%.0f", r.median_ms) << "</td></tr>";
+    s << "<tr><td>" << escape(r.task) << "</td><td>" << lead_kind_name(r.kind) << "</td><td>" << r.n
+      << "</td><td>" << r.excluded << "</td><td>" << fmt("%.0f", r.mean_ms) << "</td><td>"
+      << fmt("%.0f", r.median_ms) << "</td></tr>";
   }
   s << "</table></section>";
   return s.str();
@@ -353,8 +368,8 @@ std::string rollouts_section(const ReportInputs& in) {
         s << "<td>&ndash;</td>";
       } else {
         const RateRow& r = *it->second;
-        s << "<td>" << fmt("%.1f", r.rate) << " [" << fmt("%.1f", r.wilson_low) << ", " << fmt("%.1f", r.wilson_high)
-          << "] <span class=\"note\">n=" << r.n << "</span></td>";
+        s << "<td>" << fmt("%.1f", r.rate) << " [" << fmt("%.1f", r.wilson_low) << ", "
+          << fmt("%.1f", r.wilson_high) << "] <span class=\"note\">n=" << r.n << "</span></td>";
       }
     }
     s << "</tr>";
@@ -365,8 +380,8 @@ std::string rollouts_section(const ReportInputs& in) {
       << "</h3><table><tr><th>method</th><th>task</th><th>&Delta; (points)</th><th>Fisher p (two-sided)</th>"
          "<th>headroom gain</th></tr>";
     for (const auto& c : t.comparisons) {
-      s << "<tr><td>" << escape(c.method) << "</td><td>" << escape(c.task) << "</td><td>" << fmt("%+.1f", c.delta_pts)
-        << "</td><td" << (c.p_fisher < 0.05 ? " class=\"sig\"" : "") << ">"
+      s << "<tr><td>" << escape(c.method) << "</td><td>" << escape(c.task) << "</td><td>"
+        << fmt("%+.1f", c.delta_pts) << "</td><td" << (c.p_fisher < 0.05 ? " class=\"sig\"" : "") << ">"
         << (c.p_fisher < 1e-3 ? fmt("%.1e", c.p_fisher) : fmt("%.3f", c.p_fisher)) << "</td><td>"
         << fmt("%.0f%%", c.headroom_gain) << "</td></tr>";
     }
@@ -386,7 +401,8 @@ std::string rollouts_section(const ReportInputs& in) {
     for (const auto& task : order) {
       s << "<div class=\"card\">"
         << svg::line_chart("plot-stages-" + std::to_string(i++), by_task[task],
-                           {"Reached at least stage k: " + task, "stage k", "rollouts (%)", true, false, 480, 300, 0.0, 100.0})
+                           {"Reached at least stage k: " + task, "stage k", "rollouts (%)", true, false, 480,
+                            300, 0.0, 100.0})
         << "</div>";
     }
     s << "</div>";
@@ -407,7 +423,8 @@ std::string samples_section(const ReportInputs& in) {
   const json j = parse_json(*text, p);
   if (!j.is_array()) throw UserError(p.string() + ": expected an array of samples");
   s << "<p class=\"key\"><svg width=\"16\" height=\"16\" viewBox=\"0 0 16 16\">" << gaze_true_marker(8, 8, 5)
-    << "</svg> recorded gaze &nbsp; <svg width=\"16\" height=\"16\" viewBox=\"0 0 16 16\">" << gaze_pred_marker(8, 8, 5)
+    << "</svg> recorded gaze &nbsp; <svg width=\"16\" height=\"16\" viewBox=\"0 0 16 16\">"
+    << gaze_pred_marker(8, 8, 5)
     << "</svg> predicted gaze &nbsp; glow: predicted heatmap (screen-blended over the frame)</p>";
   std::map<std::string, int> shown;
   std::vector<std::string> order;
@@ -444,15 +461,17 @@ std::string samples_section(const ReportInputs& in) {
     const double r = std::max(2.5, w * 0.034);
     std::ostringstream f;
     f << "<figure class=\"sample\"><svg class=\"frame\" width=\"" << show << "\" height=\"" << show * h / w
-      << "\" viewBox=\"0 0 " << w << " " << h << "\" xmlns=\"http://www.w3.org/2000/svg\"><image width=\"" << w
-      << "\" height=\"" << h << "\" href=\"data:image/png;base64," << base64_encode(*image) << "\"/>";
+      << "\" viewBox=\"0 0 " << w << " " << h << "\" xmlns=\"http://www.w3.org/2000/svg\"><image width=\""
+      << w << "\" height=\"" << h << "\" href=\"data:image/png;base64," << base64_encode(*image) << "\"/>";
     if (heat) {
-      f << "<image class=\"heat\" width=\"" << w << "\" height=\"" << h << "\" opacity=\"0.9\" style=\"mix-blend-mode:screen\" preserveAspectRatio=\"none\" "
+      f << "<image class=\"heat\" width=\"" << w << "\" height=\"" << h
+        << "\" opacity=\"0.9\" style=\"mix-blend-mode:screen\" preserveAspectRatio=\"none\" "
         << "href=\"data:image/png;base64," << base64_encode(*heat) << "\"/>";
     }
     if (gt) f << gaze_true_marker(gt->first, gt->second, r);
     if (gp) f << gaze_pred_marker(gp->first, gp->second, r);
-    std::string caption = "ep " + std::to_string(e.value("episode", 0)) + ", frame " + std::to_string(e.value("frame_index", 0));
+    std::string caption = "ep " + std::to_string(e.value("episode", 0)) + ", frame " +
+                          std::to_string(e.value("frame_index", 0));
     if (gt && gp) {
       const double err = std::hypot(gt->first - gp->first, gt->second - gp->second) * 2160.0 / w;
       caption += ", error " + fmt("%.0f", err) + " px (2160)";
@@ -463,7 +482,8 @@ std::string samples_section(const ReportInputs& in) {
     strips[task] += f.str();
   }
   for (const auto& task : order) {
-    s << "<h3>" << escape(task.empty() ? "(no task)" : task) << "</h3><div class=\"strip\">" << strips[task] << "</div>";
+    s << "<h3>" << escape(task.empty() ? "(no task)" : task) << "</h3><div class=\"strip\">" << strips[task]
+      << "</div>";
   }
   s << "</section>";
   return s.str();
@@ -477,7 +497,8 @@ std::string base64_encode(const std::string& bytes) {
   out.reserve((bytes.size() + 2) / 3 * 4);
   std::size_t i = 0;
   for (; i + 2 < bytes.size(); i += 3) {
-    const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8) |
+    const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) |
+                       (static_cast<unsigned char>(bytes[i + 1]) << 8) |
                        static_cast<unsigned char>(bytes[i + 2]);
     out += k[v >> 18];
     out += k[(v >> 12) & 63];
@@ -514,8 +535,9 @@ std::string render_report(const ReportInputs& in) {
   s << "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" "
        "content=\"width=device-width,initial-scale=1\"><title>gazeprompt report</title><style>"
     << kCss << "</style></head><body><header><h1>gazeprompt report</h1><p>run: "
-    << escape(in.run.empty() ? "(none)" : in.run.string()) << " &middot; dataset: "
-    << escape(in.dataset_label.empty() ? "(none)" : in.dataset_label) << "</p></header><main>";
+    << escape(in.run.empty() ? "(none)" : in.run.string())
+    << " &middot; dataset: " << escape(in.dataset_label.empty() ? "(none)" : in.dataset_label)
+    << "</p></header><main>";
   s << training_section(in.run) << predictor_section(in.run) << samples_section(in) << sigma_section(in)
     << anticipation_section(in) << rollouts_section(in);
   s << "</main></body></html>\n";

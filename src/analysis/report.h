@@ -37,14 +37,14 @@
 namespace gp::analysis {
 
 struct ReportInputs {
-  std::filesystem::path run;                       // predictor run directory (may be empty)
+  std::filesystem::path run;  // predictor run directory (may be empty)
   // sigma_sweep.json, or the directory `sweep-sigma --out` wrote; empty: RUN/sigma_sweep.json,
   // else RUN/../sigma_sweep.json (RUN is one of the sweep's runs), else no sweep section.
   // A path given here that does not exist throws gp::UserError.
   std::filesystem::path sigma_sweep;
-  std::string dataset_label;                       // shown in the header
-  std::vector<LeadSample> leads;                   // anticipation samples (may be empty)
-  std::string anticipation_note;                   // shown when leads is empty
+  std::string dataset_label;      // shown in the header
+  std::vector<LeadSample> leads;  // anticipation samples (may be empty)
+  std::string anticipation_note;  // shown when leads is empty
   std::optional<RolloutTables> rollouts;
   int samples_per_task = 6;
 };

@@ -1,5 +1,4 @@
 #include "analysis/rollout_merge.h"
-#include "core/files.h"
 
 #include <algorithm>
 #include <fstream>
@@ -11,6 +10,7 @@
 #include "analysis/report.h"
 #include "analysis/rollouts.h"
 #include "core/error.h"
+#include "core/files.h"
 
 namespace gp::analysis {
 namespace fs = std::filesystem;
@@ -66,8 +66,8 @@ RolloutMergeSummary merge_rollout_csvs(const std::vector<fs::path>& in, const fs
     if (!r[error].empty()) continue;
     const Id id{r[method], r[task], r[episode]};
     if (auto it = good.find(id); it != good.end())
-      throw UserError(rows[i].where + ": method " + r[method] + ", task " + r[task] + ", episode " + r[episode] +
-                      " was already run without error at " + rows[it->second].where);
+      throw UserError(rows[i].where + ": method " + r[method] + ", task " + r[task] + ", episode " +
+                      r[episode] + " was already run without error at " + rows[it->second].where);
     good[id] = i;
   }
   RolloutMergeSummary s;

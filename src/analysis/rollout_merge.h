@@ -24,6 +24,7 @@ struct RolloutMergeSummary {
   std::int64_t dropped_errors = 0;  // error rows superseded by an error-free row
 };
 
-RolloutMergeSummary merge_rollout_csvs(const std::vector<std::filesystem::path>& in, const std::filesystem::path& out);
+RolloutMergeSummary merge_rollout_csvs(const std::vector<std::filesystem::path>& in,
+                                       const std::filesystem::path& out);
 
 }  // namespace gp::analysis

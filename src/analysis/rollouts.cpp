@@ -105,8 +105,8 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
       for (int i = 0; i < static_cast<int>(fields.size()); ++i) {
         const std::string& name = fields[i];
         int ignored = -1;
-        const bool informational = std::find(kInformationalColumns.begin(), kInformationalColumns.end(), name) !=
-                                   kInformationalColumns.end();
+        const bool informational = std::find(kInformationalColumns.begin(), kInformationalColumns.end(),
+                                             name) != kInformationalColumns.end();
         int* slot = name == "method"    ? &col_method
                     : name == "task"    ? &col_task
                     : name == "success" ? &col_success
@@ -122,7 +122,8 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
         if (*slot >= 0) throw UserError(where + ": column '" + name + "' appears twice in the header");
         *slot = i;
       }
-      for (const auto& [col, name] : {std::pair{col_method, "method"}, {col_task, "task"}, {col_success, "success"}}) {
+      for (const auto& [col, name] :
+           {std::pair{col_method, "method"}, {col_task, "task"}, {col_success, "success"}}) {
         if (col < 0) throw UserError(where + ": header lacks column '" + std::string(name) + "'");
       }
       continue;
@@ -135,13 +136,16 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
     Rollout r;
     r.method = fields[col_method];
     r.task = fields[col_task];
-    if (r.method.empty()) throw UserError(where + ": column 'method' (column " + std::to_string(col_method + 1) + ") is empty");
-    if (r.task.empty()) throw UserError(where + ": column 'task' (column " + std::to_string(col_task + 1) + ") is empty");
-    if (r.task == kPooledTask) throw UserError(where + ": column 'task': the name 'pooled' is reserved for the pooled row");
+    if (r.method.empty())
+      throw UserError(where + ": column 'method' (column " + std::to_string(col_method + 1) + ") is empty");
+    if (r.task.empty())
+      throw UserError(where + ": column 'task' (column " + std::to_string(col_task + 1) + ") is empty");
+    if (r.task == kPooledTask)
+      throw UserError(where + ": column 'task': the name 'pooled' is reserved for the pooled row");
     const std::string& s = fields[col_success];
     if (s != "0" && s != "1") {
-      throw UserError(where + ": column 'success' (column " + std::to_string(col_success + 1) + ") must be 0 or 1, got '" +
-                      s + "'");
+      throw UserError(where + ": column 'success' (column " + std::to_string(col_success + 1) +
+                      ") must be 0 or 1, got '" + s + "'");
     }
     r.success = s == "1";
     if (col_stage >= 0 && !fields[col_stage].empty()) {
@@ -164,7 +168,8 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
     out.push_back(std::move(r));
   }
   if (header.empty()) throw UserError(source + ": empty file (no header line)");
-  if (out.empty()) throw UserError(source + ": no rollouts after the header (rows with an error do not count)");
+  if (out.empty())
+    throw UserError(source + ": no rollouts after the header (rows with an error do not count)");
   return out;
 }
 
@@ -192,8 +197,9 @@ CsvTable parse_csv_table(const std::string& text, const std::string& source) {
 }
 
 std::string csv_field(const std::string& value) {
-  const bool quote = value.find_first_of(",\"\n") != std::string::npos ||
-                     (!value.empty() && (value.front() == ' ' || value.back() == ' ' || value.front() == '#'));
+  const bool quote =
+      value.find_first_of(",\"\n") != std::string::npos ||
+      (!value.empty() && (value.front() == ' ' || value.back() == ' ' || value.front() == '#'));
   if (!quote) return value;
   std::string out = "\"";
   for (char c : value) {
@@ -212,7 +218,8 @@ std::vector<Rollout> read_rollouts_csv(const std::filesystem::path& path) {
   return parse_rollouts_csv(buf.str(), path.string());
 }
 
-RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts, const std::optional<std::string>& baseline) {
+RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts,
+                                 const std::optional<std::string>& baseline) {
   RolloutTables t;
   std::map<std::pair<std::string, std::string>, stats::Counts> counts;
   std::map<std::pair<std::string, std::string>, std::vector<std::int64_t>> stages;
@@ -230,7 +237,8 @@ RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts, const std
   }
   auto make_row = [](const std::string& m, const std::string& task, stats::Counts c) {
     const auto ci = stats::wilson_interval(c.successes, c.n);
-    return RateRow{m, task, c.n, c.successes, 100.0 * stats::rate(c.successes, c.n), 100.0 * ci.low, 100.0 * ci.high};
+    return RateRow{
+        m, task, c.n, c.successes, 100.0 * stats::rate(c.successes, c.n), 100.0 * ci.low, 100.0 * ci.high};
   };
   for (const std::string& m : t.methods) {
     std::vector<stats::Counts> parts;
@@ -246,11 +254,15 @@ RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts, const std
     if (std::find(t.methods.begin(), t.methods.end(), *baseline) == t.methods.end()) {
       std::string known;
       for (const auto& m : t.methods) known += (known.empty() ? "" : ", ") + m;
-      throw UserError("--baseline '" + *baseline + "' is not a method in the rollouts (methods: " + known + ")");
+      throw UserError("--baseline '" + *baseline + "' is not a method in the rollouts (methods: " + known +
+                      ")");
     }
     auto compare = [&](const std::string& m, const std::string& task, stats::Counts a, stats::Counts b) {
       const double ra = stats::rate(a.successes, a.n), rb = stats::rate(b.successes, b.n);
-      return Comparison{m, *baseline, task, 100.0 * (ra - rb),
+      return Comparison{m,
+                        *baseline,
+                        task,
+                        100.0 * (ra - rb),
                         stats::fisher_exact_two_sided(a.successes, a.n, b.successes, b.n),
                         100.0 * stats::headroom_gain(ra, rb)};
     };
@@ -265,7 +277,8 @@ RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts, const std
         mine.push_back(a->second);
         theirs.push_back(b->second);
       }
-      if (mine.size() > 1) t.comparisons.push_back(compare(m, kPooledTask, stats::pooled(mine), stats::pooled(theirs)));
+      if (mine.size() > 1)
+        t.comparisons.push_back(compare(m, kPooledTask, stats::pooled(mine), stats::pooled(theirs)));
     }
   }
   if (have_stage) {
@@ -304,16 +317,23 @@ nlohmann::json to_json(const RolloutTables& t) {
   }
   j["comparisons"] = nlohmann::json::array();
   for (const auto& c : t.comparisons) {
-    nlohmann::json row = {{"method", c.method}, {"baseline", c.baseline}, {"task", c.task},
-                          {"delta_pts", c.delta_pts}, {"p_fisher", c.p_fisher}};
-    row["headroom_gain"] = std::isnan(c.headroom_gain) ? nlohmann::json(nullptr) : nlohmann::json(c.headroom_gain);
+    nlohmann::json row = {{"method", c.method},
+                          {"baseline", c.baseline},
+                          {"task", c.task},
+                          {"delta_pts", c.delta_pts},
+                          {"p_fisher", c.p_fisher}};
+    row["headroom_gain"] =
+        std::isnan(c.headroom_gain) ? nlohmann::json(nullptr) : nlohmann::json(c.headroom_gain);
     j["comparisons"].push_back(row);
   }
   if (!t.stages.empty()) {
     j["stages"] = nlohmann::json::array();
     for (const auto& s : t.stages) {
-      j["stages"].push_back(
-          {{"method", s.method}, {"task", s.task}, {"n", s.n}, {"mean_stage", s.mean_stage}, {"reached_pct", s.reached_pct}});
+      j["stages"].push_back({{"method", s.method},
+                             {"task", s.task},
+                             {"n", s.n},
+                             {"mean_stage", s.mean_stage},
+                             {"reached_pct", s.reached_pct}});
     }
   }
   return j;
@@ -343,8 +363,8 @@ std::string format_tables(const RolloutTables& t) {
         continue;
       }
       const RateRow& r = *it->second;
-      out << pad(fmt("%.1f", r.rate) + " [" + fmt("%.1f", r.wilson_low) + "," + fmt("%.1f", r.wilson_high) + "] (" +
-                     std::to_string(r.n) + ")",
+      out << pad(fmt("%.1f", r.rate) + " [" + fmt("%.1f", r.wilson_low) + "," + fmt("%.1f", r.wilson_high) +
+                     "] (" + std::to_string(r.n) + ")",
                  kCellW);
     }
     out << "\n";
@@ -366,7 +386,8 @@ std::string format_tables(const RolloutTables& t) {
     out << "\nStage-wise success: % of rollouts reaching at least stage k\n";
     for (const auto& s : t.stages) {
       out << pad(s.method, 16) << pad(s.task, task_w) << "mean " << fmt("%.2f", s.mean_stage) << "  ";
-      for (std::size_t k = 0; k < s.reached_pct.size(); ++k) out << (k ? " " : "") << fmt("%.0f", s.reached_pct[k]);
+      for (std::size_t k = 0; k < s.reached_pct.size(); ++k)
+        out << (k ? " " : "") << fmt("%.0f", s.reached_pct[k]);
       out << "\n";
     }
   }

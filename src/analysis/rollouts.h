@@ -19,11 +19,10 @@
 // Rates and intervals in the outputs are percentages. Methods and tasks keep their order of
 // first appearance in the file; "pooled" is the row over all tasks of a method.
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,7 +41,7 @@ std::vector<Rollout> parse_rollouts_csv(const std::string& text, const std::stri
 std::vector<Rollout> read_rollouts_csv(const std::filesystem::path& path);
 
 inline constexpr const char* kPooledTask = "pooled";
-inline constexpr std::array<const char*, 6> kInformationalColumns = {"episode", "seed",  "instruction",
+inline constexpr std::array<const char*, 6> kInformationalColumns = {"episode",  "seed",  "instruction",
                                                                      "progress", "steps", "seconds"};
 // A CSV file in the same dialect, split into its header and records (every record has the
 // header's field count, else gp::UserError naming SOURCE:LINE).
@@ -69,31 +68,32 @@ struct RateRow {
 struct Comparison {
   std::string method;
   std::string baseline;
-  std::string task;  // or kPooledTask
-  double delta_pts = 0.0;       // rate(method) - rate(baseline), percentage points
-  double p_fisher = 1.0;        // two-sided Fisher exact test on the two 2x2 counts
-  double headroom_gain = 0.0;   // percent; NaN when the baseline succeeds always
+  std::string task;            // or kPooledTask
+  double delta_pts = 0.0;      // rate(method) - rate(baseline), percentage points
+  double p_fisher = 1.0;       // two-sided Fisher exact test on the two 2x2 counts
+  double headroom_gain = 0.0;  // percent; NaN when the baseline succeeds always
 };
 
 struct StageCurve {
   std::string method;
   std::string task;
   std::int64_t n = 0;
-  double mean_stage = 0.0;                // mean highest stage reached
-  std::vector<double> reached_pct;        // [k-1] = % of rollouts with stage >= k, k = 1..K
+  double mean_stage = 0.0;          // mean highest stage reached
+  std::vector<double> reached_pct;  // [k-1] = % of rollouts with stage >= k, k = 1..K
 };
 
 struct RolloutTables {
-  std::vector<std::string> methods;  // order of first appearance
-  std::vector<std::string> tasks;    // order of first appearance (no "pooled")
-  std::vector<RateRow> rates;        // per method: each task it has, then pooled (if > 1 task)
+  std::vector<std::string> methods;     // order of first appearance
+  std::vector<std::string> tasks;       // order of first appearance (no "pooled")
+  std::vector<RateRow> rates;           // per method: each task it has, then pooled (if > 1 task)
   std::vector<Comparison> comparisons;  // empty without a baseline
   std::vector<StageCurve> stages;       // empty without a stage column
 };
 
 // Builds every table. `baseline` (a method name) must occur in the rollouts when given;
 // comparisons are made on the tasks both methods have, and pooled over those tasks.
-RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts, const std::optional<std::string>& baseline);
+RolloutTables summarize_rollouts(const std::vector<Rollout>& rollouts,
+                                 const std::optional<std::string>& baseline);
 
 // {"rates": [...], "comparisons": [...], "stages": [...]} with the field names above.
 nlohmann::json to_json(const RolloutTables& tables);

@@ -41,24 +41,25 @@ struct Frame {
 
 std::string open_svg(const std::string& id, int w, int h, const std::string& title) {
   std::ostringstream s;
-  s << "<svg id=\"" << escape(id) << "\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 " << w << " "
-    << h << "\" width=\"" << w << "\" height=\"" << h << "\" role=\"img\" aria-label=\"" << escape(title) << "\">"
+  s << "<svg id=\"" << escape(id) << "\" class=\"chart\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
+    << w << " " << h << "\" width=\"" << w << "\" height=\"" << h << "\" role=\"img\" aria-label=\""
+    << escape(title) << "\">"
     << "<title>" << escape(title) << "</title>"
     << "<text class=\"ctitle\" x=\"" << kLeft << "\" y=\"20\">" << escape(title) << "</text>";
   return s.str();
 }
 
-void axes(std::ostringstream& s, const Frame& f, const std::vector<double>& yticks, const std::string& x_label,
-          const std::string& y_label) {
+void axes(std::ostringstream& s, const Frame& f, const std::vector<double>& yticks,
+          const std::string& x_label, const std::string& y_label) {
   for (double t : yticks) {
     const double y = f.log_y ? f.py(t) : f.py(t);
-    s << "<line class=\"grid\" x1=\"" << kLeft << "\" x2=\"" << f.width - kRight << "\" y1=\"" << num(y) << "\" y2=\""
-      << num(y) << "\"/>";
-    s << "<text class=\"tick\" x=\"" << kLeft - 6 << "\" y=\"" << num(y + 4) << "\" text-anchor=\"end\">" << tick_label(t)
-      << "</text>";
+    s << "<line class=\"grid\" x1=\"" << kLeft << "\" x2=\"" << f.width - kRight << "\" y1=\"" << num(y)
+      << "\" y2=\"" << num(y) << "\"/>";
+    s << "<text class=\"tick\" x=\"" << kLeft - 6 << "\" y=\"" << num(y + 4) << "\" text-anchor=\"end\">"
+      << tick_label(t) << "</text>";
   }
-  s << "<line class=\"axis\" x1=\"" << kLeft << "\" x2=\"" << f.width - kRight << "\" y1=\"" << f.height - kBottom
-    << "\" y2=\"" << f.height - kBottom << "\"/>";
+  s << "<line class=\"axis\" x1=\"" << kLeft << "\" x2=\"" << f.width - kRight << "\" y1=\""
+    << f.height - kBottom << "\" y2=\"" << f.height - kBottom << "\"/>";
   s << "<line class=\"axis\" x1=\"" << kLeft << "\" x2=\"" << kLeft << "\" y1=\"" << kTop << "\" y2=\""
     << f.height - kBottom << "\"/>";
   s << "<text class=\"label\" x=\"" << (kLeft + f.width - kRight) / 2 << "\" y=\"" << f.height - 10
@@ -85,7 +86,8 @@ void legend(std::ostringstream& s, int width, const std::vector<std::string>& na
 }  // namespace
 
 const std::vector<std::string>& palette() {
-  static const std::vector<std::string> p = {"#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442"};
+  static const std::vector<std::string> p = {"#0072B2", "#E69F00", "#009E73", "#CC79A7",
+                                             "#56B4E9", "#D55E00", "#F0E442"};
   return p;
 }
 
@@ -93,11 +95,20 @@ std::string escape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -115,7 +126,8 @@ std::vector<double> nice_ticks(double lo, double hi, int count) {
     }
   }
   std::vector<double> t;
-  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step) t.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
+  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step)
+    t.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
   return t;
 }
 
@@ -162,8 +174,8 @@ std::string line_chart(const std::string& id, const std::vector<Series>& series,
   axes(s, f, yticks, o.x_label, o.y_label);
   for (double t : nice_ticks(x0, x1, 6)) {
     if (t < x0 - 1e-9 || t > x1 + 1e-9) continue;
-    s << "<text class=\"tick\" x=\"" << num(f.px(t)) << "\" y=\"" << o.height - kBottom + 16 << "\" text-anchor=\"middle\">"
-      << tick_label(t) << "</text>";
+    s << "<text class=\"tick\" x=\"" << num(f.px(t)) << "\" y=\"" << o.height - kBottom + 16
+      << "\" text-anchor=\"middle\">" << tick_label(t) << "</text>";
   }
   std::vector<std::string> names;
   for (std::size_t k = 0; k < series.size(); ++k) {
@@ -177,13 +189,13 @@ std::string line_chart(const std::string& id, const std::vector<Series>& series,
       pts << num(f.px(sr.x[i])) << "," << num(f.py(sr.y[i])) << " ";
       ++count;
     }
-    s << "<polyline class=\"series\" fill=\"none\" stroke=\"" << c << "\" stroke-width=\"2\" points=\"" << pts.str()
-      << "\"/>";
+    s << "<polyline class=\"series\" fill=\"none\" stroke=\"" << c << "\" stroke-width=\"2\" points=\""
+      << pts.str() << "\"/>";
     if (o.markers && count <= 60) {
       for (std::size_t i = 0; i < sr.x.size() && i < sr.y.size(); ++i) {
         if (!std::isfinite(sr.x[i]) || !std::isfinite(sr.y[i]) || (o.log_y && sr.y[i] <= 0)) continue;
-        s << "<circle cx=\"" << num(f.px(sr.x[i])) << "\" cy=\"" << num(f.py(sr.y[i])) << "\" r=\"3\" fill=\"" << c
-          << "\"/>";
+        s << "<circle cx=\"" << num(f.px(sr.x[i])) << "\" cy=\"" << num(f.py(sr.y[i])) << "\" r=\"3\" fill=\""
+          << c << "\"/>";
       }
     }
   }
@@ -208,7 +220,8 @@ std::string bar_chart(const std::string& id, const std::vector<std::string>& cat
   }
   const auto yticks = nice_ticks(0, ymax);
   ymax = std::max(ymax, yticks.back());
-  Frame f{o.width, o.height, 0.0, static_cast<double>(std::max<std::size_t>(1, categories.size())), 0.0, ymax};
+  Frame f{o.width, o.height, 0.0, static_cast<double>(std::max<std::size_t>(1, categories.size())),
+          0.0,     ymax};
   std::ostringstream s;
   s << open_svg(id, o.width, o.height, o.title);
   axes(s, f, yticks, "", o.y_label);
@@ -225,13 +238,16 @@ std::string bar_chart(const std::string& id, const std::vector<std::string>& cat
       const double x = f.px(static_cast<double>(c)) + group_w * 0.1 + bar_w * k;
       const double y = f.py(sr.values[c]);
       s << "<rect class=\"bar\" x=\"" << num(x) << "\" y=\"" << num(y) << "\" width=\"" << num(bar_w - 1.5)
-        << "\" height=\"" << num(f.py(0) - y) << "\" fill=\"" << palette()[k % palette().size()] << "\"><title>"
-        << escape(sr.name + " / " + categories[c] + ": " + tick_label(std::round(sr.values[c] * 10) / 10)) << "</title></rect>";
-      if (c < sr.err_low.size() && c < sr.err_high.size() && std::isfinite(sr.err_low[c]) && std::isfinite(sr.err_high[c])) {
+        << "\" height=\"" << num(f.py(0) - y) << "\" fill=\"" << palette()[k % palette().size()]
+        << "\"><title>"
+        << escape(sr.name + " / " + categories[c] + ": " + tick_label(std::round(sr.values[c] * 10) / 10))
+        << "</title></rect>";
+      if (c < sr.err_low.size() && c < sr.err_high.size() && std::isfinite(sr.err_low[c]) &&
+          std::isfinite(sr.err_high[c])) {
         const double cx = x + (bar_w - 1.5) / 2;
-        s << "<path class=\"err\" d=\"M" << num(cx) << "," << num(f.py(sr.err_low[c])) << "V" << num(f.py(sr.err_high[c]))
-          << "M" << num(cx - 3) << "," << num(f.py(sr.err_low[c])) << "h6M" << num(cx - 3) << ","
-          << num(f.py(sr.err_high[c])) << "h6\"/>";
+        s << "<path class=\"err\" d=\"M" << num(cx) << "," << num(f.py(sr.err_low[c])) << "V"
+          << num(f.py(sr.err_high[c])) << "M" << num(cx - 3) << "," << num(f.py(sr.err_low[c])) << "h6M"
+          << num(cx - 3) << "," << num(f.py(sr.err_high[c])) << "h6\"/>";
       }
     }
   }
@@ -270,8 +286,8 @@ std::string histogram(const std::string& id, const std::vector<Series>& samples,
   s << open_svg(id, o.width, o.height, o.title);
   axes(s, f, yticks, o.x_label, "count");
   for (double t : xt) {
-    s << "<text class=\"tick\" x=\"" << num(f.px(t)) << "\" y=\"" << o.height - kBottom + 16 << "\" text-anchor=\"middle\">"
-      << tick_label(t) << "</text>";
+    s << "<text class=\"tick\" x=\"" << num(f.px(t)) << "\" y=\"" << o.height - kBottom + 16
+      << "\" text-anchor=\"middle\">" << tick_label(t) << "</text>";
   }
   std::vector<std::string> names;
   for (std::size_t k = 0; k < samples.size(); ++k) {
@@ -281,9 +297,9 @@ std::string histogram(const std::string& id, const std::vector<Series>& samples,
       const double x = f.px(lo + (hi - lo) * b / bins);
       const double w = f.px(lo + (hi - lo) * (b + 1) / bins) - x;
       const double y = f.py(counts[k][b]);
-      s << "<rect class=\"hbar\" x=\"" << num(x) << "\" y=\"" << num(y) << "\" width=\"" << num(std::max(0.5, w - 1))
-        << "\" height=\"" << num(f.py(0) - y) << "\" fill=\"" << palette()[k % palette().size()]
-        << "\" fill-opacity=\"0.7\"/>";
+      s << "<rect class=\"hbar\" x=\"" << num(x) << "\" y=\"" << num(y) << "\" width=\""
+        << num(std::max(0.5, w - 1)) << "\" height=\"" << num(f.py(0) - y) << "\" fill=\""
+        << palette()[k % palette().size()] << "\" fill-opacity=\"0.7\"/>";
     }
   }
   legend(s, o.width, names);

@@ -32,9 +32,9 @@ std::string line_chart(const std::string& id, const std::vector<Series>& series,
 
 struct BarSeries {
   std::string name;
-  std::vector<double> values;     // one per category
-  std::vector<double> err_low;    // optional, absolute lower ends of error bars
-  std::vector<double> err_high;   // optional, absolute upper ends
+  std::vector<double> values;    // one per category
+  std::vector<double> err_low;   // optional, absolute lower ends of error bars
+  std::vector<double> err_high;  // optional, absolute upper ends
 };
 struct BarChartOptions {
   std::string title, y_label;
@@ -50,7 +50,8 @@ struct HistogramOptions {
   int width = 420, height = 260;
 };
 // Overlaid (semi-transparent) histograms of several samples on a common bin grid.
-std::string histogram(const std::string& id, const std::vector<Series>& samples_in_y, const HistogramOptions& o);
+std::string histogram(const std::string& id, const std::vector<Series>& samples_in_y,
+                      const HistogramOptions& o);
 
 // "Nice" tick values covering [lo, hi] (about `count` of them).
 std::vector<double> nice_ticks(double lo, double hi, int count = 5);

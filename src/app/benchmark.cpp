@@ -17,10 +17,12 @@
 
 #include "analysis/report.h"
 #include "analysis/rollouts.h"
+#include "app/demo.h"
 #include "closedloop/policies.h"
 #include "closedloop/policy_server.h"
 #include "closedloop/rollout.h"
 #include "core/error.h"
+#include "core/json_file.h"
 #include "core/version.h"
 #include "policy/policy_train.h"
 #include "prompt/export.h"
@@ -29,9 +31,7 @@
 #include "sim/suite.h"
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
-#include "app/demo.h"
 #include "train/encoder_choice.h"
-#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::app {
@@ -115,7 +115,8 @@ class Stages {
       return key;
     }
     const fs::path partial = dir / "stage.partial.json";
-    const bool resume = keep_partial && fs::exists(partial) && gp::read_json_file(partial).value("key", "") == key;
+    const bool resume =
+        keep_partial && fs::exists(partial) && gp::read_json_file(partial).value("key", "") == key;
     if (!resume) fs::remove_all(dir);
     fs::create_directories(dir);
     gp::write_json_atomic(partial, nlohmann::json{{"key", key}, {"config", config}});
@@ -125,7 +126,9 @@ class Stages {
     const double secs = since(t0);
     ran_seconds_ += secs;
     ++ran_;
-    gp::write_json_atomic(stage_json, nlohmann::json{{"key", key}, {"config", config}, {"seconds", secs}, {"commit", git_commit()}});
+    gp::write_json_atomic(
+        stage_json,
+        nlohmann::json{{"key", key}, {"config", config}, {"seconds", secs}, {"commit", git_commit()}});
     fs::remove(partial);
     line(name, "done", secs);
     return key;
@@ -139,8 +142,9 @@ class Stages {
     if (ran_ > 0 && index_ < total_) eta = hms(ran_seconds_ / ran_ * (total_ - index_));
     if (index_ >= total_ && what == "done") eta = "0:00:00";
     char b[256];
-    std::snprintf(b, sizeof b, "benchmark [%d/%d] %-34s %-10s%s  elapsed %s  ETA %s", index_, total_, name.c_str(),
-                  what.c_str(), secs > 0 ? (" (" + hms(secs) + ")").c_str() : "", hms(elapsed).c_str(), eta.c_str());
+    std::snprintf(b, sizeof b, "benchmark [%d/%d] %-34s %-10s%s  elapsed %s  ETA %s", index_, total_,
+                  name.c_str(), what.c_str(), secs > 0 ? (" (" + hms(secs) + ")").c_str() : "",
+                  hms(elapsed).c_str(), eta.c_str());
     o_.log(b);
   }
 
@@ -168,7 +172,8 @@ class Servers {
       x.threads = 2;
       x.processor.head_key = "images/cam_high";
       CueOptions co;
-      x.make_cue = runtime::make_cue_factory(cue, co, cue == "gaze" ? predictor.string() : std::string(), "cpu");
+      x.make_cue =
+          runtime::make_cue_factory(cue, co, cue == "gaze" ? predictor.string() : std::string(), "cpu");
       proxy_ = std::make_unique<serve::ProxyServer>(std::move(x));
       proxy_thread_ = std::thread([this] { proxy_->run(); });
       url_ = "ws://127.0.0.1:" + std::to_string(proxy_->port());
@@ -220,23 +225,26 @@ nlohmann::json paper_main_results() {
           {"mean", {{"vanilla", 26.3}, {"aux-loss", 33.3}, {"gaze-prompt", 56.0}}}};
 }
 
-std::string markdown_section(const std::string& title, const analysis::RolloutTables& t, const nlohmann::json& paper) {
-  std::string md = "## " + title + "\n\n| method | task | n | success | rate % | Wilson 95% | paper % |\n|---|---|---|---|---|---|---|\n";
+std::string markdown_section(const std::string& title, const analysis::RolloutTables& t,
+                             const nlohmann::json& paper) {
+  std::string md =
+      "## " + title +
+      "\n\n| method | task | n | success | rate % | Wilson 95% | paper % |\n|---|---|---|---|---|---|---|\n";
   char b[256];
   for (const auto& r : t.rates) {
     std::string p = "";
     const std::string task = r.task == analysis::kPooledTask ? "mean" : r.task;
     if (paper.contains(task) && paper[task].contains(r.method)) p = paper[task][r.method].dump();
-    std::snprintf(b, sizeof b, "| %s | %s | %lld | %lld | %.1f | %.1f-%.1f | %s |\n", r.method.c_str(), r.task.c_str(),
-                  static_cast<long long>(r.n), static_cast<long long>(r.successes), r.rate, r.wilson_low,
-                  r.wilson_high, p.c_str());
+    std::snprintf(b, sizeof b, "| %s | %s | %lld | %lld | %.1f | %.1f-%.1f | %s |\n", r.method.c_str(),
+                  r.task.c_str(), static_cast<long long>(r.n), static_cast<long long>(r.successes), r.rate,
+                  r.wilson_low, r.wilson_high, p.c_str());
     md += b;
   }
   if (!t.comparisons.empty()) {
     md += "\n| method | vs | task | delta pts | Fisher p | headroom gain % |\n|---|---|---|---|---|---|\n";
     for (const auto& c : t.comparisons) {
-      std::snprintf(b, sizeof b, "| %s | %s | %s | %+.1f | %.3g | %.1f |\n", c.method.c_str(), c.baseline.c_str(),
-                    c.task.c_str(), c.delta_pts, c.p_fisher, c.headroom_gain);
+      std::snprintf(b, sizeof b, "| %s | %s | %s | %+.1f | %.3g | %.1f |\n", c.method.c_str(),
+                    c.baseline.c_str(), c.task.c_str(), c.delta_pts, c.p_fisher, c.headroom_gain);
       md += b;
     }
   }
@@ -272,7 +280,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       policies.push_back({"policy-cue-" + exports[i] + "-t6", "export-" + exports[i], {TaskId::kT6}, 0.0});
 
   std::vector<Condition> conditions;
-  auto add_main = [&](const std::string& section, const std::string& suffix, const std::vector<TaskId>& tasks) {
+  auto add_main = [&](const std::string& section, const std::string& suffix,
+                      const std::vector<TaskId>& tasks) {
     conditions.push_back({section, "vanilla", "policy-vanilla" + suffix, "", false, tasks, ""});
     conditions.push_back({section, "gaze-prompt", "policy-gaze" + suffix, "gaze", false, tasks, ""});
     conditions.push_back({section, "aux-loss", "policy-aux" + suffix, "", false, tasks, ""});
@@ -283,15 +292,22 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   if (sc.per_task)
     for (TaskId t : {TaskId::kT1, TaskId::kT6}) add_main("per-task", "-" + sim::task_key(t), {t});
   if (sc.cue_ablation) {
-    conditions.push_back({"cue-ablation", "gaze-predictor", "policy-gaze-t6", "gaze", false, {TaskId::kT6}, ""});
+    conditions.push_back(
+        {"cue-ablation", "gaze-predictor", "policy-gaze-t6", "gaze", false, {TaskId::kT6}, ""});
     for (std::size_t i = 1; i < exports.size(); ++i)
-      conditions.push_back({"cue-ablation", exports[i], "policy-cue-" + exports[i] + "-t6", exports[i], false,
-                            {TaskId::kT6}, ""});
+      conditions.push_back({"cue-ablation",
+                            exports[i],
+                            "policy-cue-" + exports[i] + "-t6",
+                            exports[i],
+                            false,
+                            {TaskId::kT6},
+                            ""});
   }
   if (sc.swap)
     for (const auto& instr : sim::task_instructions(TaskId::kT1))
       for (const auto& [m, p, cue] : std::vector<std::tuple<std::string, std::string, std::string>>{
-               {"vanilla", "policy-vanilla-t1", ""}, {"aux-loss", "policy-aux-t1", ""},
+               {"vanilla", "policy-vanilla-t1", ""},
+               {"aux-loss", "policy-aux-t1", ""},
                {"gaze-prompt", "policy-gaze-t1", "gaze"}})
         conditions.push_back({"swap", m + " | " + instr, p, cue, false, {TaskId::kT1}, instr});
 
@@ -301,8 +317,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
 
   // --- the training suite ---
   keys["suite"] = stages.run(
-      "suite", {{"tasks", task_keys(sc.suite_tasks)}, {"episodes", sc.episodes}, {"seed", o.train_seed}}, false,
-      [&](const fs::path& dir) {
+      "suite", {{"tasks", task_keys(sc.suite_tasks)}, {"episodes", sc.episodes}, {"seed", o.train_seed}},
+      false, [&](const fs::path& dir) {
         sim::SuiteOptions so;
         so.out = dir / "dataset";
         so.tasks = sc.suite_tasks;
@@ -340,37 +356,41 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
 
   // --- prompted exports ---
   for (const auto& cue : exports) {
-    keys["export-" + cue] = stages.run("export-" + cue, {{"suite", keys["suite"]}, {"cue", cue}, {"seed", o.train_seed}},
-                                       false, [&](const fs::path& dir) {
-                                         prompt::ExportOptions eo;
-                                         eo.in = suite;
-                                         eo.out = dir / "dataset";
-                                         eo.cue = cue;
-                                         eo.seed = o.train_seed;
-                                         prompt::export_dataset(eo);
-                                       });
+    keys["export-" + cue] =
+        stages.run("export-" + cue, {{"suite", keys["suite"]}, {"cue", cue}, {"seed", o.train_seed}}, false,
+                   [&](const fs::path& dir) {
+                     prompt::ExportOptions eo;
+                     eo.in = suite;
+                     eo.out = dir / "dataset";
+                     eo.cue = cue;
+                     eo.seed = o.train_seed;
+                     prompt::export_dataset(eo);
+                   });
   }
 
   // --- policies ---
   for (const auto& p : policies) {
     const std::string data_key = keys.at(p.dataset);
-    keys[p.name] = stages.run(
-        p.name,
-        {{"dataset", p.dataset}, {"data_key", data_key}, {"tasks", task_keys(p.tasks)}, {"aux", p.aux},
-         {"epochs", sc.policy_epochs}, {"seed", o.train_seed}},
-        true, [&](const fs::path& dir) {
-          policy::PolicyTrainOptions po;
-          po.dataset = p.dataset == "suite" ? suite : o.out / p.dataset / "dataset";
-          po.out = dir / "run";
-          po.tasks = task_keys(p.tasks);
-          po.aux_gaze_weight = p.aux;
-          po.epochs = sc.policy_epochs;
-          po.seed = o.train_seed;
-          po.progress = o.progress;
-          po.resume = train::has_checkpoint_dir(po.out);
-          po.log = o.log;
-          policy::train_policy(po);
-        });
+    keys[p.name] = stages.run(p.name,
+                              {{"dataset", p.dataset},
+                               {"data_key", data_key},
+                               {"tasks", task_keys(p.tasks)},
+                               {"aux", p.aux},
+                               {"epochs", sc.policy_epochs},
+                               {"seed", o.train_seed}},
+                              true, [&](const fs::path& dir) {
+                                policy::PolicyTrainOptions po;
+                                po.dataset = p.dataset == "suite" ? suite : o.out / p.dataset / "dataset";
+                                po.out = dir / "run";
+                                po.tasks = task_keys(p.tasks);
+                                po.aux_gaze_weight = p.aux;
+                                po.epochs = sc.policy_epochs;
+                                po.seed = o.train_seed;
+                                po.progress = o.progress;
+                                po.resume = train::has_checkpoint_dir(po.out);
+                                po.log = o.log;
+                                policy::train_policy(po);
+                              });
   }
 
   // --- rollouts ---
@@ -428,7 +448,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         s == "swap" ? std::nullopt : std::optional<std::string>(s == "cue-ablation" ? "none" : "vanilla");
     const auto tables = analysis::summarize_rollouts(by_section[s], baseline);
     sections[s] = analysis::to_json(tables);
-    md += markdown_section(s, tables, s == "swap" || s == "cue-ablation" ? nlohmann::json::object() : paper_main_results());
+    md += markdown_section(
+        s, tables, s == "swap" || s == "cue-ablation" ? nlohmann::json::object() : paper_main_results());
     if (s == "unified") main_tables = tables;
   }
   // Closed-loop cue quality: per condition with a cue, the median distance (2160-px units) of
@@ -461,21 +482,22 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   }
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
-  nlohmann::json results = {{"scale", o.scale},
-                            {"commit", git_commit()},
-                            {"machine", {{"host", host}, {"hardware_threads", std::thread::hardware_concurrency()}}},
-                            {"wall_s", since(t0)},
-                            {"train_seed", o.train_seed},
-                            {"eval_seed", o.eval_seed},
-                            {"episodes_per_task", sc.episodes},
-                            {"rollouts_per_condition", sc.rollouts},
-                            {"policy_epochs", sc.policy_epochs},
-                            {"aux_gaze_weight", o.aux_gaze_weight},
-                            {"replan", o.replan},
-                            {"stream", o.stream},
-                            {"cue_error", cue_errors},
-                            {"sections", sections},
-                            {"paper", {{"main_results", paper_main_results()}}}};
+  nlohmann::json results = {
+      {"scale", o.scale},
+      {"commit", git_commit()},
+      {"machine", {{"host", host}, {"hardware_threads", std::thread::hardware_concurrency()}}},
+      {"wall_s", since(t0)},
+      {"train_seed", o.train_seed},
+      {"eval_seed", o.eval_seed},
+      {"episodes_per_task", sc.episodes},
+      {"rollouts_per_condition", sc.rollouts},
+      {"policy_epochs", sc.policy_epochs},
+      {"aux_gaze_weight", o.aux_gaze_weight},
+      {"replan", o.replan},
+      {"stream", o.stream},
+      {"cue_error", cue_errors},
+      {"sections", sections},
+      {"paper", {{"main_results", paper_main_results()}}}};
   gp::write_json_atomic(o.out / "results.json", results);
   gp::write_text_atomic(o.out / "results.md", md);
   analysis::ReportInputs ri;
@@ -483,7 +505,9 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   ri.dataset_label = "gazeprompt benchmark (" + o.scale + "), suite " + suite.string();
   ri.rollouts = main_tables;
   gp::write_text_atomic(o.out / "report.html", analysis::render_report(ri));
-  if (o.log) o.log("benchmark: wrote " + (o.out / "results.json").string() + ", results.md and report.html in " + hms(since(t0)));
+  if (o.log)
+    o.log("benchmark: wrote " + (o.out / "results.json").string() + ", results.md and report.html in " +
+          hms(since(t0)));
   return results;
 }
 

@@ -29,9 +29,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace gp::app {
 
@@ -45,7 +44,7 @@ struct BenchmarkOptions {
   double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;
-  int replan = 5;                // actions executed per chunk
+  int replan = 5;  // actions executed per chunk
   // Rollouts send every frame (closedloop RolloutOptions::stream): the proxy's gaze predictor
   // then sees consecutive frames, as in training; the executed actions are unchanged.
   bool stream = true;

@@ -11,11 +11,11 @@
 #include "analysis/report.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "model/device.h"
 #include "sim/suite.h"
 #include "train/encoder_choice.h"
 #include "train/evaluate.h"
-#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::app {
@@ -108,8 +108,8 @@ nlohmann::json run_demo(const DemoOptions& o) {
     throw UserError((run_dir / "model.pt").string() + ": --eval-only needs a trained run there");
   std::filesystem::create_directories(o.out);
   if (!std::filesystem::exists(dataset / "meta" / "info.json")) {
-    std::fprintf(stderr, "demo: generating the synthetic suite (%d episodes per task) in %s\n", o.episodes_per_task,
-                 dataset.c_str());
+    std::fprintf(stderr, "demo: generating the synthetic suite (%d episodes per task) in %s\n",
+                 o.episodes_per_task, dataset.c_str());
     sim::SuiteOptions so;
     so.out = dataset;
     so.sim.fps = o.fps;
@@ -118,7 +118,8 @@ nlohmann::json run_demo(const DemoOptions& o) {
     so.seed = o.seed;
     sim::write_suite(so, [](const std::string& msg) { std::fprintf(stderr, "sim: %s\n", msg.c_str()); });
   }
-  nlohmann::json stages = {{"suite", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  nlohmann::json stages = {
+      {"suite", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   auto source = open_lerobot_gaze(dataset);
   TrainOptions to;
   to.out = run_dir;
@@ -149,7 +150,8 @@ nlohmann::json run_demo(const DemoOptions& o) {
     epochs_done = tr.epochs_done;
     stages["features"] = tr.feature_seconds;
     stages["training"] = tr.seconds - tr.feature_seconds;
-    std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done, tr.best_val_loss);
+    std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done,
+                 tr.best_val_loss);
   }
   const auto t_eval = std::chrono::steady_clock::now();
   auto run = model::load_predictor_run(run_dir, model::default_device());
@@ -166,21 +168,24 @@ nlohmann::json run_demo(const DemoOptions& o) {
   std::ostringstream txt;
   txt << "gazeprompt demo: predictor on held-out synthetic episodes (L2 in 2160-px units, EMA readout)\n";
   char line[256];
-  std::snprintf(line, sizeof line, "%-6s %10s %10s %10s  %s\n", "task", "predictor", "centre", "mean-gaze", "check");
+  std::snprintf(line, sizeof line, "%-6s %10s %10s %10s  %s\n", "task", "predictor", "centre", "mean-gaze",
+                "check");
   txt << line;
   for (const auto& [task, t] : ev["tasks"].items()) {
     const double l2 = t["l2_2160"], bc = t["baseline_center_l2_2160"], bm = t["baseline_mean_l2_2160"];
     tasks[task] = {{"l2_2160", l2}, {"baseline_center_l2_2160", bc}, {"baseline_mean_l2_2160", bm}};
     const bool pass = l2 < 0.5 * std::min(bc, bm);
     all_pass = all_pass && pass;
-    std::snprintf(line, sizeof line, "%-6s %10.1f %10.1f %10.1f  %s (< half of %.1f)\n", task.c_str(), l2, bc, bm,
-                  pass ? "PASS" : "FAIL", std::min(bc, bm));
+    std::snprintf(line, sizeof line, "%-6s %10.1f %10.1f %10.1f  %s (< half of %.1f)\n", task.c_str(), l2, bc,
+                  bm, pass ? "PASS" : "FAIL", std::min(bc, bm));
     txt << line;
     checks.push_back({{"name", "l2_below_half_baseline_" + task}, {"pass", pass}, {"detail", line}});
   }
   const bool swap_pass = swap.frames > 0 && swap.rate >= 0.8;
   all_pass = all_pass && swap_pass;
-  std::snprintf(line, sizeof line, "t1 instruction swap: gaze on the other colour's bowls on %.1f%% of %lld frames before the first grasp: %s (>= 80%%)\n",
+  std::snprintf(line, sizeof line,
+                "t1 instruction swap: gaze on the other colour's bowls on %.1f%% of %lld frames before the "
+                "first grasp: %s (>= 80%%)\n",
                 100.0 * swap.rate, static_cast<long long>(swap.frames), swap_pass ? "PASS" : "FAIL");
   txt << line;
   checks.push_back({{"name", "t1_swap_rate"}, {"pass", swap_pass}, {"detail", line}});
@@ -188,11 +193,17 @@ nlohmann::json run_demo(const DemoOptions& o) {
   std::snprintf(line, sizeof line, "overall: %s in %.0f s (run: %s)\n", all_pass ? "PASS" : "FAIL", secs,
                 run_dir.c_str());
   txt << line;
-  nlohmann::json summary = {{"tasks", tasks},     {"t1_swap_rate", swap.rate}, {"t1_swap_frames", swap.frames},
+  nlohmann::json summary = {{"tasks", tasks},
+                            {"t1_swap_rate", swap.rate},
+                            {"t1_swap_frames", swap.frames},
                             {"t1_swap_episodes", swap.episodes},
-                            {"checks", checks},   {"pass", all_pass},     {"seconds", secs},
+                            {"checks", checks},
+                            {"pass", all_pass},
+                            {"seconds", secs},
                             {"stage_seconds", stages},
-                            {"epochs", epochs_done}, {"run", run_dir.string()}, {"dataset", dataset.string()}};
+                            {"epochs", epochs_done},
+                            {"run", run_dir.string()},
+                            {"dataset", dataset.string()}};
   write_json_atomic(o.out / "summary.json", summary);
   write_text_atomic(o.out / "summary.txt", txt.str());
   std::fputs(txt.str().c_str(), stdout);

@@ -49,11 +49,11 @@ struct DemoOptions {
   double lr = 2e-3;
   int warmup_steps = 20;
   int batch_size = 16;
-  int head_width = 64;  // fusion width of the tiny demo head (see demo_predictor_config)
+  int head_width = 64;                // fusion width of the tiny demo head (see demo_predictor_config)
   double instruction_contrast = 2.0;  // TrainOptions::instruction_contrast (tiny and --clip)
   bool progress = false;
-  bool eval_only = false;  // evaluate and check OUT/run as it is (no training)
-  int fps = 15;                            // of the synthetic suite, when it is generated
+  bool eval_only = false;                        // evaluate and check OUT/run as it is (no training)
+  int fps = 15;                                  // of the synthetic suite, when it is generated
   io::VideoCodec codec = io::VideoCodec::kH264;  // ... (h264: fast to write)
 };
 

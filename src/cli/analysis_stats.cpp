@@ -29,7 +29,8 @@ int run_stats(const StatsOptions& o) {
 }
 
 const bool registered = gp::cli::register_command(
-    "stats", "Rollout statistics: Wilson intervals, Fisher tests, headroom gain, stage curves", [](CLI::App& app) {
+    "stats", "Rollout statistics: Wilson intervals, Fisher tests, headroom gain, stage curves",
+    [](CLI::App& app) {
       auto o = std::make_shared<StatsOptions>();
       app.add_option("--rollouts", o->rollouts, "CSV with header method,task,success[,stage]")->required();
       app.add_option("--baseline", o->baseline, "method to compare the others against (e.g. vanilla)");

@@ -25,15 +25,18 @@ int run(gp::app::BenchmarkOptions& o, bool no_progress) {
 
 const bool registered = gp::cli::register_command(
     "benchmark",
-    "the closed-loop benchmark: suite -> predictor -> exports -> policies -> rollouts through serve -> stats -> report",
+    "the closed-loop benchmark: suite -> predictor -> exports -> policies -> rollouts through serve -> stats "
+    "-> report",
     [](CLI::App& app) {
       auto o = std::make_shared<gp::app::BenchmarkOptions>();
       auto no_progress = std::make_shared<bool>(false);
       app.add_option("--out", o->out, "output folder (a rerun resumes; finished stages are skipped)")
           ->capture_default_str();
-      app.add_option("--scale", o->scale,
-                     "quick (t1 and t6, unified policies, 20 rollouts per condition) | full (per-task t1/t6 policies, "
-                     "t6 cue sources, t1 instruction swap, unified six-task policies, 50 rollouts) | tiny (tests)")
+      app.add_option(
+             "--scale", o->scale,
+             "quick (t1 and t6, unified policies, 20 rollouts per condition) | full (per-task t1/t6 "
+             "policies, "
+             "t6 cue sources, t1 instruction swap, unified six-task policies, 50 rollouts) | tiny (tests)")
           ->capture_default_str();
       app.add_option("--episodes-per-task", o->episodes_per_task, "training suite size (0: the scale's)")
           ->capture_default_str();
@@ -43,9 +46,11 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       app.add_option("--predictor-epochs", o->predictor_epochs, "gaze predictor epochs (0: the scale's)")
           ->capture_default_str();
-      app.add_option("--aux-gaze-weight", o->aux_gaze_weight, "KL weight of the aux-loss method")->capture_default_str();
+      app.add_option("--aux-gaze-weight", o->aux_gaze_weight, "KL weight of the aux-loss method")
+          ->capture_default_str();
       app.add_option("--train-seed", o->train_seed, "training suite seed (< 2^31)")->capture_default_str();
-      app.add_option("--eval-seed", o->eval_seed, "evaluation seed of every condition (>= 2^31)")->capture_default_str();
+      app.add_option("--eval-seed", o->eval_seed, "evaluation seed of every condition (>= 2^31)")
+          ->capture_default_str();
       app.add_option("--replan", o->replan, "actions executed from each chunk before asking again")
           ->capture_default_str();
       app.add_flag("--stream,!--no-stream", o->stream,

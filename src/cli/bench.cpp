@@ -23,7 +23,8 @@ const bool registered = gp::cli::register_command(
         std::error_code ec;
         const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
         const auto bench = (ec ? std::filesystem::path() : self.parent_path()) / "gazeprompt-bench";
-        if (!std::filesystem::exists(bench)) throw gp::UserError(bench.string() + ": not found (build the gazeprompt-bench target)");
+        if (!std::filesystem::exists(bench))
+          throw gp::UserError(bench.string() + ": not found (build the gazeprompt-bench target)");
         std::vector<std::string> args = {bench.string()};
         for (const auto& a : app.remaining()) args.push_back(a);
         std::vector<char*> argv;

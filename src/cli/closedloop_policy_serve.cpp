@@ -20,11 +20,13 @@ struct Options {
 };
 
 int run(const Options& o) {
-  if (o.port < 0 || o.port > 65535) throw gp::UserError("--port " + std::to_string(o.port) + ": out of range");
+  if (o.port < 0 || o.port > 65535)
+    throw gp::UserError("--port " + std::to_string(o.port) + ": out of range");
   gp::closedloop::PolicyServerOptions p;
   p.host = o.host;
   p.port = static_cast<unsigned short>(o.port);
-  p.make_policy = gp::closedloop::make_policy_factory(o.policy, o.horizon, o.device);  // loads before listening
+  p.make_policy =
+      gp::closedloop::make_policy_factory(o.policy, o.horizon, o.device);  // loads before listening
   gp::closedloop::PolicyServer server(std::move(p));
   std::printf("gazeprompt policy-serve: listening on ws://%s:%u (policy %s, horizon %d)\n", o.host.c_str(),
               server.port(), o.policy.c_str(), o.horizon);
@@ -37,16 +39,22 @@ int run(const Options& o) {
 }
 
 const bool registered = gp::cli::register_command(
-    "policy-serve", "openpi-protocol policy server: a trained policy run, the scripted expert, or one that holds still",
+    "policy-serve",
+    "openpi-protocol policy server: a trained policy run, the scripted expert, or one that holds still",
     [](CLI::App& app) {
       auto o = std::make_shared<Options>();
-      app.add_option("--policy", o->policy, "a policy run directory (gazeprompt policy-train) | expert (needs the rollout's sim_oracle key) | zero")
+      app.add_option("--policy", o->policy,
+                     "a policy run directory (gazeprompt policy-train) | expert (needs the rollout's "
+                     "sim_oracle key) | zero")
           ->capture_default_str();
       app.add_option("--host", o->host, "bind address")->capture_default_str();
       app.add_option("--port", o->port, "listen port (0: any free port)")->capture_default_str();
-      app.add_option("--horizon", o->horizon, "actions per reply (rows of the [H, 14] chunk) of expert and zero; a run replies with its own horizon")
+      app.add_option("--horizon", o->horizon,
+                     "actions per reply (rows of the [H, 14] chunk) of expert and zero; a run replies with "
+                     "its own horizon")
           ->capture_default_str();
-      app.add_option("--device", o->device, "a policy run's device: cpu | cuda | cuda:N")->capture_default_str();
+      app.add_option("--device", o->device, "a policy run's device: cpu | cuda | cuda:N")
+          ->capture_default_str();
       return [o] { return run(*o); };
     });
 

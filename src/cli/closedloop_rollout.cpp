@@ -46,7 +46,8 @@ int run(Options& o) {
 }
 
 const bool registered = gp::cli::register_command(
-    "rollout", "Closed-loop episodes of the six-task world against an openpi policy server", [](CLI::App& app) {
+    "rollout", "Closed-loop episodes of the six-task world against an openpi policy server",
+    [](CLI::App& app) {
       auto o = std::make_shared<Options>();
       gp::closedloop::RolloutOptions& r = o->r;
       app.add_option("--server", r.server, "policy server (or gazeprompt serve), ws://HOST:PORT")->required();
@@ -56,28 +57,36 @@ const bool registered = gp::cli::register_command(
       app.add_option("--seed", o->seed, "evaluation suite seed (>= 2^31)")->capture_default_str();
       app.add_flag("--allow-training-seeds", r.allow_training_seeds, "evaluate on a seed below 2^31 anyway");
       app.add_option("--method", r.method, "the 'method' column of rollouts.csv")->capture_default_str();
-      app.add_option("--instruction", r.instruction, "instruction for every episode (default: each seed's own)");
+      app.add_option("--instruction", r.instruction,
+                     "instruction for every episode (default: each seed's own)");
       app.add_option("--replan", r.replan, "actions executed from each chunk before asking again")
           ->capture_default_str();
       app.add_option("--image-layout", o->layout, "chw (openpi ALOHA) or hwc")->capture_default_str();
       app.add_option("--on-error", o->on_error, "continue | stop after an episode the server failed")
           ->capture_default_str();
-      app.add_option("--timeout", r.timeout_s, "seconds to wait for the server per step")->capture_default_str();
+      app.add_option("--timeout", r.timeout_s, "seconds to wait for the server per step")
+          ->capture_default_str();
       app.add_option("--record", o->record, "also write the episodes as a LeRobot dataset here");
-      app.add_option("--format", r.record_format, "LeRobot version of --record: v3.0 or v2.1")->capture_default_str();
+      app.add_option("--format", r.record_format, "LeRobot version of --record: v3.0 or v2.1")
+          ->capture_default_str();
       app.add_flag("--video", r.video, "one head-view MP4 per episode under OUT/videos");
-      app.add_flag("--stream", r.stream, "send every frame (a proxy sees them all); take a new chunk every --replan steps");
-      app.add_flag("--cue-log", r.cue_log, "OUT/cues.csv: the proxy's cue per request beside the operator's own gaze");
+      app.add_flag("--stream", r.stream,
+                   "send every frame (a proxy sees them all); take a new chunk every --replan steps");
+      app.add_flag("--cue-log", r.cue_log,
+                   "OUT/cues.csv: the proxy's cue per request beside the operator's own gaze");
       app.add_flag("--oracle-gaze", r.oracle_gaze,
-                   "draw the simulated operator's own gaze (the seed's plan, by time) on the head view of every request");
-      app.add_option("--codec", o->codec, "video codec of --record and --video: h264 or av1")->capture_default_str();
+                   "draw the simulated operator's own gaze (the seed's plan, by time) on the head view of "
+                   "every request");
+      app.add_option("--codec", o->codec, "video codec of --record and --video: h264 or av1")
+          ->capture_default_str();
       app.add_option("--fps", r.sim.fps, "world frames per second")->capture_default_str();
       app.add_option("--size", r.sim.head_size, "head view size in pixels")->capture_default_str();
       app.add_option("--perturb", o->perturb, "none, or distractors[=N],table (paper app:robustness)")
           ->capture_default_str();
-      app.add_option("--shard", o->shard,
-                     "I/N: only the I-th of N contiguous ranges of the run's (task, episode) pairs, same seeds "
-                     "(docs/scale-out.md)")
+      app.add_option(
+             "--shard", o->shard,
+             "I/N: only the I-th of N contiguous ranges of the run's (task, episode) pairs, same seeds "
+             "(docs/scale-out.md)")
           ->capture_default_str();
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
       return [o] { return run(*o); };

@@ -1,5 +1,5 @@
 #pragma once
-// Subcommand registry for the `gazeprompt` program. Each src/cli/cmd_*.cpp registers one
+// Subcommand registry for the `gazeprompt` program. Each src/cli/<module>_<name>.cpp registers one
 // subcommand at static-initialisation time; main() builds the CLI11 app from the registry.
 // Subcommands only parse arguments and call library functions.
 //
@@ -16,7 +16,6 @@
 // field or value; main() prints "gazeprompt <cmd>: error: <message>" and exits 1.
 
 #include <CLI/CLI.hpp>
-
 #include <functional>
 #include <string>
 #include <vector>

@@ -27,13 +27,14 @@ const bool registered = gp::cli::register_command(
                    "first frame)");
       return [opts] {
         auto ds = gp::io::LeRobotDataset::open(opts->dataset);
-        auto summary = gp::io::describe_dataset(ds, opts->check ? gp::io::InfoDepth::kEveryFile
-                                                                : gp::io::InfoDepth::kSummary);
+        auto summary = gp::io::describe_dataset(
+            ds, opts->check ? gp::io::InfoDepth::kEveryFile : gp::io::InfoDepth::kSummary);
         const std::string text = opts->json ? summary.dump(2) + "\n" : gp::io::describe_text(summary);
         std::fputs(text.c_str(), stdout);
         const auto& problems = summary["problems"];
         if (problems.empty()) return 0;
-        std::fprintf(stderr, "gazeprompt info: %zu problem(s) in %s\n", problems.size(), opts->dataset.c_str());
+        std::fprintf(stderr, "gazeprompt info: %zu problem(s) in %s\n", problems.size(),
+                     opts->dataset.c_str());
         return 1;
       };
     });

@@ -12,9 +12,9 @@
 #include "core/error.h"
 #include "core/image.h"
 #include "io/png.h"
-#include "model/device.h"
 #include "model/checkpoint.h"
 #include "model/clip.h"
+#include "model/device.h"
 #include "model/preprocess_torch.h"
 #include "model/tokenizer.h"
 
@@ -60,8 +60,8 @@ gp::ImageRGB8 read_ppm(const std::string& path) {
     throw gp::UserError(path + ": bad PPM header");
   }
   if (w < 1 || h < 1 || w > 1 << 15 || h > 1 << 15 || maxval != 255) {
-    throw gp::UserError(path + ": unsupported PPM size or maxval (" + std::to_string(w) + "x" + std::to_string(h) +
-                        ", maxval " + std::to_string(maxval) + ")");
+    throw gp::UserError(path + ": unsupported PPM size or maxval (" + std::to_string(w) + "x" +
+                        std::to_string(h) + ", maxval " + std::to_string(maxval) + ")");
   }
   gp::ImageRGB8 img(w, h);
   if (!in.read(reinterpret_cast<char*>(img.data.data()), static_cast<std::streamsize>(img.data.size()))) {
@@ -104,7 +104,8 @@ int run_encode(const Options& o) {
   }
   if (o.has_text) {
     const auto tok = ClipTokenizer::from_directory(snapshot);
-    const auto v = tok.tokenize(o.text, enc.text ? enc.config.text.max_position_embeddings : kClipContextLength);
+    const auto v =
+        tok.tokenize(o.text, enc.text ? enc.config.text.max_position_embeddings : kClipContextLength);
     ids = torch::tensor(v, torch::kLong).unsqueeze(0);  // [1, 77]
   }
   auto f32 = [](const torch::Tensor& t) { return t.detach().to(torch::kCPU, torch::kFloat32).contiguous(); };
@@ -130,11 +131,14 @@ int run_encode(const Options& o) {
 }
 
 const bool registered = gp::cli::register_command(
-    "encode", "Run the CLIP vision/text towers and write their outputs (safetensors, fp32)", [](CLI::App& app) {
+    "encode", "Run the CLIP vision/text towers and write their outputs (safetensors, fp32)",
+    [](CLI::App& app) {
       auto o = std::make_shared<Options>();
       app.add_option("--clip", o->clip, "CLIP model dir (HF snapshot or cache layout)")->required();
       app.add_option("--image", o->image, "input image: PNG, or binary PPM (.ppm)");
-      app.add_option("--text", o->text, "instruction text")->each([o](const std::string&) { o->has_text = true; });
+      app.add_option("--text", o->text, "instruction text")->each([o](const std::string&) {
+        o->has_text = true;
+      });
       app.add_option("--inputs", o->inputs, "safetensors with pixel_values [B,C,S,S] and/or input_ids [B,T]");
       app.add_option("--out", o->out, "output .safetensors")->required();
       app.add_option("--device", o->device, "cpu, cuda, cuda:N");

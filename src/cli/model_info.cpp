@@ -35,7 +35,9 @@ int run_model_info(const Options& o) {
   const auto trainable = gp::model::predictor_parameter_count(cfg);
   const auto frozen = gp::model::clip_parameter_count(clip);
   if (o.json) {
-    nlohmann::json j = {{"encoder", name}, {"trainable_params", trainable}, {"frozen_params", frozen},
+    nlohmann::json j = {{"encoder", name},
+                        {"trainable_params", trainable},
+                        {"frozen_params", frozen},
                         {"predictor", cfg.to_json()}};
     std::printf("%s\n", j.dump().c_str());
   } else {

@@ -1,9 +1,8 @@
 // `gazeprompt tokenize`: prints the CLIP token ids (77, padded) of each text as a JSON array.
 #include <cstdio>
 #include <memory>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "cli/command.h"
 #include "model/checkpoint.h"
@@ -35,7 +34,8 @@ int run_tokenize(const Options& o) {
 const bool registered = gp::cli::register_command(
     "tokenize", "Print the CLIP BPE token ids of a text as JSON", [](CLI::App& app) {
       auto o = std::make_shared<Options>();
-      app.add_option("--clip", o->clip, "dir with vocab.json+merges.txt, tokenizer.json or bpe_simple_vocab_16e6.txt.gz")
+      app.add_option("--clip", o->clip,
+                     "dir with vocab.json+merges.txt, tokenizer.json or bpe_simple_vocab_16e6.txt.gz")
           ->required();
       app.add_option("text", o->texts, "the text (several: one JSON array per line)")->required();
       app.add_flag("--no-pad", o->no_pad, "stop at the end-of-text token instead of padding to 77");

@@ -24,25 +24,29 @@ int run(Options& o) {
   o.train.progress = !o.no_progress && (o.train.progress || ::isatty(2));
   o.train.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   const auto r = gp::policy::train_policy(o.train);
-  std::printf("policy-train: %s: %d epochs (best %d, val l1 %.4f), %lld steps, %lld parameters, %.0f s "
-              "(decode %.0f s, %.1f ms/step)\n",
-              o.train.out.c_str(), r.epochs_done, r.best_epoch + 1, r.best_val_l1, static_cast<long long>(r.steps),
-              static_cast<long long>(r.parameters), r.seconds, r.load_seconds, r.step_ms);
+  std::printf(
+      "policy-train: %s: %d epochs (best %d, val l1 %.4f), %lld steps, %lld parameters, %.0f s "
+      "(decode %.0f s, %.1f ms/step)\n",
+      o.train.out.c_str(), r.epochs_done, r.best_epoch + 1, r.best_val_l1, static_cast<long long>(r.steps),
+      static_cast<long long>(r.parameters), r.seconds, r.load_seconds, r.step_ms);
   return 0;
 }
 
 const bool registered = gp::cli::register_command(
-    "policy-train", "train the closed-loop benchmark's visuomotor policy on a LeRobot dataset (behaviour cloning)",
+    "policy-train",
+    "train the closed-loop benchmark's visuomotor policy on a LeRobot dataset (behaviour cloning)",
     [](CLI::App& app) {
       auto o = std::make_shared<Options>();
       auto& t = o->train;
-      app.add_option("--dataset", t.dataset, "LeRobot dataset (v3.0 or v2.1; a sim suite or an export of one)")
+      app.add_option("--dataset", t.dataset,
+                     "LeRobot dataset (v3.0 or v2.1; a sim suite or an export of one)")
           ->required();
       app.add_option("--out", t.out, "run directory to write")->required();
       app.add_option("--tasks", o->tasks, "train on these tasks only (t1 ... t6; default: all)");
-      app.add_option("--aux-gaze-weight", t.aux_gaze_weight,
-                     "weight of the KL term pulling the language-to-vision attention toward the recorded gaze "
-                     "(the aux-loss method; 0: off)")
+      app.add_option(
+             "--aux-gaze-weight", t.aux_gaze_weight,
+             "weight of the KL term pulling the language-to-vision attention toward the recorded gaze "
+             "(the aux-loss method; 0: off)")
           ->capture_default_str();
       app.add_option("--clip", t.clip_dir, "CLIP snapshot for the text tower (default: the tiny random one)");
       app.add_option("--epochs", t.epochs, "epochs")->capture_default_str();

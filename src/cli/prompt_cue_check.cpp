@@ -25,8 +25,9 @@ struct Options {
 
 int run_in_process(const Options& o) {
   const auto r = gp::prompt::cue_check(o.dataset, o.cue, o.source);
-  std::printf("cue-check --in-process %s: %lld episodes, %lld frames, %lld with a cue on both paths\n", r.cue.c_str(),
-              static_cast<long long>(r.episodes), static_cast<long long>(r.frames), static_cast<long long>(r.with_cue));
+  std::printf("cue-check --in-process %s: %lld episodes, %lld frames, %lld with a cue on both paths\n",
+              r.cue.c_str(), static_cast<long long>(r.episodes), static_cast<long long>(r.frames),
+              static_cast<long long>(r.with_cue));
   std::printf("  max difference %.9g px, presence mismatches %lld\n", r.max_diff_px,
               static_cast<long long>(r.presence_mismatch));
   const bool ok = r.max_diff_px <= o.tolerance && r.presence_mismatch == 0;
@@ -45,24 +46,28 @@ int run_served(const Options& o) {
   so.fps = o.fps;
   so.max_frames = o.max_frames;
   const auto r = gp::prompt::serve_cue_check(o.dataset, so);
-  std::printf("cue-check %s through serve (%s, lag %d: request k carries the cue of frame k-%d): %lld episodes, "
-              "%lld requests, %lld compared\n",
-              r.cue.c_str(), so.background ? "background worker" : "inline", r.lag, r.lag,
-              static_cast<long long>(r.episodes), static_cast<long long>(r.requests), static_cast<long long>(r.compared));
-  std::printf("  cues: online %lld, offline %lld; presence mismatches %lld; stale %lld; point mismatches %lld\n",
-              static_cast<long long>(r.online_cues), static_cast<long long>(r.offline_cues),
-              static_cast<long long>(r.presence_mismatch), static_cast<long long>(r.stale),
-              static_cast<long long>(r.point_mismatch));
-  std::printf("  point difference max %.9g px, mean %.9g px; crosshairs located %lld, max shift from the export's "
-              "%.3f px; max change outside the crosshair %d; exact renders %lld, max difference %d; first requests "
-              "with a cue %lld\n",
-              r.max_point_diff_px, r.mean_point_diff_px, static_cast<long long>(r.crosshairs_located),
-              r.max_crosshair_shift_px, r.max_outside_diff, static_cast<long long>(r.rendered_compared),
-              r.max_render_diff, static_cast<long long>(r.first_request_cues));
+  std::printf(
+      "cue-check %s through serve (%s, lag %d: request k carries the cue of frame k-%d): %lld episodes, "
+      "%lld requests, %lld compared\n",
+      r.cue.c_str(), so.background ? "background worker" : "inline", r.lag, r.lag,
+      static_cast<long long>(r.episodes), static_cast<long long>(r.requests),
+      static_cast<long long>(r.compared));
+  std::printf(
+      "  cues: online %lld, offline %lld; presence mismatches %lld; stale %lld; point mismatches %lld\n",
+      static_cast<long long>(r.online_cues), static_cast<long long>(r.offline_cues),
+      static_cast<long long>(r.presence_mismatch), static_cast<long long>(r.stale),
+      static_cast<long long>(r.point_mismatch));
+  std::printf(
+      "  point difference max %.9g px, mean %.9g px; crosshairs located %lld, max shift from the export's "
+      "%.3f px; max change outside the crosshair %d; exact renders %lld, max difference %d; first requests "
+      "with a cue %lld\n",
+      r.max_point_diff_px, r.mean_point_diff_px, static_cast<long long>(r.crosshairs_located),
+      r.max_crosshair_shift_px, r.max_outside_diff, static_cast<long long>(r.rendered_compared),
+      r.max_render_diff, static_cast<long long>(r.first_request_cues));
   const bool ok = r.max_point_diff_px <= o.tolerance && r.presence_mismatch == 0 && r.stale == 0 &&
-                  r.max_render_diff == 0 &&
-                  r.max_crosshair_shift_px <= o.crosshair_tolerance && r.max_outside_diff == 0 &&
-                  r.first_request_cues == 0 && (o.tolerance > 0.0 || r.point_mismatch == 0);
+                  r.max_render_diff == 0 && r.max_crosshair_shift_px <= o.crosshair_tolerance &&
+                  r.max_outside_diff == 0 && r.first_request_cues == 0 &&
+                  (o.tolerance > 0.0 || r.point_mismatch == 0);
   std::printf("%s\n", ok ? "OK: the served cues are the exported ones" : "MISMATCH");
   return ok ? 0 : 2;
 #else
@@ -78,7 +83,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--dataset", o->dataset, "a dataset written by gazeprompt export")->required();
       app.add_option("--cue", o->cue, "expected cue name (default: the export's)");
       app.add_option("--source", o->source, "source dataset (default: the path the export recorded)");
-      app.add_option("--predictor", o->predictor, "predictor run served for a --cue gaze export (required there)");
+      app.add_option("--predictor", o->predictor,
+                     "predictor run served for a --cue gaze export (required there)");
       app.add_option("--device", o->device, "predictor device: cpu | cuda")->capture_default_str();
       app.add_option("--tolerance", o->tolerance, "max allowed point difference, px")->capture_default_str();
       app.add_option("--crosshair-tolerance", o->crosshair_tolerance,

@@ -43,8 +43,8 @@ const bool registered = gp::cli::register_command(
         w.head_key = o->head_key;
         w.progress = !o->quiet;
         const auto s = gp::prompt::write_raw_recording(ds, calib, o->out, w);
-        std::printf("wrote %s: %lld episodes, %lld frames, %lld without a gaze ray; rays from %s\n", o->out.c_str(),
-                    static_cast<long long>(s.episodes), static_cast<long long>(s.frames),
+        std::printf("wrote %s: %lld episodes, %lld frames, %lld without a gaze ray; rays from %s\n",
+                    o->out.c_str(), static_cast<long long>(s.episodes), static_cast<long long>(s.frames),
                     static_cast<long long>(s.invalid_gaze), s.gaze_source.c_str());
         return 0;
       };

@@ -22,15 +22,18 @@ const bool registered = gp::cli::register_command(
     "register", "Register a raw VR recording's gaze rays to the head view; write a LeRobot dataset",
     [](CLI::App& app) {
       auto o = std::make_shared<Options>();
-      app.add_option("--recording", o->recording, "raw recording directory (docs/registration.md)")->required();
+      app.add_option("--recording", o->recording, "raw recording directory (docs/registration.md)")
+          ->required();
       app.add_option("--calibration", o->calibration, "calibration JSON (default: the recording's own)");
       app.add_option("--out", o->out, "dataset directory to create")->required();
-      app.add_option("--filter", o->filter, "gaze trace filter: kalman (causal), rts (offline smoother), none")
+      app.add_option("--filter", o->filter,
+                     "gaze trace filter: kalman (causal), rts (offline smoother), none")
           ->capture_default_str();
       app.add_option("--kalman-r", o->kalman.r_x, "measurement variance, px^2 of the 2160-px crop")
           ->capture_default_str()
           ->each([o](const std::string&) { o->kalman.r_y = o->kalman.r_x; });
-      app.add_option("--kalman-sigma-a", o->kalman.sigma_a, "white-acceleration std, px/s^2")->capture_default_str();
+      app.add_option("--kalman-sigma-a", o->kalman.sigma_a, "white-acceleration std, px/s^2")
+          ->capture_default_str();
       app.add_option("--kalman-gate", o->kalman.gate_px, "innovation gate, px")->capture_default_str();
       app.add_option("--kalman-max-coast", o->kalman.max_coast, "frames coasted before the track drops")
           ->capture_default_str();
@@ -39,7 +42,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--format", o->format, "LeRobot format: v3.0 or v2.1 (openpi's lerobot reads v2.1)")
           ->check(CLI::IsMember({"v3.0", "v2.1"}))
           ->capture_default_str();
-      app.add_option("--shard", o->shard, "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
+      app.add_option("--shard", o->shard,
+                     "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")
           ->capture_default_str();
       app.add_flag("--quiet", o->quiet, "no progress line");
       return [o] {
@@ -58,9 +62,10 @@ const bool registered = gp::cli::register_command(
                     static_cast<long long>(s.episodes), static_cast<long long>(s.frames),
                     static_cast<long long>(s.registered), s.frames ? 100.0 * s.registered / s.frames : 0.0,
                     o->filter.c_str());
-        for (const auto& [k, v] : s.failures) std::printf("  gap frames (%s): %lld\n", k.c_str(), static_cast<long long>(v));
-        std::printf("  filter: %lld gated measurements, %lld track losses\n", static_cast<long long>(s.rejected),
-                    static_cast<long long>(s.lost));
+        for (const auto& [k, v] : s.failures)
+          std::printf("  gap frames (%s): %lld\n", k.c_str(), static_cast<long long>(v));
+        std::printf("  filter: %lld gated measurements, %lld track losses\n",
+                    static_cast<long long>(s.rejected), static_cast<long long>(s.lost));
         std::printf("wrote %s\n", o->out.c_str());
         return 0;
       };

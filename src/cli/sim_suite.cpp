@@ -51,7 +51,8 @@ const bool registered = gp::cli::register_command(
       app.add_option("--tasks", o->tasks, "all, or a comma-separated list of t1..t6")->default_val("all");
       app.add_option("--episodes-per-task", o->episodes, "episodes per task")->default_val(8);
       app.add_option("--seed", o->seed, "suite seed (training suites: below 2^31)")->default_val(0);
-      app.add_flag("--allow-eval-seeds", o->allow_eval_seeds, "write a suite from an evaluation seed (>= 2^31)");
+      app.add_flag("--allow-eval-seeds", o->allow_eval_seeds,
+                   "write a suite from an evaluation seed (>= 2^31)");
       app.add_option("--size", o->size, "head view size in pixels (square)")->default_val(224);
       app.add_option("--fps", o->fps, "frames per second")->default_val(15);
       app.add_option("--codec", o->codec, "av1 or h264")->default_val("av1");
@@ -59,12 +60,13 @@ const bool registered = gp::cli::register_command(
           ->check(CLI::IsMember({"v3.0", "v2.1"}))
           ->default_val("v3.0");
       app.add_flag("--quiet", o->quiet, "no per-episode lines");
-      auto* raw = app.add_flag("--raw", o->raw,
-                               "also write the raw VR recording (fisheye head video + gaze rays) of the dataset");
+      auto* raw = app.add_flag(
+          "--raw", o->raw, "also write the raw VR recording (fisheye head video + gaze rays) of the dataset");
       app.add_option("--calibration", o->calibration,
                      "calibration JSON for --raw (default: the simulator calibration for --size)")
           ->needs(raw);
-      app.add_option("--raw-out", o->raw_out, "raw recording directory for --raw (default: <out>.raw)")->needs(raw);
+      app.add_option("--raw-out", o->raw_out, "raw recording directory for --raw (default: <out>.raw)")
+          ->needs(raw);
       return [o]() -> int {
 #ifdef GP_SIM_HAVE_IO
         gp::sim::SuiteOptions so;
@@ -78,7 +80,8 @@ const bool registered = gp::cli::register_command(
         so.codec = gp::io::parse_video_codec(o->codec);
         so.format = o->format;
         // --raw inputs are checked before the suite is generated, so a bad one costs nothing.
-        const std::filesystem::path raw_out = o->raw_out.empty() ? default_raw_out(o->out) : std::filesystem::path(o->raw_out);
+        const std::filesystem::path raw_out =
+            o->raw_out.empty() ? default_raw_out(o->out) : std::filesystem::path(o->raw_out);
         gp::Calibration calib;
         if (o->raw) {
           if (std::filesystem::exists(raw_out))
@@ -86,9 +89,9 @@ const bool registered = gp::cli::register_command(
           calib = o->calibration.empty() ? gp::prompt::sim_calibration(o->size)
                                          : gp::prompt::load_calibration(o->calibration);
           if (calib.view_width != o->size || calib.view_height != o->size)
-            throw gp::UserError("--calibration " + o->calibration + ": view is " + std::to_string(calib.view_width) +
-                                "x" + std::to_string(calib.view_height) + ", but --size is " +
-                                std::to_string(o->size));
+            throw gp::UserError("--calibration " + o->calibration + ": view is " +
+                                std::to_string(calib.view_width) + "x" + std::to_string(calib.view_height) +
+                                ", but --size is " + std::to_string(o->size));
         }
         const auto summary = gp::sim::write_suite(so, [o](const std::string& line) {
           if (!o->quiet) std::printf("%s\n", line.c_str());
@@ -102,8 +105,9 @@ const bool registered = gp::cli::register_command(
           const auto ds = gp::io::LeRobotDataset::open(o->out);
           const auto s = gp::prompt::write_raw_recording(ds, calib, raw_out, w);
           std::printf("wrote %s: %lld episodes, %lld frames, %lld without a gaze ray; rays from %s\n",
-                      raw_out.string().c_str(), static_cast<long long>(s.episodes), static_cast<long long>(s.frames),
-                      static_cast<long long>(s.invalid_gaze), s.gaze_source.c_str());
+                      raw_out.string().c_str(), static_cast<long long>(s.episodes),
+                      static_cast<long long>(s.frames), static_cast<long long>(s.invalid_gaze),
+                      s.gaze_source.c_str());
         }
         return 0;
 #else

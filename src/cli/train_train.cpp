@@ -21,14 +21,16 @@ int run_train(Options& o) {
   std::unique_ptr<gp::model::FrozenEncoders> enc;
   o.train.out = o.out;
   o.train.dataset = std::filesystem::absolute(o.dataset).string();
-  o.train.cache_dir = o.cache.empty() ? std::filesystem::path(o.out).parent_path() / "feature-cache" : std::filesystem::path(o.cache);
+  o.train.cache_dir = o.cache.empty() ? std::filesystem::path(o.out).parent_path() / "feature-cache"
+                                      : std::filesystem::path(o.cache);
   o.train.encoder_json = gp::train::prepare_encoders(o.encoder, o.out, gp::model::default_device(), enc);
   auto r = gp::train::train_predictor(*source, *enc, o.train);
-  std::printf("trained %d epochs (%s), best epoch %d, val loss %.4f, %.1f s (features %.1f s: %lld computed, %lld "
-              "from cache)\n",
-              r.epochs_done, r.early_stopped ? "early stop" : "epoch limit", r.best_epoch + 1, r.best_val_loss,
-              r.seconds, r.feature_seconds, static_cast<long long>(r.frames_computed),
-              static_cast<long long>(r.frames_loaded));
+  std::printf(
+      "trained %d epochs (%s), best epoch %d, val loss %.4f, %.1f s (features %.1f s: %lld computed, %lld "
+      "from cache)\n",
+      r.epochs_done, r.early_stopped ? "early stop" : "epoch limit", r.best_epoch + 1, r.best_val_loss,
+      r.seconds, r.feature_seconds, static_cast<long long>(r.frames_computed),
+      static_cast<long long>(r.frames_loaded));
   std::printf("run: %s\n", o.out.c_str());
   return 0;
 }
@@ -42,15 +44,18 @@ const bool registered = gp::cli::register_command(
       app.add_option("--encoder", o->encoder.encoder, "'tiny': seeded random small CLIP, saved into the run");
       app.add_option("--cache", o->cache, "feature cache root (default: <out>/../feature-cache)");
       app.add_option("--camera", o->camera, "head camera key (default: the cam_high/head camera)");
-      app.add_option("--sigma", o->train.sigma, "Gaussian target sigma in 224-grid cells")->capture_default_str();
+      app.add_option("--sigma", o->train.sigma, "Gaussian target sigma in 224-grid cells")
+          ->capture_default_str();
       app.add_option("--seed", o->train.seed, "seed for split, sampling and init")->capture_default_str();
       app.add_option("--epochs", o->train.epochs, "maximum epochs")->capture_default_str();
-      app.add_option("--patience", o->train.patience, "early-stopping patience (epochs)")->capture_default_str();
+      app.add_option("--patience", o->train.patience, "early-stopping patience (epochs)")
+          ->capture_default_str();
       app.add_option("--batch", o->train.batch_size, "batch size")->capture_default_str();
       app.add_option("--lr", o->train.lr, "peak learning rate")->capture_default_str();
       app.add_option("--warmup", o->train.warmup_steps, "warm-up steps")->capture_default_str();
       app.add_option("--instruction-contrast", o->train.instruction_contrast,
-                     "weight of the counterfactual-instruction term for tasks with several instructions (0: off, the paper's loss)")
+                     "weight of the counterfactual-instruction term for tasks with several instructions (0: "
+                     "off, the paper's loss)")
           ->check(CLI::NonNegativeNumber)
           ->capture_default_str();
       app.add_flag("--resume", o->train.resume, "continue from RUN/checkpoint");

@@ -32,7 +32,8 @@ ImageRGB8 read_image(const msgpack::object& obs, const std::string& key) {
   }
   const std::size_t plane = static_cast<std::size_t>(w) * h;
   for (std::size_t i = 0; i < plane; ++i)
-    for (int c = 0; c < 3; ++c) img.data[3 * i + static_cast<std::size_t>(c)] = a.data[static_cast<std::size_t>(c) * plane + i];
+    for (int c = 0; c < 3; ++c)
+      img.data[3 * i + static_cast<std::size_t>(c)] = a.data[static_cast<std::size_t>(c) * plane + i];
   return img;
 }
 

@@ -23,7 +23,8 @@ std::int64_t as_int(const msgpack::object& o, const std::string& path) {
   if (o.type == msgpack::type::NEGATIVE_INTEGER) return o.via.i64;
   if (serve::is_npgeneric(o)) {
     const msgpack::object* d = serve::find_path(o, "data");
-    if (d != nullptr && d->type == msgpack::type::POSITIVE_INTEGER) return static_cast<std::int64_t>(d->via.u64);
+    if (d != nullptr && d->type == msgpack::type::POSITIVE_INTEGER)
+      return static_cast<std::int64_t>(d->via.u64);
   }
   throw UserError("observation: '" + path + "' must be an integer");
 }
@@ -97,7 +98,8 @@ class ExpertPolicy : public Policy {
     const std::int64_t step = as_int(require(oracle, "step"), base + "step");
     if (step < 0 || step > 1000000) throw UserError("observation: '" + base + "step' out of range");
     int fps = 15;
-    if (const msgpack::object* f = serve::find_path(oracle, "fps")) fps = static_cast<int>(as_int(*f, base + "fps"));
+    if (const msgpack::object* f = serve::find_path(oracle, "fps"))
+      fps = static_cast<int>(as_int(*f, base + "fps"));
     if (fps < 1 || fps > 120) throw UserError("observation: '" + base + "fps' must be in [1, 120]");
     std::string prompt;
     if (const msgpack::object* p = serve::find_path(obs, "prompt")) {
@@ -132,7 +134,8 @@ class ExpertPolicy : public Policy {
 }  // namespace
 
 std::unique_ptr<Policy> make_builtin_policy(const std::string& name, int horizon) {
-  if (horizon < 1 || horizon > 1000) throw UserError("--horizon must be in [1, 1000], got " + std::to_string(horizon));
+  if (horizon < 1 || horizon > 1000)
+    throw UserError("--horizon must be in [1, 1000], got " + std::to_string(horizon));
   if (name == "expert") return std::make_unique<ExpertPolicy>(horizon);
   if (name == "zero") return std::make_unique<ZeroPolicy>(horizon);
   throw UserError("--policy: unknown policy '" + name + "' (expected expert or zero)");

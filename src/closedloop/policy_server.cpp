@@ -6,7 +6,6 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <list>
@@ -158,13 +157,15 @@ struct PolicyServer::Impl {
         std::string reply;
         std::string error;
         try {
-          if (ws.got_text()) throw UserError("request: a text frame; openpi requests are binary msgpack frames");
+          if (ws.got_text())
+            throw UserError("request: a text frame; openpi requests are binary msgpack frames");
           const std::string bytes = beast::buffers_to_string(frame.data());
           const auto t0 = std::chrono::steady_clock::now();
           const serve::Frame obs = serve::unpack_frame(bytes.data(), bytes.size(), "request");
           if (obs.root().type != msgpack::type::MAP) throw UserError("request: not a msgpack map");
           const ActionChunk chunk = policy->infer(obs.root());
-          const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          const double ms =
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
           reply = pack_action_reply(chunk, ms);
         } catch (const std::exception& e) {
           error = e.what();
@@ -203,7 +204,9 @@ PolicyServer::PolicyServer(PolicyServerOptions options) : impl_(std::make_unique
   if (!ec) m.acceptor.set_option(asio::socket_base::reuse_address(true), ec);
   if (!ec) m.acceptor.bind(ep, ec);
   if (!ec) m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
-  if (ec) throw UserError("cannot listen on " + m.opt.host + ":" + std::to_string(m.opt.port) + ": " + ec.message());
+  if (ec)
+    throw UserError("cannot listen on " + m.opt.host + ":" + std::to_string(m.opt.port) + ": " +
+                    ec.message());
 }
 
 PolicyServer::~PolicyServer() { stop(); }

@@ -16,11 +16,10 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <msgpack.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <msgpack.hpp>
 
 namespace gp::closedloop {
 

@@ -5,12 +5,11 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <msgpack.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <tuple>
-
-#include <msgpack.hpp>
 
 #include "analysis/rollouts.h"
 #include "closedloop/policies.h"
@@ -65,9 +64,12 @@ std::string reply_cue(const std::string& reply) {
   for (std::uint32_t i = 0; i < 2; ++i) {
     const msgpack::object& v = g->via.array.ptr[i];
     double x = 0.0;
-    if (v.type == msgpack::type::FLOAT32 || v.type == msgpack::type::FLOAT64) x = v.via.f64;
-    else if (v.type == msgpack::type::POSITIVE_INTEGER) x = static_cast<double>(v.via.u64);
-    else return ",";
+    if (v.type == msgpack::type::FLOAT32 || v.type == msgpack::type::FLOAT64)
+      x = v.via.f64;
+    else if (v.type == msgpack::type::POSITIVE_INTEGER)
+      x = static_cast<double>(v.via.u64);
+    else
+      return ",";
     out += (i ? "," : "") + std::to_string(x);
   }
   return out;
@@ -147,10 +149,10 @@ void append_row(const std::filesystem::path& csv, const std::string& method, con
   std::string error = r.error;
   for (char& c : error)
     if (c == '\n' || c == '\r') c = ' ';
-  out << analysis::csv_field(method) << ',' << sim::task_key(r.task) << ',' << r.episode << ',' << r.seed << ','
-      << analysis::csv_field(r.instruction) << ',' << (err ? "" : (r.success ? "1" : "0")) << ','
-      << (err ? "" : fixed(r.progress, 4)) << ',' << (err ? "" : std::to_string(r.stage)) << ',' << r.steps << ','
-      << fixed(r.seconds, 3) << ',' << analysis::csv_field(error) << "\n";
+  out << analysis::csv_field(method) << ',' << sim::task_key(r.task) << ',' << r.episode << ',' << r.seed
+      << ',' << analysis::csv_field(r.instruction) << ',' << (err ? "" : (r.success ? "1" : "0")) << ','
+      << (err ? "" : fixed(r.progress, 4)) << ',' << (err ? "" : std::to_string(r.stage)) << ',' << r.steps
+      << ',' << fixed(r.seconds, 3) << ',' << analysis::csv_field(error) << "\n";
   out.flush();
   if (!out) throw UserError(csv.string() + ": write failed");
 }
@@ -169,8 +171,8 @@ OnError parse_on_error(const std::string& name) {
   throw UserError("--on-error: expected continue or stop, got '" + name + "'");
 }
 
-std::string pack_observation(const sim::Observation& obs, ImageLayout layout, sim::TaskId task, std::uint64_t seed,
-                             int step, int fps, std::vector<std::uint8_t>& scratch) {
+std::string pack_observation(const sim::Observation& obs, ImageLayout layout, sim::TaskId task,
+                             std::uint64_t seed, int step, int fps, std::vector<std::uint8_t>& scratch) {
   msgpack::sbuffer buf;
   msgpack::packer<msgpack::sbuffer> pk(buf);
   pk.pack_map(4);
@@ -216,7 +218,9 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
                     std::to_string(sim::kFirstEvalSeed) +
                     "); evaluation seeds start there (use --allow-training-seeds to evaluate on one anyway)");
   if (o.oracle_gaze && !o.instruction.empty())
-    throw UserError("--oracle-gaze follows the operator of each seed's own instruction; it cannot be combined with --instruction");
+    throw UserError(
+        "--oracle-gaze follows the operator of each seed's own instruction; it cannot be combined with "
+        "--instruction");
   for (sim::TaskId t : o.tasks)
     if (!o.instruction.empty()) sim::World(t, 0, o.sim, o.instruction);  // validates the instruction per task
   std::filesystem::create_directories(o.out);
@@ -226,7 +230,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
   std::optional<io::LeRobotWriter> writer;
   if (!o.record_dir.empty()) {
     if (done.rows > 0)
-      throw UserError("--record: " + csv.string() + " already has rows; a recorded run cannot resume (use a new --out)");
+      throw UserError("--record: " + csv.string() +
+                      " already has rows; a recorded run cannot resume (use a new --out)");
     io::DatasetSpec spec = sim::suite_dataset_spec(o.sim, o.codec, /*with_gaze=*/false);
     spec.codebase_version = io::parse_codebase_version(o.record_format);
     writer.emplace(o.record_dir, spec);
@@ -286,8 +291,10 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
           if (ask || every_frame) world.render(obs.images);
           if (ask) {
             obs.state = world.state();
-            const auto k = oracle ? static_cast<std::size_t>(std::clamp(world.steps(), 0, oracle->length - 1)) : 0;
-            if (oracle_cue) oracle_cue->step(obs.images.head.view(), world.steps() / static_cast<double>(o.sim.fps));
+            const auto k =
+                oracle ? static_cast<std::size_t>(std::clamp(world.steps(), 0, oracle->length - 1)) : 0;
+            if (oracle_cue)
+              oracle_cue->step(obs.images.head.view(), world.steps() / static_cast<double>(o.sim.fps));
             const std::string req =
                 pack_observation(obs, o.layout, task, r.seed, world.steps(), o.sim.fps, scratch);
             const auto q0 = Clock::now();
@@ -297,10 +304,10 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
             auto fresh = parse_actions(reply);
             if (take) chunk = std::move(fresh);
             if (o.cue_log && oracle->length > 0) {
-              cue_rows += analysis::csv_field(o.method) + "," + sim::task_key(task) + "," + std::to_string(e) + "," +
-                          std::to_string(world.steps()) + "," + reply_cue(reply) + "," +
-                          std::to_string(oracle->gaze[k].x) + "," + std::to_string(oracle->gaze[k].y) + "," +
-                          std::to_string(static_cast<int>(oracle->gaze_valid[k])) + "\n";
+              cue_rows += analysis::csv_field(o.method) + "," + sim::task_key(task) + "," +
+                          std::to_string(e) + "," + std::to_string(world.steps()) + "," + reply_cue(reply) +
+                          "," + std::to_string(oracle->gaze[k].x) + "," + std::to_string(oracle->gaze[k].y) +
+                          "," + std::to_string(static_cast<int>(oracle->gaze_valid[k])) + "\n";
             }
             if (take) {
               next = 0;
@@ -339,8 +346,9 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
         }
       }
       if (writer) {
-        if (!r.error.empty()) throw UserError("--record: episode " + std::to_string(e) + " of " + sim::task_key(task) +
-                                              " failed (" + r.error + "); the recording is discarded");
+        if (!r.error.empty())
+          throw UserError("--record: episode " + std::to_string(e) + " of " + sim::task_key(task) +
+                          " failed (" + r.error + "); the recording is discarded");
         writer->save_episode(world.instruction());
       }
       append_row(csv, o.method, r);

@@ -49,7 +49,7 @@ struct RolloutOptions {
   ImageLayout layout = ImageLayout::kChw;
   OnError on_error = OnError::kContinue;
   double timeout_s = 30.0;
-  std::filesystem::path record_dir;  // empty: no dataset
+  std::filesystem::path record_dir;    // empty: no dataset
   std::string record_format = "v3.0";  // LeRobot codebase_version of record_dir: v3.0 or v2.1
   bool video = false;
   io::VideoCodec codec = io::VideoCodec::kH264;
@@ -110,7 +110,7 @@ ImageLayout parse_image_layout(const std::string& name);
 OnError parse_on_error(const std::string& name);
 
 // The request frame for one observation (exposed for tests and the benchmark).
-std::string pack_observation(const sim::Observation& obs, ImageLayout layout, sim::TaskId task, std::uint64_t seed,
-                             int step, int fps, std::vector<std::uint8_t>& scratch);
+std::string pack_observation(const sim::Observation& obs, ImageLayout layout, sim::TaskId task,
+                             std::uint64_t seed, int step, int fps, std::vector<std::uint8_t>& scratch);
 
 }  // namespace gp::closedloop

@@ -19,8 +19,8 @@
 namespace gp {
 
 struct Cue {
-  std::optional<Vec2> point;          // nullopt: draw nothing for this frame
-  std::optional<double> confidence;   // [0, 1], the gaze cue's (runtime/streaming_predictor.h); nullopt if n/a
+  std::optional<Vec2> point;         // nullopt: draw nothing for this frame
+  std::optional<double> confidence;  // [0, 1], the gaze cue's (runtime/streaming_predictor.h); nullopt if n/a
 };
 
 class CueSource {

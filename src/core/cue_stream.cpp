@@ -17,7 +17,8 @@ void CueStream::begin_episode(double t0_seconds) {
 }
 
 bool CueStream::observe(double t_seconds, std::optional<std::string_view> instruction) {
-  const bool gap = started_ && options_.episode_gap_s > 0.0 && t_seconds - last_seen_ > options_.episode_gap_s;
+  const bool gap =
+      started_ && options_.episode_gap_s > 0.0 && t_seconds - last_seen_ > options_.episode_gap_s;
   const bool changed = started_ && instruction && *instruction != instruction_;
   const bool fresh = !started_ || gap || changed;
   if (fresh) begin_episode(t_seconds);
@@ -26,7 +27,9 @@ bool CueStream::observe(double t_seconds, std::optional<std::string_view> instru
   return fresh;
 }
 
-void CueStream::set_instruction(std::string_view instruction) { instruction_.assign(instruction.data(), instruction.size()); }
+void CueStream::set_instruction(std::string_view instruction) {
+  instruction_.assign(instruction.data(), instruction.size());
+}
 
 Cue CueStream::cue(ConstImageView frame, double t_seconds) {
   if (!started_) begin_episode(t_seconds);

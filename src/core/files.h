@@ -33,7 +33,8 @@ void commit_temp(const std::filesystem::path& tmp, const std::filesystem::path& 
 
 // write(tmp) creates the file (or directory) at a fresh temporary path; it is then committed.
 // Whatever write throws propagates after the temporary is removed.
-void write_atomic(const std::filesystem::path& target, const std::function<void(const std::filesystem::path& tmp)>& write);
+void write_atomic(const std::filesystem::path& target,
+                  const std::function<void(const std::filesystem::path& tmp)>& write);
 
 void write_file_atomic(const std::filesystem::path& target, std::span<const std::uint8_t> bytes);
 void write_text_atomic(const std::filesystem::path& target, std::string_view text);

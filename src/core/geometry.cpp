@@ -116,8 +116,10 @@ std::optional<Vec3> FisheyeModel::unproject(Vec2 pixel) const {
 void Calibration::validate(const std::string& source) const {
   if (!(sphere_radius > 0.0) || !std::isfinite(sphere_radius))
     bad_field(source, "sphere.radius", "must be a positive number, got " + num(sphere_radius));
-  if (pano_width <= 0) bad_field(source, "panorama.width", "must be positive, got " + std::to_string(pano_width));
-  if (pano_height <= 0) bad_field(source, "panorama.height", "must be positive, got " + std::to_string(pano_height));
+  if (pano_width <= 0)
+    bad_field(source, "panorama.width", "must be positive, got " + std::to_string(pano_width));
+  if (pano_height <= 0)
+    bad_field(source, "panorama.height", "must be positive, got " + std::to_string(pano_height));
   if (!(pano_fov_h_deg > 0.0 && pano_fov_h_deg <= 360.0))
     bad_field(source, "panorama.fov_deg[0]", "must be in (0, 360], got " + num(pano_fov_h_deg));
   if (!(pano_fov_v_deg > 0.0 && pano_fov_v_deg <= 180.0))
@@ -136,7 +138,8 @@ void Calibration::validate(const std::string& source) const {
   if (!(fisheye.fx > 0.0) || !(fisheye.fy > 0.0))
     bad_field(source, "fisheye.fx/fy", "must be positive, got " + num(fisheye.fx) + ", " + num(fisheye.fy));
   if (!(fisheye.max_theta > 0.0 && fisheye.max_theta <= std::numbers::pi))
-    bad_field(source, "fisheye.max_theta_deg", "must be in (0, 180], got " + num(fisheye.max_theta / kDegToRad));
+    bad_field(source, "fisheye.max_theta_deg",
+              "must be in (0, 180], got " + num(fisheye.max_theta / kDegToRad));
   if (fisheye.kind == FisheyeKind::kKannalaBrandt) {
     constexpr int kSamples = 2000;
     for (int i = 0; i <= kSamples; ++i) {
@@ -148,25 +151,31 @@ void Calibration::validate(const std::string& source) const {
     }
   }
   if (raw_width <= 0 || raw_height <= 0)
-    bad_field(source, "raw.width/height", "must be positive, got " + std::to_string(raw_width) + "x" +
-                                              std::to_string(raw_height));
+    bad_field(source, "raw.width/height",
+              "must be positive, got " + std::to_string(raw_width) + "x" + std::to_string(raw_height));
   if (!(crop_width > 0.0) || !(crop_height > 0.0) || crop_x < 0.0 || crop_y < 0.0 ||
       crop_x + crop_width > raw_width || crop_y + crop_height > raw_height)
-    bad_field(source, "crop", "must be a non-empty rectangle inside the " + std::to_string(raw_width) + "x" +
-                                  std::to_string(raw_height) + " raw frame, got [" + num(crop_x) + ", " +
-                                  num(crop_y) + ", " + num(crop_width) + ", " + num(crop_height) + "]");
+    bad_field(source, "crop",
+              "must be a non-empty rectangle inside the " + std::to_string(raw_width) + "x" +
+                  std::to_string(raw_height) + " raw frame, got [" + num(crop_x) + ", " + num(crop_y) + ", " +
+                  num(crop_width) + ", " + num(crop_height) + "]");
   if (view_width <= 0 || view_height <= 0)
-    bad_field(source, "view.width/height", "must be positive, got " + std::to_string(view_width) + "x" +
-                                               std::to_string(view_height));
+    bad_field(source, "view.width/height",
+              "must be positive, got " + std::to_string(view_width) + "x" + std::to_string(view_height));
 }
 
 const char* to_string(RegistrationStatus status) {
   switch (status) {
-    case RegistrationStatus::kOk: return "ok";
-    case RegistrationStatus::kNoSphereHit: return "no_sphere_hit";
-    case RegistrationStatus::kOutsidePanorama: return "outside_panorama";
-    case RegistrationStatus::kOutsideLens: return "outside_lens";
-    case RegistrationStatus::kOutsideView: return "outside_view";
+    case RegistrationStatus::kOk:
+      return "ok";
+    case RegistrationStatus::kNoSphereHit:
+      return "no_sphere_hit";
+    case RegistrationStatus::kOutsidePanorama:
+      return "outside_panorama";
+    case RegistrationStatus::kOutsideLens:
+      return "outside_lens";
+    case RegistrationStatus::kOutsideView:
+      return "outside_view";
   }
   return "unknown";
 }
@@ -222,7 +231,8 @@ std::optional<Vec2> raw_to_pano(const Calibration& c, Vec2 raw_pixel) {
 }
 
 Vec2 raw_to_view(const Calibration& c, Vec2 raw) {
-  return {(raw.x - c.crop_x) * c.view_width / c.crop_width, (raw.y - c.crop_y) * c.view_height / c.crop_height};
+  return {(raw.x - c.crop_x) * c.view_width / c.crop_width,
+          (raw.y - c.crop_y) * c.view_height / c.crop_height};
 }
 
 Vec2 view_to_raw(const Calibration& c, Vec2 view) {

@@ -125,10 +125,10 @@ struct Calibration {
 // Why a registration step produced no pixel.
 enum class RegistrationStatus {
   kOk,
-  kNoSphereHit,       // the ray never meets the sphere going forward (or has zero length)
-  kOutsidePanorama,   // the hit lies outside the panorama's field of view
-  kOutsideLens,       // the panorama direction is beyond the fisheye's max_theta
-  kOutsideView,       // the raw pixel lies outside the crop (the pixel is still returned)
+  kNoSphereHit,      // the ray never meets the sphere going forward (or has zero length)
+  kOutsidePanorama,  // the hit lies outside the panorama's field of view
+  kOutsideLens,      // the panorama direction is beyond the fisheye's max_theta
+  kOutsideView,      // the raw pixel lies outside the crop (the pixel is still returned)
 };
 const char* to_string(RegistrationStatus status);
 

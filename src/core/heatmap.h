@@ -72,7 +72,7 @@ double heatmap_confidence(std::span<const float> probs, double sigma_cells, int 
 // confidence min(1, peak mass / target_peak_mass) (target_peak_mass_3x3 of the run's sigma).
 // Smoothing (Ema below) is the caller's, as it carries state across frames.
 struct GazeReading {
-  Vec2 point;              // frame pixels
+  Vec2 point;  // frame pixels
   double peak_mass = 0.0;
   double confidence = 0.0;
 };

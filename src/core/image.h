@@ -34,9 +34,13 @@ struct ConstImageView {
   std::ptrdiff_t stride = 0;
 
   ConstImageView() = default;
-  ConstImageView(const std::uint8_t* d, int w, int h, std::ptrdiff_t s) : data(d), width(w), height(h), stride(s) {}
-  ConstImageView(const ImageView& v) : data(v.data), width(v.width), height(v.height), stride(v.stride) {}  // NOLINT
-  const std::uint8_t* pixel(int x, int y) const { return data + y * stride + 3 * static_cast<std::ptrdiff_t>(x); }
+  ConstImageView(const std::uint8_t* d, int w, int h, std::ptrdiff_t s)
+      : data(d), width(w), height(h), stride(s) {}
+  ConstImageView(const ImageView& v)
+      : data(v.data), width(v.width), height(v.height), stride(v.stride) {}  // NOLINT
+  const std::uint8_t* pixel(int x, int y) const {
+    return data + y * stride + 3 * static_cast<std::ptrdiff_t>(x);
+  }
 };
 
 // Owning, tightly packed RGB8 image (stride = 3 * width).

@@ -2,9 +2,8 @@
 // The project's one JSON-file reader and writer (header-only target gp_json: gp_core +
 // nlohmann-json). Reads name the file (and line, for JSONL) in every error; writes go through
 // core/files.h, so they are atomic.
-#include <nlohmann/json.hpp>
-
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -47,15 +46,18 @@ std::vector<Json> read_jsonl_file(const std::filesystem::path& path) {
 }
 
 // Pretty-printed with `indent` spaces and a final newline.
-inline void write_json_atomic(const std::filesystem::path& path, const nlohmann::json& value, int indent = 2) {
+inline void write_json_atomic(const std::filesystem::path& path, const nlohmann::json& value,
+                              int indent = 2) {
   write_text_atomic(path, value.dump(indent) + "\n");
 }
-inline void write_json_atomic(const std::filesystem::path& path, const nlohmann::ordered_json& value, int indent = 2) {
+inline void write_json_atomic(const std::filesystem::path& path, const nlohmann::ordered_json& value,
+                              int indent = 2) {
   write_text_atomic(path, value.dump(indent) + "\n");
 }
 
 // Field access with messages "<source>: field '<name>' ...".
-inline const nlohmann::json& json_field(const nlohmann::json& obj, const std::string& name, const std::string& source) {
+inline const nlohmann::json& json_field(const nlohmann::json& obj, const std::string& name,
+                                        const std::string& source) {
   if (!obj.is_object()) throw UserError(source + ": expected an object holding '" + name + "'");
   auto it = obj.find(name);
   if (it == obj.end()) throw UserError(source + ": field '" + name + "' is missing");
@@ -70,7 +72,8 @@ inline double json_number(const nlohmann::json& obj, const std::string& name, co
 
 inline int json_integer(const nlohmann::json& obj, const std::string& name, const std::string& source) {
   const auto& v = json_field(obj, name, source);
-  if (!v.is_number_integer()) throw UserError(source + ": field '" + name + "' must be an integer, got " + v.dump());
+  if (!v.is_number_integer())
+    throw UserError(source + ": field '" + name + "' must be an integer, got " + v.dump());
   return v.get<int>();
 }
 

@@ -27,7 +27,8 @@ void ProgressBar::update(std::int64_t done, const std::string& note) {
   bar.append(static_cast<std::size_t>(kWidth - filled), '-');
   const int e = static_cast<int>(eta + 0.5);
   std::fprintf(stderr, "\r%s [%s] %lld/%lld  %.1f it/s  ETA %d:%02d  %s\033[K", label_.c_str(), bar.c_str(),
-               static_cast<long long>(done), static_cast<long long>(total_), rate, e / 60, e % 60, note.c_str());
+               static_cast<long long>(done), static_cast<long long>(total_), rate, e / 60, e % 60,
+               note.c_str());
   std::fflush(stderr);
 }
 

@@ -31,7 +31,9 @@ struct Shard {
   // The selected range [begin, end) of `items` items.
   std::int64_t begin(std::int64_t items) const;
   std::int64_t end(std::int64_t items) const;
-  bool contains(std::int64_t item, std::int64_t items) const { return item >= begin(items) && item < end(items); }
+  bool contains(std::int64_t item, std::int64_t items) const {
+    return item >= begin(items) && item < end(items);
+  }
   std::string to_string() const;  // "I/N"
 };
 

@@ -98,9 +98,12 @@ TraceFilter parse_trace_filter(const std::string& name) {
 
 const char* to_string(TraceFilter filter) {
   switch (filter) {
-    case TraceFilter::kNone: return "none";
-    case TraceFilter::kKalman: return "kalman";
-    case TraceFilter::kRts: return "rts";
+    case TraceFilter::kNone:
+      return "none";
+    case TraceFilter::kKalman:
+      return "kalman";
+    case TraceFilter::kRts:
+      return "rts";
   }
   return "unknown";
 }

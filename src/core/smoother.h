@@ -30,7 +30,7 @@
 
 namespace gp {
 
-using Mat4 = std::array<double, 16>;  // row-major 4x4
+using Mat4 = std::array<double, 16>;   // row-major 4x4
 using State4 = std::array<double, 4>;  // [x, y, vx, vy]
 
 // The constant-velocity model of ConstantVelocityKalman for an interval dt_s:

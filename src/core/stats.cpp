@@ -12,8 +12,8 @@ namespace {
 
 void check_counts(std::int64_t successes, std::int64_t n, const char* what) {
   if (n < 0 || successes < 0 || successes > n) {
-    throw UserError(std::string(what) + ": need 0 <= successes <= n, got successes=" + std::to_string(successes) +
-                    " n=" + std::to_string(n));
+    throw UserError(std::string(what) + ": need 0 <= successes <= n, got successes=" +
+                    std::to_string(successes) + " n=" + std::to_string(n));
   }
 }
 

@@ -22,7 +22,8 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
   std::error_code ec;
   if (fs::exists(o.out, ec)) throw UserError(o.out.string() + ": already exists; not overwritten");
   const LeRobotDataset ds = LeRobotDataset::open(o.in);
-  if (fs::weakly_canonical(o.in, ec) == fs::weakly_canonical(o.out, ec)) throw UserError("--out must differ from --in");
+  if (fs::weakly_canonical(o.in, ec) == fs::weakly_canonical(o.out, ec))
+    throw UserError("--out must differ from --in");
   ConvertSummary summary;
   summary.from = ds.codebase_version();
   const std::string info_file = (o.in / "meta/info.json").string();
@@ -40,8 +41,8 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
   spec.omit_videos = o.omit_videos;
   const std::int64_t first = o.shard.begin(ds.num_episodes()), last = o.shard.end(ds.num_episodes());
   if (first == last)
-    throw UserError("--shard " + o.shard.to_string() + ": selects none of the " + std::to_string(ds.num_episodes()) +
-                    " episodes of " + o.in.string());
+    throw UserError("--shard " + o.shard.to_string() + ": selects none of the " +
+                    std::to_string(ds.num_episodes()) + " episodes of " + o.in.string());
 
   // Copy or re-encode, per camera (v3.0 target) or per episode and camera (v2.1 target).
   auto omitted = [&](const std::string& key) {
@@ -52,7 +53,8 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
     for (const auto& c : ds.cameras()) {
       if (omitted(c.key)) continue;
       std::vector<std::pair<std::string, LeRobotDataset::VideoLocation>> windows;
-      for (std::int64_t e = first; e < last; ++e) windows.emplace_back("episode " + std::to_string(e), ds.video_location(e, c.key));
+      for (std::int64_t e = first; e < last; ++e)
+        windows.emplace_back("episode " + std::to_string(e), ds.video_location(e, c.key));
       std::string why;
       const bool copy = detail::copyable_as_one_stream(windows, why);
       copy_camera[c.key] = copy;
@@ -73,8 +75,9 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
     for (const auto& c : ds.cameras()) {
       if (omitted(c.key)) continue;
       const auto loc = ds.video_location(e, c.key);
-      const VideoSegment seg = to == "v3.0" ? VideoSegment{loc.file, loc.from_s, loc.to_s, copy_camera[c.key]}
-                                            : detail::episode_segment(loc, "episode " + std::to_string(e) + " of " + c.key, o.log);
+      const VideoSegment seg =
+          to == "v3.0" ? VideoSegment{loc.file, loc.from_s, loc.to_s, copy_camera[c.key]}
+                       : detail::episode_segment(loc, "episode " + std::to_string(e) + " of " + c.key, o.log);
       in.videos[c.key] = seg;
     }
     const auto reencoded = writer.add_episode(in);
@@ -91,11 +94,14 @@ ConvertSummary convert_dataset(const ConvertOptions& o) {
       std::optional<nlohmann::json> sliced;
       if (fs::path(rel).extension() == ".json")
         sliced = detail::slice_episode_meta(read_json_file(path), ds.num_episodes(), first, last);
-      if (sliced) writer.add_meta_file(rel, *sliced);
-      else writer.add_meta_copy(rel, path);
+      if (sliced)
+        writer.add_meta_file(rel, *sliced);
+      else
+        writer.add_meta_copy(rel, path);
     }
   }
-  if (!o.shard.whole()) writer.add_meta_file(kShardManifest, shard_manifest(o.shard, o.in, ds.num_episodes()));
+  if (!o.shard.whole())
+    writer.add_meta_file(kShardManifest, shard_manifest(o.shard, o.in, ds.num_episodes()));
   writer.finalize();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

@@ -33,7 +33,8 @@ namespace gp::io {
 // (default columns included); must return length * spec.dim values.
 struct ExtraFeature {
   FeatureSpec spec;
-  std::function<std::vector<double>(const std::map<std::string, Column>& columns, std::int64_t length)> compute;
+  std::function<std::vector<double>(const std::map<std::string, Column>& columns, std::int64_t length)>
+      compute;
 };
 
 struct ConvertOptions {
@@ -44,7 +45,7 @@ struct ConvertOptions {
   // writes them itself (prompt export).
   std::vector<std::string> omit_videos;
   std::function<void(const std::string&)> log;  // one line per event; may be empty
-  std::vector<ExtraFeature> extra_features;      // appended after the source's features
+  std::vector<ExtraFeature> extra_features;     // appended after the source's features
   // Only this shard's episodes (core/shard.h: a contiguous range), renumbered from 0; a
   // shard other than 1/1 also writes meta/gazeprompt_shard.json (io/merge.h) for the merge,
   // and keeps only its episodes' entries of per-episode meta JSON files (io/merge.h).

@@ -1,13 +1,12 @@
 #include "io/dataset_copy.h"
 
-#include <signal.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <set>
 #include <system_error>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/lerobot_meta.h"
 #include "io/video.h"
 
@@ -15,12 +14,13 @@ namespace gp::io::detail {
 namespace fs = std::filesystem;
 
 namespace {
-const std::set<std::string> kDefaultColumns = {"timestamp", "frame_index", "episode_index", "index", "task_index"};
+const std::set<std::string> kDefaultColumns = {"timestamp", "frame_index", "episode_index", "index",
+                                               "task_index"};
 }  // namespace
 
 bool is_format_meta(const std::string& rel) {
-  static const std::set<std::string> kFiles = {"info.json",     "stats.json",          "tasks.parquet",
-                                               "tasks.jsonl",   "episodes.jsonl",      "episodes_stats.jsonl"};
+  static const std::set<std::string> kFiles = {"info.json",   "stats.json",     "tasks.parquet",
+                                               "tasks.jsonl", "episodes.jsonl", "episodes_stats.jsonl"};
   return kFiles.count(rel) || rel.rfind("episodes/", 0) == 0;
 }
 
@@ -29,14 +29,18 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
   DatasetSpec spec;
   spec.codebase_version = to;
   spec.fps = ds.fps();
-  spec.robot_type = ds.info().value("robot_type", nlohmann::json()).is_string() ? ds.info()["robot_type"].get<std::string>() : "";
+  spec.robot_type = ds.info().value("robot_type", nlohmann::json()).is_string()
+                        ? ds.info()["robot_type"].get<std::string>()
+                        : "";
   // info.json's own order (LeRobotDataset::features() sorts by name).
-  const nlohmann::ordered_json ordered = read_ordered_json_file(ds.root() / "meta/info.json");
+  const nlohmann::ordered_json ordered = read_json_file<nlohmann::ordered_json>(ds.root() / "meta/info.json");
   for (const auto& [name, f] : ordered.at("features").items()) {
-    const std::string dtype = f.contains("dtype") && f["dtype"].is_string() ? f["dtype"].get<std::string>() : "";
+    const std::string dtype =
+        f.contains("dtype") && f["dtype"].is_string() ? f["dtype"].get<std::string>() : "";
     if (dtype == "video" || kDefaultColumns.count(name)) continue;
     if (dtype == "image" || dtype == "string") {
-      throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype + "', which convert does not carry");
+      throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype +
+                      "', which convert does not carry");
     }
     if (dtype != "float32" && dtype != "float64" && dtype != "int64" && dtype != "bool") {
       throw UserError(info_file + ": feature '" + name + "' has dtype '" + dtype +
@@ -44,9 +48,12 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
     }
     const auto& shape = f.at("shape");
     if (!shape.is_array() || shape.size() != 1) {
-      throw UserError(info_file + ": feature '" + name + "' has shape " + shape.dump() + "; convert needs 1-D shapes");
+      throw UserError(info_file + ": feature '" + name + "' has shape " + shape.dump() +
+                      "; convert needs 1-D shapes");
     }
-    spec.features.push_back({name, dtype, shape[0].get<std::int64_t>(), f.contains("names") ? nlohmann::json::parse(f["names"].dump()) : nlohmann::json()});
+    spec.features.push_back(
+        {name, dtype, shape[0].get<std::int64_t>(),
+         f.contains("names") ? nlohmann::json::parse(f["names"].dump()) : nlohmann::json()});
   }
   for (const char* d : {"timestamp", "frame_index", "episode_index", "index", "task_index"}) {
     if (!ds.has_feature(d)) throw UserError(info_file + ": default column '" + std::string(d) + "' missing");
@@ -62,21 +69,23 @@ DatasetSpec carried_spec(const LeRobotDataset& ds, const std::string& to) {
     const auto& vi = spec.video_info.count(c.key) ? spec.video_info[c.key] : nlohmann::json::object();
     if (vi.contains("video.crf") && vi["video.crf"].is_number_integer()) spec.video.crf = vi["video.crf"];
     if (vi.contains("video.g") && vi["video.g"].is_number_integer()) spec.video.gop = vi["video.g"];
-    if (vi.contains("video.preset") && vi["video.preset"].is_number_integer()) spec.video.preset = vi["video.preset"];
+    if (vi.contains("video.preset") && vi["video.preset"].is_number_integer())
+      spec.video.preset = vi["video.preset"];
   }
   spec.tasks = ds.tasks();
   for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
     if (ds.episode_index_at(i) != i) {
-      throw UserError(ds.root().string() + ": episode_index gap: expected episode " + std::to_string(i) + ", found " +
-                      std::to_string(ds.episode_index_at(i)) + " (convert keeps indices 0..N-1)");
+      throw UserError(ds.root().string() + ": episode_index gap: expected episode " + std::to_string(i) +
+                      ", found " + std::to_string(ds.episode_index_at(i)) +
+                      " (convert keeps indices 0..N-1)");
     }
   }
   return spec;
 }
 
 EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const DatasetSpec& spec,
-                             std::map<std::string, std::vector<double>> values, const std::vector<std::int64_t>& task_map,
-                             bool renumbered) {
+                             std::map<std::string, std::vector<double>> values,
+                             const std::vector<std::int64_t>& task_map, bool renumbered) {
   const EpisodeMeta& meta = ds.episode(e);
   auto cols = ds.read_columns(e);
   EpisodeInput in;
@@ -90,13 +99,14 @@ EpisodeInput carried_episode(const LeRobotDataset& ds, std::int64_t e, const Dat
   in.tasks = meta.tasks;
   if (in.tasks.empty()) {
     const auto ti = static_cast<std::size_t>(in.task_index.empty() ? 0 : in.task_index.front());
-    if (ti >= ds.tasks().size()) throw UserError(ds.root().string() + ": episode " + std::to_string(e) + " has no task");
+    if (ti >= ds.tasks().size())
+      throw UserError(ds.root().string() + ": episode " + std::to_string(e) + " has no task");
     in.tasks = {ds.tasks()[ti]};
   }
   for (double& t : in.task_index) {
     if (!(t >= 0) || t >= static_cast<double>(ds.tasks().size())) {
-      throw UserError(ds.root().string() + ": episode " + std::to_string(e) + ": task_index " + std::to_string(t) +
-                      " is not in the tasks table");
+      throw UserError(ds.root().string() + ": episode " + std::to_string(e) + ": task_index " +
+                      std::to_string(t) + " is not in the tasks table");
     }
     if (!task_map.empty()) t = static_cast<double>(task_map[static_cast<std::size_t>(t)]);
   }
@@ -143,7 +153,8 @@ std::map<std::string, fs::path> extra_meta_files(const fs::path& root) {
   std::map<std::string, fs::path> out;
   const fs::path meta_dir = root / "meta";
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(meta_dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+  for (auto it = fs::recursive_directory_iterator(meta_dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (!it->is_regular_file()) continue;
     const std::string rel = fs::relative(it->path(), meta_dir).generic_string();
     if (!is_format_meta(rel)) out[rel] = it->path();
@@ -167,8 +178,8 @@ bool has_episode_layout(const nlohmann::json& j, std::int64_t n) {
 }
 }  // namespace
 
-std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes, std::int64_t begin,
-                                                 std::int64_t end) {
+std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes,
+                                                 std::int64_t begin, std::int64_t end) {
   if (!has_episode_layout(j, episodes)) return std::nullopt;
   nlohmann::json out = j;
   out["episodes"] = nlohmann::json::array();
@@ -188,7 +199,8 @@ std::optional<nlohmann::json> concat_episode_meta(const std::vector<nlohmann::js
     nlohmann::json r = j;
     r.erase("episodes");
     if (r.contains("summary") && r["summary"].is_object() &&
-        std::all_of(r["summary"].begin(), r["summary"].end(), [](const nlohmann::json& v) { return v.is_number_integer(); }))
+        std::all_of(r["summary"].begin(), r["summary"].end(),
+                    [](const nlohmann::json& v) { return v.is_number_integer(); }))
       r.erase("summary");
     return r;
   };

@@ -54,8 +54,8 @@ std::map<std::string, std::filesystem::path> extra_meta_files(const std::filesys
 //
 // The entries of episodes [begin, end) renumbered from 0, the other keys unchanged; nullopt
 // when `j` does not have that layout for exactly `episodes` episodes.
-std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes, std::int64_t begin,
-                                                 std::int64_t end);
+std::optional<nlohmann::json> slice_episode_meta(const nlohmann::json& j, std::int64_t episodes,
+                                                 std::int64_t begin, std::int64_t end);
 // parts[k] holds counts[k] episodes; the concatenation, renumbered, when every part has the
 // layout and the same other keys, except a "summary" object of integers (per-part totals, as
 // export's cue sidecar has), which is summed; nullopt otherwise.

@@ -29,7 +29,8 @@ struct Coverage {
   }
   // null when no frame was read (every episode's columns failed, or no frames).
   nlohmann::json value() const {
-    return total ? nlohmann::json(static_cast<double>(valid) / static_cast<double>(total)) : nlohmann::json(nullptr);
+    return total ? nlohmann::json(static_cast<double>(valid) / static_cast<double>(total))
+                 : nlohmann::json(nullptr);
   }
 };
 
@@ -50,8 +51,9 @@ std::map<std::string, Column> check_columns(const LeRobotDataset& ds, std::int64
   for (const auto& [name, c] : cols) {
     const auto rows = c.dim ? static_cast<std::int64_t>(c.values.size()) / c.dim : 0;
     if (rows != length) {
-      problems.push_back("episode " + std::to_string(ep) + ": column '" + name + "' has " + std::to_string(rows) +
-                         " rows but the episodes metadata says length " + std::to_string(length));
+      problems.push_back("episode " + std::to_string(ep) + ": column '" + name + "' has " +
+                         std::to_string(rows) + " rows but the episodes metadata says length " +
+                         std::to_string(length));
     }
   }
   return cols;
@@ -68,9 +70,10 @@ void check_video(const LeRobotDataset& ds, std::int64_t ep, const CameraInfo& ca
     std::int64_t n = 0;
     while (reader->next(img)) {
       if (img.width != cam.width || img.height != cam.height) {
-        problems.push_back(where + ": frame " + std::to_string(n) + " decodes at " + std::to_string(img.width) + "x" +
-                           std::to_string(img.height) + " but " + info_file(ds) + " declares " +
-                           std::to_string(cam.width) + "x" + std::to_string(cam.height));
+        problems.push_back(where + ": frame " + std::to_string(n) + " decodes at " +
+                           std::to_string(img.width) + "x" + std::to_string(img.height) + " but " +
+                           info_file(ds) + " declares " + std::to_string(cam.width) + "x" +
+                           std::to_string(cam.height));
         return;
       }
       ++n;
@@ -119,8 +122,10 @@ nlohmann::json describe_dataset(const LeRobotDataset& ds, InfoDepth depth) {
     const std::int64_t ep = ds.episode_index_at(i);
     cov.add(check_columns(ds, ep, problems));
     for (const auto& cam : ds.cameras()) {
-      if (depth == InfoDepth::kEveryFile) check_video(ds, ep, cam, true, problems);
-      else if (i == 0) check_video(ds, ep, cam, false, problems);
+      if (depth == InfoDepth::kEveryFile)
+        check_video(ds, ep, cam, true, problems);
+      else if (i == 0)
+        check_video(ds, ep, cam, false, problems);
     }
   }
   const bool gaze = ds.has_feature("observation.gaze") || ds.has_feature("observation.gaze_valid");
@@ -148,14 +153,15 @@ std::string describe_text(const nlohmann::json& s) {
       << c["codec"].get<std::string>() << "\n";
   }
   o << "tasks:\n";
-  for (std::size_t i = 0; i < s["tasks"].size(); ++i) o << "  [" << i << "] " << s["tasks"][i].get<std::string>() << "\n";
+  for (std::size_t i = 0; i < s["tasks"].size(); ++i)
+    o << "  [" << i << "] " << s["tasks"][i].get<std::string>() << "\n";
   o << "gaze coverage: ";
   if (s["gaze_coverage"].is_number()) {
     char buf[32];
     std::snprintf(buf, sizeof(buf), "%.1f%%", 100.0 * s["gaze_coverage"].get<double>());
     o << buf << "\n";
   } else if (s.contains("features") && (s["features"].contains("observation.gaze") ||
-                                         s["features"].contains("observation.gaze_valid"))) {
+                                        s["features"].contains("observation.gaze_valid"))) {
     o << "not measured (no episode's columns read cleanly)\n";
   } else {
     o << "no gaze feature\n";
@@ -163,9 +169,10 @@ std::string describe_text(const nlohmann::json& s) {
   const auto problems = s.value("problems", nlohmann::json::array());
   const std::string depth = s.value("depth", std::string("summary"));
   if (problems.empty()) {
-    o << (depth == "every-file" ? "check:     every file read, no problems\n"
-                                : "check:     columns of every episode and each camera's first frame agree with "
-                                  "meta/info.json (info --check decodes every frame)\n");
+    o << (depth == "every-file"
+              ? "check:     every file read, no problems\n"
+              : "check:     columns of every episode and each camera's first frame agree with "
+                "meta/info.json (info --check decodes every frame)\n");
   } else {
     o << "problems (" << problems.size() << "):\n";
     for (const auto& p : problems) o << "  " << p.get<std::string>() << "\n";

@@ -3,7 +3,6 @@
 // summary true: what it reports from meta/info.json is compared with what the files hold.
 
 #include <nlohmann/json.hpp>
-
 #include <string>
 #include <vector>
 

@@ -95,7 +95,9 @@ void append_json(arrow::ArrayBuilder* b, const nlohmann::json& v, const std::str
       check(static_cast<arrow::FloatBuilder*>(b)->Append(v.get<float>()), what);
       return;
     case arrow::Type::INT64:
-      check(static_cast<arrow::Int64Builder*>(b)->Append(static_cast<std::int64_t>(std::lround(v.get<double>()))), what);
+      check(static_cast<arrow::Int64Builder*>(b)->Append(
+                static_cast<std::int64_t>(std::lround(v.get<double>()))),
+            what);
       return;
     default:
       throw UserError(what + ": unsupported stats column type " + b->type()->ToString());
@@ -129,9 +131,11 @@ VideoOptions source_video_options(const LeRobotDataset& ds, const CameraInfo& ca
   VideoOptions v;
   v.codec = cam.codec == "h264" ? VideoCodec::kH264 : VideoCodec::kAv1;
   const auto& info = ds.features()[cam.key].value("info", nlohmann::json::object());
-  if (info.contains("video.crf") && info["video.crf"].is_number_integer()) v.crf = info["video.crf"].get<int>();
+  if (info.contains("video.crf") && info["video.crf"].is_number_integer())
+    v.crf = info["video.crf"].get<int>();
   if (info.contains("video.g") && info["video.g"].is_number_integer()) v.gop = info["video.g"].get<int>();
-  if (info.contains("video.preset") && info["video.preset"].is_number_integer()) v.preset = info["video.preset"].get<int>();
+  if (info.contains("video.preset") && info["video.preset"].is_number_integer())
+    v.preset = info["video.preset"].get<int>();
   if (info.contains("video.pix_fmt") && info["video.pix_fmt"].is_string())
     v.pix_fmt = info["video.pix_fmt"].get<std::string>();
   v.threads = threads;
@@ -139,8 +143,9 @@ VideoOptions source_video_options(const LeRobotDataset& ds, const CameraInfo& ca
 }
 
 // Rewrites the camera's stats from the new frames' histograms into `staging`.
-void write_camera_stats(const fs::path& layout_root, const fs::path& staging, bool v21, const std::string& camera,
-                        const std::map<std::int64_t, ImageHistogram>& hists, std::int64_t frames) {
+void write_camera_stats(const fs::path& layout_root, const fs::path& staging, bool v21,
+                        const std::string& camera, const std::map<std::int64_t, ImageHistogram>& hists,
+                        std::int64_t frames) {
   const std::array<const char*, 9> changed = {"min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"};
   if (v21) {
     const fs::path sp = layout_root / "meta" / "episodes_stats.jsonl";
@@ -150,10 +155,12 @@ void write_camera_stats(const fs::path& layout_root, const fs::path& staging, bo
         throw UserError(sp.string() + ": a line without an integer episode_index");
       const auto ep = j["episode_index"].get<std::int64_t>();
       const auto h = hists.find(ep);
-      if (h == hists.end()) throw UserError(sp.string() + ": episode " + std::to_string(ep) + " has no frames");
+      if (h == hists.end())
+        throw UserError(sp.string() + ": episode " + std::to_string(ep) + " has no frames");
       const nlohmann::json s = h->second.stats_json();
       nlohmann::ordered_json entry = nlohmann::ordered_json::object();
-      for (const char* k : {"min", "max", "mean", "std", "count"}) entry[k] = nlohmann::ordered_json::parse(s[k].dump());
+      for (const char* k : {"min", "max", "mean", "std", "count"})
+        entry[k] = nlohmann::ordered_json::parse(s[k].dump());
       j["stats"][camera] = entry;
       text += jsonl_line(j) + "\n";
     }
@@ -171,7 +178,8 @@ void write_camera_stats(const fs::path& layout_root, const fs::path& staging, bo
           check(arrow::MakeBuilder(t->schema()->field(idx)->type(), arrow::default_memory_pool()), name);
       for (double e : ep) {
         const auto h = hists.find(static_cast<std::int64_t>(e));
-        if (h == hists.end()) throw UserError(f.string() + ": episode " + std::to_string(e) + " has no frames");
+        if (h == hists.end())
+          throw UserError(f.string() + ": episode " + std::to_string(e) + " has no frames");
         append_json(b.get(), h->second.stats_json()[stat], f.string() + ": " + name);
       }
       std::shared_ptr<arrow::Array> arr;
@@ -214,7 +222,8 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
   const auto t0 = std::chrono::steady_clock::now();
   const LeRobotDataset ds = LeRobotDataset::open(o.in);
   if (fs::exists(o.out)) throw UserError(o.out.string() + ": already exists; not overwritten");
-  if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out)) throw UserError(o.out.string() + ": must differ from the input");
+  if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out))
+    throw UserError(o.out.string() + ": must differ from the input");
   CameraEditSummary summary;
   const std::string head = pick_camera(ds, o.camera);
   const CameraInfo* cam = nullptr;
@@ -266,8 +275,9 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
     const auto loc = layout.video_location(ep, head);
     videos.push_back({ep, fs::relative(loc.file, layout_root).generic_string(), loc.from_s});
   }
-  std::sort(videos.begin(), videos.end(),
-            [](const EpisodeVideo& a, const EpisodeVideo& b) { return std::tie(a.path, a.from_ts) < std::tie(b.path, b.from_ts); });
+  std::sort(videos.begin(), videos.end(), [](const EpisodeVideo& a, const EpisodeVideo& b) {
+    return std::tie(a.path, a.from_ts) < std::tie(b.path, b.from_ts);
+  });
   std::vector<std::string> group_paths;
   std::vector<std::size_t> group_of(videos.size());
   {
@@ -282,8 +292,8 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
       // The re-encoded file puts frame k at k / fps: the input must be laid out that way too.
       if (std::abs(videos[i].from_ts - expect_from) > 0.5 / ds.fps())
         throw UserError(o.in.string() + ": episode " + std::to_string(videos[i].episode) + " starts at " +
-                        std::to_string(videos[i].from_ts) + " s in " + p + ", expected " + std::to_string(expect_from) +
-                        " s (frames not contiguous at 1/fps)");
+                        std::to_string(videos[i].from_ts) + " s in " + p + ", expected " +
+                        std::to_string(expect_from) + " s (frames not contiguous at 1/fps)");
       expect_from += static_cast<double>(ds.episode(videos[i].episode + first_ep).length) / ds.fps();
     }
   }
@@ -329,8 +339,9 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
             img = ImageRGB8();
           }
           if (k != ds.episode(source).length)
-            throw UserError(o.in.string() + ": episode " + std::to_string(source) + " has " + std::to_string(k) +
-                            " frames of " + head + ", meta says " + std::to_string(ds.episode(source).length));
+            throw UserError(o.in.string() + ": episode " + std::to_string(source) + " has " +
+                            std::to_string(k) + " frames of " + head + ", meta says " +
+                            std::to_string(ds.episode(source).length));
         }
       } catch (...) {
         decode_error = std::current_exception();
@@ -390,8 +401,8 @@ CameraEditSummary rewrite_camera(const CameraEditOptions& o, const FrameEditFn& 
     if (decode_error) std::rethrow_exception(decode_error);
     if (encode_error) std::rethrow_exception(encode_error);
     if (summary.frames != total_frames)
-      throw UserError(o.in.string() + ": edited " + std::to_string(summary.frames) + " of " + std::to_string(total_frames) +
-                      " frames of " + head);
+      throw UserError(o.in.string() + ": edited " + std::to_string(summary.frames) + " of " +
+                      std::to_string(total_frames) + " frames of " + head);
 
     // 3. The camera's stats, then the caller's files.
     write_camera_stats(layout_root, tmp, v21, head, hists, summary.frames);

@@ -45,9 +45,9 @@ namespace gp::io {
 struct EditFrame {
   std::int64_t episode = 0;         // episode_index in the output
   std::int64_t source_episode = 0;  // ... in the input (differs for a shard)
-  std::int64_t index = 0;    // frame within the episode, 0-based
-  double timestamp = 0.0;    // the data parquet's timestamp of the frame, seconds
-  ImageView image;           // RGB8 HWC, the camera's size; edit in place
+  std::int64_t index = 0;           // frame within the episode, 0-based
+  double timestamp = 0.0;           // the data parquet's timestamp of the frame, seconds
+  ImageView image;                  // RGB8 HWC, the camera's size; edit in place
 };
 
 struct CameraEditOptions {
@@ -60,10 +60,10 @@ struct CameraEditOptions {
   // Only this shard (core/shard.h) of the input's episodes, renumbered from 0 in the output
   // (always through conversion, which writes meta/gazeprompt_shard.json for `gazeprompt merge`).
   Shard shard{};
-  int queue_depth = 8;      // frames in flight between stages
-  int encoder_threads = 0;  // 0: the encoder chooses
-  std::function<void(const std::string&)> log{};                 // conversion log lines; may be empty
-  std::function<void(std::int64_t done, std::int64_t total)> progress{};  // frames; may be empty
+  int queue_depth = 8;                            // frames in flight between stages
+  int encoder_threads = 0;                        // 0: the encoder chooses
+  std::function<void(const std::string&)> log{};  // conversion log lines; may be empty
+  std::function<void(std::int64_t done, std::int64_t total)> progress{};      // frames; may be empty
   std::function<void(const std::filesystem::path& staging)> before_commit{};  // may be empty
 };
 

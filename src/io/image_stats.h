@@ -5,10 +5,9 @@
 //
 // Thread-safety: a plain value type; distinct objects may be used from distinct threads.
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 
 #include "core/image.h"
 

@@ -12,12 +12,11 @@
 // Thread-safety: a LeRobotDataset may be read from several threads at once (each call opens
 // its own decoder); a LeRobotWriter and a VideoFrameReader are single-threaded objects.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,9 +38,9 @@ struct Column {
 
 struct EpisodeMeta {
   std::int64_t episode_index = 0;
-  std::int64_t length = 0;                 // frames
-  std::int64_t dataset_from_index = 0;     // global `index` of its first frame
-  std::vector<std::string> tasks;          // task strings, first is the episode's instruction
+  std::int64_t length = 0;              // frames
+  std::int64_t dataset_from_index = 0;  // global `index` of its first frame
+  std::vector<std::string> tasks;       // task strings, first is the episode's instruction
 };
 
 struct CameraInfo {
@@ -72,9 +71,9 @@ class LeRobotDataset {
   const std::string& codebase_version() const;  // "v3.0" or "v2.1"
   int fps() const;
   std::int64_t total_frames() const;
-  const nlohmann::json& info() const;  // meta/info.json as read
-  const nlohmann::json& features() const;  // info()["features"]
-  const std::vector<std::string>& tasks() const;  // by task_index
+  const nlohmann::json& info() const;              // meta/info.json as read
+  const nlohmann::json& features() const;          // info()["features"]
+  const std::vector<std::string>& tasks() const;   // by task_index
   const std::vector<CameraInfo>& cameras() const;  // video features, in info.json order
   bool has_feature(const std::string& name) const;
 
@@ -133,8 +132,8 @@ struct DatasetSpec {
   std::string codebase_version = "v3.0";  // "v3.0" or "v2.1" (parse_codebase_version)
   int fps = 30;
   std::string robot_type = "aloha";
-  std::vector<FeatureSpec> features;     // numeric features (the 5 default columns are added)
-  std::vector<CameraInfo> cameras;       // video features (key, width, height); codec from video
+  std::vector<FeatureSpec> features;  // numeric features (the 5 default columns are added)
+  std::vector<CameraInfo> cameras;    // video features (key, width, height); codec from video
   VideoOptions video;
   // Tasks registered before any episode, so that their task_index is their position here
   // (conversion keeps the source's indices); later tasks are appended in order of first use.
@@ -194,7 +193,7 @@ class LeRobotWriter {
   LeRobotWriter(std::filesystem::path root, DatasetSpec spec);
   ~LeRobotWriter();  // without finalize(), removes everything it wrote
 
-  void add_frame(const FrameData& frame);     // checks names, dims and image sizes
+  void add_frame(const FrameData& frame);      // checks names, dims and image sizes
   void save_episode(const std::string& task);  // closes the current episode (>= 1 frame)
   // Appends one whole episode (conversion); not mixed with add_frame() in one writer.
   // Returns the cameras whose video was re-encoded rather than copied.

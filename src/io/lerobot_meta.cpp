@@ -10,7 +10,6 @@
 
 namespace gp::io::detail {
 
-
 namespace {
 void python_json(const nlohmann::ordered_json& v, std::string& out) {
   if (v.is_object()) {
@@ -43,7 +42,6 @@ std::string python_json_line(const nlohmann::ordered_json& value) {
   return out;
 }
 
-
 std::string format_template(const std::string& tmpl, const std::map<std::string, TemplateValue>& values,
                             const std::string& what) {
   std::string out;
@@ -59,7 +57,8 @@ std::string format_template(const std::string& tmpl, const std::map<std::string,
     const std::string name = field.substr(0, colon);
     const std::string spec = colon == std::string::npos ? "" : field.substr(colon + 1);
     auto it = values.find(name);
-    if (it == values.end()) throw UserError(what + ": unknown field '{" + name + "}' in template '" + tmpl + "'");
+    if (it == values.end())
+      throw UserError(what + ": unknown field '{" + name + "}' in template '" + tmpl + "'");
     if (const auto* s = std::get_if<std::string>(&it->second)) {
       out += *s;
     } else {
@@ -86,7 +85,7 @@ std::string format_template(const std::string& tmpl, const std::map<std::string,
 }
 
 bool FeatureInfo::is_numeric() const {
-  static const char* kNumeric[] = {"float32", "float64", "float16", "int8",   "int16", "int32",
+  static const char* kNumeric[] = {"float32", "float64", "float16", "int8",   "int16",  "int32",
                                    "int64",   "uint8",   "uint16",  "uint32", "uint64", "bool"};
   for (const char* t : kNumeric) {
     if (dtype == t) return true;
@@ -94,20 +93,22 @@ bool FeatureInfo::is_numeric() const {
   return false;
 }
 
-std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::string& file, std::int64_t min_value) {
+std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::string& file,
+                     std::int64_t min_value) {
   auto it = obj.find(key);
   if (it == obj.end()) throw UserError(file + ": missing field '" + key + "'");
   std::int64_t v = 0;
   if (it->is_number_integer()) {
     v = it->get<std::int64_t>();
-  } else if (it->is_number_float() && std::isfinite(it->get<double>()) && it->get<double>() == std::floor(it->get<double>()) &&
-             std::abs(it->get<double>()) < 9e15) {
+  } else if (it->is_number_float() && std::isfinite(it->get<double>()) &&
+             it->get<double>() == std::floor(it->get<double>()) && std::abs(it->get<double>()) < 9e15) {
     v = static_cast<std::int64_t>(it->get<double>());
   } else {
     throw UserError(file + ": field '" + key + "' must be an integer, got " + it->dump());
   }
   if (v < min_value) {
-    throw UserError(file + ": field '" + key + "' must be >= " + std::to_string(min_value) + ", got " + it->dump());
+    throw UserError(file + ": field '" + key + "' must be >= " + std::to_string(min_value) + ", got " +
+                    it->dump());
   }
   return v;
 }
@@ -115,7 +116,8 @@ std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::stri
 std::vector<FeatureInfo> parse_features(const nlohmann::ordered_json& info, const std::string& file) {
   if (!info.is_object()) throw UserError(file + ": expected a JSON object at top level");
   auto fit = info.find("features");
-  if (fit == info.end() || !fit->is_object()) throw UserError(file + ": field 'features' missing or not an object");
+  if (fit == info.end() || !fit->is_object())
+    throw UserError(file + ": field 'features' missing or not an object");
   std::vector<FeatureInfo> out;
   for (auto it = fit->begin(); it != fit->end(); ++it) {
     const std::string where = file + ": feature '" + it.key() + "'";
@@ -127,13 +129,15 @@ std::vector<FeatureInfo> parse_features(const nlohmann::ordered_json& info, cons
     if (d == spec.end() || !d->is_string()) throw UserError(where + ": 'dtype' missing or not a string");
     f.dtype = d->get<std::string>();
     auto s = spec.find("shape");
-    if (s == spec.end() || !s->is_array() || s->empty()) throw UserError(where + ": 'shape' missing or not a list");
+    if (s == spec.end() || !s->is_array() || s->empty())
+      throw UserError(where + ": 'shape' missing or not a list");
     for (const auto& dim : *s) {
       if (!dim.is_number_integer() || dim.get<std::int64_t>() <= 0 || dim.get<std::int64_t>() > (1 << 24)) {
         throw UserError(where + ": bad shape entry " + dim.dump());
       }
       f.shape.push_back(dim.get<std::int64_t>());
-      if (f.size > std::numeric_limits<std::int32_t>::max() / f.shape.back()) throw UserError(where + ": shape too large");
+      if (f.size > std::numeric_limits<std::int32_t>::max() / f.shape.back())
+        throw UserError(where + ": shape too large");
       f.size *= f.shape.back();
     }
     out.push_back(std::move(f));

@@ -2,11 +2,10 @@
 // Internal: parsing and validation of LeRobot metadata (info.json, JSONL, path templates).
 // Shared by the reader and the writer; not a public API.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <variant>
 #include <vector>
@@ -33,6 +32,7 @@ struct FeatureInfo {
 // Validates info.json's required fields; `file` names it in messages.
 // Features in file order.
 std::vector<FeatureInfo> parse_features(const nlohmann::ordered_json& info, const std::string& file);
-std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::string& file, std::int64_t min_value);
+std::int64_t get_int(const nlohmann::json& obj, const char* key, const std::string& file,
+                     std::int64_t min_value);
 
 }  // namespace gp::io::detail

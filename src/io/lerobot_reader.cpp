@@ -29,12 +29,14 @@ struct EpisodeLoc {
 
 bool version_is(const std::string& v, char major) { return v.size() >= 2 && v[0] == 'v' && v[1] == major; }
 
-std::int64_t row_int(const arrow::Table& t, const std::string& col, std::int64_t row, const std::string& file) {
+std::int64_t row_int(const arrow::Table& t, const std::string& col, std::int64_t row,
+                     const std::string& file) {
   auto c = t.GetColumnByName(col);
   if (!c) throw UserError(file + ": column '" + col + "' missing");
   std::vector<double> v;
   detail::append_numeric(*c->Slice(row, 1), 1, file + ": column '" + col + "'", v);
-  if (v.size() != 1 || !std::isfinite(v[0])) throw UserError(file + ": column '" + col + "' has a null or bad value");
+  if (v.size() != 1 || !std::isfinite(v[0]))
+    throw UserError(file + ": column '" + col + "' has a null or bad value");
   return static_cast<std::int64_t>(v[0]);
 }
 
@@ -43,14 +45,17 @@ double row_double(const arrow::Table& t, const std::string& col, std::int64_t ro
   if (!c) throw UserError(file + ": column '" + col + "' missing");
   std::vector<double> v;
   detail::append_numeric(*c->Slice(row, 1), 1, file + ": column '" + col + "'", v);
-  if (v.size() != 1 || !std::isfinite(v[0])) throw UserError(file + ": column '" + col + "' has a null or bad value");
+  if (v.size() != 1 || !std::isfinite(v[0]))
+    throw UserError(file + ": column '" + col + "' has a null or bad value");
   return v[0];
 }
 
 class EpisodeVideoReader : public VideoFrameReader {
  public:
   EpisodeVideoReader(const VideoLoc& loc, std::int64_t length, std::int64_t episode_index)
-      : episode_index_(episode_index), decoder_(loc.path, loc.from_s, std::isfinite(loc.to_s) ? std::optional<double>(loc.to_s) : std::nullopt),
+      : episode_index_(episode_index),
+        decoder_(loc.path, loc.from_s,
+                 std::isfinite(loc.to_s) ? std::optional<double>(loc.to_s) : std::nullopt),
         length_(length) {}
   bool next(ImageRGB8& out) override {
     if (read_ >= length_) return false;
@@ -103,16 +108,20 @@ struct LeRobotDataset::Impl {
         cur = &(*cur)[0];
       }
       std::vector<std::int64_t> want;
-      if (k == "count") want = {1};
-      else if (f->is_visual()) want = {3, 1, 1};
-      else want = f->shape;
+      if (k == "count")
+        want = {1};
+      else if (f->is_visual())
+        want = {3, 1, 1};
+      else
+        want = f->shape;
       if (shape != want) {
         auto str = [](const std::vector<std::int64_t>& s) {
           std::string o = "[";
           for (std::size_t i = 0; i < s.size(); ++i) o += (i ? ", " : "") + std::to_string(s[i]);
           return o + "]";
         };
-        throw UserError(what + ": stats '" + name + "/" + k + "' has shape " + str(shape) + ", expected " + str(want));
+        throw UserError(what + ": stats '" + name + "/" + k + "' has shape " + str(shape) + ", expected " +
+                        str(want));
       }
     }
   }
@@ -141,7 +150,8 @@ struct LeRobotDataset::Impl {
     features = detail::parse_features(ordered, file);
     info = nlohmann::json::parse(ordered.dump());
     auto v = info.find("codebase_version");
-    if (v == info.end() || !v->is_string()) throw UserError(file + ": 'codebase_version' missing or not a string");
+    if (v == info.end() || !v->is_string())
+      throw UserError(file + ": 'codebase_version' missing or not a string");
     version = v->get<std::string>();
     if (!version_is(version, '3') && !version_is(version, '2')) {
       throw UserError(file + ": unsupported codebase_version '" + version + "' (need v2.x or v3.x)");
@@ -149,23 +159,27 @@ struct LeRobotDataset::Impl {
     auto f = info.find("fps");
     if (f == info.end() || !f->is_number() || !(f->get<double>() > 0) || f->get<double>() > 10000 ||
         std::abs(f->get<double>() - std::round(f->get<double>())) > 1e-9) {
-      throw UserError(file + ": field 'fps' must be a positive integer, got " + (f == info.end() ? "nothing" : f->dump()));
+      throw UserError(file + ": field 'fps' must be a positive integer, got " +
+                      (f == info.end() ? "nothing" : f->dump()));
     }
     fps = static_cast<int>(std::lround(f->get<double>()));
     total_frames = detail::get_int(info, "total_frames", file, 0);
     detail::get_int(info, "total_episodes", file, 0);
     for (const char* key : {"data_path"}) {
       auto it = info.find(key);
-      if (it == info.end() || !it->is_string()) throw UserError(file + ": field '" + key + "' missing or not a string");
+      if (it == info.end() || !it->is_string())
+        throw UserError(file + ": field '" + key + "' missing or not a string");
     }
     for (const auto& feat : features) {
       if (feat.dtype != "video") continue;
       auto vp = info.find("video_path");
-      if (vp == info.end() || !vp->is_string()) throw UserError(file + ": video features but no 'video_path' template");
+      if (vp == info.end() || !vp->is_string())
+        throw UserError(file + ": video features but no 'video_path' template");
       CameraInfo cam;
       cam.key = feat.name;
       const auto& spec = info["features"][feat.name];
-      if (feat.shape.size() != 3) throw UserError(file + ": video feature '" + feat.name + "' needs a 3-D shape");
+      if (feat.shape.size() != 3)
+        throw UserError(file + ": video feature '" + feat.name + "' needs a 3-D shape");
       // Axis order from `names` (HWC is LeRobot's recorder; CHW appears in openpi's converters).
       int h_axis = 0, w_axis = 1;
       if (spec.contains("names") && spec["names"].is_array() && spec["names"].size() == 3) {
@@ -178,10 +192,13 @@ struct LeRobotDataset::Impl {
       cam.height = static_cast<int>(feat.shape[h_axis]);
       cam.width = static_cast<int>(feat.shape[w_axis]);
       const nlohmann::json* vinfo = nullptr;
-      if (spec.contains("info") && spec["info"].is_object()) vinfo = &spec["info"];
-      else if (spec.contains("video_info") && spec["video_info"].is_object()) vinfo = &spec["video_info"];
+      if (spec.contains("info") && spec["info"].is_object())
+        vinfo = &spec["info"];
+      else if (spec.contains("video_info") && spec["video_info"].is_object())
+        vinfo = &spec["video_info"];
       if (vinfo) {
-        if (vinfo->contains("video.codec") && (*vinfo)["video.codec"].is_string()) cam.codec = (*vinfo)["video.codec"];
+        if (vinfo->contains("video.codec") && (*vinfo)["video.codec"].is_string())
+          cam.codec = (*vinfo)["video.codec"];
         if (vinfo->contains("video.height") && (*vinfo)["video.height"].is_number_integer() &&
             vinfo->contains("video.width") && (*vinfo)["video.width"].is_number_integer()) {
           cam.height = (*vinfo)["video.height"].get<int>();
@@ -223,21 +240,24 @@ struct LeRobotDataset::Impl {
     // Episodes: meta/episodes/chunk-*/file-*.parquet, one row per episode.
     const fs::path ep_dir = root / "meta/episodes";
     std::error_code ec;
-    if (!fs::is_directory(ep_dir, ec)) throw UserError(ep_dir.string() + ": episodes metadata directory missing");
+    if (!fs::is_directory(ep_dir, ec))
+      throw UserError(ep_dir.string() + ": episodes metadata directory missing");
     std::vector<fs::path> files;
-    for (auto it = fs::recursive_directory_iterator(ep_dir, ec); !ec && it != fs::recursive_directory_iterator();
-         it.increment(ec)) {
+    for (auto it = fs::recursive_directory_iterator(ep_dir, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
       if (it->is_regular_file() && it->path().extension() == ".parquet") files.push_back(it->path());
     }
     std::sort(files.begin(), files.end());
     if (files.empty()) throw UserError(ep_dir.string() + ": no episode parquet files");
     const std::string data_tmpl = info["data_path"].get<std::string>();
-    const std::string video_tmpl = info.value("video_path", nlohmann::json()).is_string() ? info["video_path"].get<std::string>() : "";
+    const std::string video_tmpl =
+        info.value("video_path", nlohmann::json()).is_string() ? info["video_path"].get<std::string>() : "";
     std::map<fs::path, std::int64_t> first_index;
     for (const auto& file : files) {
       detail::ParquetFile pf(file);
-      std::vector<std::string> cols = {"episode_index", "length", "dataset_from_index", "dataset_to_index",
-                                       "data/chunk_index", "data/file_index", "tasks"};
+      std::vector<std::string> cols = {
+          "episode_index",   "length", "dataset_from_index", "dataset_to_index", "data/chunk_index",
+          "data/file_index", "tasks"};
       for (const auto& cam : cameras) {
         for (const char* s : {"chunk_index", "file_index", "from_timestamp", "to_timestamp"}) {
           cols.push_back("videos/" + cam.key + "/" + s);
@@ -263,10 +283,11 @@ struct LeRobotDataset::Impl {
         }
         ep.tasks = task_lists[r];
         EpisodeLoc loc;
-        loc.data_path = root / detail::format_template(data_tmpl,
-                                                       {{"chunk_index", row_int(*t, "data/chunk_index", r, fname)},
-                                                        {"file_index", row_int(*t, "data/file_index", r, fname)}},
-                                                       info_file() + ": data_path");
+        loc.data_path =
+            root / detail::format_template(data_tmpl,
+                                           {{"chunk_index", row_int(*t, "data/chunk_index", r, fname)},
+                                            {"file_index", row_int(*t, "data/file_index", r, fname)}},
+                                           info_file() + ": data_path");
         for (const auto& cam : cameras) {
           const std::string p = "videos/" + cam.key + "/";
           VideoLoc v;
@@ -278,7 +299,8 @@ struct LeRobotDataset::Impl {
           v.from_s = row_double(*t, p + "from_timestamp", r, fname);
           v.to_s = row_double(*t, p + "to_timestamp", r, fname);
           if (v.from_s < 0 || v.to_s < v.from_s) {
-            throw UserError(fname + ": episode " + std::to_string(ep.episode_index) + ": bad " + p + "timestamps");
+            throw UserError(fname + ": episode " + std::to_string(ep.episode_index) + ": bad " + p +
+                            "timestamps");
           }
           loc.videos[cam.key] = v;
         }
@@ -286,7 +308,8 @@ struct LeRobotDataset::Impl {
         for (const auto& c : stat_cols) {
           const std::size_t slash = c.rfind('/');
           if (slash <= 6) continue;
-          st[c.substr(6, slash - 6)][c.substr(slash + 1)] = detail::json_of(*t->GetColumnByName(c), r, fname + ": column '" + c + "'");
+          st[c.substr(6, slash - 6)][c.substr(slash + 1)] =
+              detail::json_of(*t->GetColumnByName(c), r, fname + ": column '" + c + "'");
         }
         // v3.0 stats are checked against info.json where they are used (info's checks, export's
         // stats patching); a disagreement then names the data column, which is the likelier culprit.
@@ -304,8 +327,9 @@ struct LeRobotDataset::Impl {
     for (auto& loc : locs) loc.file_first_index = first_index[loc.data_path];
     std::vector<std::size_t> order(episodes.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return episodes[a].episode_index < episodes[b].episode_index; });
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return episodes[a].episode_index < episodes[b].episode_index;
+    });
     std::vector<EpisodeMeta> sorted_eps;
     std::vector<EpisodeLoc> sorted_locs;
     std::vector<nlohmann::json> sorted_stats;
@@ -335,9 +359,11 @@ struct LeRobotDataset::Impl {
     const fs::path ep_path = root / "meta/episodes.jsonl";
     auto rows = read_jsonl_file(ep_path);
     const std::string file = ep_path.string();
-    const std::int64_t chunks_size = info.contains("chunks_size") ? detail::get_int(info, "chunks_size", info_file(), 1) : 1000;
+    const std::int64_t chunks_size =
+        info.contains("chunks_size") ? detail::get_int(info, "chunks_size", info_file(), 1) : 1000;
     const std::string data_tmpl = info["data_path"].get<std::string>();
-    const std::string video_tmpl = info.value("video_path", nlohmann::json()).is_string() ? info["video_path"].get<std::string>() : "";
+    const std::string video_tmpl =
+        info.value("video_path", nlohmann::json()).is_string() ? info["video_path"].get<std::string>() : "";
     std::vector<std::pair<std::int64_t, nlohmann::json>> sorted;
     for (const auto& row : rows) sorted.emplace_back(detail::get_int(row, "episode_index", file, 0), row);
     std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -351,7 +377,8 @@ struct LeRobotDataset::Impl {
       }
     }
     if (static_cast<std::int64_t>(sorted.size()) != detail::get_int(info, "total_episodes", info_file(), 0)) {
-      throw UserError(file + ": lists " + std::to_string(sorted.size()) + " episodes but meta/info.json total_episodes is " +
+      throw UserError(file + ": lists " + std::to_string(sorted.size()) +
+                      " episodes but meta/info.json total_episodes is " +
                       std::to_string(detail::get_int(info, "total_episodes", info_file(), 0)));
     }
     std::int64_t running = 0;
@@ -368,12 +395,14 @@ struct LeRobotDataset::Impl {
       }
       const std::int64_t chunk = index / chunks_size;
       EpisodeLoc loc;
-      loc.data_path = root / detail::format_template(data_tmpl, {{"episode_chunk", chunk}, {"episode_index", index}},
-                                                     info_file() + ": data_path");
+      loc.data_path =
+          root / detail::format_template(data_tmpl, {{"episode_chunk", chunk}, {"episode_index", index}},
+                                         info_file() + ": data_path");
       for (const auto& cam : cameras) {
         VideoLoc v;
         v.path = root / detail::format_template(
-                            video_tmpl, {{"episode_chunk", chunk}, {"video_key", cam.key}, {"episode_index", index}},
+                            video_tmpl,
+                            {{"episode_chunk", chunk}, {"video_key", cam.key}, {"episode_index", index}},
                             info_file() + ": video_path");
         v.from_s = 0.0;
         v.to_s = std::numeric_limits<double>::infinity();
@@ -381,22 +410,25 @@ struct LeRobotDataset::Impl {
       }
       std::error_code ec;
       if (check_files && !fs::is_regular_file(loc.data_path, ec)) {
-        throw UserError(loc.data_path.string() + ": data file of episode " + std::to_string(index) + " missing");
+        throw UserError(loc.data_path.string() + ": data file of episode " + std::to_string(index) +
+                        " missing");
       }
       for (const auto& [key, v] : loc.videos) {
         if (check_files && !fs::is_regular_file(v.path, ec)) {
-          throw UserError(v.path.string() + ": video file of episode " + std::to_string(index) + ", camera '" + key + "' missing");
+          throw UserError(v.path.string() + ": video file of episode " + std::to_string(index) +
+                          ", camera '" + key + "' missing");
         }
       }
-      if (by_index.count(index)) throw UserError(file + ": episode " + std::to_string(index) + " listed twice");
+      if (by_index.count(index))
+        throw UserError(file + ": episode " + std::to_string(index) + " listed twice");
       by_index[index] = episodes.size();
       episodes.push_back(std::move(ep));
       locs.push_back(std::move(loc));
       stats.push_back(nlohmann::json::object());
     }
     if (running != total_frames) {
-      throw UserError(file + ": episode lengths sum to " + std::to_string(running) + " but meta/info.json total_frames is " +
-                      std::to_string(total_frames));
+      throw UserError(file + ": episode lengths sum to " + std::to_string(running) +
+                      " but meta/info.json total_frames is " + std::to_string(total_frames));
     }
     const fs::path stats_path = root / "meta/episodes_stats.jsonl";
     std::error_code ec;
@@ -408,8 +440,11 @@ struct LeRobotDataset::Impl {
         const std::string where = sfile + ": line " + std::to_string(line);
         const std::int64_t index = detail::get_int(row, "episode_index", where, 0);
         auto it = by_index.find(index);
-        if (it == by_index.end()) throw UserError(where + ": episode_index " + std::to_string(index) + " is not in meta/episodes.jsonl");
-        if (!row.contains("stats") || !row["stats"].is_object()) throw UserError(where + ": field 'stats' missing or not an object");
+        if (it == by_index.end())
+          throw UserError(where + ": episode_index " + std::to_string(index) +
+                          " is not in meta/episodes.jsonl");
+        if (!row.contains("stats") || !row["stats"].is_object())
+          throw UserError(where + ": field 'stats' missing or not an object");
         for (const auto& [name, entry] : row["stats"].items()) {
           check_stats(entry, name, where + " (episode " + std::to_string(index) + ")");
         }
@@ -427,8 +462,8 @@ struct LeRobotDataset::Impl {
     if (!version_is(version, '3')) {
       auto t = pf.read(columns);
       if (t->num_rows() != ep.length) {
-        throw UserError(fname + ": has " + std::to_string(t->num_rows()) + " rows but meta/episodes.jsonl says " +
-                        std::to_string(ep.length));
+        throw UserError(fname + ": has " + std::to_string(t->num_rows()) +
+                        " rows but meta/episodes.jsonl says " + std::to_string(ep.length));
       }
       return t;
     }
@@ -487,7 +522,9 @@ const nlohmann::json& LeRobotDataset::features() const { return impl_->info["fea
 const std::vector<std::string>& LeRobotDataset::tasks() const { return impl_->tasks; }
 const std::vector<CameraInfo>& LeRobotDataset::cameras() const { return impl_->cameras; }
 bool LeRobotDataset::has_feature(const std::string& name) const { return impl_->feature(name) != nullptr; }
-std::int64_t LeRobotDataset::num_episodes() const { return static_cast<std::int64_t>(impl_->episodes.size()); }
+std::int64_t LeRobotDataset::num_episodes() const {
+  return static_cast<std::int64_t>(impl_->episodes.size());
+}
 std::int64_t LeRobotDataset::episode_index_at(std::int64_t i) const {
   if (i < 0 || i >= num_episodes()) throw UserError(impl_->root.string() + ": episode position out of range");
   return impl_->episodes[static_cast<std::size_t>(i)].episode_index;
@@ -496,10 +533,12 @@ const EpisodeMeta& LeRobotDataset::episode(std::int64_t episode_index) const {
   return impl_->episodes[impl_->pos(episode_index)];
 }
 
-LeRobotDataset::VideoLocation LeRobotDataset::video_location(std::int64_t episode_index, const std::string& camera) const {
+LeRobotDataset::VideoLocation LeRobotDataset::video_location(std::int64_t episode_index,
+                                                             const std::string& camera) const {
   const std::size_t p = impl_->pos(episode_index);
   auto it = impl_->locs[p].videos.find(camera);
-  if (it == impl_->locs[p].videos.end()) throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
+  if (it == impl_->locs[p].videos.end())
+    throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
   return {it->second.path, it->second.from_s, it->second.to_s};
 }
 
@@ -527,7 +566,8 @@ std::map<std::string, Column> LeRobotDataset::read_columns(std::int64_t episode_
   if (idx != out.end() && !idx->second.values.empty() &&
       idx->second.values.front() != static_cast<double>(impl_->episodes[p].dataset_from_index)) {
     throw UserError(fname + ": rows of episode " + std::to_string(episode_index) +
-                    " do not start at dataset_from_index " + std::to_string(impl_->episodes[p].dataset_from_index));
+                    " do not start at dataset_from_index " +
+                    std::to_string(impl_->episodes[p].dataset_from_index));
   }
   return out;
 }
@@ -547,18 +587,21 @@ Column LeRobotDataset::read_column(std::int64_t episode_index, const std::string
   return c;
 }
 
-std::unique_ptr<VideoFrameReader> LeRobotDataset::open_video(std::int64_t episode_index, const std::string& camera) const {
+std::unique_ptr<VideoFrameReader> LeRobotDataset::open_video(std::int64_t episode_index,
+                                                             const std::string& camera) const {
   const std::size_t p = impl_->pos(episode_index);
   auto it = impl_->locs[p].videos.find(camera);
-  if (it == impl_->locs[p].videos.end()) throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
+  if (it == impl_->locs[p].videos.end())
+    throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
   return std::make_unique<EpisodeVideoReader>(it->second, impl_->episodes[p].length, episode_index);
 }
 
-ImageRGB8 LeRobotDataset::read_frame(std::int64_t episode_index, const std::string& camera, std::int64_t frame_index,
-                                     double tolerance_s) const {
+ImageRGB8 LeRobotDataset::read_frame(std::int64_t episode_index, const std::string& camera,
+                                     std::int64_t frame_index, double tolerance_s) const {
   const std::size_t p = impl_->pos(episode_index);
   auto it = impl_->locs[p].videos.find(camera);
-  if (it == impl_->locs[p].videos.end()) throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
+  if (it == impl_->locs[p].videos.end())
+    throw UserError(impl_->info_file() + ": no video feature '" + camera + "'");
   const EpisodeMeta& ep = impl_->episodes[p];
   if (frame_index < 0 || frame_index >= ep.length) {
     throw UserError("episode " + std::to_string(episode_index) + ": frame " + std::to_string(frame_index) +
@@ -581,8 +624,9 @@ ImageRGB8 LeRobotDataset::read_frame(std::int64_t episode_index, const std::stri
   }
   if (!(best_dist <= tolerance_s)) {
     throw UserError(it->second.path.string() + ": no frame within tolerance " + std::to_string(tolerance_s) +
-                    " s of query timestamp " + std::to_string(query) + " s (episode " + std::to_string(episode_index) +
-                    ", frame " + std::to_string(frame_index) + "; nearest decoded pts " +
+                    " s of query timestamp " + std::to_string(query) + " s (episode " +
+                    std::to_string(episode_index) + ", frame " + std::to_string(frame_index) +
+                    "; nearest decoded pts " +
                     (std::isfinite(best_dist) ? std::to_string(best_pts) : std::string("none")) + ")");
   }
   return best;

@@ -1,3 +1,5 @@
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -6,7 +8,6 @@
 #include <numeric>
 #include <set>
 #include <system_error>
-#include <unistd.h>
 
 #include "core/error.h"
 #include "core/json_file.h"
@@ -23,7 +24,8 @@ namespace {
 constexpr const char* kDataPath = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet";
 constexpr const char* kVideoPath = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4";
 constexpr const char* kDataPathV21 = "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet";
-constexpr const char* kVideoPathV21 = "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4";
+constexpr const char* kVideoPathV21 =
+    "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4";
 constexpr std::int64_t kChunksSize = 1000;
 const char* kStatKeysV3[] = {"min", "max", "mean", "std", "count", "q01", "q10", "q50", "q90", "q99"};
 const char* kStatKeysV21[] = {"min", "max", "mean", "std", "count"};
@@ -113,10 +115,14 @@ nlohmann::json stats_json(const NumStats& s, const std::string& dtype, bool imag
   auto vec = [&](const std::vector<double>& v, bool typed) {
     nlohmann::json a = nlohmann::json::array();
     for (double x : v) {
-      if (image) a.push_back(nlohmann::json::array({nlohmann::json::array({x})}));
-      else if (typed && dtype == "bool") a.push_back(x != 0.0);
-      else if (typed && dtype == "int64") a.push_back(static_cast<std::int64_t>(x));
-      else a.push_back(x);
+      if (image)
+        a.push_back(nlohmann::json::array({nlohmann::json::array({x})}));
+      else if (typed && dtype == "bool")
+        a.push_back(x != 0.0);
+      else if (typed && dtype == "int64")
+        a.push_back(static_cast<std::int64_t>(x));
+      else
+        a.push_back(x);
     }
     return a;
   };
@@ -131,7 +137,8 @@ nlohmann::json stats_json(const NumStats& s, const std::string& dtype, bool imag
 }
 
 // A growing list<...> column of the episodes table built from JSON rows.
-std::shared_ptr<arrow::DataType> json_list_type(const nlohmann::json& sample, const std::string& dtype, bool typed) {
+std::shared_ptr<arrow::DataType> json_list_type(const nlohmann::json& sample, const std::string& dtype,
+                                                bool typed) {
   std::shared_ptr<arrow::DataType> leaf = arrow::float64();
   if (typed && dtype == "bool") leaf = arrow::boolean();
   if (typed && dtype == "int64") leaf = arrow::int64();
@@ -176,12 +183,14 @@ std::shared_ptr<arrow::Array> build_array(const OutColumn& c) {
   detail::check(arrow::MakeBuilder(arrow::default_memory_pool(), c.type, &b), "episodes table");
   for (const auto& r : c.rows) {
     if (c.type->id() == arrow::Type::STRING) {
-      detail::check(static_cast<arrow::StringBuilder*>(b.get())->Append(r.get<std::string>()), "episodes table");
+      detail::check(static_cast<arrow::StringBuilder*>(b.get())->Append(r.get<std::string>()),
+                    "episodes table");
     } else if (c.type->id() == arrow::Type::LIST && c.type->field(0)->type()->id() == arrow::Type::STRING) {
       auto* lb = static_cast<arrow::ListBuilder*>(b.get());
       detail::check(lb->Append(), "episodes table");
       for (const auto& s : r) {
-        detail::check(static_cast<arrow::StringBuilder*>(lb->value_builder())->Append(s.get<std::string>()), "episodes table");
+        detail::check(static_cast<arrow::StringBuilder*>(lb->value_builder())->Append(s.get<std::string>()),
+                      "episodes table");
       }
     } else {
       append_json(b.get(), r);
@@ -233,7 +242,8 @@ nlohmann::json carried_keys(const nlohmann::json& all, const std::string& name, 
     if (!e.contains(k) || !e[k].is_array()) continue;
     const std::string key = k;
     try {
-      out[k] = key == "count" ? retype_leaf(e[k], "int64", true) : retype_leaf(e[k], dtype, key == "min" || key == "max");
+      out[k] = key == "count" ? retype_leaf(e[k], "int64", true)
+                              : retype_leaf(e[k], dtype, key == "min" || key == "max");
     } catch (const UserError& err) {
       throw UserError("stats '" + name + "/" + key + "' of the source: " + err.what());
     }
@@ -364,12 +374,12 @@ struct LeRobotWriter::Impl {
   enum class Mode { kNone, kFrames, kEpisodes } mode = Mode::kNone;
   std::vector<FeatureSpec> all_features;  // spec.features + the 5 default columns
   std::shared_ptr<arrow::Schema> schema;
-  std::unique_ptr<detail::ParquetStreamWriter> data;        // v3.0: the one data file
-  std::vector<std::unique_ptr<VideoEncoder>> encoders;      // per camera (v2.1: this episode's)
-  std::vector<std::unique_ptr<VideoPacketWriter>> copiers;  // per camera, v3.0 copied videos
-  std::vector<std::string> encoder_names;                   // per camera, once one was opened
-  std::vector<ImageHistogram> episode_hist, total_hist;     // per camera
-  std::vector<bool> hist_complete;                          // per camera: total_hist covers every frame
+  std::unique_ptr<detail::ParquetStreamWriter> data;              // v3.0: the one data file
+  std::vector<std::unique_ptr<VideoEncoder>> encoders;            // per camera (v2.1: this episode's)
+  std::vector<std::unique_ptr<VideoPacketWriter>> copiers;        // per camera, v3.0 copied videos
+  std::vector<std::string> encoder_names;                         // per camera, once one was opened
+  std::vector<ImageHistogram> episode_hist, total_hist;           // per camera
+  std::vector<bool> hist_complete;                                // per camera: total_hist covers every frame
   std::vector<std::vector<nlohmann::json>> camera_episode_stats;  // per camera, per episode
   std::map<std::string, std::vector<double>> episode_values, all_values;
   std::vector<double> episode_timestamps;  // add_episode: the source's timestamps
@@ -377,7 +387,7 @@ struct LeRobotWriter::Impl {
   std::vector<std::string> tasks;
   std::int64_t episode_frames = 0;
   std::int64_t total_frames = 0;
-  std::int64_t video_frames_before = 0;  // frames already in each camera's MP4
+  std::int64_t video_frames_before = 0;      // frames already in each camera's MP4
   std::vector<nlohmann::json> episode_rows;  // v3.0: meta/episodes rows; v2.1: episodes.jsonl lines
   std::vector<nlohmann::json> stats_rows;    // v2.1: episodes_stats.jsonl lines
   std::map<std::string, nlohmann::json> meta_files;
@@ -397,8 +407,10 @@ struct LeRobotWriter::Impl {
 
   fs::path data_file(std::int64_t episode_index) const {
     if (!v21) return tmp / "data/chunk-000/file-000.parquet";
-    return tmp / detail::format_template(kDataPathV21, {{"episode_chunk", episode_index / kChunksSize}, {"episode_index", episode_index}},
-                                         "data_path");
+    return tmp / detail::format_template(
+                     kDataPathV21,
+                     {{"episode_chunk", episode_index / kChunksSize}, {"episode_index", episode_index}},
+                     "data_path");
   }
   fs::path video_file(const std::string& key, std::int64_t episode_index) const {
     if (!v21) return tmp / "videos" / key / "chunk-000/file-000.mp4";
@@ -411,7 +423,8 @@ struct LeRobotWriter::Impl {
   std::unique_ptr<VideoEncoder> new_encoder(std::size_t cam, std::int64_t episode_index) {
     const fs::path p = video_file(spec.cameras[cam].key, episode_index);
     fs::create_directories(p.parent_path());
-    auto e = std::make_unique<VideoEncoder>(p, spec.cameras[cam].width, spec.cameras[cam].height, spec.fps, spec.video);
+    auto e = std::make_unique<VideoEncoder>(p, spec.cameras[cam].width, spec.cameras[cam].height, spec.fps,
+                                            spec.video);
     encoder_names[cam] = e->encoder_name();
     return e;
   }
@@ -428,14 +441,19 @@ struct LeRobotWriter::Impl {
       arrow::ArrayBuilder* vb = b.get();
       if (f.dim != 1) vb = static_cast<arrow::FixedSizeListBuilder*>(b.get())->value_builder();
       for (std::int64_t i = 0; i < n; ++i) {
-        if (f.dim != 1) detail::check(static_cast<arrow::FixedSizeListBuilder*>(b.get())->Append(), "data table");
+        if (f.dim != 1)
+          detail::check(static_cast<arrow::FixedSizeListBuilder*>(b.get())->Append(), "data table");
         for (std::int64_t k = 0; k < f.dim; ++k) {
           const double x = v[i * f.dim + k];
           arrow::Status st;
-          if (f.dtype == "float32") st = static_cast<arrow::FloatBuilder*>(vb)->Append(static_cast<float>(x));
-          else if (f.dtype == "float64") st = static_cast<arrow::DoubleBuilder*>(vb)->Append(x);
-          else if (f.dtype == "int64") st = static_cast<arrow::Int64Builder*>(vb)->Append(static_cast<std::int64_t>(x));
-          else st = static_cast<arrow::BooleanBuilder*>(vb)->Append(x != 0.0);
+          if (f.dtype == "float32")
+            st = static_cast<arrow::FloatBuilder*>(vb)->Append(static_cast<float>(x));
+          else if (f.dtype == "float64")
+            st = static_cast<arrow::DoubleBuilder*>(vb)->Append(x);
+          else if (f.dtype == "int64")
+            st = static_cast<arrow::Int64Builder*>(vb)->Append(static_cast<std::int64_t>(x));
+          else
+            st = static_cast<arrow::BooleanBuilder*>(vb)->Append(x != 0.0);
           detail::check(st, "data table");
         }
       }
@@ -467,12 +485,14 @@ struct LeRobotWriter::Impl {
     const std::int64_t episode_index = next_episode();
     const std::int64_t n = episode_frames;
     for (std::int64_t i = 0; i < n; ++i) {
-      const double ts = episode_timestamps.empty() ? static_cast<double>(i) / spec.fps : episode_timestamps[i];
+      const double ts =
+          episode_timestamps.empty() ? static_cast<double>(i) / spec.fps : episode_timestamps[i];
       episode_values["timestamp"].push_back(static_cast<double>(static_cast<float>(ts)));
       episode_values["frame_index"].push_back(static_cast<double>(i));
       episode_values["episode_index"].push_back(static_cast<double>(episode_index));
       episode_values["index"].push_back(static_cast<double>(total_frames + i));
-      episode_values["task_index"].push_back(episode_task_index.empty() ? static_cast<double>(task_index) : episode_task_index[i]);
+      episode_values["task_index"].push_back(episode_task_index.empty() ? static_cast<double>(task_index)
+                                                                        : episode_task_index[i]);
     }
     episode_timestamps.clear();
     episode_task_index.clear();
@@ -492,20 +512,25 @@ struct LeRobotWriter::Impl {
       return fill(stats_json(compute_stats(episode_values[f.name], f.dim), f.dtype, false),
                   carried_keys(carried, f.name, f.dtype, kStatKeysV3));
     };
-    for (std::size_t k = 0; k < spec.features.size(); ++k) stats[spec.features[k].name] = feature_stats(spec.features[k]);
+    for (std::size_t k = 0; k < spec.features.size(); ++k)
+      stats[spec.features[k].name] = feature_stats(spec.features[k]);
     for (std::size_t i = 0; i < spec.cameras.size(); ++i) {
       const std::string& key = spec.cameras[i].key;
       nlohmann::json c = v21 ? carried_stats(carried, key, "float32", kStatKeysV21)
                              : carried_stats(carried, key, "float32", kStatKeysV3);
       if (c.is_null() && episode_hist[i].frames == 0) {
-        if (!omitted(key)) throw UserError(root.string() + ": episode " + std::to_string(episode_index) + ": no stats for camera '" + key + "'");
+        if (!omitted(key))
+          throw UserError(root.string() + ": episode " + std::to_string(episode_index) +
+                          ": no stats for camera '" + key + "'");
         c = ImageHistogram{}.stats_json();
       }
       if (c.is_null()) {
         const nlohmann::json kept = carried_keys(carried, key, "float32", kStatKeysV3);
         c = fill(histogram_stats_json(episode_hist[i]), kept);
-        if (kept.empty()) total_hist[i].merge(episode_hist[i]);
-        else hist_complete[i] = false;
+        if (kept.empty())
+          total_hist[i].merge(episode_hist[i]);
+        else
+          hist_complete[i] = false;
       } else {
         hist_complete[i] = false;
       }
@@ -584,16 +609,20 @@ LeRobotWriter::LeRobotWriter(fs::path root, DatasetSpec spec) : impl_(std::make_
   w.v21 = parse_codebase_version(w.spec.codebase_version) == "v2.1";
   std::error_code ec;
   if (fs::exists(root, ec)) throw UserError(root.string() + ": output already exists");
-  if (w.spec.fps <= 0) throw UserError("dataset spec: fps must be positive, got " + std::to_string(w.spec.fps));
+  if (w.spec.fps <= 0)
+    throw UserError("dataset spec: fps must be positive, got " + std::to_string(w.spec.fps));
   std::set<std::string> names;
-  static const std::set<std::string> kDefaults = {"timestamp", "frame_index", "episode_index", "index", "task_index"};
+  static const std::set<std::string> kDefaults = {"timestamp", "frame_index", "episode_index", "index",
+                                                  "task_index"};
   for (const auto& f : w.spec.features) {
-    if (!arrow_type(f.dtype)) throw UserError("feature '" + f.name + "': unsupported dtype '" + f.dtype + "'");
+    if (!arrow_type(f.dtype))
+      throw UserError("feature '" + f.name + "': unsupported dtype '" + f.dtype + "'");
     if (f.dim < 1) throw UserError("feature '" + f.name + "': dim must be >= 1");
     if (f.name.empty() || f.name.find('/') != std::string::npos) {
       throw UserError("feature '" + f.name + "': names must be non-empty and contain no '/'");
     }
-    if (kDefaults.count(f.name) || !names.insert(f.name).second) throw UserError("feature '" + f.name + "' repeated or reserved");
+    if (kDefaults.count(f.name) || !names.insert(f.name).second)
+      throw UserError("feature '" + f.name + "' repeated or reserved");
   }
   for (const auto& c : w.spec.cameras) {
     if (c.key.empty() || c.key.find('/') != std::string::npos || !names.insert(c.key).second) {
@@ -607,11 +636,13 @@ LeRobotWriter::LeRobotWriter(fs::path root, DatasetSpec spec) : impl_(std::make_
     w.tasks.push_back(t);
   }
   for (const auto& k : w.spec.omit_videos) {
-    if (!w.spec.video_info.count(k)) throw UserError("dataset spec: omitted camera '" + k + "' needs its video_info");
+    if (!w.spec.video_info.count(k))
+      throw UserError("dataset spec: omitted camera '" + k + "' needs its video_info");
   }
   w.all_features = w.spec.features;
   w.all_features.push_back({"timestamp", "float32", 1, nullptr});
-  for (const char* n : {"frame_index", "episode_index", "index", "task_index"}) w.all_features.push_back({n, "int64", 1, nullptr});
+  for (const char* n : {"frame_index", "episode_index", "index", "task_index"})
+    w.all_features.push_back({n, "int64", 1, nullptr});
 
   const fs::path parent = root.has_parent_path() ? root.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);
@@ -625,8 +656,9 @@ LeRobotWriter::LeRobotWriter(fs::path root, DatasetSpec spec) : impl_(std::make_
     for (const auto& f : w.all_features) {
       auto type = arrow_type(f.dtype);
       // datasets 3.x (lerobot 0.3.x) names the list's child "element".
-      auto list = w.v21 ? arrow::fixed_size_list(arrow::field("element", type), static_cast<std::int32_t>(f.dim))
-                        : arrow::fixed_size_list(type, static_cast<std::int32_t>(f.dim));
+      auto list =
+          w.v21 ? arrow::fixed_size_list(arrow::field("element", type), static_cast<std::int32_t>(f.dim))
+                : arrow::fixed_size_list(type, static_cast<std::int32_t>(f.dim));
       fields.push_back(arrow::field(f.name, f.dim == 1 ? type : list));
     }
     auto md = arrow::key_value_metadata({"huggingface"}, {hf_features_metadata(w.all_features, w.v21)});
@@ -668,8 +700,8 @@ void LeRobotWriter::add_frame(const FrameData& frame) {
     const FeatureSpec* f = w.feature(name);
     if (!f) throw UserError("add_frame: unknown feature '" + name + "'");
     if (static_cast<std::int64_t>(v.size()) != f->dim) {
-      throw UserError("add_frame: feature '" + name + "' has " + std::to_string(v.size()) + " values, expected " +
-                      std::to_string(f->dim));
+      throw UserError("add_frame: feature '" + name + "' has " + std::to_string(v.size()) +
+                      " values, expected " + std::to_string(f->dim));
     }
   }
   for (const auto& f : w.spec.features) {
@@ -731,8 +763,8 @@ std::vector<std::string> LeRobotWriter::add_episode(const EpisodeInput& in) {
     auto it = in.values.find(f.name);
     if (it == in.values.end()) throw UserError(what + ": feature '" + f.name + "' missing");
     if (static_cast<std::int64_t>(it->second.size()) != in.length * f.dim) {
-      throw UserError(what + ": feature '" + f.name + "' has " + std::to_string(it->second.size()) + " values, expected " +
-                      std::to_string(in.length * f.dim));
+      throw UserError(what + ": feature '" + f.name + "' has " + std::to_string(it->second.size()) +
+                      " values, expected " + std::to_string(in.length * f.dim));
     }
   }
   if (!in.timestamp.empty() && static_cast<std::int64_t>(in.timestamp.size()) != in.length) {
@@ -753,7 +785,8 @@ std::vector<std::string> LeRobotWriter::add_episode(const EpisodeInput& in) {
                                 .is_null();
     std::int64_t frames = 0;
     if (seg.copy) {
-      if (!w.v21 && w.encoders[i]) throw UserError(what + ": camera '" + cam.key + "' mixes copied and re-encoded video");
+      if (!w.v21 && w.encoders[i])
+        throw UserError(what + ": camera '" + cam.key + "' mixes copied and re-encoded video");
       if (w.v21) {
         const fs::path p = w.video_file(cam.key, ep);
         fs::create_directories(p.parent_path());
@@ -769,19 +802,23 @@ std::vector<std::string> LeRobotWriter::add_episode(const EpisodeInput& in) {
         frames = w.copiers[i]->append(seg.file, seg.from_s, seg.to_s);
       }
       if (need_stats) {
-        VideoDecoder dec(seg.file, seg.from_s, std::isfinite(seg.to_s) ? std::optional<double>(seg.to_s) : std::nullopt);
+        VideoDecoder dec(seg.file, seg.from_s,
+                         std::isfinite(seg.to_s) ? std::optional<double>(seg.to_s) : std::nullopt);
         ImageRGB8 img;
         while (dec.next(img)) w.episode_hist[i].add(img.view());
       }
     } else {
-      if (!w.v21 && w.copiers[i]) throw UserError(what + ": camera '" + cam.key + "' mixes copied and re-encoded video");
+      if (!w.v21 && w.copiers[i])
+        throw UserError(what + ": camera '" + cam.key + "' mixes copied and re-encoded video");
       if (!w.encoders[i]) w.encoders[i] = w.new_encoder(i, ep);
-      VideoDecoder dec(seg.file, seg.from_s, std::isfinite(seg.to_s) ? std::optional<double>(seg.to_s) : std::nullopt);
+      VideoDecoder dec(seg.file, seg.from_s,
+                       std::isfinite(seg.to_s) ? std::optional<double>(seg.to_s) : std::nullopt);
       ImageRGB8 img;
       while (frames < in.length && dec.next(img)) {
         if (img.width != cam.width || img.height != cam.height) {
-          throw UserError(seg.file.string() + ": frames are " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                          ", info.json says " + std::to_string(cam.width) + "x" + std::to_string(cam.height));
+          throw UserError(seg.file.string() + ": frames are " + std::to_string(img.width) + "x" +
+                          std::to_string(img.height) + ", info.json says " + std::to_string(cam.width) + "x" +
+                          std::to_string(cam.height));
         }
         w.encoders[i]->add_frame(img.view());
         if (need_stats) w.episode_hist[i].add(img.view());
@@ -794,17 +831,19 @@ std::vector<std::string> LeRobotWriter::add_episode(const EpisodeInput& in) {
       reencoded.push_back(cam.key);
     }
     if (frames != in.length) {
-      throw UserError(seg.file.string() + ": " + std::to_string(frames) + " frames of camera '" + cam.key + "' for episode " +
-                      std::to_string(ep) + ", which has " + std::to_string(in.length));
+      throw UserError(seg.file.string() + ": " + std::to_string(frames) + " frames of camera '" + cam.key +
+                      "' for episode " + std::to_string(ep) + ", which has " + std::to_string(in.length));
     }
   }
   for (const auto& f : w.spec.features) {
     auto& dst = w.episode_values[f.name];
-    for (double x : in.values.at(f.name)) dst.push_back(f.dtype == "float32" ? static_cast<double>(static_cast<float>(x)) : x);
+    for (double x : in.values.at(f.name))
+      dst.push_back(f.dtype == "float32" ? static_cast<double>(static_cast<float>(x)) : x);
   }
   w.episode_timestamps = in.timestamp;
   if (!in.task_index.empty()) {
-    if (static_cast<std::int64_t>(in.task_index.size()) != in.length) throw UserError(what + ": task_index has the wrong length");
+    if (static_cast<std::int64_t>(in.task_index.size()) != in.length)
+      throw UserError(what + ": task_index has the wrong length");
     for (double t : in.task_index) {
       if (!(t >= 0) || t >= static_cast<double>(w.tasks.size())) {
         throw UserError(what + ": task_index " + std::to_string(t) + " names no registered task");
@@ -836,7 +875,8 @@ void LeRobotWriter::add_meta_file(const std::string& relative_name, const nlohma
 void LeRobotWriter::finalize() {
   Impl& w = *impl_;
   if (w.finalized) return;
-  if (w.episode_frames != 0) throw UserError(w.root.string() + ": finalize with an unsaved episode (call save_episode)");
+  if (w.episode_frames != 0)
+    throw UserError(w.root.string() + ": finalize with an unsaved episode (call save_episode)");
   if (w.episode_rows.empty()) throw UserError(w.root.string() + ": finalize without any episode");
   if (w.data) w.data->close();
   for (auto& e : w.encoders) {
@@ -855,9 +895,9 @@ void LeRobotWriter::finalize() {
     if (given != w.spec.video_info.end() && !encoded) {
       // DatasetSpec's json sorts keys; put the ones this writer writes back in its own order.
       nlohmann::ordered_json block = nlohmann::ordered_json::object();
-      for (const char* k : {"video.height", "video.width", "video.codec", "video.pix_fmt", "video.is_depth_map", "video.fps",
-                            "video.channels", "has_audio", "is_depth_map", "video.g", "video.crf", "video.preset",
-                            "video.fast_decode", "video.encoder"}) {
+      for (const char* k : {"video.height", "video.width", "video.codec", "video.pix_fmt",
+                            "video.is_depth_map", "video.fps", "video.channels", "has_audio", "is_depth_map",
+                            "video.g", "video.crf", "video.preset", "video.fast_decode", "video.encoder"}) {
         if (given->second.contains(k)) block[k] = nlohmann::ordered_json::parse(given->second[k].dump());
       }
       for (const auto& [k, v] : given->second.items()) {
@@ -867,14 +907,11 @@ void LeRobotWriter::finalize() {
       continue;
     }
     const VideoProbe pr = probe_video(w.video_file(c.key, 0));
-    nlohmann::ordered_json vinfo = {{"video.height", pr.height},
-                                    {"video.width", pr.width},
-                                    {"video.codec", pr.codec},
-                                    {"video.pix_fmt", pr.pix_fmt},
-                                    {"video.is_depth_map", false},
-                                    {"video.fps", static_cast<int>(std::lround(pr.fps))},
-                                    {"video.channels", 3},
-                                    {"has_audio", pr.has_audio}};
+    nlohmann::ordered_json vinfo = {
+        {"video.height", pr.height},   {"video.width", pr.width},
+        {"video.codec", pr.codec},     {"video.pix_fmt", pr.pix_fmt},
+        {"video.is_depth_map", false}, {"video.fps", static_cast<int>(std::lround(pr.fps))},
+        {"video.channels", 3},         {"has_audio", pr.has_audio}};
     if (!w.v21) {
       vinfo["is_depth_map"] = false;
       vinfo["video.g"] = w.spec.video.gop;
@@ -891,7 +928,8 @@ void LeRobotWriter::finalize() {
 
   // info.json
   nlohmann::ordered_json features = nlohmann::ordered_json::object();
-  for (const auto& f : w.spec.features) features[f.name] = {{"dtype", f.dtype}, {"shape", {f.dim}}, {"names", f.names}};
+  for (const auto& f : w.spec.features)
+    features[f.name] = {{"dtype", f.dtype}, {"shape", {f.dim}}, {"names", f.names}};
   for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
     const auto& c = w.spec.cameras[i];
     features[c.key] = {{"dtype", "video"},
@@ -906,7 +944,8 @@ void LeRobotWriter::finalize() {
   nlohmann::ordered_json info = nlohmann::ordered_json::object();
   const auto n_eps = static_cast<std::int64_t>(w.episode_rows.size());
   info["codebase_version"] = w.v21 ? "v2.1" : "v3.0";
-  info["robot_type"] = w.spec.robot_type.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(w.spec.robot_type);
+  info["robot_type"] =
+      w.spec.robot_type.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(w.spec.robot_type);
   info["total_episodes"] = n_eps;
   info["total_frames"] = w.total_frames;
   info["total_tasks"] = static_cast<std::int64_t>(w.tasks.size());
@@ -923,7 +962,8 @@ void LeRobotWriter::finalize() {
   info["splits"] = {{"train", "0:" + std::to_string(n_eps)}};
   info["data_path"] = w.v21 ? kDataPathV21 : kDataPath;
   const char* vpath = w.v21 ? kVideoPathV21 : kVideoPath;
-  info["video_path"] = w.spec.cameras.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(vpath);
+  info["video_path"] =
+      w.spec.cameras.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(vpath);
   info["features"] = features;
   write_json_atomic(meta / "info.json", info, 4);
 
@@ -952,7 +992,8 @@ void LeRobotWriter::finalize() {
       std::vector<std::string> order;
       for (const auto& f : w.spec.features) order.push_back(f.name);
       for (const auto& c : w.spec.cameras) order.push_back(c.key);
-      for (std::size_t k = w.spec.features.size(); k < w.all_features.size(); ++k) order.push_back(w.all_features[k].name);
+      for (std::size_t k = w.spec.features.size(); k < w.all_features.size(); ++k)
+        order.push_back(w.all_features[k].name);
       std::string text;
       for (const auto& r : w.stats_rows) {
         nlohmann::ordered_json o = nlohmann::ordered_json::object();
@@ -960,7 +1001,8 @@ void LeRobotWriter::finalize() {
         nlohmann::ordered_json st = nlohmann::ordered_json::object();
         for (const auto& name : order) {
           nlohmann::ordered_json e = nlohmann::ordered_json::object();
-          for (const char* k : kStatKeysV21) e[k] = nlohmann::ordered_json::parse(r.at("stats").at(name).at(k).dump());
+          for (const char* k : kStatKeysV21)
+            e[k] = nlohmann::ordered_json::parse(r.at("stats").at(name).at(k).dump());
           st[name] = e;
         }
         o["stats"] = st;
@@ -969,95 +1011,101 @@ void LeRobotWriter::finalize() {
       write_text_atomic(meta / "episodes_stats.jsonl", text);
     }
   } else {
-  fs::create_directories(meta / "episodes/chunk-000");
-  // tasks.parquet, as pandas writes a DataFrame indexed by the task string.
-  {
-    arrow::Int64Builder ib;
-    arrow::LargeStringBuilder sb;
-    for (std::size_t i = 0; i < w.tasks.size(); ++i) {
-      detail::check(ib.Append(static_cast<std::int64_t>(i)), "tasks table");
-      detail::check(sb.Append(w.tasks[i]), "tasks table");
-    }
-    std::shared_ptr<arrow::Array> ia, sa;
-    detail::check(ib.Finish(&ia), "tasks table");
-    detail::check(sb.Finish(&sa), "tasks table");
-    const std::string pandas_md =
-        R"({"index_columns": ["__index_level_0__"], "column_indexes": [{"name": null, "field_name": null, )"
-        R"("pandas_type": "unicode", "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}], "columns": [)"
-        R"({"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64", )"
-        R"("metadata": null}, {"name": null, "field_name": "__index_level_0__", "pandas_type": "unicode", )"
-        R"("numpy_type": "object", "metadata": null}], "creator": {"library": "gazeprompt", "version": "0.1"}, )"
-        R"("pandas_version": "2.2.0"})";
-    auto schema = arrow::schema({arrow::field("task_index", arrow::int64()), arrow::field("__index_level_0__", arrow::large_utf8())},
-                                arrow::key_value_metadata({"pandas"}, {pandas_md}));
-    detail::write_table(meta / "tasks.parquet", *arrow::Table::Make(schema, {ia, sa}), 1 << 20);
-  }
-
-  // meta/episodes/chunk-000/file-000.parquet: one row per episode, columns in LeRobot's order.
-  {
-    std::vector<OutColumn> cols;
-    const nlohmann::json& first = w.episode_rows.front();
-    // nlohmann::json sorts keys; LeRobot's column order is rebuilt explicitly.
-    std::vector<std::string> keys = {"episode_index", "tasks", "length", "data/chunk_index", "data/file_index",
-                                     "dataset_from_index", "dataset_to_index"};
-    for (const auto& c : w.spec.cameras) {
-      for (const char* s : {"chunk_index", "file_index", "from_timestamp", "to_timestamp"}) keys.push_back("videos/" + c.key + "/" + s);
-    }
-    std::vector<std::pair<std::string, std::string>> stat_feats;  // name, dtype
-    for (const auto& f : w.spec.features) stat_feats.emplace_back(f.name, f.dtype);
-    for (const auto& c : w.spec.cameras) stat_feats.emplace_back(c.key, "image");
-    for (std::size_t k = w.spec.features.size(); k < w.all_features.size(); ++k) {
-      stat_feats.emplace_back(w.all_features[k].name, w.all_features[k].dtype);
-    }
-    for (const auto& [name, dtype] : stat_feats) {
-      for (const char* s : {"min", "max", "mean", "std", "count", "q01", "q10", "q50", "q90", "q99"}) {
-        keys.push_back("stats/" + name + "/" + s);
+    fs::create_directories(meta / "episodes/chunk-000");
+    // tasks.parquet, as pandas writes a DataFrame indexed by the task string.
+    {
+      arrow::Int64Builder ib;
+      arrow::LargeStringBuilder sb;
+      for (std::size_t i = 0; i < w.tasks.size(); ++i) {
+        detail::check(ib.Append(static_cast<std::int64_t>(i)), "tasks table");
+        detail::check(sb.Append(w.tasks[i]), "tasks table");
       }
+      std::shared_ptr<arrow::Array> ia, sa;
+      detail::check(ib.Finish(&ia), "tasks table");
+      detail::check(sb.Finish(&sa), "tasks table");
+      const std::string pandas_md =
+          R"({"index_columns": ["__index_level_0__"], "column_indexes": [{"name": null, "field_name": null, )"
+          R"("pandas_type": "unicode", "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}], "columns": [)"
+          R"({"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64", )"
+          R"("metadata": null}, {"name": null, "field_name": "__index_level_0__", "pandas_type": "unicode", )"
+          R"("numpy_type": "object", "metadata": null}], "creator": {"library": "gazeprompt", "version": "0.1"}, )"
+          R"("pandas_version": "2.2.0"})";
+      auto schema = arrow::schema({arrow::field("task_index", arrow::int64()),
+                                   arrow::field("__index_level_0__", arrow::large_utf8())},
+                                  arrow::key_value_metadata({"pandas"}, {pandas_md}));
+      detail::write_table(meta / "tasks.parquet", *arrow::Table::Make(schema, {ia, sa}), 1 << 20);
     }
-    keys.push_back("meta/episodes/chunk_index");
-    keys.push_back("meta/episodes/file_index");
-    std::map<std::string, std::string> stat_dtype;
-    for (const auto& [name, dtype] : stat_feats) stat_dtype[name] = dtype;
-    for (const auto& k : keys) {
-      OutColumn c;
-      c.name = k;
-      const nlohmann::json& sample = first.at(k);
-      if (k == "tasks") {
-        c.type = arrow::list(arrow::utf8());
-      } else if (k.rfind("stats/", 0) == 0) {
-        const std::string stat = k.substr(k.rfind('/') + 1);
-        const std::string feat = k.substr(6, k.rfind('/') - 6);
-        const bool typed = stat == "min" || stat == "max";
-        if (stat == "count") c.type = arrow::list(arrow::int64());
-        else c.type = json_list_type(sample, stat_dtype[feat], typed);
-      } else if (sample.is_number_float()) {
-        c.type = arrow::float64();
-      } else {
-        c.type = arrow::int64();
-      }
-      for (const auto& r : w.episode_rows) c.rows.push_back(r.at(k));
-      cols.push_back(std::move(c));
-    }
-    arrow::FieldVector fields;
-    std::vector<std::shared_ptr<arrow::Array>> arrays;
-    for (const auto& c : cols) {
-      fields.push_back(arrow::field(c.name, c.type));
-      arrays.push_back(build_array(c));
-    }
-    detail::write_table(meta / "episodes/chunk-000/file-000.parquet", *arrow::Table::Make(arrow::schema(fields), arrays),
-                        1 << 20);
-  }
 
-  // stats.json: global statistics over all frames.
-  {
-    nlohmann::json stats = nlohmann::json::object();
-    for (const auto& f : w.all_features) stats[f.name] = stats_json(compute_stats(w.all_values[f.name], f.dim), f.dtype, false);
-    for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
-      stats[w.spec.cameras[i].key] =
-          w.hist_complete[i] ? w.total_hist[i].stats_json() : aggregate_stats(w.camera_episode_stats[i]);
+    // meta/episodes/chunk-000/file-000.parquet: one row per episode, columns in LeRobot's order.
+    {
+      std::vector<OutColumn> cols;
+      const nlohmann::json& first = w.episode_rows.front();
+      // nlohmann::json sorts keys; LeRobot's column order is rebuilt explicitly.
+      std::vector<std::string> keys = {"episode_index",    "tasks",           "length",
+                                       "data/chunk_index", "data/file_index", "dataset_from_index",
+                                       "dataset_to_index"};
+      for (const auto& c : w.spec.cameras) {
+        for (const char* s : {"chunk_index", "file_index", "from_timestamp", "to_timestamp"})
+          keys.push_back("videos/" + c.key + "/" + s);
+      }
+      std::vector<std::pair<std::string, std::string>> stat_feats;  // name, dtype
+      for (const auto& f : w.spec.features) stat_feats.emplace_back(f.name, f.dtype);
+      for (const auto& c : w.spec.cameras) stat_feats.emplace_back(c.key, "image");
+      for (std::size_t k = w.spec.features.size(); k < w.all_features.size(); ++k) {
+        stat_feats.emplace_back(w.all_features[k].name, w.all_features[k].dtype);
+      }
+      for (const auto& [name, dtype] : stat_feats) {
+        for (const char* s : {"min", "max", "mean", "std", "count", "q01", "q10", "q50", "q90", "q99"}) {
+          keys.push_back("stats/" + name + "/" + s);
+        }
+      }
+      keys.push_back("meta/episodes/chunk_index");
+      keys.push_back("meta/episodes/file_index");
+      std::map<std::string, std::string> stat_dtype;
+      for (const auto& [name, dtype] : stat_feats) stat_dtype[name] = dtype;
+      for (const auto& k : keys) {
+        OutColumn c;
+        c.name = k;
+        const nlohmann::json& sample = first.at(k);
+        if (k == "tasks") {
+          c.type = arrow::list(arrow::utf8());
+        } else if (k.rfind("stats/", 0) == 0) {
+          const std::string stat = k.substr(k.rfind('/') + 1);
+          const std::string feat = k.substr(6, k.rfind('/') - 6);
+          const bool typed = stat == "min" || stat == "max";
+          if (stat == "count")
+            c.type = arrow::list(arrow::int64());
+          else
+            c.type = json_list_type(sample, stat_dtype[feat], typed);
+        } else if (sample.is_number_float()) {
+          c.type = arrow::float64();
+        } else {
+          c.type = arrow::int64();
+        }
+        for (const auto& r : w.episode_rows) c.rows.push_back(r.at(k));
+        cols.push_back(std::move(c));
+      }
+      arrow::FieldVector fields;
+      std::vector<std::shared_ptr<arrow::Array>> arrays;
+      for (const auto& c : cols) {
+        fields.push_back(arrow::field(c.name, c.type));
+        arrays.push_back(build_array(c));
+      }
+      detail::write_table(meta / "episodes/chunk-000/file-000.parquet",
+                          *arrow::Table::Make(arrow::schema(fields), arrays), 1 << 20);
     }
-    write_json_atomic(meta / "stats.json", stats, 4);
-  }
+
+    // stats.json: global statistics over all frames.
+    {
+      nlohmann::json stats = nlohmann::json::object();
+      for (const auto& f : w.all_features)
+        stats[f.name] = stats_json(compute_stats(w.all_values[f.name], f.dim), f.dtype, false);
+      for (std::size_t i = 0; i < w.spec.cameras.size(); ++i) {
+        stats[w.spec.cameras[i].key] =
+            w.hist_complete[i] ? w.total_hist[i].stats_json() : aggregate_stats(w.camera_episode_stats[i]);
+      }
+      write_json_atomic(meta / "stats.json", stats, 4);
+    }
   }
   for (const auto& [name, source] : w.meta_copies) {
     const fs::path p = meta / name;
@@ -1073,7 +1121,8 @@ void LeRobotWriter::finalize() {
   }
 
   std::error_code ec;
-  if (fs::exists(w.root, ec)) throw UserError(w.root.string() + ": output appeared while writing; not replaced");
+  if (fs::exists(w.root, ec))
+    throw UserError(w.root.string() + ": output appeared while writing; not replaced");
   w.finalized = true;
   commit_temp(w.tmp, w.root);
 }

@@ -51,28 +51,34 @@ std::optional<nlohmann::json> read_manifest(const fs::path& root, const LeRobotD
   if (!fs::exists(p)) return std::nullopt;
   const nlohmann::json m = read_json_file(p);
   const std::string f = p.string();
-  if (!m.is_object() || m.value("format", "") != "gazeprompt-shard") throw UserError(f + ": field 'format' must be \"gazeprompt-shard\"");
+  if (!m.is_object() || m.value("format", "") != "gazeprompt-shard")
+    throw UserError(f + ": field 'format' must be \"gazeprompt-shard\"");
   const std::int64_t count = detail::get_int(m, "count", f, 1);
   const std::int64_t index = detail::get_int(m, "index", f, 0);
-  if (index >= count) throw UserError(f + ": index " + std::to_string(index) + " is not below count " + std::to_string(count));
+  if (index >= count)
+    throw UserError(f + ": index " + std::to_string(index) + " is not below count " + std::to_string(count));
   detail::get_int(m, "source_total_episodes", f, 0);
   const auto& range = m.value("source_episodes", nlohmann::json());
-  if (!range.is_array() || range.size() != 2 || !range[0].is_number_integer() || !range[1].is_number_integer())
+  if (!range.is_array() || range.size() != 2 || !range[0].is_number_integer() ||
+      !range[1].is_number_integer())
     throw UserError(f + ": field 'source_episodes' must be [begin, end]");
   if (range[1].get<std::int64_t>() - range[0].get<std::int64_t>() != ds.num_episodes())
     throw UserError(f + ": source_episodes " + range.dump() + " says " +
-                    std::to_string(range[1].get<std::int64_t>() - range[0].get<std::int64_t>()) + " episodes, the dataset has " +
-                    std::to_string(ds.num_episodes()));
-  if (!m.value("source", nlohmann::json()).is_string()) throw UserError(f + ": field 'source' must be a string");
+                    std::to_string(range[1].get<std::int64_t>() - range[0].get<std::int64_t>()) +
+                    " episodes, the dataset has " + std::to_string(ds.num_episodes()));
+  if (!m.value("source", nlohmann::json()).is_string())
+    throw UserError(f + ": field 'source' must be a string");
   return m;
 }
 
 // Inputs in merge order: shard order when every input is a shard (a complete set), else as given.
 std::vector<Input> order_inputs(std::vector<Input> inputs) {
-  const auto shards = std::count_if(inputs.begin(), inputs.end(), [](const Input& i) { return i.manifest.has_value(); });
+  const auto shards =
+      std::count_if(inputs.begin(), inputs.end(), [](const Input& i) { return i.manifest.has_value(); });
   if (shards == 0) return inputs;
   if (shards != static_cast<std::ptrdiff_t>(inputs.size())) {
-    const auto it = std::find_if(inputs.begin(), inputs.end(), [](const Input& i) { return !i.manifest.has_value(); });
+    const auto it =
+        std::find_if(inputs.begin(), inputs.end(), [](const Input& i) { return !i.manifest.has_value(); });
     throw UserError(it->path.string() + ": has no meta/" + kShardManifest +
                     " but other inputs are shards; merge either the shards of one run or plain datasets");
   }
@@ -83,12 +89,13 @@ std::vector<Input> order_inputs(std::vector<Input> inputs) {
     const nlohmann::json& m = *in.manifest;
     for (const char* key : {"count", "source", "source_total_episodes"}) {
       if (m.at(key) != first.at(key))
-        throw UserError(in.path.string() + ": shard of another run: '" + key + "' is " + m.at(key).dump() + ", " +
-                        inputs.front().path.string() + " has " + first.at(key).dump());
+        throw UserError(in.path.string() + ": shard of another run: '" + key + "' is " + m.at(key).dump() +
+                        ", " + inputs.front().path.string() + " has " + first.at(key).dump());
     }
     const auto i = static_cast<std::size_t>(m.at("index").get<std::int64_t>());
     if (by_index[i])
-      throw UserError(in.path.string() + " and " + by_index[i]->path.string() + " are both shard " + m.at("shard").get<std::string>());
+      throw UserError(in.path.string() + " and " + by_index[i]->path.string() + " are both shard " +
+                      m.at("shard").get<std::string>());
     by_index[i] = &in;
   }
   std::vector<Input> ordered;
@@ -116,7 +123,9 @@ void check_compatible(const Input& a, const Input& b) {
   const std::string what = b.path.string() + " cannot be merged with " + a.path.string() + ": ";
   if (a.ds.fps() != b.ds.fps())
     throw UserError(what + "fps " + std::to_string(b.ds.fps()) + " vs " + std::to_string(a.ds.fps()));
-  const auto robot = [](const LeRobotDataset& d) { return d.info().value("robot_type", nlohmann::json()).dump(); };
+  const auto robot = [](const LeRobotDataset& d) {
+    return d.info().value("robot_type", nlohmann::json()).dump();
+  };
   if (robot(a.ds) != robot(b.ds)) throw UserError(what + "robot_type " + robot(b.ds) + " vs " + robot(a.ds));
   for (const auto& [name, f] : a.ds.features().items()) {
     if (!b.ds.has_feature(name)) throw UserError(what + "feature '" + name + "' missing");
@@ -129,8 +138,9 @@ void check_compatible(const Input& a, const Input& b) {
   for (std::size_t i = 0; i < a.ds.cameras().size(); ++i) {
     const auto &ca = a.ds.cameras()[i], &cb = b.ds.cameras()[i];
     if (ca.width != cb.width || ca.height != cb.height || ca.codec != cb.codec)
-      throw UserError(what + "camera '" + ca.key + "' is " + std::to_string(cb.width) + "x" + std::to_string(cb.height) + " " +
-                      cb.codec + " vs " + std::to_string(ca.width) + "x" + std::to_string(ca.height) + " " + ca.codec);
+      throw UserError(what + "camera '" + ca.key + "' is " + std::to_string(cb.width) + "x" +
+                      std::to_string(cb.height) + " " + cb.codec + " vs " + std::to_string(ca.width) + "x" +
+                      std::to_string(ca.height) + " " + ca.codec);
   }
 }
 
@@ -143,7 +153,8 @@ MergeSummary merge_datasets(const MergeOptions& o) {
   if (fs::exists(o.out, ec)) throw UserError(o.out.string() + ": already exists; not overwritten");
   std::vector<Input> inputs;
   for (const auto& p : o.in) {
-    if (fs::weakly_canonical(p, ec) == fs::weakly_canonical(o.out, ec)) throw UserError("--out must differ from every --in");
+    if (fs::weakly_canonical(p, ec) == fs::weakly_canonical(o.out, ec))
+      throw UserError("--out must differ from every --in");
     LeRobotDataset ds = LeRobotDataset::open(p);
     auto manifest = read_manifest(p, ds);
     inputs.push_back({p, std::move(ds), std::move(manifest)});
@@ -176,7 +187,8 @@ MergeSummary merge_datasets(const MergeOptions& o) {
       std::vector<std::pair<std::string, LeRobotDataset::VideoLocation>> windows;
       for (const auto& in : inputs) {
         for (std::int64_t e = 0; e < in.ds.num_episodes(); ++e)
-          windows.emplace_back(in.path.string() + " episode " + std::to_string(e), in.ds.video_location(e, c.key));
+          windows.emplace_back(in.path.string() + " episode " + std::to_string(e),
+                               in.ds.video_location(e, c.key));
       }
       std::string why;
       const bool copy = detail::copyable_as_one_stream(windows, why);
@@ -210,9 +222,10 @@ MergeSummary merge_datasets(const MergeOptions& o) {
     }
     for (const auto& p : paths) {
       if (file_bytes(p) != file_bytes(paths.front()))
-        throw UserError(p.string() + " differs from " + paths.front().string() +
-                        "; merge copies meta files that are identical in every input and concatenates per-episode "
-                        "JSON files ({\"episodes\": [{\"episode_index\": 0, ...}, ...]}) present in every input");
+        throw UserError(
+            p.string() + " differs from " + paths.front().string() +
+            "; merge copies meta files that are identical in every input and concatenates per-episode "
+            "JSON files ({\"episodes\": [{\"episode_index\": 0, ...}, ...]}) present in every input");
     }
     meta_copies[rel] = paths.front();
   }
@@ -226,8 +239,9 @@ MergeSummary merge_datasets(const MergeOptions& o) {
       for (const auto& c : spec.cameras) {
         const auto loc = in.ds.video_location(e, c.key);
         const std::string label = in.path.string() + " episode " + std::to_string(e) + " of " + c.key;
-        ep.videos[c.key] = summary.to == "v3.0" ? VideoSegment{loc.file, loc.from_s, loc.to_s, copy_camera[c.key]}
-                                                : detail::episode_segment(loc, label, o.log);
+        ep.videos[c.key] = summary.to == "v3.0"
+                               ? VideoSegment{loc.file, loc.from_s, loc.to_s, copy_camera[c.key]}
+                               : detail::episode_segment(loc, label, o.log);
       }
       const auto reencoded = writer.add_episode(ep);
       summary.videos_reencoded += static_cast<std::int64_t>(reencoded.size());

@@ -30,11 +30,10 @@
 // Errors: gp::UserError naming the input, field or value; nothing appears at `out`.
 // Not thread-safe (one merge per call).
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -46,12 +45,13 @@ namespace gp::io {
 //   {"format": "gazeprompt-shard", "shard": "I/N", "index": I, "count": N,
 //    "source": "<source as given>", "source_episodes": [begin, end), "source_total_episodes": T}
 inline constexpr const char* kShardManifest = "gazeprompt_shard.json";
-nlohmann::json shard_manifest(const Shard& shard, const std::filesystem::path& source, std::int64_t source_episodes);
+nlohmann::json shard_manifest(const Shard& shard, const std::filesystem::path& source,
+                              std::int64_t source_episodes);
 
 struct MergeOptions {
   std::vector<std::filesystem::path> in;
   std::filesystem::path out;
-  std::string to;  // "v3.0" or "v2.1"; empty: the first input's format
+  std::string to;                               // "v3.0" or "v2.1"; empty: the first input's format
   std::function<void(const std::string&)> log;  // one line per event; may be empty
 };
 

@@ -27,8 +27,10 @@ int bin_of(double x, const std::vector<double>& e) {
   if (x == e.back()) return n - 1;
   int i = static_cast<int>(std::floor((x - e.front()) * (n / (e.back() - e.front()))));
   i = std::clamp(i, 0, n - 1);
-  if (x < e[i]) --i;
-  else if (i != n - 1 && x >= e[i + 1]) ++i;
+  if (x < e[i])
+    --i;
+  else if (i != n - 1 && x >= e[i + 1])
+    ++i;
   return std::clamp(i, 0, n - 1);
 }
 
@@ -76,10 +78,12 @@ void RunningStats::update(const double* rows, std::int64_t n, std::int64_t dim) 
     }
     hist_.assign(dim, std::vector<double>(kBins, 0.0));
     edges_.clear();
-    for (std::int64_t k = 0; k < dim; ++k) edges_.push_back(linspace(min_[k] - 1e-10, max_[k] + 1e-10, kBins));
+    for (std::int64_t k = 0; k < dim; ++k)
+      edges_.push_back(linspace(min_[k] - 1e-10, max_[k] + 1e-10, kBins));
   } else {
     if (dim != dim_) {
-      throw UserError("norm stats: rows of " + std::to_string(dim) + " values after rows of " + std::to_string(dim_));
+      throw UserError("norm stats: rows of " + std::to_string(dim) + " values after rows of " +
+                      std::to_string(dim_));
     }
     bool changed = false;
     for (std::int64_t k = 0; k < dim; ++k) {
@@ -170,7 +174,8 @@ std::vector<bool> parse_bool_mask(const std::string& spec) {
       n = std::stoi(item, &used);
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw UserError("--delta-actions: expected comma-separated non-zero integers (e.g. 6,-1,6,-1), got '" + spec + "'");
+      throw UserError("--delta-actions: expected comma-separated non-zero integers (e.g. 6,-1,6,-1), got '" +
+                      spec + "'");
     }
     if (n == 0) throw UserError("--delta-actions: 0 in '" + spec + "'");
     mask.insert(mask.end(), static_cast<std::size_t>(std::abs(n)), n > 0);
@@ -180,11 +185,13 @@ std::vector<bool> parse_bool_mask(const std::string& spec) {
 }
 
 nlohmann::ordered_json compute_norm_stats(const NormStatsOptions& o) {
-  if (o.action_horizon < 1) throw UserError("--action-horizon must be >= 1, got " + std::to_string(o.action_horizon));
+  if (o.action_horizon < 1)
+    throw UserError("--action-horizon must be >= 1, got " + std::to_string(o.action_horizon));
   const LeRobotDataset ds = LeRobotDataset::open(o.dataset);
   const std::string where = o.dataset.string();
   for (const auto* key : {&o.state_key, &o.action_key}) {
-    if (!ds.has_feature(*key)) throw UserError(where + ": no feature '" + *key + "' (--state-key / --action-key)");
+    if (!ds.has_feature(*key))
+      throw UserError(where + ": no feature '" + *key + "' (--state-key / --action-key)");
   }
   RunningStats state_stats, action_stats;
   for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
@@ -194,13 +201,14 @@ nlohmann::ordered_json compute_norm_stats(const NormStatsOptions& o) {
     const std::int64_t T = ds.episode(ep).length;
     const std::int64_t sd = state.dim, ad = action.dim;
     if (o.aloha_adapt_to_pi && (sd != 14 || ad != 14)) {
-      throw UserError(where + ": --aloha-adapt-to-pi needs 14-D state and actions, got " + std::to_string(sd) + " and " +
-                      std::to_string(ad));
+      throw UserError(where + ": --aloha-adapt-to-pi needs 14-D state and actions, got " +
+                      std::to_string(sd) + " and " + std::to_string(ad));
     }
-    if (!o.delta_mask.empty() &&
-        (static_cast<std::int64_t>(o.delta_mask.size()) > sd || static_cast<std::int64_t>(o.delta_mask.size()) > ad)) {
-      throw UserError("--delta-actions: mask of " + std::to_string(o.delta_mask.size()) + " dims is longer than state (" +
-                      std::to_string(sd) + ") or actions (" + std::to_string(ad) + ")");
+    if (!o.delta_mask.empty() && (static_cast<std::int64_t>(o.delta_mask.size()) > sd ||
+                                  static_cast<std::int64_t>(o.delta_mask.size()) > ad)) {
+      throw UserError("--delta-actions: mask of " + std::to_string(o.delta_mask.size()) +
+                      " dims is longer than state (" + std::to_string(sd) + ") or actions (" +
+                      std::to_string(ad) + ")");
     }
     std::vector<double> s(sd), chunk(static_cast<std::size_t>(o.action_horizon * ad));
     for (std::int64_t t = 0; t < T; ++t) {

@@ -20,10 +20,9 @@
 //
 // Errors: gp::UserError naming the dataset, key or value. Thread-compatible.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 

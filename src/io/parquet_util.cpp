@@ -33,25 +33,38 @@ template <class ArrayT>
 void append_typed(const arrow::Array& a, std::int64_t start, std::int64_t n, std::vector<double>& out) {
   const auto& typed = static_cast<const ArrayT&>(a);
   for (std::int64_t i = start; i < start + n; ++i) {
-    out.push_back(typed.IsNull(i) ? std::numeric_limits<double>::quiet_NaN() : static_cast<double>(typed.Value(i)));
+    out.push_back(typed.IsNull(i) ? std::numeric_limits<double>::quiet_NaN()
+                                  : static_cast<double>(typed.Value(i)));
   }
 }
 
 void append_values(const arrow::Array& a, std::int64_t start, std::int64_t n, const std::string& what,
                    std::vector<double>& out) {
   switch (a.type_id()) {
-    case arrow::Type::FLOAT: return append_typed<arrow::FloatArray>(a, start, n, out);
-    case arrow::Type::DOUBLE: return append_typed<arrow::DoubleArray>(a, start, n, out);
-    case arrow::Type::INT8: return append_typed<arrow::Int8Array>(a, start, n, out);
-    case arrow::Type::INT16: return append_typed<arrow::Int16Array>(a, start, n, out);
-    case arrow::Type::INT32: return append_typed<arrow::Int32Array>(a, start, n, out);
-    case arrow::Type::INT64: return append_typed<arrow::Int64Array>(a, start, n, out);
-    case arrow::Type::UINT8: return append_typed<arrow::UInt8Array>(a, start, n, out);
-    case arrow::Type::UINT16: return append_typed<arrow::UInt16Array>(a, start, n, out);
-    case arrow::Type::UINT32: return append_typed<arrow::UInt32Array>(a, start, n, out);
-    case arrow::Type::UINT64: return append_typed<arrow::UInt64Array>(a, start, n, out);
-    case arrow::Type::BOOL: return append_typed<arrow::BooleanArray>(a, start, n, out);
-    default: throw UserError(what + ": expected numeric or bool values, got " + a.type()->ToString());
+    case arrow::Type::FLOAT:
+      return append_typed<arrow::FloatArray>(a, start, n, out);
+    case arrow::Type::DOUBLE:
+      return append_typed<arrow::DoubleArray>(a, start, n, out);
+    case arrow::Type::INT8:
+      return append_typed<arrow::Int8Array>(a, start, n, out);
+    case arrow::Type::INT16:
+      return append_typed<arrow::Int16Array>(a, start, n, out);
+    case arrow::Type::INT32:
+      return append_typed<arrow::Int32Array>(a, start, n, out);
+    case arrow::Type::INT64:
+      return append_typed<arrow::Int64Array>(a, start, n, out);
+    case arrow::Type::UINT8:
+      return append_typed<arrow::UInt8Array>(a, start, n, out);
+    case arrow::Type::UINT16:
+      return append_typed<arrow::UInt16Array>(a, start, n, out);
+    case arrow::Type::UINT32:
+      return append_typed<arrow::UInt32Array>(a, start, n, out);
+    case arrow::Type::UINT64:
+      return append_typed<arrow::UInt64Array>(a, start, n, out);
+    case arrow::Type::BOOL:
+      return append_typed<arrow::BooleanArray>(a, start, n, out);
+    default:
+      throw UserError(what + ": expected numeric or bool values, got " + a.type()->ToString());
   }
 }
 
@@ -78,11 +91,13 @@ void append_list(const arrow::Array& a, std::int64_t dim, const std::string& wha
 
 ParquetFile::ParquetFile(const std::filesystem::path& path) : path_(path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw UserError(path.string() + ": parquet file not found");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw UserError(path.string() + ": parquet file not found");
   const std::string what = path.string();
   try {
     auto file = check(arrow::io::ReadableFile::Open(path.string()), what);
-    reader_ = check(parquet::arrow::OpenFile(file, arrow::default_memory_pool()), what + ": not a valid parquet file");
+    reader_ = check(parquet::arrow::OpenFile(file, arrow::default_memory_pool()),
+                    what + ": not a valid parquet file");
     check(reader_->GetSchema(&schema_), what + ": bad parquet schema");
   } catch (const parquet::ParquetException& e) {
     throw UserError(what + ": not a valid parquet file: " + e.what());
@@ -126,8 +141,12 @@ void append_numeric(const arrow::ChunkedArray& column, std::int64_t dim, const s
                     std::vector<double>& out) {
   for (const auto& chunk : column.chunks()) {
     switch (chunk->type_id()) {
-      case arrow::Type::LIST: append_list<arrow::ListArray>(*chunk, dim, what, out); break;
-      case arrow::Type::LARGE_LIST: append_list<arrow::LargeListArray>(*chunk, dim, what, out); break;
+      case arrow::Type::LIST:
+        append_list<arrow::ListArray>(*chunk, dim, what, out);
+        break;
+      case arrow::Type::LARGE_LIST:
+        append_list<arrow::LargeListArray>(*chunk, dim, what, out);
+        break;
       case arrow::Type::FIXED_SIZE_LIST: {
         const auto& fsl = static_cast<const arrow::FixedSizeListArray&>(*chunk);
         if (fsl.value_length() != dim) {
@@ -139,7 +158,8 @@ void append_numeric(const arrow::ChunkedArray& column, std::int64_t dim, const s
       }
       default:
         if (dim != 1) {
-          throw UserError(what + ": scalar column but info.json shape says " + std::to_string(dim) + " values");
+          throw UserError(what + ": scalar column but info.json shape says " + std::to_string(dim) +
+                          " values");
         }
         append_values(*chunk, 0, chunk->length(), what, out);
     }
@@ -166,33 +186,47 @@ namespace {
 nlohmann::json json_of_array(const arrow::Array& a, std::int64_t i, const std::string& what) {
   if (a.IsNull(i)) return nullptr;
   switch (a.type_id()) {
-    case arrow::Type::BOOL: return static_cast<const arrow::BooleanArray&>(a).Value(i);
-    case arrow::Type::FLOAT: return static_cast<double>(static_cast<const arrow::FloatArray&>(a).Value(i));
-    case arrow::Type::DOUBLE: return static_cast<const arrow::DoubleArray&>(a).Value(i);
-    case arrow::Type::INT8: return static_cast<std::int64_t>(static_cast<const arrow::Int8Array&>(a).Value(i));
-    case arrow::Type::INT16: return static_cast<std::int64_t>(static_cast<const arrow::Int16Array&>(a).Value(i));
-    case arrow::Type::INT32: return static_cast<std::int64_t>(static_cast<const arrow::Int32Array&>(a).Value(i));
-    case arrow::Type::INT64: return static_cast<const arrow::Int64Array&>(a).Value(i);
-    case arrow::Type::UINT8: return static_cast<std::int64_t>(static_cast<const arrow::UInt8Array&>(a).Value(i));
-    case arrow::Type::UINT16: return static_cast<std::int64_t>(static_cast<const arrow::UInt16Array&>(a).Value(i));
-    case arrow::Type::UINT32: return static_cast<std::int64_t>(static_cast<const arrow::UInt32Array&>(a).Value(i));
-    case arrow::Type::UINT64: return static_cast<std::int64_t>(static_cast<const arrow::UInt64Array&>(a).Value(i));
+    case arrow::Type::BOOL:
+      return static_cast<const arrow::BooleanArray&>(a).Value(i);
+    case arrow::Type::FLOAT:
+      return static_cast<double>(static_cast<const arrow::FloatArray&>(a).Value(i));
+    case arrow::Type::DOUBLE:
+      return static_cast<const arrow::DoubleArray&>(a).Value(i);
+    case arrow::Type::INT8:
+      return static_cast<std::int64_t>(static_cast<const arrow::Int8Array&>(a).Value(i));
+    case arrow::Type::INT16:
+      return static_cast<std::int64_t>(static_cast<const arrow::Int16Array&>(a).Value(i));
+    case arrow::Type::INT32:
+      return static_cast<std::int64_t>(static_cast<const arrow::Int32Array&>(a).Value(i));
+    case arrow::Type::INT64:
+      return static_cast<const arrow::Int64Array&>(a).Value(i);
+    case arrow::Type::UINT8:
+      return static_cast<std::int64_t>(static_cast<const arrow::UInt8Array&>(a).Value(i));
+    case arrow::Type::UINT16:
+      return static_cast<std::int64_t>(static_cast<const arrow::UInt16Array&>(a).Value(i));
+    case arrow::Type::UINT32:
+      return static_cast<std::int64_t>(static_cast<const arrow::UInt32Array&>(a).Value(i));
+    case arrow::Type::UINT64:
+      return static_cast<std::int64_t>(static_cast<const arrow::UInt64Array&>(a).Value(i));
     case arrow::Type::LIST: {
       const auto& l = static_cast<const arrow::ListArray&>(a);
       nlohmann::json out = nlohmann::json::array();
-      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k)
+        out.push_back(json_of_array(*l.values(), k, what));
       return out;
     }
     case arrow::Type::LARGE_LIST: {
       const auto& l = static_cast<const arrow::LargeListArray&>(a);
       nlohmann::json out = nlohmann::json::array();
-      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k)
+        out.push_back(json_of_array(*l.values(), k, what));
       return out;
     }
     case arrow::Type::FIXED_SIZE_LIST: {
       const auto& l = static_cast<const arrow::FixedSizeListArray&>(a);
       nlohmann::json out = nlohmann::json::array();
-      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k) out.push_back(json_of_array(*l.values(), k, what));
+      for (std::int64_t k = l.value_offset(i); k < l.value_offset(i) + l.value_length(i); ++k)
+        out.push_back(json_of_array(*l.values(), k, what));
       return out;
     }
     default:
@@ -209,7 +243,8 @@ nlohmann::json json_of(const arrow::ChunkedArray& column, std::int64_t row, cons
   throw UserError(what + ": row out of range");
 }
 
-std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray& column, const std::string& what) {
+std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray& column,
+                                                      const std::string& what) {
   std::vector<std::vector<std::string>> out;
   for (const auto& chunk : column.chunks()) {
     std::shared_ptr<arrow::Array> values;
@@ -218,7 +253,8 @@ std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray&
       std::vector<std::string> all = strings_of(*child, what);
       for (std::int64_t i = 0; i < list.length(); ++i) {
         const std::int64_t off = list.value_offset(i), len = list.value_length(i);
-        if (off < 0 || off + len > static_cast<std::int64_t>(all.size())) throw UserError(what + ": bad list offsets");
+        if (off < 0 || off + len > static_cast<std::int64_t>(all.size()))
+          throw UserError(what + ": bad list offsets");
         out.emplace_back(all.begin() + off, all.begin() + off + len);
       }
     };
@@ -235,17 +271,21 @@ std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray&
 
 namespace {
 std::shared_ptr<parquet::WriterProperties> writer_properties() {
-  return parquet::WriterProperties::Builder().compression(parquet::Compression::SNAPPY)->enable_dictionary()->build();
+  return parquet::WriterProperties::Builder()
+      .compression(parquet::Compression::SNAPPY)
+      ->enable_dictionary()
+      ->build();
 }
 }  // namespace
 
-ParquetStreamWriter::ParquetStreamWriter(const std::filesystem::path& path, std::shared_ptr<arrow::Schema> schema)
+ParquetStreamWriter::ParquetStreamWriter(const std::filesystem::path& path,
+                                         std::shared_ptr<arrow::Schema> schema)
     : path_(path) {
   const std::string what = path.string();
   sink_ = check(arrow::io::FileOutputStream::Open(path.string()), what + ": cannot create");
   auto arrow_props = parquet::ArrowWriterProperties::Builder().store_schema()->build();
-  writer_ = check(parquet::arrow::FileWriter::Open(*schema, arrow::default_memory_pool(), sink_, writer_properties(),
-                                                   arrow_props),
+  writer_ = check(parquet::arrow::FileWriter::Open(*schema, arrow::default_memory_pool(), sink_,
+                                                   writer_properties(), arrow_props),
                   what + ": cannot write parquet");
 }
 
@@ -257,7 +297,8 @@ ParquetStreamWriter::~ParquetStreamWriter() {
 }
 
 void ParquetStreamWriter::write(const arrow::Table& table) {
-  check(writer_->WriteTable(table, std::max<std::int64_t>(table.num_rows(), 1)), path_.string() + ": cannot write parquet");
+  check(writer_->WriteTable(table, std::max<std::int64_t>(table.num_rows(), 1)),
+        path_.string() + ": cannot write parquet");
 }
 
 void ParquetStreamWriter::close() {
@@ -275,10 +316,11 @@ void write_table(const std::filesystem::path& path, const arrow::Table& table, s
                    ->enable_dictionary()
                    ->build();
   auto arrow_props = parquet::ArrowWriterProperties::Builder().store_schema()->build();
-  auto writer = check(parquet::arrow::FileWriter::Open(*table.schema(), arrow::default_memory_pool(), sink, props,
-                                                       arrow_props),
+  auto writer = check(parquet::arrow::FileWriter::Open(*table.schema(), arrow::default_memory_pool(), sink,
+                                                       props, arrow_props),
                       what + ": cannot write parquet");
-  check(writer->WriteTable(table, std::max<std::int64_t>(rows_per_group, 1)), what + ": cannot write parquet");
+  check(writer->WriteTable(table, std::max<std::int64_t>(rows_per_group, 1)),
+        what + ": cannot write parquet");
   check(writer->Close(), what + ": cannot write parquet");
   check(sink->Close(), what + ": cannot close");
 }

@@ -3,7 +3,6 @@
 // gp::UserError naming the file.
 
 #include <arrow/api.h>
-#include <nlohmann/json.hpp>
 #include <arrow/io/interfaces.h>
 #include <parquet/arrow/reader.h>
 #include <parquet/arrow/writer.h>
@@ -11,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,7 +49,8 @@ nlohmann::json json_of(const arrow::ChunkedArray& column, std::int64_t row, cons
 // Strings of a string / large_string column.
 std::vector<std::string> strings_of(const arrow::ChunkedArray& column, const std::string& what);
 // Lists of strings (list<string> or large_list<string>) per row.
-std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray& column, const std::string& what);
+std::vector<std::vector<std::string>> string_lists_of(const arrow::ChunkedArray& column,
+                                                      const std::string& what);
 
 // Writes `table` to `path` (snappy, dictionary, Arrow schema stored), one row group per
 // `rows_per_group` rows.

@@ -97,8 +97,8 @@ bool write_pixels(png_structp png, png_infop info, std::vector<std::uint8_t>* ou
 std::vector<std::uint8_t> encode(const std::string& what, const std::uint8_t* data, int width, int height,
                                  std::ptrdiff_t stride, int channels) {
   if (data == nullptr || width <= 0 || height <= 0) {
-    throw UserError(what + ": cannot write an empty image (" + std::to_string(width) + "x" + std::to_string(height) +
-                    ")");
+    throw UserError(what + ": cannot write an empty image (" + std::to_string(width) + "x" +
+                    std::to_string(height) + ")");
   }
   ErrorState state;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, on_error, on_warning);
@@ -110,8 +110,8 @@ std::vector<std::uint8_t> encode(const std::string& what, const std::uint8_t* da
   std::vector<png_bytep> rows(static_cast<std::size_t>(height));
   for (int y = 0; y < height; ++y) rows[y] = const_cast<png_bytep>(data + y * stride);
   std::vector<std::uint8_t> out;
-  const bool ok = write_pixels(png, info, &out, width, height, channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY,
-                               rows.data(), state);
+  const bool ok = write_pixels(png, info, &out, width, height,
+                               channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, rows.data(), state);
   png_destroy_write_struct(&png, &info);
   if (!ok) throw UserError(what + ": PNG encoding failed: " + state.message);
   return out;

@@ -156,7 +156,8 @@ struct VideoDecoder::Impl {
   }
 
   double frame_time() const {
-    std::int64_t ts = frame->best_effort_timestamp != AV_NOPTS_VALUE ? frame->best_effort_timestamp : frame->pts;
+    std::int64_t ts =
+        frame->best_effort_timestamp != AV_NOPTS_VALUE ? frame->best_effort_timestamp : frame->pts;
     if (ts == AV_NOPTS_VALUE) return 0.0;
     return static_cast<double>(ts - start_pts) * av_q2d(time_base);
   }
@@ -202,7 +203,8 @@ VideoDecoder::VideoDecoder(const std::filesystem::path& path, std::optional<doub
   if (start_s) d.window_start = *start_s - slack;
   if (end_s) d.window_end = *end_s - slack;
   if (start_s && *start_s > 0) {
-    std::int64_t target = d.start_pts + static_cast<std::int64_t>(std::floor((*start_s - slack) / av_q2d(d.time_base)));
+    std::int64_t target =
+        d.start_pts + static_cast<std::int64_t>(std::floor((*start_s - slack) / av_q2d(d.time_base)));
     rc = av_seek_frame(d.fmt.get(), d.stream, target, AVSEEK_FLAG_BACKWARD);
     if (rc < 0) {
       rc = av_seek_frame(d.fmt.get(), d.stream, d.start_pts, AVSEEK_FLAG_BACKWARD);
@@ -283,7 +285,8 @@ struct VideoEncoder::Impl {
   }
 };
 
-VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int height, int fps, VideoOptions options)
+VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int height, int fps,
+                           VideoOptions options)
     : impl_(std::make_unique<Impl>()) {
   Impl& e = *impl_;
   e.path = path;
@@ -294,7 +297,8 @@ VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int hei
   if (fps <= 0) fail(path, "video fps must be positive, got " + std::to_string(fps));
   if (options.pix_fmt != "yuv420p") fail(path, "only pix_fmt yuv420p is supported, got " + options.pix_fmt);
   if (width % 2 || height % 2) {
-    fail(path, "yuv420p needs even width and height, got " + std::to_string(width) + "x" + std::to_string(height));
+    fail(path,
+         "yuv420p needs even width and height, got " + std::to_string(width) + "x" + std::to_string(height));
   }
   quiet_libraries();
   const AVCodec* codec = nullptr;
@@ -331,7 +335,7 @@ VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int hei
     av_dict_set(&opts, "row-mt", "1", 0);
     av_dict_set(&opts, "usage", "realtime", 0);
   } else {
-    static const char* kX264Presets[] = {"veryslow", "slower", "slow", "medium", "fast",
+    static const char* kX264Presets[] = {"veryslow", "slower",   "slow",      "medium",   "fast",
                                          "faster",   "veryfast", "superfast", "ultrafast"};
     int i = std::clamp(options.preset * 8 / 13, 0, 8);
     av_dict_set(&opts, "preset", kX264Presets[i], 0);
@@ -364,8 +368,8 @@ VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int hei
   e.frame->height = height;
   e.frame->color_range = AVCOL_RANGE_MPEG;
   if (av_frame_get_buffer(e.frame.get(), 0) < 0) fail(path, "out of memory for a video frame");
-  e.sws.reset(sws_getContext(width, height, AV_PIX_FMT_RGB24, width, height, AV_PIX_FMT_YUV420P,
-                             SWS_BILINEAR, nullptr, nullptr, nullptr));
+  e.sws.reset(sws_getContext(width, height, AV_PIX_FMT_RGB24, width, height, AV_PIX_FMT_YUV420P, SWS_BILINEAR,
+                             nullptr, nullptr, nullptr));
   if (!e.sws) fail(path, "cannot create RGB->yuv420p converter");
 }
 
@@ -468,9 +472,10 @@ SegmentPackets read_segment(const std::filesystem::path& path, double from_s, do
 }
 
 bool same_parameters(const AVCodecParameters* a, const AVCodecParameters* b) {
-  return a->codec_id == b->codec_id && a->width == b->width && a->height == b->height && a->format == b->format &&
-         a->extradata_size == b->extradata_size &&
-         (a->extradata_size == 0 || std::memcmp(a->extradata, b->extradata, static_cast<std::size_t>(a->extradata_size)) == 0);
+  return a->codec_id == b->codec_id && a->width == b->width && a->height == b->height &&
+         a->format == b->format && a->extradata_size == b->extradata_size &&
+         (a->extradata_size == 0 ||
+          std::memcmp(a->extradata, b->extradata, static_cast<std::size_t>(a->extradata_size)) == 0);
 }
 
 }  // namespace
@@ -492,7 +497,8 @@ bool can_copy_segment(const std::filesystem::path& path, double from_s, double t
 bool same_codec_parameters(const std::filesystem::path& a, const std::filesystem::path& b) {
   auto fa = open_input(a);
   auto fb = open_input(b);
-  return same_parameters(fa->streams[find_video_stream(fa.get(), a)]->codecpar, fb->streams[find_video_stream(fb.get(), b)]->codecpar);
+  return same_parameters(fa->streams[find_video_stream(fa.get(), a)]->codecpar,
+                         fb->streams[find_video_stream(fb.get(), b)]->codecpar);
 }
 
 struct VideoPacketWriter::Impl {
@@ -513,7 +519,8 @@ struct VideoPacketWriter::Impl {
   }
 };
 
-VideoPacketWriter::VideoPacketWriter(const std::filesystem::path& path, int fps) : impl_(std::make_unique<Impl>()) {
+VideoPacketWriter::VideoPacketWriter(const std::filesystem::path& path, int fps)
+    : impl_(std::make_unique<Impl>()) {
   if (fps <= 0) fail(path, "video fps must be positive, got " + std::to_string(fps));
   impl_->path = path;
   impl_->fps = fps;

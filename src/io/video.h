@@ -11,8 +11,8 @@
 // VideoEncoder: RGB24 frames in, one video stream in an MP4 out, frame i at pts i / fps.
 // AV1 through libsvtav1 with LeRobot's defaults (yuv420p, g=2, crf=30, preset=12); if this
 // FFmpeg lacks libsvtav1, or the frame is under 64x64 (Debian's SVT-AV1 1.4 rejects those), it
-// uses libaom-av1 (encoder_name() says which). H.264 through libx264. The file is complete only after finish(); the destructor without finish()
-// closes and deletes it.
+// uses libaom-av1 (encoder_name() says which). H.264 through libx264. The file is complete only after
+// finish(); the destructor without finish() closes and deletes it.
 //
 // VideoPacketWriter: compressed packets of frame windows of other MP4 files into one new MP4,
 // without decoding (LeRobot v3.0 <-> v2.1 conversion). can_copy_segment() says whether a
@@ -49,9 +49,9 @@ struct VideoOptions {
 struct VideoProbe {
   int width = 0;
   int height = 0;
-  std::string codec;    // libav canonical name: "av1", "h264", ...
-  std::string pix_fmt;  // "yuv420p", ...
-  double fps = 0.0;     // average frame rate
+  std::string codec;        // libav canonical name: "av1", "h264", ...
+  std::string pix_fmt;      // "yuv420p", ...
+  double fps = 0.0;         // average frame rate
   double duration_s = 0.0;  // stream duration (container duration when the stream has none)
   std::int64_t frames = 0;  // frame count from the container (0 when unknown)
   bool has_audio = false;
@@ -107,7 +107,8 @@ class VideoEncoder {
 // VideoDecoder; to_s may be +inf) can be copied as compressed packets: the window is non-empty,
 // its first packet is a keyframe, and every packet's dts equals its pts (no reordering, so
 // windows can be concatenated). When not, `reason` (if given) says why.
-bool can_copy_segment(const std::filesystem::path& path, double from_s, double to_s, std::string* reason = nullptr);
+bool can_copy_segment(const std::filesystem::path& path, double from_s, double to_s,
+                      std::string* reason = nullptr);
 
 // True when the video streams of both files have equal codec parameters (codec, size, pixel
 // format, extradata), so their packets can go into one stream.

@@ -32,17 +32,28 @@ torch::Dtype dtype_from_safetensors(const std::string& d, const std::string& wha
 
 std::string safetensors_from_dtype(torch::Dtype d, const std::string& name) {
   switch (d) {
-    case torch::kFloat32: return "F32";
-    case torch::kFloat16: return "F16";
-    case torch::kBFloat16: return "BF16";
-    case torch::kFloat64: return "F64";
-    case torch::kInt64: return "I64";
-    case torch::kInt32: return "I32";
-    case torch::kInt16: return "I16";
-    case torch::kInt8: return "I8";
-    case torch::kUInt8: return "U8";
-    case torch::kBool: return "BOOL";
-    default: throw UserError("safetensors write: tensor '" + name + "': unsupported dtype");
+    case torch::kFloat32:
+      return "F32";
+    case torch::kFloat16:
+      return "F16";
+    case torch::kBFloat16:
+      return "BF16";
+    case torch::kFloat64:
+      return "F64";
+    case torch::kInt64:
+      return "I64";
+    case torch::kInt32:
+      return "I32";
+    case torch::kInt16:
+      return "I16";
+    case torch::kInt8:
+      return "I8";
+    case torch::kUInt8:
+      return "U8";
+    case torch::kBool:
+      return "BOOL";
+    default:
+      throw UserError("safetensors write: tensor '" + name + "': unsupported dtype");
   }
 }
 
@@ -77,7 +88,8 @@ StateDict load_safetensors(const fs::path& path) {
   return out;
 }
 
-void save_safetensors(const fs::path& path, const StateDict& tensors, const std::map<std::string, std::string>& metadata) {
+void save_safetensors(const fs::path& path, const StateDict& tensors,
+                      const std::map<std::string, std::string>& metadata) {
   std::vector<torch::Tensor> keep;
   std::vector<SafeTensorWrite> writes;
   for (const auto& [name, t] : tensors) {
@@ -108,7 +120,8 @@ StateDict load_torch_state_dict(const fs::path& path) {
     if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
     throw UserError(path.string() + ": not a readable torch.save archive (" + msg + ")");
   }
-  if (!value.isGenericDict()) throw UserError(path.string() + ": the archive does not hold a dict of tensors");
+  if (!value.isGenericDict())
+    throw UserError(path.string() + ": the archive does not hold a dict of tensors");
   StateDict out;
   for (const auto& item : value.toGenericDict()) {
     if (!item.key().isString()) throw UserError(path.string() + ": a state-dict key is not a string");
@@ -139,13 +152,15 @@ fs::path find_clip_snapshot(const fs::path& path) {
         repos.push_back(e.path());
       }
     }
-    if (repos.empty()) throw UserError(path.string() + ": no config.json, snapshots/ or models--*clip* directory");
+    if (repos.empty())
+      throw UserError(path.string() + ": no config.json, snapshots/ or models--*clip* directory");
     std::sort(repos.begin(), repos.end());
     if (repos.size() > 1) {
       auto it = std::find_if(repos.begin(), repos.end(), [](const fs::path& p) {
         return p.filename() == "models--openai--clip-vit-base-patch16";
       });
-      if (it == repos.end()) throw UserError(path.string() + ": several CLIP models in the cache; name one directly");
+      if (it == repos.end())
+        throw UserError(path.string() + ": several CLIP models in the cache; name one directly");
       repo = *it;
     } else {
       repo = repos.front();
@@ -176,13 +191,15 @@ void load_clip_state(ClipEncoders& enc, const StateDict& state, const std::strin
   if (enc.config.has_vision && enc.config.has_text) {
     if (!enc.visual_projection && state.count("visual_projection.weight")) {
       const auto& w = state.at("visual_projection.weight");
-      if (w.dim() != 2) throw UserError(what + ": visual_projection.weight must be 2-D, got " + shape_str(w.sizes()));
+      if (w.dim() != 2)
+        throw UserError(what + ": visual_projection.weight must be 2-D, got " + shape_str(w.sizes()));
       enc.visual_projection =
           torch::nn::Linear(torch::nn::LinearOptions(enc.config.vision.hidden_size, w.size(0)).bias(false));
     }
     if (!enc.text_projection && state.count("text_projection.weight")) {
       const auto& w = state.at("text_projection.weight");
-      if (w.dim() != 2) throw UserError(what + ": text_projection.weight must be 2-D, got " + shape_str(w.sizes()));
+      if (w.dim() != 2)
+        throw UserError(what + ": text_projection.weight must be 2-D, got " + shape_str(w.sizes()));
       enc.text_projection =
           torch::nn::Linear(torch::nn::LinearOptions(enc.config.text.hidden_size, w.size(0)).bias(false));
     }
@@ -201,11 +218,12 @@ void load_clip_state(ClipEncoders& enc, const StateDict& state, const std::strin
     }
     const auto& src = it->second;
     if (!src.is_floating_point()) {
-      throw UserError(what + ": tensor '" + name + "' has a non-floating dtype " + std::string(c10::toString(src.scalar_type())));
+      throw UserError(what + ": tensor '" + name + "' has a non-floating dtype " +
+                      std::string(c10::toString(src.scalar_type())));
     }
     if (src.sizes() != param.sizes()) {
-      throw UserError(what + ": tensor '" + name + "' has shape " + shape_str(src.sizes()) + ", the config needs " +
-                      shape_str(param.sizes()));
+      throw UserError(what + ": tensor '" + name + "' has shape " + shape_str(src.sizes()) +
+                      ", the config needs " + shape_str(param.sizes()));
     }
     param.copy_(src);
   }
@@ -241,7 +259,8 @@ void save_clip(const fs::path& dir, const ClipEncoders& enc) {
   fs::create_directories(dir, ec);
   if (ec) throw UserError(dir.string() + ": cannot create directory (" + ec.message() + ")");
   StateDict state;
-  for (const auto& [name, t] : enc.named_tensors()) state.emplace(name, t.detach().to(torch::kCPU, torch::kFloat32));
+  for (const auto& [name, t] : enc.named_tensors())
+    state.emplace(name, t.detach().to(torch::kCPU, torch::kFloat32));
   save_safetensors(dir / "model.safetensors", state, {{"format", "pt"}});
   const std::string cfg = clip_config_to_json(enc.config);
   write_file_atomic(dir / "config.json", {reinterpret_cast<const std::uint8_t*>(cfg.data()), cfg.size()});

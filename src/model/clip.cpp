@@ -1,9 +1,9 @@
 #include "model/clip.h"
 
 #include <ATen/CPUGeneratorImpl.h>
-#include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "core/error.h"
@@ -16,7 +16,8 @@ using nlohmann::json;
 std::int64_t get_int(const json& j, const char* key, std::int64_t fallback, const std::string& what) {
   auto it = j.find(key);
   if (it == j.end() || it->is_null()) return fallback;
-  if (!it->is_number_integer()) throw UserError(what + ": field '" + key + "' must be an integer, got " + it->dump());
+  if (!it->is_number_integer())
+    throw UserError(what + ": field '" + key + "' must be an integer, got " + it->dump());
   return it->get<std::int64_t>();
 }
 
@@ -36,7 +37,8 @@ std::string get_string(const json& j, const char* key, const std::string& fallba
 
 void check_act(const std::string& act, const std::string& what) {
   if (act != "quick_gelu" && act != "gelu" && act != "gelu_new" && act != "gelu_pytorch_tanh") {
-    throw UserError(what + ": unsupported hidden_act '" + act + "' (quick_gelu, gelu, gelu_new, gelu_pytorch_tanh)");
+    throw UserError(what + ": unsupported hidden_act '" + act +
+                    "' (quick_gelu, gelu, gelu_new, gelu_pytorch_tanh)");
   }
 }
 
@@ -56,14 +58,18 @@ ClipVisionConfig parse_vision(const json& j, const std::string& what) {
   c.patch_size = get_int(j, "patch_size", c.patch_size, w);
   c.hidden_act = get_string(j, "hidden_act", c.hidden_act, w);
   c.layer_norm_eps = get_double(j, "layer_norm_eps", c.layer_norm_eps, w);
-  for (auto [v, name] : {std::pair{c.hidden_size, "hidden_size"}, {c.intermediate_size, "intermediate_size"},
-                         {c.num_hidden_layers, "num_hidden_layers"}, {c.num_attention_heads, "num_attention_heads"},
-                         {c.num_channels, "num_channels"}, {c.image_size, "image_size"}, {c.patch_size, "patch_size"}}) {
+  for (auto [v, name] : {std::pair{c.hidden_size, "hidden_size"},
+                         {c.intermediate_size, "intermediate_size"},
+                         {c.num_hidden_layers, "num_hidden_layers"},
+                         {c.num_attention_heads, "num_attention_heads"},
+                         {c.num_channels, "num_channels"},
+                         {c.image_size, "image_size"},
+                         {c.patch_size, "patch_size"}}) {
     check_positive(v, name, w);
   }
   if (c.hidden_size % c.num_attention_heads != 0) {
-    throw UserError(w + ": hidden_size " + std::to_string(c.hidden_size) + " is not divisible by num_attention_heads " +
-                    std::to_string(c.num_attention_heads));
+    throw UserError(w + ": hidden_size " + std::to_string(c.hidden_size) +
+                    " is not divisible by num_attention_heads " + std::to_string(c.num_attention_heads));
   }
   if (c.image_size % c.patch_size != 0) {
     throw UserError(w + ": image_size " + std::to_string(c.image_size) + " is not divisible by patch_size " +
@@ -87,15 +93,17 @@ ClipTextConfig parse_text(const json& j, const std::string& what) {
   c.pad_token_id = get_int(j, "pad_token_id", c.pad_token_id, w);
   c.bos_token_id = get_int(j, "bos_token_id", c.bos_token_id, w);
   c.eos_token_id = get_int(j, "eos_token_id", c.eos_token_id, w);
-  for (auto [v, name] :
-       {std::pair{c.vocab_size, "vocab_size"}, {c.hidden_size, "hidden_size"}, {c.intermediate_size, "intermediate_size"},
-        {c.num_hidden_layers, "num_hidden_layers"}, {c.num_attention_heads, "num_attention_heads"},
-        {c.max_position_embeddings, "max_position_embeddings"}}) {
+  for (auto [v, name] : {std::pair{c.vocab_size, "vocab_size"},
+                         {c.hidden_size, "hidden_size"},
+                         {c.intermediate_size, "intermediate_size"},
+                         {c.num_hidden_layers, "num_hidden_layers"},
+                         {c.num_attention_heads, "num_attention_heads"},
+                         {c.max_position_embeddings, "max_position_embeddings"}}) {
     check_positive(v, name, w);
   }
   if (c.hidden_size % c.num_attention_heads != 0) {
-    throw UserError(w + ": hidden_size " + std::to_string(c.hidden_size) + " is not divisible by num_attention_heads " +
-                    std::to_string(c.num_attention_heads));
+    throw UserError(w + ": hidden_size " + std::to_string(c.hidden_size) +
+                    " is not divisible by num_attention_heads " + std::to_string(c.num_attention_heads));
   }
   check_act(c.hidden_act, w);
   return c;
@@ -237,7 +245,9 @@ ClipAttentionImpl::ClipAttentionImpl(std::int64_t hidden, std::int64_t heads) : 
 torch::Tensor ClipAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& mask, bool causal) {
   const auto b = x.size(0), t = x.size(1), d = x.size(2);
   const auto hd = d / heads_;
-  auto split = [&](const torch::Tensor& y) { return y.view({b, t, heads_, hd}).transpose(1, 2); };  // [B, H, T, hd]
+  auto split = [&](const torch::Tensor& y) {
+    return y.view({b, t, heads_, hd}).transpose(1, 2);
+  };  // [B, H, T, hd]
   auto q = split(q_proj(x));
   auto k = split(k_proj(x));
   auto v = split(v_proj(x));
@@ -252,7 +262,8 @@ torch::Tensor ClipAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   return out_proj(o);
 }
 
-ClipMlpImpl::ClipMlpImpl(std::int64_t hidden, std::int64_t intermediate, std::string act) : act_(std::move(act)) {
+ClipMlpImpl::ClipMlpImpl(std::int64_t hidden, std::int64_t intermediate, std::string act)
+    : act_(std::move(act)) {
   fc1 = register_module("fc1", torch::nn::Linear(hidden, intermediate));
   fc2 = register_module("fc2", torch::nn::Linear(intermediate, hidden));
 }
@@ -262,9 +273,11 @@ torch::Tensor ClipMlpImpl::forward(const torch::Tensor& x) { return fc2(activati
 ClipEncoderLayerImpl::ClipEncoderLayerImpl(std::int64_t hidden, std::int64_t intermediate, std::int64_t heads,
                                            const std::string& act, double eps) {
   self_attn = register_module("self_attn", ClipAttention(hidden, heads));
-  layer_norm1 = register_module("layer_norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden}).eps(eps)));
+  layer_norm1 =
+      register_module("layer_norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden}).eps(eps)));
   mlp = register_module("mlp", ClipMlp(hidden, intermediate, act));
-  layer_norm2 = register_module("layer_norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden}).eps(eps)));
+  layer_norm2 =
+      register_module("layer_norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden}).eps(eps)));
 }
 
 torch::Tensor ClipEncoderLayerImpl::forward(const torch::Tensor& x, const torch::Tensor& mask, bool causal) {
@@ -272,10 +285,11 @@ torch::Tensor ClipEncoderLayerImpl::forward(const torch::Tensor& x, const torch:
   return h + mlp(layer_norm2(h));
 }
 
-ClipEncoderImpl::ClipEncoderImpl(std::int64_t n, std::int64_t hidden, std::int64_t intermediate, std::int64_t heads,
-                                 const std::string& act, double eps) {
+ClipEncoderImpl::ClipEncoderImpl(std::int64_t n, std::int64_t hidden, std::int64_t intermediate,
+                                 std::int64_t heads, const std::string& act, double eps) {
   layers = register_module("layers", torch::nn::ModuleList());
-  for (std::int64_t i = 0; i < n; ++i) layers->push_back(ClipEncoderLayer(hidden, intermediate, heads, act, eps));
+  for (std::int64_t i = 0; i < n; ++i)
+    layers->push_back(ClipEncoderLayer(hidden, intermediate, heads, act, eps));
 }
 
 torch::Tensor ClipEncoderImpl::forward(torch::Tensor x, const torch::Tensor& mask, bool causal) {
@@ -285,17 +299,20 @@ torch::Tensor ClipEncoderImpl::forward(torch::Tensor x, const torch::Tensor& mas
 
 ClipVisionEmbeddingsImpl::ClipVisionEmbeddingsImpl(const ClipVisionConfig& c) {
   class_embedding = register_parameter("class_embedding", torch::zeros({c.hidden_size}));
-  patch_embedding = register_module(
-      "patch_embedding",
-      torch::nn::Conv2d(torch::nn::Conv2dOptions(c.num_channels, c.hidden_size, c.patch_size).stride(c.patch_size).bias(false)));
-  position_embedding = register_module("position_embedding", torch::nn::Embedding(c.num_positions(), c.hidden_size));
+  patch_embedding =
+      register_module("patch_embedding",
+                      torch::nn::Conv2d(torch::nn::Conv2dOptions(c.num_channels, c.hidden_size, c.patch_size)
+                                            .stride(c.patch_size)
+                                            .bias(false)));
+  position_embedding =
+      register_module("position_embedding", torch::nn::Embedding(c.num_positions(), c.hidden_size));
 }
 
 torch::Tensor ClipVisionEmbeddingsImpl::forward(const torch::Tensor& pixels) {
   const auto b = pixels.size(0);
-  auto patches = patch_embedding(pixels).flatten(2).transpose(1, 2);            // [B, P, D]
+  auto patches = patch_embedding(pixels).flatten(2).transpose(1, 2);                    // [B, P, D]
   auto cls = class_embedding.view({1, 1, -1}).expand({b, 1, class_embedding.size(0)});  // [B, 1, D]
-  return torch::cat({cls, patches}, 1) + position_embedding->weight.unsqueeze(0);  // [B, 1+P, D]
+  return torch::cat({cls, patches}, 1) + position_embedding->weight.unsqueeze(0);       // [B, 1+P, D]
 }
 
 ClipTextEmbeddingsImpl::ClipTextEmbeddingsImpl(const ClipTextConfig& c) {
@@ -312,28 +329,30 @@ torch::Tensor ClipTextEmbeddingsImpl::forward(const torch::Tensor& ids) {
 ClipVisionModelImpl::ClipVisionModelImpl(ClipVisionConfig config) : config_(std::move(config)) {
   const auto& c = config_;
   embeddings = register_module("embeddings", ClipVisionEmbeddings(c));
-  pre_layrnorm = register_module("pre_layrnorm",
-                                 torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
+  pre_layrnorm = register_module(
+      "pre_layrnorm",
+      torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
   encoder = register_module("encoder", ClipEncoder(c.num_hidden_layers, c.hidden_size, c.intermediate_size,
                                                    c.num_attention_heads, c.hidden_act, c.layer_norm_eps));
   post_layernorm = register_module(
-      "post_layernorm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
+      "post_layernorm",
+      torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
 }
 
 ClipOutput ClipVisionModelImpl::forward(const torch::Tensor& pixel_values) {
   const auto& c = config_;
-  if (pixel_values.dim() != 4 || pixel_values.size(1) != c.num_channels || pixel_values.size(2) != c.image_size ||
-      pixel_values.size(3) != c.image_size) {
+  if (pixel_values.dim() != 4 || pixel_values.size(1) != c.num_channels ||
+      pixel_values.size(2) != c.image_size || pixel_values.size(3) != c.image_size) {
     std::ostringstream os;
-    os << "CLIP vision: pixel_values must be [B, " << c.num_channels << ", " << c.image_size << ", " << c.image_size
-       << "], got " << pixel_values.sizes();
+    os << "CLIP vision: pixel_values must be [B, " << c.num_channels << ", " << c.image_size << ", "
+       << c.image_size << "], got " << pixel_values.sizes();
     throw UserError(os.str());
   }
   const auto& w = embeddings->patch_embedding->weight;
   auto x = pixel_values.to(w.device(), w.scalar_type());
-  auto h = pre_layrnorm(embeddings(x));                      // [B, 1+P, D]
-  auto last = encoder(h, torch::Tensor(), false);            // [B, 1+P, D]
-  auto pooled = post_layernorm(last.select(1, 0));           // [B, D]
+  auto h = pre_layrnorm(embeddings(x));             // [B, 1+P, D]
+  auto last = encoder(h, torch::Tensor(), false);   // [B, 1+P, D]
+  auto pooled = post_layernorm(last.select(1, 0));  // [B, D]
   return {last, pooled};
 }
 
@@ -343,7 +362,8 @@ ClipTextModelImpl::ClipTextModelImpl(ClipTextConfig config) : config_(std::move(
   encoder = register_module("encoder", ClipEncoder(c.num_hidden_layers, c.hidden_size, c.intermediate_size,
                                                    c.num_attention_heads, c.hidden_act, c.layer_norm_eps));
   final_layer_norm = register_module(
-      "final_layer_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
+      "final_layer_norm",
+      torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
 }
 
 ClipOutput ClipTextModelImpl::forward(const torch::Tensor& input_ids, const torch::Tensor& attention_mask) {
@@ -355,22 +375,25 @@ ClipOutput ClipTextModelImpl::forward(const torch::Tensor& input_ids, const torc
        << input_ids.sizes();
     throw UserError(os.str());
   }
-  if (input_ids.is_floating_point() || input_ids.is_complex()) throw UserError("CLIP text: input_ids must be integers");
+  if (input_ids.is_floating_point() || input_ids.is_complex())
+    throw UserError("CLIP text: input_ids must be integers");
   const auto device = embeddings->token_embedding->weight.device();
   auto ids = input_ids.to(device, torch::kLong);  // [B, T]
   const auto lo = ids.min().item<std::int64_t>(), hi = ids.max().item<std::int64_t>();
   if (lo < 0 || hi >= c.vocab_size) {
-    throw UserError("CLIP text: token id " + std::to_string(lo < 0 ? lo : hi) + " outside the vocabulary [0, " +
-                    std::to_string(c.vocab_size) + ")");
+    throw UserError("CLIP text: token id " + std::to_string(lo < 0 ? lo : hi) +
+                    " outside the vocabulary [0, " + std::to_string(c.vocab_size) + ")");
   }
   const auto b = ids.size(0), t = ids.size(1);
   auto h = embeddings(ids);  // [B, T, D]
   torch::Tensor mask;
   if (attention_mask.defined()) {
-    if (attention_mask.sizes() != ids.sizes()) throw UserError("CLIP text: attention_mask must have input_ids' shape");
-    auto keys = attention_mask.to(device).ne(0).view({b, 1, 1, t});                                  // [B, 1, 1, T]
-    auto causal = torch::ones({t, t}, torch::TensorOptions().dtype(torch::kBool).device(device)).tril();  // [T, T]
-    mask = keys.logical_and(causal.view({1, 1, t, t}));                                               // [B, 1, T, T]
+    if (attention_mask.sizes() != ids.sizes())
+      throw UserError("CLIP text: attention_mask must have input_ids' shape");
+    auto keys = attention_mask.to(device).ne(0).view({b, 1, 1, t});  // [B, 1, 1, T]
+    auto causal =
+        torch::ones({t, t}, torch::TensorOptions().dtype(torch::kBool).device(device)).tril();  // [T, T]
+    mask = keys.logical_and(causal.view({1, 1, t, t}));  // [B, 1, T, T]
   }
   auto last = final_layer_norm(encoder(h, mask, true));  // [B, T, D]
   torch::Tensor idx;
@@ -388,7 +411,8 @@ ClipOutput ClipTextModelImpl::forward(const torch::Tensor& input_ids, const torc
 std::vector<std::pair<std::string, torch::Tensor>> ClipEncoders::named_tensors() const {
   std::vector<std::pair<std::string, torch::Tensor>> out;
   if (vision) {
-    for (const auto& p : vision->named_parameters(true)) out.emplace_back("vision_model." + p.key(), p.value());
+    for (const auto& p : vision->named_parameters(true))
+      out.emplace_back("vision_model." + p.key(), p.value());
   }
   if (text) {
     for (const auto& p : text->named_parameters(true)) out.emplace_back("text_model." + p.key(), p.value());
@@ -420,24 +444,26 @@ ClipEncoders make_random_clip(const ClipConfig& config, std::uint64_t seed, bool
   if (config.has_vision) e.vision = ClipVisionModel(config.vision);
   if (config.has_text) e.text = ClipTextModel(config.text);
   if (with_projections && config.has_vision && config.has_text) {
-    e.visual_projection =
-        torch::nn::Linear(torch::nn::LinearOptions(config.vision.hidden_size, config.projection_dim).bias(false));
-    e.text_projection =
-        torch::nn::Linear(torch::nn::LinearOptions(config.text.hidden_size, config.projection_dim).bias(false));
+    e.visual_projection = torch::nn::Linear(
+        torch::nn::LinearOptions(config.vision.hidden_size, config.projection_dim).bias(false));
+    e.text_projection = torch::nn::Linear(
+        torch::nn::LinearOptions(config.text.hidden_size, config.projection_dim).bias(false));
     e.logit_scale = torch::full({}, config.logit_scale_init_value);
   }
   auto gen = at::detail::createCPUGenerator(seed);
   torch::NoGradGuard no_grad;
   for (auto& [name, t] : e.named_tensors()) {
     if (name == "logit_scale") continue;
-    const bool is_norm = name.find("layer_norm") != std::string::npos || name.find("layrnorm") != std::string::npos ||
+    const bool is_norm = name.find("layer_norm") != std::string::npos ||
+                         name.find("layrnorm") != std::string::npos ||
                          name.find("layernorm") != std::string::npos;
     if (is_norm) {
       t.copy_(name.ends_with(".weight") ? torch::ones_like(t) : torch::zeros_like(t));
     } else if (name.ends_with(".bias")) {
       t.zero_();
     } else {
-      const double std = name.ends_with("class_embedding") ? 1.0 / std::sqrt(static_cast<double>(t.size(0))) : 0.02;
+      const double std =
+          name.ends_with("class_embedding") ? 1.0 / std::sqrt(static_cast<double>(t.size(0))) : 0.02;
       t.copy_(at::randn(t.sizes(), gen, t.options()) * std);
     }
   }

@@ -121,8 +121,8 @@ TORCH_MODULE(ClipMlp);
 
 class ClipEncoderLayerImpl : public torch::nn::Module {
  public:
-  ClipEncoderLayerImpl(std::int64_t hidden, std::int64_t intermediate, std::int64_t heads, const std::string& act,
-                       double eps);
+  ClipEncoderLayerImpl(std::int64_t hidden, std::int64_t intermediate, std::int64_t heads,
+                       const std::string& act, double eps);
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, bool causal);
   ClipAttention self_attn{nullptr};
   torch::nn::LayerNorm layer_norm1{nullptr};

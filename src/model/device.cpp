@@ -19,6 +19,8 @@ torch::Device parse_device(const std::string& device) {
   throw UserError("--device '" + device + "': expected cpu, cuda or cuda:N");
 }
 
-torch::Device default_device() { return torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU); }
+torch::Device default_device() {
+  return torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU);
+}
 
 }  // namespace gp::model

@@ -9,7 +9,8 @@
 
 namespace gp::model {
 
-void save_module_weights(const torch::nn::Module& module, const std::filesystem::path& path, const std::string& what) {
+void save_module_weights(const torch::nn::Module& module, const std::filesystem::path& path,
+                         const std::string& what) {
   torch::serialize::OutputArchive archive;
   for (const auto& item : module.named_parameters()) archive.write(item.key(), item.value());
   for (const auto& item : module.named_buffers()) archive.write(item.key(), item.value(), true);
@@ -22,7 +23,8 @@ void save_module_weights(const torch::nn::Module& module, const std::filesystem:
   }
 }
 
-void load_module_weights(torch::nn::Module& module, const std::filesystem::path& path, const std::string& what) {
+void load_module_weights(torch::nn::Module& module, const std::filesystem::path& path,
+                         const std::string& what) {
   if (!std::filesystem::exists(path)) throw UserError(path.string() + ": " + what + " not found");
   torch::serialize::InputArchive archive;
   try {
@@ -33,7 +35,8 @@ void load_module_weights(torch::nn::Module& module, const std::filesystem::path&
   torch::NoGradGuard no_grad;
   for (auto& item : module.named_parameters()) {
     torch::Tensor t;
-    if (!archive.try_read(item.key(), t)) throw UserError(path.string() + ": " + what + " lack '" + item.key() + "'");
+    if (!archive.try_read(item.key(), t))
+      throw UserError(path.string() + ": " + what + " lack '" + item.key() + "'");
     if (t.sizes() != item.value().sizes())
       throw UserError(path.string() + ": '" + item.key() + "' has shape " + std::to_string(t.numel()) +
                       " elements, the configuration expects " + std::to_string(item.value().numel()));

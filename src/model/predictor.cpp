@@ -1,21 +1,27 @@
 #include "model/predictor.h"
 
-#include "model/module_weights.h"
-
 #include <unistd.h>
 
 #include <string>
 
 #include "core/error.h"
+#include "model/module_weights.h"
 
 namespace gp::model {
 
 nlohmann::json PredictorConfig::to_json() const {
-  return {{"vision_width", vision_width}, {"text_width", text_width},   {"grid", grid},
-          {"num_frames", num_frames},     {"fusion_dim", fusion_dim},   {"cond_heads", cond_heads},
-          {"cond_ffn", cond_ffn},         {"fusion_layers", fusion_layers},
-          {"fusion_heads", fusion_heads}, {"fusion_ffn", fusion_ffn},
-          {"upsampler_channels", upsampler_channels}, {"dropout", dropout}};
+  return {{"vision_width", vision_width},
+          {"text_width", text_width},
+          {"grid", grid},
+          {"num_frames", num_frames},
+          {"fusion_dim", fusion_dim},
+          {"cond_heads", cond_heads},
+          {"cond_ffn", cond_ffn},
+          {"fusion_layers", fusion_layers},
+          {"fusion_heads", fusion_heads},
+          {"fusion_ffn", fusion_ffn},
+          {"upsampler_channels", upsampler_channels},
+          {"dropout", dropout}};
 }
 
 PredictorConfig PredictorConfig::from_json(const nlohmann::json& j) {
@@ -40,11 +46,13 @@ PredictorConfig PredictorConfig::from_json(const nlohmann::json& j) {
   get_int("fusion_ffn", c.fusion_ffn);
   if (j.contains("upsampler_channels")) {
     const auto& u = j["upsampler_channels"];
-    if (!u.is_array() || u.empty()) throw UserError("predictor config: 'upsampler_channels' must be a non-empty list");
+    if (!u.is_array() || u.empty())
+      throw UserError("predictor config: 'upsampler_channels' must be a non-empty list");
     c.upsampler_channels.clear();
     for (const auto& v : u) {
       if (!v.is_number_integer() || v.get<int>() <= 0)
-        throw UserError("predictor config: 'upsampler_channels' entries must be positive integers, got " + v.dump());
+        throw UserError("predictor config: 'upsampler_channels' entries must be positive integers, got " +
+                        v.dump());
       c.upsampler_channels.push_back(v.get<int>());
     }
   }
@@ -69,9 +77,9 @@ GazePredictorImpl::Attention GazePredictorImpl::make_attention(const std::string
 }
 
 torch::nn::Sequential GazePredictorImpl::make_ffn(const std::string& name, int dim, int hidden) {
-  return register_module(name, torch::nn::Sequential(torch::nn::Linear(dim, hidden), torch::nn::GELU(),
-                                                     torch::nn::Dropout(config_.dropout),
-                                                     torch::nn::Linear(hidden, dim)));
+  return register_module(
+      name, torch::nn::Sequential(torch::nn::Linear(dim, hidden), torch::nn::GELU(),
+                                  torch::nn::Dropout(config_.dropout), torch::nn::Linear(hidden, dim)));
 }
 
 GazePredictorImpl::GazePredictorImpl(PredictorConfig config) : config_(std::move(config)) {
@@ -87,8 +95,10 @@ GazePredictorImpl::GazePredictorImpl(PredictorConfig config) : config_(std::move
   for (int l = 0; l < config_.fusion_layers; ++l) {
     const std::string p = "fusion" + std::to_string(l);
     self_.push_back(make_attention(p + "_attn", d));
-    self_ln_attn_.push_back(register_module(p + "_ln_attn", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d}))));
-    self_ln_ffn_.push_back(register_module(p + "_ln_ffn", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d}))));
+    self_ln_attn_.push_back(
+        register_module(p + "_ln_attn", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d}))));
+    self_ln_ffn_.push_back(
+        register_module(p + "_ln_ffn", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d}))));
     self_ffn_.push_back(make_ffn(p + "_ffn", d, config_.fusion_ffn));
   }
   final_ln_ = register_module("final_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
@@ -116,15 +126,17 @@ torch::Tensor GazePredictorImpl::attend(Attention& a, int heads, const torch::Te
   return a.out(o.transpose(1, 2).reshape({b, lq, d}));  // [B,Lq,D]
 }
 
-torch::Tensor GazePredictorImpl::condition_frame(const torch::Tensor& vision_tokens, const torch::Tensor& text_tokens,
+torch::Tensor GazePredictorImpl::condition_frame(const torch::Tensor& vision_tokens,
+                                                 const torch::Tensor& text_tokens,
                                                  const torch::Tensor& text_mask) {
   const int p = config_.tokens_per_frame();
-  GP_CHECK(vision_tokens.dim() == 3 && text_tokens.dim() == 3 && text_mask.dim() == 2, "condition_frame ranks");
+  GP_CHECK(vision_tokens.dim() == 3 && text_tokens.dim() == 3 && text_mask.dim() == 2,
+           "condition_frame ranks");
   auto vt = vision_tokens;
   if (vt.size(1) == p + 1) vt = vt.slice(1, 1);  // drop CLS: [B,196,Dv]
   GP_CHECK(vt.size(1) == p, "condition_frame: vision token count");
-  auto x = vision_proj_(vt);          // [B,196,D]
-  auto t = text_proj_(text_tokens);   // [B,T,D]
+  auto x = vision_proj_(vt);         // [B,196,D]
+  auto t = text_proj_(text_tokens);  // [B,T,D]
   x = x + attend(cross_, config_.cond_heads, cross_ln_q_(x), cross_ln_kv_(t), text_mask);
   x = x + cross_ffn_->forward(cross_ln_ffn_(x));
   return x;  // [B,196,D]
@@ -141,16 +153,16 @@ torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) {
     x = x + attend(self_[l], config_.fusion_heads, h, h, no_mask);
     x = x + self_ffn_[l]->forward(self_ln_ffn_[l](x));
   }
-  x = final_ln_(x.slice(1, (n - 1) * p));                                  // [B,196,D]
+  x = final_ln_(x.slice(1, (n - 1) * p));                                    // [B,196,D]
   auto map = x.transpose(1, 2).reshape({b, d, config_.grid, config_.grid});  // [B,D,14,14]
-  return upsampler_->forward(map).squeeze(1);                              // [B,224,224]
+  return upsampler_->forward(map).squeeze(1);                                // [B,224,224]
 }
 
 torch::Tensor GazePredictorImpl::forward(const torch::Tensor& vision_tokens, const torch::Tensor& text_tokens,
                                          const torch::Tensor& text_mask) {
   GP_CHECK(vision_tokens.dim() == 4, "forward: vision tokens must be [B,N,P,Dv]");
   const auto b = vision_tokens.size(0), n = vision_tokens.size(1);
-  auto flat = vision_tokens.flatten(0, 1);  // [B*N,P,Dv]
+  auto flat = vision_tokens.flatten(0, 1);         // [B*N,P,Dv]
   auto txt = text_tokens.repeat_interleave(n, 0);  // [B*N,T,Dt]
   auto msk = text_mask.repeat_interleave(n, 0);    // [B*N,T]
   auto cond = condition_frame(flat, txt, msk);     // [B*N,196,D]

@@ -4,10 +4,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/preprocess_torch.h"
 #include "core/error.h"
+#include "core/json_file.h"
 #include "model/checkpoint.h"
 #include "model/predictor_tokenizer.h"
+#include "model/preprocess_torch.h"
 
 namespace gp::model {
 namespace {
@@ -34,10 +35,11 @@ std::string clip_identity(const ClipEncoders& clip) {
   const auto& v = clip.config.vision;
   const auto& t = clip.config.text;
   std::ostringstream cfg;
-  cfg << v.hidden_size << ' ' << v.intermediate_size << ' ' << v.num_hidden_layers << ' ' << v.num_attention_heads << ' '
-      << v.image_size << ' ' << v.patch_size << ' ' << v.hidden_act << ' ' << v.layer_norm_eps << '|' << t.hidden_size
-      << ' ' << t.intermediate_size << ' ' << t.num_hidden_layers << ' ' << t.num_attention_heads << ' ' << t.vocab_size
-      << ' ' << t.hidden_act << ' ' << t.layer_norm_eps;
+  cfg << v.hidden_size << ' ' << v.intermediate_size << ' ' << v.num_hidden_layers << ' '
+      << v.num_attention_heads << ' ' << v.image_size << ' ' << v.patch_size << ' ' << v.hidden_act << ' '
+      << v.layer_norm_eps << '|' << t.hidden_size << ' ' << t.intermediate_size << ' ' << t.num_hidden_layers
+      << ' ' << t.num_attention_heads << ' ' << t.vocab_size << ' ' << t.hidden_act << ' '
+      << t.layer_norm_eps;
   const auto cs = cfg.str();
   std::uint64_t h = fnv1a(kFnvOffset, cs.data(), cs.size());
   for (const auto& [name, tensor] : clip.named_tensors()) {
@@ -63,8 +65,8 @@ std::int64_t clip_parameter_count(const ClipConfig& config) {
   if (config.has_text) {
     const auto& t = config.text;
     const auto d = t.hidden_size;
-    total += t.vocab_size * d + t.max_position_embeddings * d + layers(t.num_hidden_layers, d, t.intermediate_size) +
-             2 * d;
+    total += t.vocab_size * d + t.max_position_embeddings * d +
+             layers(t.num_hidden_layers, d, t.intermediate_size) + 2 * d;
   }
   return total;
 }
@@ -116,16 +118,19 @@ FrozenEncoders FrozenEncoders::make_tiny(std::uint64_t seed, torch::Device devic
 FrozenEncoders FrozenEncoders::make_random_vitb16(std::uint64_t seed, torch::Device device) {
   auto clip = make_random_clip(vit_b16_config(), seed, false);
   auto tok = make_instruction_tokenizer({});
-  return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, "random-vitb16-seed" + std::to_string(seed), device);
+  return FrozenEncoders(std::move(clip), tok.tokenize, tok.name, "random-vitb16-seed" + std::to_string(seed),
+                        device);
 }
 
 FrozenEncoders FrozenEncoders::load(const std::filesystem::path& clip_dir, torch::Device device) {
   auto snapshot = find_clip_snapshot(clip_dir);
   auto clip = load_clip(snapshot, torch::kCPU, torch::kFloat32);
   if (!clip.vision || !clip.text)
-    throw UserError(snapshot.string() + ": the predictor needs a CLIP checkpoint with both vision and text towers");
+    throw UserError(snapshot.string() +
+                    ": the predictor needs a CLIP checkpoint with both vision and text towers");
   if (clip.config.vision.num_patches() != 196)
-    throw UserError(snapshot.string() + ": vision tower gives " + std::to_string(clip.config.vision.num_patches()) +
+    throw UserError(snapshot.string() + ": vision tower gives " +
+                    std::to_string(clip.config.vision.num_patches()) +
                     " patches; the predictor needs 196 (14x14, e.g. ViT-B/16 at 224)");
   auto id = clip_identity(clip);
   auto tok = make_instruction_tokenizer(snapshot);
@@ -143,11 +148,12 @@ torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames
   std::vector<torch::Tensor> batch;
   batch.reserve(frames.size());
   for (const auto& f : frames) {
-    auto t = torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
+    auto t =
+        torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
     batch.push_back(predictor_pixels(t, s));
   }
   auto out = clip_.vision->forward(torch::cat(batch, 0).to(device_));  // [B,3,224,224] -> [B,197,Dv]
-  return out.last_hidden_state.slice(1, 1).clone();  // [B,196,Dv]
+  return out.last_hidden_state.slice(1, 1).clone();                    // [B,196,Dv]
 }
 
 TextTokens FrozenEncoders::encode_text(const std::string& instruction) {
@@ -178,21 +184,17 @@ FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, cons
   }
   auto encoders = FrozenEncoders::load(enc_dir, device);
   if (!want_id.empty() && encoders.identity() != want_id)
-    throw UserError(enc_dir.string() + ": encoder weights differ from the ones the run was trained with (identity " +
+    throw UserError(enc_dir.string() +
+                    ": encoder weights differ from the ones the run was trained with (identity " +
                     encoders.identity() + ", " + source + " says " + want_id + ")");
   return encoders;
 }
 
 PredictorRun load_predictor_run(const std::filesystem::path& run_dir, torch::Device device) {
   const auto run_json = run_dir / "run.json";
-  std::ifstream in(run_json);
-  if (!in) throw UserError(run_json.string() + ": cannot open (is " + run_dir.string() + " a predictor run?)");
-  nlohmann::json run;
-  try {
-    run = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw UserError(run_json.string() + ": invalid JSON: " + e.what());
-  }
+  if (!std::filesystem::is_regular_file(run_json))
+    throw UserError(run_json.string() + ": cannot open (is " + run_dir.string() + " a predictor run?)");
+  nlohmann::json run = read_json_file(run_json);
   if (!run.contains("encoder") || !run["encoder"].is_object() || !run.contains("predictor"))
     throw UserError(run_json.string() + ": missing 'encoder' or 'predictor'");
   auto encoders = load_recorded_encoders(run_dir, run["encoder"], run_json.string(), device);

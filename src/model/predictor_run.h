@@ -46,8 +46,8 @@ using InstructionTokenizer = std::function<std::vector<std::int64_t>(const std::
 
 class FrozenEncoders {
  public:
-  FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string tokenizer_name, std::string identity,
-                 torch::Device device);
+  FrozenEncoders(ClipEncoders clip, InstructionTokenizer tokenizer, std::string tokenizer_name,
+                 std::string identity, torch::Device device);
 
   // A CLIP snapshot directory (config.json + weights, see model/checkpoint.h); the tokenizer
   // is read from the same directory (see model/predictor_tokenizer.h).

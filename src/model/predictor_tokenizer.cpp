@@ -14,7 +14,8 @@ NamedTokenizer make_instruction_tokenizer(const std::filesystem::path& dir) {
       has_bpe = has_bpe || std::filesystem::is_regular_file(dir / f);
   if (has_bpe) {
     auto tok = std::make_shared<ClipTokenizer>(ClipTokenizer::from_directory(dir));
-    return {[tok](const std::string& text) { return tok->tokenize(text, kClipContextLength, false); }, "clip-bpe"};
+    return {[tok](const std::string& text) { return tok->tokenize(text, kClipContextLength, false); },
+            "clip-bpe"};
   }
   return {[](const std::string& text) {
             std::vector<std::int64_t> ids{49406};

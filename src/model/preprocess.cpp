@@ -1,15 +1,15 @@
 #include "model/preprocess.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
 #include "core/error.h"
+#include "core/json_file.h"
 
 namespace gp::model {
 namespace {
@@ -57,7 +57,8 @@ Coeffs precompute(int in_size, int out_size) {
     for (int x = 0; x < xmax; ++x) {
       const double w = ww != 0.0 ? k[x] / ww : k[x];
       const double f = w * (1 << kPrecisionBits);
-      c.weights[static_cast<std::size_t>(o) * c.ksize + x] = static_cast<std::int32_t>(w < 0 ? -0.5 + f : 0.5 + f);
+      c.weights[static_cast<std::size_t>(o) * c.ksize + x] =
+          static_cast<std::int32_t>(w < 0 ? -0.5 + f : 0.5 + f);
     }
     c.first[o] = xmin;
     c.count[o] = xmax;
@@ -110,13 +111,10 @@ ClipImageProcessorConfig clip_image_processor_for_size(int image_size) {
 ClipImageProcessorConfig load_clip_image_processor_config(const std::filesystem::path& dir) {
   ClipImageProcessorConfig c;
   const auto path = dir / "preprocessor_config.json";
-  std::ifstream in(path);
-  if (!in) return c;
+  if (!std::filesystem::exists(path)) return c;
   const std::string what = path.string();
-  std::stringstream ss;
-  ss << in.rdbuf();
-  auto j = nlohmann::json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw UserError(what + ": not a JSON object");
+  const nlohmann::json j = read_json_file(path);
+  if (!j.is_object()) throw UserError(what + ": not a JSON object");
   c.do_resize = get_bool(j, "do_resize", c.do_resize, what);
   c.do_center_crop = get_bool(j, "do_center_crop", c.do_center_crop, what);
   c.do_rescale = get_bool(j, "do_rescale", c.do_rescale, what);
@@ -127,7 +125,8 @@ ClipImageProcessorConfig load_clip_image_processor_config(const std::filesystem:
     } else if (it->is_object() && it->contains("shortest_edge")) {
       c.shortest_edge = get_int(*it, "shortest_edge", c.shortest_edge, what + " size");
     } else {
-      throw UserError(what + ": field 'size' must be an integer or {\"shortest_edge\": n}, got " + it->dump());
+      throw UserError(what + ": field 'size' must be an integer or {\"shortest_edge\": n}, got " +
+                      it->dump());
     }
   }
   if (auto it = j.find("crop_size"); it != j.end() && !it->is_null()) {
@@ -158,7 +157,8 @@ ClipImageProcessorConfig load_clip_image_processor_config(const std::filesystem:
 ImageRGB8 resize_bicubic_pil(ConstImageView image, int out_width, int out_height) {
   if (image.width < 1 || image.height < 1 || !image.data) throw UserError("resize: empty input image");
   if (out_width < 1 || out_height < 1) {
-    throw UserError("resize: bad output size " + std::to_string(out_width) + "x" + std::to_string(out_height));
+    throw UserError("resize: bad output size " + std::to_string(out_width) + "x" +
+                    std::to_string(out_height));
   }
   // Horizontal pass (skipped when the width is unchanged), into a packed uint8 image.
   ImageRGB8 tmp;
@@ -188,7 +188,8 @@ ImageRGB8 resize_bicubic_pil(ConstImageView image, int out_width, int out_height
   ImageRGB8 dst(out_width, out_height);
   if (out_height == src.height) {
     for (int y = 0; y < out_height; ++y) {
-      std::copy_n(src.pixel(0, y), 3 * static_cast<std::size_t>(out_width), dst.data.data() + 3 * static_cast<std::size_t>(y) * out_width);
+      std::copy_n(src.pixel(0, y), 3 * static_cast<std::size_t>(out_width),
+                  dst.data.data() + 3 * static_cast<std::size_t>(y) * out_width);
     }
     return dst;
   }
@@ -198,7 +199,8 @@ ImageRGB8 resize_bicubic_pil(ConstImageView image, int out_width, int out_height
     std::uint8_t* out = dst.data.data() + static_cast<std::size_t>(o) * out_width * 3;
     for (int x = 0; x < 3 * out_width; ++x) {
       std::int64_t s = 1 << (kPrecisionBits - 1);
-      for (int t = 0; t < cy.count[o]; ++t) s += src.pixel(0, cy.first[o] + t)[x] * static_cast<std::int64_t>(k[t]);
+      for (int t = 0; t < cy.count[o]; ++t)
+        s += src.pixel(0, cy.first[o] + t)[x] * static_cast<std::int64_t>(k[t]);
       out[x] = clip8(s);
     }
   }
@@ -206,14 +208,15 @@ ImageRGB8 resize_bicubic_pil(ConstImageView image, int out_width, int out_height
 }
 
 std::vector<float> clip_preprocess(ConstImageView image, const ClipImageProcessorConfig& c) {
-  if (image.width < 1 || image.height < 1 || !image.data) throw UserError("clip_preprocess: empty input image");
+  if (image.width < 1 || image.height < 1 || !image.data)
+    throw UserError("clip_preprocess: empty input image");
   ImageRGB8 resized;
   ConstImageView cur = image;
   if (c.do_resize) {
     const int w = image.width, h = image.height;
     const int short_side = std::min(w, h), long_side = std::max(w, h);
-    const int new_long = static_cast<int>(static_cast<double>(static_cast<long long>(c.shortest_edge) * long_side) /
-                                          short_side);
+    const int new_long = static_cast<int>(
+        static_cast<double>(static_cast<long long>(c.shortest_edge) * long_side) / short_side);
     const int out_w = w <= h ? c.shortest_edge : new_long;
     const int out_h = w <= h ? new_long : c.shortest_edge;
     if (out_w != w || out_h != h) {

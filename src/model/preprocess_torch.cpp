@@ -6,9 +6,11 @@
 
 namespace gp::model {
 
-torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images, const ClipImageProcessorConfig& config) {
+torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images,
+                                const ClipImageProcessorConfig& config) {
   const int ch = config.crop_height, cw = config.crop_width;
-  auto out = torch::empty({static_cast<std::int64_t>(images.size()), 3, ch, cw}, torch::kFloat32);  // [B, 3, H, W]
+  auto out =
+      torch::empty({static_cast<std::int64_t>(images.size()), 3, ch, cw}, torch::kFloat32);  // [B, 3, H, W]
   for (std::size_t i = 0; i < images.size(); ++i) {
     const auto v = clip_preprocess(images[i], config);
     auto dst = out[static_cast<std::int64_t>(i)];
@@ -23,7 +25,8 @@ torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images, const
 }
 
 torch::Tensor predictor_pixels(const torch::Tensor& rgb, std::int64_t size) {
-  GP_CHECK(rgb.dim() == 3 && rgb.size(2) == 3 && rgb.scalar_type() == torch::kUInt8, "predictor_pixels: uint8 [H, W, 3]");
+  GP_CHECK(rgb.dim() == 3 && rgb.size(2) == 3 && rgb.scalar_type() == torch::kUInt8,
+           "predictor_pixels: uint8 [H, W, 3]");
   static const ClipImageProcessorConfig clip;
   auto x = rgb.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32).div(255.0);  // [1,3,H,W]
   if (x.size(2) != size || x.size(3) != size) {

@@ -10,7 +10,8 @@
 namespace gp::model {
 
 // [B, 3, crop_height, crop_width] float32 on CPU, one image per batch entry.
-torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images, const ClipImageProcessorConfig& config = {});
+torch::Tensor clip_pixel_values(const std::vector<ConstImageView>& images,
+                                const ClipImageProcessorConfig& config = {});
 
 // The gaze predictor's preprocessing, the one used by training (feature cache), evaluation,
 // streaming and the benchmark: the WHOLE frame (no crop, so every pixel the gaze may fall on is

@@ -1,15 +1,15 @@
 #include "model/safetensors.h"
 
-#include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <system_error>
-#include <unistd.h>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -27,8 +27,8 @@ std::uint64_t read_u64_le(const std::uint8_t* p) {
   throw UserError(what + ": " + msg);
 }
 
-std::uint64_t checked_byte_size(const std::vector<std::int64_t>& shape, std::size_t elem, const std::string& what,
-                                const std::string& name) {
+std::uint64_t checked_byte_size(const std::vector<std::int64_t>& shape, std::size_t elem,
+                                const std::string& what, const std::string& name) {
   std::uint64_t n = elem;
   for (std::int64_t d : shape) {
     if (d < 0) fail(what, "tensor '" + name + "': negative dimension " + std::to_string(d));
@@ -58,12 +58,13 @@ std::int64_t SafeTensorInfo::numel() const {
 
 SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes, std::uint64_t file_size,
                                            const std::string& what) {
-  if (file_size < 8 || bytes.size() < 8) fail(what, "not a safetensors file: shorter than the 8-byte header length");
+  if (file_size < 8 || bytes.size() < 8)
+    fail(what, "not a safetensors file: shorter than the 8-byte header length");
   const std::uint64_t n = read_u64_le(bytes.data());
   if (n > kMaxHeaderBytes) fail(what, "header length " + std::to_string(n) + " exceeds the limit");
   if (n > file_size - 8) {
-    fail(what, "truncated: header length " + std::to_string(n) + " but the file has " + std::to_string(file_size) +
-                   " bytes");
+    fail(what, "truncated: header length " + std::to_string(n) + " but the file has " +
+                   std::to_string(file_size) + " bytes");
   }
   if (bytes.size() < 8 + n) fail(what, "truncated header");
   const auto* begin = reinterpret_cast<const char*>(bytes.data() + 8);
@@ -96,7 +97,8 @@ SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes, 
     auto s = v.find("shape");
     if (s == v.end() || !s->is_array()) fail(what, "tensor '" + name + "': missing array field 'shape'");
     for (const auto& dim : *s) {
-      if (!dim.is_number_integer() || (dim.is_number_integer() && !dim.is_number_unsigned() && dim.get<std::int64_t>() < 0)) {
+      if (!dim.is_number_integer() ||
+          (dim.is_number_integer() && !dim.is_number_unsigned() && dim.get<std::int64_t>() < 0)) {
         fail(what, "tensor '" + name + "': shape entries must be non-negative integers, got " + dim.dump());
       }
       const std::uint64_t u = dim.get<std::uint64_t>();
@@ -114,13 +116,13 @@ SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes, 
     info.end = (*o)[1].get<std::uint64_t>();
     if (info.begin > info.end) fail(what, "tensor '" + name + "': data_offsets begin > end");
     if (info.end > data_size) {
-      fail(what, "tensor '" + name + "': data_offsets end " + std::to_string(info.end) + " beyond the data buffer of " +
-                     std::to_string(data_size) + " bytes (truncated file?)");
+      fail(what, "tensor '" + name + "': data_offsets end " + std::to_string(info.end) +
+                     " beyond the data buffer of " + std::to_string(data_size) + " bytes (truncated file?)");
     }
     const std::uint64_t want = checked_byte_size(info.shape, elem, what, name);
     if (info.end - info.begin != want) {
-      fail(what, "tensor '" + name + "': " + std::to_string(info.end - info.begin) + " bytes for dtype " + info.dtype +
-                     " and its shape, expected " + std::to_string(want));
+      fail(what, "tensor '" + name + "': " + std::to_string(info.end - info.begin) + " bytes for dtype " +
+                     info.dtype + " and its shape, expected " + std::to_string(want));
     }
     header.tensors.push_back(std::move(info));
   }
@@ -132,13 +134,14 @@ SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes, 
   std::uint64_t cursor = 0;
   for (const auto* t : sorted) {
     if (t->begin != cursor) {
-      fail(what, "tensor '" + t->name + "': data_offsets " + (t->begin < cursor ? "overlap" : "leave a hole") +
-                     " at byte " + std::to_string(cursor));
+      fail(what, "tensor '" + t->name + "': data_offsets " +
+                     (t->begin < cursor ? "overlap" : "leave a hole") + " at byte " + std::to_string(cursor));
     }
     cursor = t->end;
   }
   if (cursor != data_size) {
-    fail(what, "data buffer has " + std::to_string(data_size) + " bytes but the tensors cover " + std::to_string(cursor));
+    fail(what, "data buffer has " + std::to_string(data_size) + " bytes but the tensors cover " +
+                   std::to_string(cursor));
   }
   return header;
 }
@@ -180,9 +183,11 @@ std::vector<std::uint8_t> serialize_safetensors(const std::vector<SafeTensorWrit
       throw UserError("safetensors write: duplicate or reserved tensor name '" + t.name + "'");
     }
     const std::size_t elem = safetensors_dtype_size(t.dtype);
-    if (elem == 0) throw UserError("safetensors write: tensor '" + t.name + "': unknown dtype '" + t.dtype + "'");
+    if (elem == 0)
+      throw UserError("safetensors write: tensor '" + t.name + "': unknown dtype '" + t.dtype + "'");
     if (checked_byte_size(t.shape, elem, "safetensors write", t.name) != t.bytes.size()) {
-      throw UserError("safetensors write: tensor '" + t.name + "': byte count does not match dtype and shape");
+      throw UserError("safetensors write: tensor '" + t.name +
+                      "': byte count does not match dtype and shape");
     }
     sorted.push_back(&t);
   }
@@ -195,7 +200,8 @@ std::vector<std::uint8_t> serialize_safetensors(const std::vector<SafeTensorWrit
   }
   std::uint64_t offset = 0;
   for (const auto* t : sorted) {
-    j[t->name] = {{"dtype", t->dtype}, {"shape", t->shape}, {"data_offsets", {offset, offset + t->bytes.size()}}};
+    j[t->name] = {
+        {"dtype", t->dtype}, {"shape", t->shape}, {"data_offsets", {offset, offset + t->bytes.size()}}};
     offset += t->bytes.size();
   }
   std::string header = j.dump();

@@ -46,8 +46,8 @@ struct SafetensorsHeader {
 
 // Parses and validates the header of a safetensors file given its first bytes (at least
 // 8 + N of them, or the whole file) and the total file size. `what` names the file in errors.
-SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes,
-                                           std::uint64_t file_size, const std::string& what);
+SafetensorsHeader parse_safetensors_header(std::span<const std::uint8_t> bytes, std::uint64_t file_size,
+                                           const std::string& what);
 
 // A whole safetensors file read into memory and validated.
 class SafetensorsFile {
@@ -88,6 +88,5 @@ std::vector<std::uint8_t> serialize_safetensors(const std::vector<SafeTensorWrit
 // invalid input (duplicate names, size mismatch, unknown dtype).
 void write_safetensors(const std::filesystem::path& path, const std::vector<SafeTensorWrite>& tensors,
                        const std::map<std::string, std::string>& metadata = {});
-
 
 }  // namespace gp::model

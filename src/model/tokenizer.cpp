@@ -1,15 +1,16 @@
 #include "model/tokenizer.h"
 
-#include <nlohmann/json.hpp>
 #include <zlib.h>
 
 #include <algorithm>
 #include <array>
 #include <climits>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "model/tokenizer_unicode_tables.h"
 
 namespace gp::model {
@@ -122,11 +123,29 @@ void append_fixed(std::u32string& out, char32_t cp) {
   } else if (cp == 0x3000) {
     out.push_back(' ');
   } else {
-    static const std::array<std::pair<char32_t, std::u32string_view>, 23> kLigatures{{
-        {0x0132, U"IJ"}, {0x0133, U"ij"}, {0x0149, U"\u02BCn"}, {0x01F1, U"DZ"}, {0x01F2, U"Dz"}, {0x01F3, U"dz"},
-        {0x01C4, U"D\u017D"}, {0x01C5, U"D\u017E"}, {0x01C6, U"d\u017E"}, {0x01C7, U"LJ"}, {0x01C8, U"Lj"},
-        {0x01C9, U"lj"}, {0x01CA, U"NJ"}, {0x01CB, U"Nj"}, {0x01CC, U"nj"}, {0xFB00, U"ff"}, {0xFB01, U"fi"},
-        {0xFB02, U"fl"}, {0xFB03, U"ffi"}, {0xFB04, U"ffl"}, {0xFB05, U"\u017Ft"}, {0xFB06, U"st"}, {0, U""}}};
+    static const std::array<std::pair<char32_t, std::u32string_view>, 23> kLigatures{{{0x0132, U"IJ"},
+                                                                                      {0x0133, U"ij"},
+                                                                                      {0x0149, U"\u02BCn"},
+                                                                                      {0x01F1, U"DZ"},
+                                                                                      {0x01F2, U"Dz"},
+                                                                                      {0x01F3, U"dz"},
+                                                                                      {0x01C4, U"D\u017D"},
+                                                                                      {0x01C5, U"D\u017E"},
+                                                                                      {0x01C6, U"d\u017E"},
+                                                                                      {0x01C7, U"LJ"},
+                                                                                      {0x01C8, U"Lj"},
+                                                                                      {0x01C9, U"lj"},
+                                                                                      {0x01CA, U"NJ"},
+                                                                                      {0x01CB, U"Nj"},
+                                                                                      {0x01CC, U"nj"},
+                                                                                      {0xFB00, U"ff"},
+                                                                                      {0xFB01, U"fi"},
+                                                                                      {0xFB02, U"fl"},
+                                                                                      {0xFB03, U"ffi"},
+                                                                                      {0xFB04, U"ffl"},
+                                                                                      {0xFB05, U"\u017Ft"},
+                                                                                      {0xFB06, U"st"},
+                                                                                      {0, U""}}};
     for (const auto& [from, to] : kLigatures) {
       if (from == cp) {
         out.append(to);
@@ -158,14 +177,6 @@ const std::array<char32_t, 256>& byte_encoder() {
   return table;
 }
 
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError(path.string() + ": cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 std::string read_gz(const std::filesystem::path& path) {
   gzFile f = gzopen(path.string().c_str(), "rb");
   if (!f) throw UserError(path.string() + ": cannot open");
@@ -183,7 +194,8 @@ std::string read_gz(const std::filesystem::path& path) {
 }
 
 // Merge lines of merges.txt / the bpe file: skip the first (#version) line, keep kClipMerges.
-std::vector<std::pair<std::string, std::string>> parse_merge_lines(const std::string& text, const std::string& what) {
+std::vector<std::pair<std::string, std::string>> parse_merge_lines(const std::string& text,
+                                                                   const std::string& what) {
   std::vector<std::pair<std::string, std::string>> merges;
   std::istringstream in(text);
   std::string line;
@@ -194,7 +206,8 @@ std::vector<std::pair<std::string, std::string>> parse_merge_lines(const std::st
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     const auto sp = line.find(' ');
-    if (sp == std::string::npos || sp == 0 || sp + 1 >= line.size() || line.find(' ', sp + 1) != std::string::npos) {
+    if (sp == std::string::npos || sp == 0 || sp + 1 >= line.size() ||
+        line.find(' ', sp + 1) != std::string::npos) {
       throw UserError(what + ": line " + std::to_string(lineno) + " is not a merge 'a b': '" + line + "'");
     }
     merges.emplace_back(line.substr(0, sp), line.substr(sp + 1));
@@ -272,7 +285,8 @@ ClipTokenizer::ClipTokenizer(std::unordered_map<std::string, std::int64_t> vocab
     : vocab_(std::move(vocab)), what_(std::move(what)) {
   std::int64_t max_id = -1;
   for (const auto& [tok, id] : vocab_) {
-    if (id < 0 || id > INT32_MAX) throw UserError(what_ + ": token '" + tok + "' has a bad id " + std::to_string(id));
+    if (id < 0 || id > INT32_MAX)
+      throw UserError(what_ + ": token '" + tok + "' has a bad id " + std::to_string(id));
     max_id = std::max(max_id, id);
   }
   id_to_token_.assign(static_cast<std::size_t>(max_id + 1), std::string());
@@ -282,7 +296,8 @@ ClipTokenizer::ClipTokenizer(std::unordered_map<std::string, std::int64_t> vocab
   }
   auto special = [&](const char* name) {
     auto it = vocab_.find(name);
-    if (it == vocab_.end()) throw UserError(what_ + ": vocabulary lacks the special token " + std::string(name));
+    if (it == vocab_.end())
+      throw UserError(what_ + ": vocabulary lacks the special token " + std::string(name));
     return it->second;
   };
   bos_id_ = special("<|startoftext|>");
@@ -291,27 +306,29 @@ ClipTokenizer::ClipTokenizer(std::unordered_map<std::string, std::int64_t> vocab
   for (int b = 0; b < 256; ++b) {
     std::string sym;
     append_utf8(sym, byte_encoder()[b]);
-    if (!vocab_.count(sym)) throw UserError(what_ + ": vocabulary lacks the byte symbol for byte " + std::to_string(b));
+    if (!vocab_.count(sym))
+      throw UserError(what_ + ": vocabulary lacks the byte symbol for byte " + std::to_string(b));
   }
 }
 
 ClipTokenizer ClipTokenizer::from_vocab_merges(const std::filesystem::path& vocab_json,
                                                const std::filesystem::path& merges_txt) {
-  auto j = nlohmann::json::parse(read_text(vocab_json), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw UserError(vocab_json.string() + ": not a JSON object");
+  const nlohmann::json j = read_json_file(vocab_json);
+  if (!j.is_object()) throw UserError(vocab_json.string() + ": not a JSON object");
   std::unordered_map<std::string, std::int64_t> vocab;
   for (auto it = j.begin(); it != j.end(); ++it) {
-    if (!it.value().is_number_integer()) throw UserError(vocab_json.string() + ": id of '" + it.key() + "' is not an integer");
+    if (!it.value().is_number_integer())
+      throw UserError(vocab_json.string() + ": id of '" + it.key() + "' is not an integer");
     vocab.emplace(it.key(), it.value().get<std::int64_t>());
   }
-  return ClipTokenizer(std::move(vocab), parse_merge_lines(read_text(merges_txt), merges_txt.string()),
+  return ClipTokenizer(std::move(vocab), parse_merge_lines(read_text_file(merges_txt), merges_txt.string()),
                        vocab_json.parent_path().string());
 }
 
 ClipTokenizer ClipTokenizer::from_tokenizer_json(const std::filesystem::path& path) {
   const std::string what = path.string();
-  auto j = nlohmann::json::parse(read_text(path), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw UserError(what + ": not a JSON object");
+  const nlohmann::json j = read_json_file(path);
+  if (!j.is_object()) throw UserError(what + ": not a JSON object");
   auto model = j.find("model");
   if (model == j.end() || !model->is_object()) throw UserError(what + ": no 'model' object");
   auto v = model->find("vocab");
@@ -321,7 +338,8 @@ ClipTokenizer ClipTokenizer::from_tokenizer_json(const std::filesystem::path& pa
   }
   std::unordered_map<std::string, std::int64_t> vocab;
   for (auto it = v->begin(); it != v->end(); ++it) {
-    if (!it.value().is_number_integer()) throw UserError(what + ": id of '" + it.key() + "' is not an integer");
+    if (!it.value().is_number_integer())
+      throw UserError(what + ": id of '" + it.key() + "' is not an integer");
     vocab.emplace(it.key(), it.value().get<std::int64_t>());
   }
   if (auto added = j.find("added_tokens"); added != j.end() && added->is_array()) {
@@ -373,14 +391,17 @@ ClipTokenizer ClipTokenizer::from_bpe_gz(const std::filesystem::path& path) {
 }
 
 ClipTokenizer ClipTokenizer::from_directory(const std::filesystem::path& dir) {
-  if (std::filesystem::is_regular_file(dir / "vocab.json") && std::filesystem::is_regular_file(dir / "merges.txt")) {
+  if (std::filesystem::is_regular_file(dir / "vocab.json") &&
+      std::filesystem::is_regular_file(dir / "merges.txt")) {
     return from_vocab_merges(dir / "vocab.json", dir / "merges.txt");
   }
-  if (std::filesystem::is_regular_file(dir / "tokenizer.json")) return from_tokenizer_json(dir / "tokenizer.json");
+  if (std::filesystem::is_regular_file(dir / "tokenizer.json"))
+    return from_tokenizer_json(dir / "tokenizer.json");
   if (std::filesystem::is_regular_file(dir / "bpe_simple_vocab_16e6.txt.gz")) {
     return from_bpe_gz(dir / "bpe_simple_vocab_16e6.txt.gz");
   }
-  throw UserError(dir.string() + ": no tokenizer files (vocab.json + merges.txt, tokenizer.json, or "
+  throw UserError(dir.string() +
+                  ": no tokenizer files (vocab.json + merges.txt, tokenizer.json, or "
                   "bpe_simple_vocab_16e6.txt.gz)");
 }
 
@@ -441,11 +462,13 @@ std::vector<std::int64_t> ClipTokenizer::encode(std::string_view text) const {
   return ids;
 }
 
-std::vector<std::int64_t> ClipTokenizer::tokenize(std::string_view text, std::int64_t context_length, bool pad,
-                                                  std::vector<std::int64_t>* attention_mask) const {
-  if (context_length < 2) throw UserError("tokenizer: context_length must be >= 2, got " + std::to_string(context_length));
+std::vector<std::int64_t> ClipTokenizer::tokenize(std::string_view text, std::int64_t context_length,
+                                                  bool pad, std::vector<std::int64_t>* attention_mask) const {
+  if (context_length < 2)
+    throw UserError("tokenizer: context_length must be >= 2, got " + std::to_string(context_length));
   auto body = encode(text);
-  if (static_cast<std::int64_t>(body.size()) > context_length - 2) body.resize(static_cast<std::size_t>(context_length - 2));
+  if (static_cast<std::int64_t>(body.size()) > context_length - 2)
+    body.resize(static_cast<std::size_t>(context_length - 2));
   std::vector<std::int64_t> ids;
   ids.reserve(static_cast<std::size_t>(context_length));
   ids.push_back(bos_id_);
@@ -463,7 +486,8 @@ std::vector<std::int64_t> ClipTokenizer::tokenize(std::string_view text, std::in
 std::string ClipTokenizer::decode(const std::vector<std::int64_t>& ids) const {
   std::string joined;
   for (auto id : ids) {
-    if (id == bos_id_ || id == eos_id_ || id < 0 || id >= static_cast<std::int64_t>(id_to_token_.size())) continue;
+    if (id == bos_id_ || id == eos_id_ || id < 0 || id >= static_cast<std::int64_t>(id_to_token_.size()))
+      continue;
     joined += id_to_token_[static_cast<std::size_t>(id)];
   }
   std::array<int, 0x200> decoder{};
@@ -479,9 +503,15 @@ std::string ClipTokenizer::decode(const std::vector<std::int64_t>& ids) const {
     }
     std::size_t len = 1;
     const auto c = static_cast<unsigned char>(joined[pos]);
-    if (c >= 0xF0) len = 4; else if (c >= 0xE0) len = 3; else if (c >= 0xC0) len = 2;
+    if (c >= 0xF0)
+      len = 4;
+    else if (c >= 0xE0)
+      len = 3;
+    else if (c >= 0xC0)
+      len = 2;
     decode_utf8(joined.substr(pos, len), cps, true);
-    if (!cps.empty() && cps[0] < decoder.size() && decoder[cps[0]] >= 0) bytes.push_back(static_cast<char>(decoder[cps[0]]));
+    if (!cps.empty() && cps[0] < decoder.size() && decoder[cps[0]] >= 0)
+      bytes.push_back(static_cast<char>(decoder[cps[0]]));
     pos += len;
   }
   decode_utf8(bytes, cps, true);

@@ -53,7 +53,8 @@ class ClipTokenizer {
   // [bos] + encode(text)[:context_length-2] + [eos] + pad_id ... (length context_length when
   // pad, else the unpadded length). attention_mask, when given, gets 1 per real token, 0 per pad.
   std::vector<std::int64_t> tokenize(std::string_view text, std::int64_t context_length = kClipContextLength,
-                                     bool pad = true, std::vector<std::int64_t>* attention_mask = nullptr) const;
+                                     bool pad = true,
+                                     std::vector<std::int64_t>* attention_mask = nullptr) const;
   // Inverse of encode (specials dropped, "</w>" -> space, trimmed); invalid UTF-8 -> U+FFFD.
   std::string decode(const std::vector<std::int64_t>& ids) const;
 

@@ -42,9 +42,9 @@ void decode_camera(const io::LeRobotDataset& ds, std::int64_t ep, const std::str
       throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key + " has " +
                       std::to_string(t) + " frames, the episode " + std::to_string(length));
     if (img.width != out.size(3) || img.height != out.size(2))
-      throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key + " frame is " +
-                      std::to_string(img.width) + "x" + std::to_string(img.height) + ", info.json says " +
-                      std::to_string(out.size(3)) + "x" + std::to_string(out.size(2)));
+      throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key +
+                      " frame is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                      ", info.json says " + std::to_string(out.size(3)) + "x" + std::to_string(out.size(2)));
     copy_chw(img, base + static_cast<std::size_t>(first + t) * frame_bytes);
   }
 }
@@ -62,11 +62,12 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
   if (left.width != right.width || left.height != right.height)
     throw UserError(root.string() + ": the two wrist cameras differ in size");
   const int g = options.gaze_grid;
-  const bool stored_heatmap =
-      g > 0 && ds.has_feature("observation.gaze_heatmap") &&
-      ds.features()["observation.gaze_heatmap"].value("shape", nlohmann::json::array()) == nlohmann::json::array({g * g});
+  const bool stored_heatmap = g > 0 && ds.has_feature("observation.gaze_heatmap") &&
+                              ds.features()["observation.gaze_heatmap"].value(
+                                  "shape", nlohmann::json::array()) == nlohmann::json::array({g * g});
   if (g > 0 && !stored_heatmap && !ds.has_feature("observation.gaze"))
-    throw UserError(root.string() + ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
+    throw UserError(root.string() +
+                    ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
                     std::to_string(g * g) + " values)");
 
   PolicyData d;
@@ -81,7 +82,8 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
     auto it = truth.find(m.episode_index);
     e.task = it != truth.end() ? train::sim_truth_task(it->second) : "";
     if (e.task.empty()) e.task = e.instruction;
-    if (!options.tasks.empty() && std::find(options.tasks.begin(), options.tasks.end(), e.task) == options.tasks.end())
+    if (!options.tasks.empty() &&
+        std::find(options.tasks.begin(), options.tasks.end(), e.task) == options.tasks.end())
       continue;
     e.first = total;
     e.length = m.length;
@@ -105,12 +107,15 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
     const auto cols = ds.read_columns(e.episode_index);
     auto fill = [&](const char* name, torch::Tensor& dst) {
       const io::Column& c = cols.at(name);
-      if (c.dim != 14) throw UserError(root.string() + ": '" + name + "' has " + std::to_string(c.dim) + " values, the policy needs 14");
+      if (c.dim != 14)
+        throw UserError(root.string() + ": '" + name + "' has " + std::to_string(c.dim) +
+                        " values, the policy needs 14");
       auto* p = dst.data_ptr<float>() + e.first * 14;
       for (std::int64_t k = 0; k < e.length * 14; ++k) {
         const double v = c.values[static_cast<std::size_t>(k)];
         if (!std::isfinite(v))
-          throw UserError(root.string() + ": episode " + std::to_string(e.episode_index) + " '" + name + "' holds a non-finite value");
+          throw UserError(root.string() + ": episode " + std::to_string(e.episode_index) + " '" + name +
+                          "' holds a non-finite value");
         p[k] = static_cast<float>(v);
       }
     };
@@ -120,22 +125,26 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
       auto* p = d.gaze_target.data_ptr<float>() + e.first * g * g;
       if (stored_heatmap) {
         const io::Column& c = cols.at("observation.gaze_heatmap");
-        for (std::int64_t k = 0; k < e.length * g * g; ++k) p[k] = static_cast<float>(c.values[static_cast<std::size_t>(k)]);
+        for (std::int64_t k = 0; k < e.length * g * g; ++k)
+          p[k] = static_cast<float>(c.values[static_cast<std::size_t>(k)]);
       } else {
         const io::Column& gz = cols.at("observation.gaze");
         auto valid = cols.find("observation.gaze_valid");
         for (std::int64_t t = 0; t < e.length; ++t) {
           std::optional<Vec2> pt;
           const bool ok = valid == cols.end() || valid->second.at(t) != 0.0;
-          if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1))) pt = Vec2{gz.at(t, 0), gz.at(t, 1)};
+          if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1)))
+            pt = Vec2{gz.at(t, 0), gz.at(t, 1)};
           const auto h = prompt::gaze_heatmap(pt, head.width, head.height, g, 1.0);
           std::copy(h.begin(), h.end(), p + t * g * g);
         }
       }
     }
-    auto [it, added] = instruction_index.emplace(e.instruction, static_cast<std::int32_t>(d.instructions.size()));
+    auto [it, added] =
+        instruction_index.emplace(e.instruction, static_cast<std::int32_t>(d.instructions.size()));
     if (added) d.instructions.push_back(e.instruction);
-    std::fill(d.frame_instruction.begin() + e.first, d.frame_instruction.begin() + e.first + e.length, it->second);
+    std::fill(d.frame_instruction.begin() + e.first, d.frame_instruction.begin() + e.first + e.length,
+              it->second);
     decode_camera(ds, e.episode_index, kHeadKey, e.length, d.head, e.first);
     decode_camera(ds, e.episode_index, kLeftKey, e.length, d.left, e.first);
     decode_camera(ds, e.episode_index, kRightKey, e.length, d.right, e.first);
@@ -145,7 +154,10 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
 }
 
 nlohmann::json NormStats::to_json() const {
-  return {{"state_mean", state_mean}, {"state_std", state_std}, {"action_mean", action_mean}, {"action_std", action_std}};
+  return {{"state_mean", state_mean},
+          {"state_std", state_std},
+          {"action_mean", action_mean},
+          {"action_std", action_std}};
 }
 
 NormStats NormStats::from_json(const nlohmann::json& j, const std::string& source) {
@@ -154,7 +166,8 @@ NormStats NormStats::from_json(const nlohmann::json& j, const std::string& sourc
     if (!j.contains(key) || !j[key].is_array() || j[key].size() != 14)
       throw UserError(source + ": field 'norm." + std::string(key) + "' must be an array of 14 numbers");
     for (const auto& x : j[key]) {
-      if (!x.is_number()) throw UserError(source + ": field 'norm." + std::string(key) + "' must hold numbers");
+      if (!x.is_number())
+        throw UserError(source + ": field 'norm." + std::string(key) + "' must hold numbers");
       v.push_back(x.get<float>());
     }
   };

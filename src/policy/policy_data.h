@@ -14,11 +14,10 @@
 
 #include <torch/torch.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -40,10 +39,10 @@ struct PolicyData {
   std::filesystem::path root;
   int fps = 15;
   std::vector<PolicyEpisode> episodes;
-  torch::Tensor head, left, right;  // uint8 [N,3,H,W]
-  torch::Tensor state, action;      // float32 [N,14]
-  torch::Tensor gaze_target;        // float32 [N,G*G], undefined unless requested
-  std::vector<std::string> instructions;  // distinct, in order of first appearance
+  torch::Tensor head, left, right;              // uint8 [N,3,H,W]
+  torch::Tensor state, action;                  // float32 [N,14]
+  torch::Tensor gaze_target;                    // float32 [N,G*G], undefined unless requested
+  std::vector<std::string> instructions;        // distinct, in order of first appearance
   std::vector<std::int32_t> frame_instruction;  // [N] index into instructions
   std::int64_t frames() const { return state.defined() ? state.size(0) : 0; }
 };

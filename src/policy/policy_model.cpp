@@ -10,12 +10,22 @@ namespace gp::policy {
 namespace F = torch::nn::functional;
 
 nlohmann::json PolicyConfig::to_json() const {
-  return {{"head_size", head_size},     {"wrist_width", wrist_width},   {"wrist_height", wrist_height},
-          {"patch", patch},             {"wrist_patch", wrist_patch},   {"dim", dim},
-          {"heads", heads},             {"spatial_channels", spatial_channels},
-          {"spatial_out", spatial_out}, {"wrist_out", wrist_out},       {"trunk", trunk},
-          {"horizon", horizon},         {"state_dim", state_dim},       {"action_dim", action_dim},
-          {"text_width", text_width},   {"delta_joints", delta_joints}};
+  return {{"head_size", head_size},
+          {"wrist_width", wrist_width},
+          {"wrist_height", wrist_height},
+          {"patch", patch},
+          {"wrist_patch", wrist_patch},
+          {"dim", dim},
+          {"heads", heads},
+          {"spatial_channels", spatial_channels},
+          {"spatial_out", spatial_out},
+          {"wrist_out", wrist_out},
+          {"trunk", trunk},
+          {"horizon", horizon},
+          {"state_dim", state_dim},
+          {"action_dim", action_dim},
+          {"text_width", text_width},
+          {"delta_joints", delta_joints}};
 }
 
 PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
@@ -23,10 +33,12 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   PolicyConfig c;
   auto get = [&](const char* key, int& field) {
     if (!j.contains(key)) return;
-    if (!j[key].is_number_integer()) throw UserError(std::string("policy config: '") + key + "' must be an integer");
+    if (!j[key].is_number_integer())
+      throw UserError(std::string("policy config: '") + key + "' must be an integer");
     field = j[key].get<int>();
-    if (field <= 0) throw UserError(std::string("policy config: '") + key + "' must be positive, got " +
-                                    std::to_string(field));
+    if (field <= 0)
+      throw UserError(std::string("policy config: '") + key + "' must be positive, got " +
+                      std::to_string(field));
   };
   get("head_size", c.head_size);
   get("wrist_width", c.wrist_width);
@@ -48,11 +60,12 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
     c.delta_joints = j["delta_joints"].get<bool>();
   }
   if (c.head_size % (2 * c.patch) != 0)
-    throw UserError("policy config: head_size " + std::to_string(c.head_size) + " is not a multiple of 2 * patch (" +
-                    std::to_string(2 * c.patch) + ")");
+    throw UserError("policy config: head_size " + std::to_string(c.head_size) +
+                    " is not a multiple of 2 * patch (" + std::to_string(2 * c.patch) + ")");
   if (c.wrist_width % (2 * c.wrist_patch) != 0 || c.wrist_height % (2 * c.wrist_patch) != 0)
-    throw UserError("policy config: wrist size " + std::to_string(c.wrist_width) + "x" + std::to_string(c.wrist_height) +
-                    " is not a multiple of 2 * wrist_patch (" + std::to_string(2 * c.wrist_patch) + ")");
+    throw UserError("policy config: wrist size " + std::to_string(c.wrist_width) + "x" +
+                    std::to_string(c.wrist_height) + " is not a multiple of 2 * wrist_patch (" +
+                    std::to_string(2 * c.wrist_patch) + ")");
   if (c.dim % c.heads != 0)
     throw UserError("policy config: dim " + std::to_string(c.dim) + " is not a multiple of heads " +
                     std::to_string(c.heads));
@@ -86,7 +99,8 @@ VisuomotorPolicyImpl::VisuomotorPolicyImpl(PolicyConfig c) : config_(std::move(c
   v_ = register_module("v", torch::nn::Linear(d, d));
   o_ = register_module("o", torch::nn::Linear(d, d));
   spatial_ = register_module("spatial", torch::nn::Conv2d(conv(d, config_.spatial_channels, 1, 1)));
-  spatial_fc_ = register_module("spatial_fc", torch::nn::Linear(config_.spatial_channels * g * g, config_.spatial_out));
+  spatial_fc_ =
+      register_module("spatial_fc", torch::nn::Linear(config_.spatial_channels * g * g, config_.spatial_out));
   const int wp = config_.wrist_patch;
   const int wcells = (config_.wrist_width / (2 * wp)) * (config_.wrist_height / (2 * wp));
   wl1_ = register_module("wl1", torch::nn::Conv2d(conv(3, 16, wp, wp)));
@@ -109,23 +123,24 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
   const int d = config_.dim, nh = config_.heads, hd = d / nh;
   auto x = F::gelu(head1_(scale_image(head)));
   x = F::gelu(head2_(x));
-  x = F::gelu(head3_(x));  // [B,D,G,G]
+  x = F::gelu(head3_(x));                                         // [B,D,G,G]
   auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
   const std::int64_t n = tokens.size(1);
 
-  const auto mask = text_mask.to(torch::kBool);                       // [B,T]
-  const auto maskf = mask.to(torch::kFloat32).unsqueeze(-1);          // [B,T,1]
-  const auto denom = maskf.sum(1).clamp_min(1.0);                     // [B,1]
-  auto t = ln_text_(text_proj_(text));                                // [B,T,D]
+  const auto mask = text_mask.to(torch::kBool);               // [B,T]
+  const auto maskf = mask.to(torch::kFloat32).unsqueeze(-1);  // [B,T,1]
+  const auto denom = maskf.sum(1).clamp_min(1.0);             // [B,1]
+  auto t = ln_text_(text_proj_(text));                        // [B,T,D]
   const std::int64_t nt = t.size(1);
-  auto q = q_(t).view({b, nt, nh, hd}).transpose(1, 2);               // [B,H,T,hd]
-  auto k = k_(tokens).view({b, n, nh, hd}).transpose(1, 2);           // [B,H,N,hd]
-  auto v = v_(tokens).view({b, n, nh, hd}).transpose(1, 2);           // [B,H,N,hd]
-  auto attn = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(hd))), -1);  // [B,H,T,N]
-  auto l2v_tok = o_(torch::matmul(attn, v).transpose(1, 2).reshape({b, nt, d}));  // [B,T,D]
-  auto l2v = (l2v_tok * maskf).sum(1) / denom;                                   // [B,D]
-  auto attention = (attn.mean(1) * maskf).sum(1) / denom;                        // [B,N]
-  auto text_pooled = (t * maskf).sum(1) / denom;                                 // [B,D]
+  auto q = q_(t).view({b, nt, nh, hd}).transpose(1, 2);      // [B,H,T,hd]
+  auto k = k_(tokens).view({b, n, nh, hd}).transpose(1, 2);  // [B,H,N,hd]
+  auto v = v_(tokens).view({b, n, nh, hd}).transpose(1, 2);  // [B,H,N,hd]
+  auto attn =
+      torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(hd))), -1);  // [B,H,T,N]
+  auto l2v_tok = o_(torch::matmul(attn, v).transpose(1, 2).reshape({b, nt, d}));                  // [B,T,D]
+  auto l2v = (l2v_tok * maskf).sum(1) / denom;                                                    // [B,D]
+  auto attention = (attn.mean(1) * maskf).sum(1) / denom;                                         // [B,N]
+  auto text_pooled = (t * maskf).sum(1) / denom;                                                  // [B,D]
 
   auto spatial = F::gelu(spatial_fc_(F::gelu(spatial_(x)).flatten(1)));  // [B,spatial_out]
   auto wl = F::gelu(wl_fc_(F::gelu(wl2_(F::gelu(wl1_(scale_image(left))))).flatten(1)));
@@ -156,8 +171,8 @@ torch::Tensor chunk_l1_loss(const torch::Tensor& pred, const torch::Tensor& targ
 }
 
 torch::Tensor attention_kl_loss(const torch::Tensor& attention, const torch::Tensor& target) {
-  const auto mass = target.sum(1);                      // [B]
-  const auto valid = (mass > 0).to(torch::kFloat32);    // [B]
+  const auto mass = target.sum(1);                    // [B]
+  const auto valid = (mass > 0).to(torch::kFloat32);  // [B]
   const auto tgt = target / mass.clamp_min(1e-12).unsqueeze(1);
   const auto kl = (tgt * (tgt.clamp_min(1e-12).log() - attention.clamp_min(1e-12).log())).sum(1);  // [B]
   return (kl * valid).sum() / valid.sum().clamp_min(1.0);

@@ -26,7 +26,6 @@
 
 #include <cstdint>
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 namespace gp::policy {
@@ -76,10 +75,12 @@ class VisuomotorPolicyImpl : public torch::nn::Module {
   PolicyConfig config_;
   torch::nn::Conv2d head1_{nullptr}, head2_{nullptr}, head3_{nullptr}, spatial_{nullptr};
   torch::Tensor pos_;  // [G*G, D]
-  torch::nn::Linear text_proj_{nullptr}, q_{nullptr}, k_{nullptr}, v_{nullptr}, o_{nullptr}, spatial_fc_{nullptr};
+  torch::nn::Linear text_proj_{nullptr}, q_{nullptr}, k_{nullptr}, v_{nullptr}, o_{nullptr},
+      spatial_fc_{nullptr};
   torch::nn::LayerNorm ln_text_{nullptr}, ln_tokens_{nullptr};
   torch::nn::Conv2d wl1_{nullptr}, wl2_{nullptr}, wr1_{nullptr}, wr2_{nullptr};
-  torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr}, out_{nullptr};
+  torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr},
+      out_{nullptr};
 };
 TORCH_MODULE(VisuomotorPolicy);
 

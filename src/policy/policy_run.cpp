@@ -1,16 +1,16 @@
 #include "policy/policy_run.h"
-#include "model/device.h"
 
 #include <fstream>
 #include <map>
 #include <mutex>
 
 #include "core/error.h"
+#include "core/json_file.h"
+#include "model/device.h"
 #include "model/predictor_run.h"
 #include "policy/policy_data.h"
 #include "policy/policy_model.h"
 #include "runtime/cue_factory.h"
-#include "core/json_file.h"
 
 namespace gp::policy {
 
@@ -31,17 +31,17 @@ PolicyRunner::PolicyRunner() : impl_(std::make_unique<Impl>()) {}
 PolicyRunner::~PolicyRunner() = default;
 
 bool PolicyRunner::is_policy_run(const std::filesystem::path& dir) {
-  std::ifstream in(dir / "run.json");
-  if (!in) return false;
+  if (!std::filesystem::is_regular_file(dir / "run.json")) return false;
   try {
-    const auto j = nlohmann::json::parse(in);
+    const auto j = read_json_file(dir / "run.json");
     return j.is_object() && j.value("kind", "") == "gazeprompt-policy";
-  } catch (const std::exception&) {
+  } catch (const UserError&) {
     return false;
   }
 }
 
-std::shared_ptr<PolicyRunner> PolicyRunner::load(const std::filesystem::path& dir, const std::string& device) {
+std::shared_ptr<PolicyRunner> PolicyRunner::load(const std::filesystem::path& dir,
+                                                 const std::string& device) {
   const auto run_json = dir / "run.json";
   std::shared_ptr<PolicyRunner> r(new PolicyRunner());
   auto& m = *r->impl_;
@@ -109,7 +109,8 @@ std::vector<float> PolicyRunner::act(const PolicyInput& in) {
   const auto raw_state = state;
   state = (state - m.s_mean) / m.s_std;
   auto it = m.text_cache.find(in.instruction);
-  if (it == m.text_cache.end()) it = m.text_cache.emplace(in.instruction, m.encoders->encode_text(in.instruction)).first;
+  if (it == m.text_cache.end())
+    it = m.text_cache.emplace(in.instruction, m.encoders->encode_text(in.instruction)).first;
   auto out = m.model->forward(head, left, right, state, it->second.tokens, it->second.mask);
   auto actions = (out.actions[0] * m.a_std + m.a_mean + m.dmask * raw_state).contiguous().cpu();  // [H,14]
   auto att = out.attention[0].contiguous().cpu();

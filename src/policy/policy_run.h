@@ -13,10 +13,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/image.h"
 
@@ -32,7 +31,8 @@ class PolicyRunner {
  public:
   // Reads RUN/run.json (kind "gazeprompt-policy"), the text tower and RUN/model.pt.
   // gp::UserError naming the file when anything is missing or does not match.
-  static std::shared_ptr<PolicyRunner> load(const std::filesystem::path& run_dir, const std::string& device = "cpu");
+  static std::shared_ptr<PolicyRunner> load(const std::filesystem::path& run_dir,
+                                            const std::string& device = "cpu");
   ~PolicyRunner();
   std::vector<float> act(const PolicyInput& input);
   // Language-to-vision attention of the last act() over the head patch grid, [G*G] row-major.

@@ -6,13 +6,13 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/json_file.h"
+#include "core/progress.h"
 #include "core/version.h"
 #include "policy/policy_data.h"
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
 #include "train/encoder_choice.h"
-#include "core/progress.h"
-#include "core/json_file.h"
 #include "train/trainer.h"
 
 namespace gp::policy {
@@ -25,7 +25,8 @@ double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 torch::Tensor vec_tensor(const std::vector<float>& v) { return torch::tensor(v, torch::kFloat32); }
 
 // Text tokens of every instruction, padded to the longest: [I,T,Dt] and mask [I,T].
-std::pair<torch::Tensor, torch::Tensor> text_bank(model::FrozenEncoders& enc, const std::vector<std::string>& instr) {
+std::pair<torch::Tensor, torch::Tensor> text_bank(model::FrozenEncoders& enc,
+                                                  const std::vector<std::string>& instr) {
   std::vector<model::TextTokens> t;
   std::int64_t longest = 1;
   for (const auto& s : instr) {
@@ -78,12 +79,13 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   result.load_seconds = since(t_load);
   cfg.head_size = static_cast<int>(data.head.size(3));
   if (data.head.size(2) != data.head.size(3))
-    throw UserError(o.dataset.string() + ": the head camera must be square, got " + std::to_string(data.head.size(3)) +
-                    "x" + std::to_string(data.head.size(2)));
+    throw UserError(o.dataset.string() + ": the head camera must be square, got " +
+                    std::to_string(data.head.size(3)) + "x" + std::to_string(data.head.size(2)));
   cfg.wrist_width = static_cast<int>(data.left.size(3));
   cfg.wrist_height = static_cast<int>(data.left.size(2));
-  log("policy-train: " + std::to_string(data.episodes.size()) + " episodes, " + std::to_string(data.frames()) +
-      " frames decoded in " + std::to_string(static_cast<int>(result.load_seconds)) + " s");
+  log("policy-train: " + std::to_string(data.episodes.size()) + " episodes, " +
+      std::to_string(data.frames()) + " frames decoded in " +
+      std::to_string(static_cast<int>(result.load_seconds)) + " s");
 
   std::vector<train::GazeEpisode> ge;
   std::map<std::int64_t, std::int64_t> position_of;
@@ -96,10 +98,13 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     position_of[g.episode_index] = static_cast<std::int64_t>(i);
   }
   train::Split split;
-  if (o.resume && std::filesystem::exists(run_json)) split = train::Split::from_json(gp::read_json_file(run_json).at("split"));
-  else split = train::split_episodes(ge, o.val_fraction, o.seed);
+  if (o.resume && std::filesystem::exists(run_json))
+    split = train::Split::from_json(gp::read_json_file(run_json).at("split"));
+  else
+    split = train::split_episodes(ge, o.val_fraction, o.seed);
   if (split.train.empty() || split.val.empty())
-    throw UserError(o.dataset.string() + ": need at least 2 episodes of some task for a train/validation split");
+    throw UserError(o.dataset.string() +
+                    ": need at least 2 episodes of some task for a train/validation split");
   std::vector<std::int64_t> train_pos, val_pos;
   for (auto e : split.train) train_pos.push_back(position_of.at(e));
   for (auto e : split.val) val_pos.push_back(position_of.at(e));
@@ -120,9 +125,10 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     norm = compute_norm_stats(data, train_pos, delta_mask(cfg), chunk_rows);
   const auto s_mean = vec_tensor(norm.state_mean), s_std = vec_tensor(norm.state_std);
   const auto a_mean = vec_tensor(norm.action_mean), a_std = vec_tensor(norm.action_std);
-  const auto state_n = (data.state - s_mean) / s_std;   // [N,14]
-  const auto dmask = delta_mask(cfg);  // [14]
-  const auto instr_of = torch::tensor(std::vector<std::int64_t>(data.frame_instruction.begin(), data.frame_instruction.end()));
+  const auto state_n = (data.state - s_mean) / s_std;  // [N,14]
+  const auto dmask = delta_mask(cfg);                  // [14]
+  const auto instr_of =
+      torch::tensor(std::vector<std::int64_t>(data.frame_instruction.begin(), data.frame_instruction.end()));
 
   std::vector<train::Sample> samples;
   std::vector<std::string> sample_tasks;
@@ -225,7 +231,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     for (std::int64_t s = 0; s < steps_per_epoch; ++s) {
       const auto t_step = Clock::now();
       std::vector<std::int64_t> rows;
-      for (std::int64_t i = s * o.batch_size; i < std::min<std::int64_t>(per_epoch, (s + 1) * o.batch_size); ++i)
+      for (std::int64_t i = s * o.batch_size; i < std::min<std::int64_t>(per_epoch, (s + 1) * o.batch_size);
+           ++i)
         rows.push_back(sample_row[order[static_cast<std::size_t>(i)]]);
       const Batch b = make_batch(rows);
       const double lr = train::learning_rate(step, total_steps, o.lr, o.min_lr, o.warmup_steps);
@@ -245,7 +252,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
       l1_sum += l1v * static_cast<double>(rows.size());
       l1_n += static_cast<std::int64_t>(rows.size());
       nlohmann::json m = {{"kind", "step"}, {"step", step}, {"epoch", epoch}, {"loss", loss.item<double>()},
-                          {"l1", l1v}, {"lr", lr}};
+                          {"l1", l1v},      {"lr", lr}};
       if (kl.defined()) m["kl"] = kl.item<double>();
       std::fprintf(metrics, "%s\n", m.dump().c_str());
       ++step;
@@ -261,8 +268,9 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     {
       torch::NoGradGuard ng;
       for (std::size_t i = 0; i < val_rows.size(); i += 256) {
-        std::vector<std::int64_t> rows(val_rows.begin() + static_cast<std::ptrdiff_t>(i),
-                                       val_rows.begin() + static_cast<std::ptrdiff_t>(std::min(val_rows.size(), i + 256)));
+        std::vector<std::int64_t> rows(
+            val_rows.begin() + static_cast<std::ptrdiff_t>(i),
+            val_rows.begin() + static_cast<std::ptrdiff_t>(std::min(val_rows.size(), i + 256)));
         const Batch b = make_batch(rows);
         auto out = model->forward(b.head, b.left, b.right, b.state, b.text, b.mask);
         val_sum += chunk_l1_loss(out.actions, b.target).item<double>() * static_cast<double>(rows.size());
@@ -282,18 +290,24 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     ++epochs_now;
     const double secs = since(t_epoch);
     std::fprintf(metrics, "%s\n",
-                 nlohmann::json({{"kind", "epoch"}, {"epoch", epoch}, {"train_l1", train_l1}, {"val_l1", val_l1},
+                 nlohmann::json({{"kind", "epoch"},
+                                 {"epoch", epoch},
+                                 {"train_l1", train_l1},
+                                 {"val_l1", val_l1},
                                  {"seconds", secs}})
                      .dump()
                      .c_str());
     std::fflush(metrics);
     train::save_checkpoint_dir(o.out, *model, opt,
-                               {{"epochs_done", epochs_done}, {"step", step}, {"best_epoch", best_epoch},
-                                {"best_val_l1", best_val}, {"commit", git_commit()}},
+                               {{"epochs_done", epochs_done},
+                                {"step", step},
+                                {"best_epoch", best_epoch},
+                                {"best_val_l1", best_val},
+                                {"commit", git_commit()}},
                                "model.pt", "policy weights");
     char line[160];
-    std::snprintf(line, sizeof line, "policy-train: epoch %d/%d train l1 %.4f val l1 %.4f (%.0f s)", epoch + 1,
-                  o.epochs, train_l1, val_l1, secs);
+    std::snprintf(line, sizeof line, "policy-train: epoch %d/%d train l1 %.4f val l1 %.4f (%.0f s)",
+                  epoch + 1, o.epochs, train_l1, val_l1, secs);
     log(line);
   }
   std::fclose(metrics);
@@ -304,7 +318,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   result.seconds = since(t_start);
   result.step_ms = steps_now > 0 ? 1000.0 * step_seconds / static_cast<double>(steps_now) : 0.0;
   if (epochs_done >= o.epochs) {
-    run["done"] = {{"epochs", epochs_done}, {"best_epoch", best_epoch}, {"best_val_l1", best_val}, {"steps", step}};
+    run["done"] = {
+        {"epochs", epochs_done}, {"best_epoch", best_epoch}, {"best_val_l1", best_val}, {"steps", step}};
     gp::write_json_atomic(run_json, run);
   }
   return result;

@@ -26,10 +26,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "policy/policy_model.h"
 
@@ -40,8 +39,8 @@ struct PolicyTrainOptions {
   std::filesystem::path out;
   std::vector<std::string> tasks;  // empty: every task in the dataset
   double aux_gaze_weight = 0.0;
-  std::string clip_dir;            // empty: the tiny random text tower (train/encoder_choice.h)
-  PolicyConfig config;             // sizes from the dataset overwrite head/wrist/text fields
+  std::string clip_dir;  // empty: the tiny random text tower (train/encoder_choice.h)
+  PolicyConfig config;   // sizes from the dataset overwrite head/wrist/text fields
   int epochs = 20;
   int batch_size = 64;
   double lr = 1e-3;
@@ -50,7 +49,7 @@ struct PolicyTrainOptions {
   double weight_decay = 1e-4;
   double val_fraction = 0.1;
   std::uint64_t seed = 0;
-  int threads = 0;            // torch intra-op threads; 0 keeps torch's default
+  int threads = 0;  // torch intra-op threads; 0 keeps torch's default
   bool resume = false;
   bool progress = false;      // progress bar on stderr
   int stop_after_epochs = 0;  // > 0: return after this many epochs of this call (tests of resume)

@@ -28,12 +28,14 @@ Vec3 vec3(const nlohmann::json& v, const std::string& where) {
 }  // namespace
 
 Calibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
-  only_keys(j, {"sphere", "panorama", "camera_from_panorama", "fisheye", "raw", "crop", "view", "comment"}, source);
+  only_keys(j, {"sphere", "panorama", "camera_from_panorama", "fisheye", "raw", "crop", "view", "comment"},
+            source);
   Calibration c;
   const auto& sphere = json_field(j, "sphere", source);
   only_keys(sphere, {"radius_m", "centre_m"}, source + ": sphere");
   c.sphere_radius = json_number(sphere, "radius_m", source + ": sphere");
-  if (sphere.contains("centre_m")) c.sphere_centre = vec3(sphere["centre_m"], source + ": field 'sphere.centre_m'");
+  if (sphere.contains("centre_m"))
+    c.sphere_centre = vec3(sphere["centre_m"], source + ": field 'sphere.centre_m'");
 
   const auto& pano = json_field(j, "panorama", source);
   only_keys(pano, {"width", "height", "fov_deg"}, source + ": panorama");
@@ -42,7 +44,8 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
   if (pano.contains("fov_deg")) {
     const auto& f = pano["fov_deg"];
     if (!f.is_array() || f.size() != 2 || !f[0].is_number() || !f[1].is_number())
-      throw UserError(source + ": field 'panorama.fov_deg' must be [horizontal, vertical] degrees, got " + f.dump());
+      throw UserError(source + ": field 'panorama.fov_deg' must be [horizontal, vertical] degrees, got " +
+                      f.dump());
     c.pano_fov_h_deg = f[0].get<double>();
     c.pano_fov_v_deg = f[1].get<double>();
   }
@@ -50,7 +53,8 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
   if (j.contains("camera_from_panorama")) {
     const auto& m = j["camera_from_panorama"];
     const std::string where = source + ": field 'camera_from_panorama'";
-    if (!m.is_array() || m.size() != 3) throw UserError(where + " must be a 3x3 array of rows, got " + m.dump());
+    if (!m.is_array() || m.size() != 3)
+      throw UserError(where + " must be a 3x3 array of rows, got " + m.dump());
     for (int r = 0; r < 3; ++r) {
       const Vec3 row = vec3(m[r], where + " row " + std::to_string(r));
       c.camera_from_panorama[3 * r] = row.x;
@@ -71,7 +75,8 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
     if (!k.is_array() || k.size() != 4)
       throw UserError(source + ": field 'fisheye.k' must be [k1, k2, k3, k4], got " + k.dump());
     for (int i = 0; i < 4; ++i) {
-      if (!k[i].is_number()) throw UserError(source + ": field 'fisheye.k' must hold numbers, got " + k.dump());
+      if (!k[i].is_number())
+        throw UserError(source + ": field 'fisheye.k' must hold numbers, got " + k.dump());
       c.fisheye.k[i] = k[i].get<double>();
     }
   } else {
@@ -82,7 +87,8 @@ Calibration calibration_from_json(const nlohmann::json& j, const std::string& so
   c.fisheye.fy = json_number(fe, "fy", source + ": fisheye");
   c.fisheye.cx = json_number(fe, "cx", source + ": fisheye");
   c.fisheye.cy = json_number(fe, "cy", source + ": fisheye");
-  if (fe.contains("max_theta_deg")) c.fisheye.max_theta = json_number(fe, "max_theta_deg", source + ": fisheye") * kDeg;
+  if (fe.contains("max_theta_deg"))
+    c.fisheye.max_theta = json_number(fe, "max_theta_deg", source + ": fisheye") * kDeg;
 
   const auto& raw = json_field(j, "raw", source);
   only_keys(raw, {"width", "height"}, source + ": raw");
@@ -109,7 +115,8 @@ nlohmann::json calibration_to_json(const Calibration& c) {
   nlohmann::json j;
   j["sphere"] = {{"radius_m", c.sphere_radius},
                  {"centre_m", {c.sphere_centre.x, c.sphere_centre.y, c.sphere_centre.z}}};
-  j["panorama"] = {{"width", c.pano_width}, {"height", c.pano_height}, {"fov_deg", {c.pano_fov_h_deg, c.pano_fov_v_deg}}};
+  j["panorama"] = {
+      {"width", c.pano_width}, {"height", c.pano_height}, {"fov_deg", {c.pano_fov_h_deg, c.pano_fov_v_deg}}};
   const Mat3& m = c.camera_from_panorama;
   j["camera_from_panorama"] = {{m[0], m[1], m[2]}, {m[3], m[4], m[5]}, {m[6], m[7], m[8]}};
   nlohmann::json fe = {{"fx", c.fisheye.fx},

@@ -19,9 +19,8 @@
 //
 // Errors: gp::UserError naming the file and the field. Thread-safe (pure functions).
 
-#include <nlohmann/json.hpp>
-
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "core/geometry.h"

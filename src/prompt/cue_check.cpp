@@ -23,8 +23,9 @@ CueCheckResult cue_check(const std::filesystem::path& exported, const std::strin
     const std::int64_t ep = side.episode_index[k];
     const auto& want = side.points[k];
     if (static_cast<std::int64_t>(want.size()) != ds.episode(ep).length)
-      throw UserError(exported.string() + ": sidecar has " + std::to_string(want.size()) + " points for episode " +
-                      std::to_string(ep) + ", the source has " + std::to_string(ds.episode(ep).length) + " frames");
+      throw UserError(exported.string() + ": sidecar has " + std::to_string(want.size()) +
+                      " points for episode " + std::to_string(ep) + ", the source has " +
+                      std::to_string(ds.episode(ep).length) + " frames");
     std::vector<std::optional<Vec2>> got(want.size());
     CueStream online(export_cue_source(ds, ep, side.cue, side.seed, side.horizon_s));
     online.begin_episode(0.0);
@@ -36,7 +37,8 @@ CueCheckResult cue_check(const std::filesystem::path& exported, const std::strin
       got[decoded] = online.cue(frame.view(), ts.at(static_cast<std::int64_t>(decoded))).point;
       ++decoded;
     }
-    if (decoded != got.size()) throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded short");
+    if (decoded != got.size())
+      throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded short");
     for (std::size_t i = 0; i < got.size(); ++i) {
       ++r.frames;
       if (got[i].has_value() != want[i].has_value()) {

@@ -21,9 +21,9 @@ struct CueCheckResult {
   std::string cue;
   std::int64_t episodes = 0;
   std::int64_t frames = 0;
-  std::int64_t with_cue = 0;            // frames where both paths gave a point
-  std::int64_t presence_mismatch = 0;   // one path gave a point, the other none
-  double max_diff_px = 0.0;             // max Euclidean distance, head-image pixels
+  std::int64_t with_cue = 0;           // frames where both paths gave a point
+  std::int64_t presence_mismatch = 0;  // one path gave a point, the other none
+  double max_diff_px = 0.0;            // max Euclidean distance, head-image pixels
 };
 
 // `cue`: "" accepts the sidecar's cue, otherwise it must match it. `source`: "" uses the

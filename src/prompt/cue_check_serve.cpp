@@ -1,13 +1,11 @@
 #include "prompt/cue_check_serve.h"
-#include "model/device.h"
 
+#include <atomic>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
-
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -19,12 +17,13 @@
 #include "core/cue.h"
 #include "core/error.h"
 #include "io/lerobot.h"
+#include "model/device.h"
 #include "prompt/export.h"
 #include "serve/msgpack_numpy.h"
 #include "serve/proxy.h"
 #ifdef GP_HAVE_RUNTIME
-#include "runtime/cue_factory.h"
 #include "core/cue_stream.h"
+#include "runtime/cue_factory.h"
 #endif
 
 namespace gp::prompt {
@@ -139,7 +138,8 @@ class Client {
       ws_.read(b);  // metadata
       ws_.binary(true);
     } catch (const boost::system::system_error& e) {
-      throw UserError("cue-check: connecting to the serve proxy on port " + std::to_string(port) + ": " + e.what());
+      throw UserError("cue-check: connecting to the serve proxy on port " + std::to_string(port) + ": " +
+                      e.what());
     }
   }
   ~Client() {
@@ -241,14 +241,15 @@ std::optional<Vec2> crosshair_centroid(const ImageRGB8& drawn, const ImageRGB8& 
   return Vec2{sx / sw, sy / sw};
 }
 
-std::vector<ImageRGB8> decode_head(const io::LeRobotDataset& ds, std::int64_t ep, const std::string& key, std::size_t n) {
+std::vector<ImageRGB8> decode_head(const io::LeRobotDataset& ds, std::int64_t ep, const std::string& key,
+                                   std::size_t n) {
   std::vector<ImageRGB8> frames;
   auto reader = ds.open_video(ep, key);
   ImageRGB8 img;
   while (frames.size() < n && reader->next(img)) frames.push_back(img);
   if (frames.size() != n)
-    throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded " + std::to_string(frames.size()) +
-                    " head frames, expected " + std::to_string(n));
+    throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " decoded " +
+                    std::to_string(frames.size()) + " head frames, expected " + std::to_string(n));
   return frames;
 }
 
@@ -260,10 +261,12 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
     throw UserError(exported.string() + ": exported with --cue " + side.cue + ", not " + o.cue);
   const bool gaze = side.cue == "gaze";
   if (gaze && o.predictor_run.empty())
-    throw UserError(exported.string() + ": a --cue gaze export holds recorded gaze; checking the served gaze cue needs "
+    throw UserError(exported.string() +
+                    ": a --cue gaze export holds recorded gaze; checking the served gaze cue needs "
                     "a predictor run (--predictor RUN)");
 #ifndef GP_HAVE_RUNTIME
-  if (gaze || o.background) throw UserError("cue-check: this build has no gp_runtime (gaze cue, background worker)");
+  if (gaze || o.background)
+    throw UserError("cue-check: this build has no gp_runtime (gaze cue, background worker)");
 #endif
   const io::LeRobotDataset src = io::LeRobotDataset::open(o.source.empty() ? side.source : o.source);
   const io::LeRobotDataset out = io::LeRobotDataset::open(exported);
@@ -308,7 +311,8 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
       cue.set_instruction(task);
       cue.begin_episode(0.0);
       const io::Column ts = src.read_column(ep, "timestamp");
-      for (std::size_t i = 0; i < n; ++i) offline[i] = cue.cue(plain[i].view(), ts.at(static_cast<std::int64_t>(i))).point;
+      for (std::size_t i = 0; i < n; ++i)
+        offline[i] = cue.cue(plain[i].view(), ts.at(static_cast<std::int64_t>(i))).point;
 #endif
     } else {
       for (std::size_t i = 0; i < n; ++i) offline[i] = side.points[k][i];
@@ -378,7 +382,8 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
       for (int y = 0; y < got.height; ++y)
         for (int x = 0; x < got.width; ++x) {
           if (x >= box.x0 && x < box.x1 && y >= box.y0 && y < box.y1) continue;
-          r.max_outside_diff = std::max(r.max_outside_diff, pixel_diff(got, plain[i], static_cast<std::size_t>(y) * got.width + x));
+          r.max_outside_diff = std::max(
+              r.max_outside_diff, pixel_diff(got, plain[i], static_cast<std::size_t>(y) * got.width + x));
         }
       if (i < static_cast<std::size_t>(r.lag)) continue;
       const std::size_t j = i - static_cast<std::size_t>(r.lag);
@@ -396,10 +401,13 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
       diff_sum += d;
       ++diff_n;
       if (client_clock[j]) {
-        r.max_point_diff_client_clock_px = std::max(
-            r.max_point_diff_client_clock_px, std::hypot(online[i]->x - client_clock[j]->x, online[i]->y - client_clock[j]->y));
+        r.max_point_diff_client_clock_px =
+            std::max(r.max_point_diff_client_clock_px,
+                     std::hypot(online[i]->x - client_clock[j]->x, online[i]->y - client_clock[j]->y));
       }
-      const auto dist = [&](std::size_t m) { return std::hypot(online[i]->x - offline[m]->x, online[i]->y - offline[m]->y); };
+      const auto dist = [&](std::size_t m) {
+        return std::hypot(online[i]->x - offline[m]->x, online[i]->y - offline[m]->y);
+      };
       if (d > match_px) {
         bool older = false;
         for (std::size_t back = 1; back <= 3 && back <= j; ++back)
@@ -423,8 +431,8 @@ ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const
         const auto c_export = crosshair_centroid(marked[j], plain[j], o.pixel_threshold);
         if (c_online && c_export) {
           ++r.crosshairs_located;
-          r.max_crosshair_shift_px =
-              std::max(r.max_crosshair_shift_px, std::hypot(c_online->x - c_export->x, c_online->y - c_export->y));
+          r.max_crosshair_shift_px = std::max(
+              r.max_crosshair_shift_px, std::hypot(c_online->x - c_export->x, c_online->y - c_export->y));
         }
       } else if (c_online) {
         ++r.crosshairs_located;

@@ -46,14 +46,14 @@
 namespace gp::prompt {
 
 struct ServeCueCheckOptions {
-  std::string cue;                  // "" accepts the export's; otherwise must match it
-  std::filesystem::path source;     // "" uses the path the export recorded
-  std::string predictor_run;        // --cue gaze: the run served (required for gaze)
-  std::string device = "cpu";       // predictor device
-  bool background = true;           // the background cue worker (lag 1); false: lag 0
-  double fps = 0.0;                 // request pacing; 0: the dataset's fps
-  std::int64_t max_frames = 0;      // per episode; 0: all
-  int pixel_threshold = 100;        // cyan gain (min(G, B) - R) counted as crosshair
+  std::string cue;               // "" accepts the export's; otherwise must match it
+  std::filesystem::path source;  // "" uses the path the export recorded
+  std::string predictor_run;     // --cue gaze: the run served (required for gaze)
+  std::string device = "cpu";    // predictor device
+  bool background = true;        // the background cue worker (lag 1); false: lag 0
+  double fps = 0.0;              // request pacing; 0: the dataset's fps
+  std::int64_t max_frames = 0;   // per episode; 0: all
+  int pixel_threshold = 100;     // cyan gain (min(G, B) - R) counted as crosshair
   double upstream_timeout_s = 30.0;
 };
 
@@ -61,14 +61,14 @@ struct ServeCueCheckResult {
   std::string cue;
   int lag = 1;
   std::int64_t episodes = 0;
-  std::int64_t requests = 0;            // frames sent through the proxy
-  std::int64_t compared = 0;            // requests k >= lag compared with offline frame k - lag
-  std::int64_t online_cues = 0;         // compared requests whose reply carried a point
-  std::int64_t offline_cues = 0;        // compared offline frames with a point
-  std::int64_t presence_mismatch = 0;   // one side has a point, the other none
-  std::int64_t stale = 0;               // online point equal to an older offline point
-  std::int64_t point_mismatch = 0;      // online point matching no recent offline point
-  double max_point_diff_px = 0.0;       // max |online - offline(k - lag)|, where both have one
+  std::int64_t requests = 0;           // frames sent through the proxy
+  std::int64_t compared = 0;           // requests k >= lag compared with offline frame k - lag
+  std::int64_t online_cues = 0;        // compared requests whose reply carried a point
+  std::int64_t offline_cues = 0;       // compared offline frames with a point
+  std::int64_t presence_mismatch = 0;  // one side has a point, the other none
+  std::int64_t stale = 0;              // online point equal to an older offline point
+  std::int64_t point_mismatch = 0;     // online point matching no recent offline point
+  double max_point_diff_px = 0.0;      // max |online - offline(k - lag)|, where both have one
   double mean_point_diff_px = 0.0;
   // kalman-future only: the cue's clock online is the request arrival time, the export's the
   // dataset timestamps, so pacing jitter (amplified by the horizon) separates them; this is the
@@ -86,6 +86,7 @@ struct ServeCueCheckResult {
   std::int64_t first_request_cues = 0;  // request 0 of an episode carrying a point (lag 1: must be 0)
 };
 
-ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported, const ServeCueCheckOptions& options = {});
+ServeCueCheckResult serve_cue_check(const std::filesystem::path& exported,
+                                    const ServeCueCheckOptions& options = {});
 
 }  // namespace gp::prompt

@@ -44,8 +44,9 @@ std::vector<std::optional<Vec2>> recorded_gaze(const io::LeRobotDataset& ds, std
   return out;
 }
 
-std::unique_ptr<CueSource> export_cue_source(const io::LeRobotDataset& ds, std::int64_t episode, const std::string& cue,
-                                             unsigned long long seed, double horizon_s) {
+std::unique_ptr<CueSource> export_cue_source(const io::LeRobotDataset& ds, std::int64_t episode,
+                                             const std::string& cue, unsigned long long seed,
+                                             double horizon_s) {
   if (cue == "gaze") return make_recorded_cue(recorded_gaze(ds, episode));
   CueOptions co;
   co.seed = seed + static_cast<unsigned long long>(episode);
@@ -58,7 +59,8 @@ ExportSummary export_dataset(const ExportOptions& o) {
     throw UserError("--cue: expected gaze, kalman-future, current, random or none, got '" + o.cue + "'");
   const io::LeRobotDataset ds = io::LeRobotDataset::open(o.in);
   if (fs::exists(o.out)) throw UserError(o.out.string() + ": already exists; not overwritten");
-  if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out)) throw UserError("--out must differ from --dataset");
+  if (fs::weakly_canonical(o.in) == fs::weakly_canonical(o.out))
+    throw UserError("--out must differ from --dataset");
   std::string head;
   try {
     head = io::pick_camera(ds, o.head_key);
@@ -69,7 +71,8 @@ ExportSummary export_dataset(const ExportOptions& o) {
     throw UserError(o.in.string() + ": --cue gaze needs the observation.gaze feature");
   if (o.aux_grid != 0 && (o.aux_grid < 1 || o.aux_grid > 256))
     throw UserError("--aux-targets: grid must be in [1, 256], got " + std::to_string(o.aux_grid));
-  if (o.aux_grid > 0 && !(o.aux_sigma > 0)) throw UserError("--aux-sigma must be positive, got " + std::to_string(o.aux_sigma));
+  if (o.aux_grid > 0 && !(o.aux_sigma > 0))
+    throw UserError("--aux-sigma must be positive, got " + std::to_string(o.aux_sigma));
   if (o.aux_grid > 0 && !ds.has_feature("observation.gaze"))
     throw UserError(o.in.string() + ": --aux-targets needs the observation.gaze feature");
 
@@ -99,7 +102,8 @@ ExportSummary export_dataset(const ExportOptions& o) {
       for (std::int64_t t = 0; t < n; ++t) {
         std::optional<Vec2> p;
         const bool ok = valid == cols.end() || valid->second.at(t) != 0.0;
-        if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1))) p = Vec2{gz.at(t, 0), gz.at(t, 1)};
+        if (ok && std::isfinite(gz.at(t, 0)) && std::isfinite(gz.at(t, 1)))
+          p = Vec2{gz.at(t, 0), gz.at(t, 1)};
         for (float v : gaze_heatmap(p, w, h, g, sigma)) out.push_back(v);
       }
       return out;
@@ -165,7 +169,8 @@ ExportSummary export_dataset(const ExportOptions& o) {
   return summary;
 }
 
-std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid, double sigma) {
+std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid,
+                                double sigma) {
   if (!gaze_px) return std::vector<float>(static_cast<std::size_t>(grid) * grid, 0.0f);
   const Vec2 c{gaze_px->x * grid / image_width, gaze_px->y * grid / image_height};
   return gaussian_target(c, sigma, grid, grid);
@@ -174,7 +179,8 @@ std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, in
 CueSidecar read_cue_sidecar(const fs::path& dataset) {
   const fs::path p = dataset / "meta" / "gazeprompt_cues.json";
   const nlohmann::json j = read_json_file(p);
-  if (j.value("format", "") != "gazeprompt-cues") throw UserError(p.string() + ": field 'format' must be gazeprompt-cues");
+  if (j.value("format", "") != "gazeprompt-cues")
+    throw UserError(p.string() + ": field 'format' must be gazeprompt-cues");
   CueSidecar s;
   s.cue = json_field(j, "cue", p.string()).get<std::string>();
   s.head_key = json_field(j, "head_key", p.string()).get<std::string>();
@@ -185,8 +191,10 @@ CueSidecar read_cue_sidecar(const fs::path& dataset) {
     s.episode_index.push_back(e.at("episode_index").get<std::int64_t>());
     std::vector<std::optional<Vec2>> pts;
     for (const auto& q : e.at("points")) {
-      if (q.is_null()) pts.emplace_back();
-      else pts.push_back(Vec2{q.at(0).get<double>(), q.at(1).get<double>()});
+      if (q.is_null())
+        pts.emplace_back();
+      else
+        pts.push_back(Vec2{q.at(0).get<double>(), q.at(1).get<double>()});
     }
     s.points.push_back(std::move(pts));
   }

@@ -26,11 +26,10 @@
 //
 // Errors: gp::UserError naming the file or value. Not thread-safe (one export per call).
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,8 +47,8 @@ namespace gp::prompt {
 struct ExportOptions {
   std::filesystem::path in;
   std::filesystem::path out;
-  std::string cue = "gaze";  // gaze | kalman-future | current | random | none
-  std::string head_key;      // "" picks observation.images.cam_high, else the first camera
+  std::string cue = "gaze";     // gaze | kalman-future | current | random | none
+  std::string head_key;         // "" picks observation.images.cam_high, else the first camera
   std::string format = "v3.0";  // output codebase_version: v3.0 | v2.1
   unsigned long long seed = 0;
   double horizon_s = 0.541;  // kalman-future
@@ -73,15 +72,16 @@ struct ExportOptions {
 };
 
 // One frame's observation.gaze_heatmap (see ExportOptions::aux_grid); empty gaze -> zeros.
-std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid, double sigma);
+std::vector<float> gaze_heatmap(std::optional<Vec2> gaze_px, int image_width, int image_height, int grid,
+                                double sigma);
 
 struct ExportSummary {
   std::int64_t episodes = 0;
   std::int64_t frames = 0;
-  std::int64_t drawn = 0;        // frames that carry a crosshair
-  std::int64_t no_cue = 0;       // frames whose cue was empty (cue source gave no point)
-  std::int64_t invalid_gaze = 0; // cue gaze: frames skipped because gaze_valid was false
-  std::int64_t outside = 0;      // cue point outside the image (not drawn)
+  std::int64_t drawn = 0;         // frames that carry a crosshair
+  std::int64_t no_cue = 0;        // frames whose cue was empty (cue source gave no point)
+  std::int64_t invalid_gaze = 0;  // cue gaze: frames skipped because gaze_valid was false
+  std::int64_t outside = 0;       // cue point outside the image (not drawn)
   std::int64_t files_copied = 0;
   std::int64_t videos_encoded = 0;
   std::int64_t videos_converted_copied = 0;     // format change: other cameras' episode videos copied
@@ -99,7 +99,8 @@ std::vector<std::optional<Vec2>> recorded_gaze(const io::LeRobotDataset& dataset
 // The cue source export runs episode `episode` through (inside a CueStream): "gaze" is the
 // recorded gaze; the others are make_position_cue with seed + episode and horizon_s.
 std::unique_ptr<CueSource> export_cue_source(const io::LeRobotDataset& dataset, std::int64_t episode,
-                                             const std::string& cue, unsigned long long seed, double horizon_s);
+                                             const std::string& cue, unsigned long long seed,
+                                             double horizon_s);
 
 // Names accepted by --cue.
 const std::vector<std::string>& export_cue_names();

@@ -24,7 +24,8 @@ std::vector<std::vector<Tap>> box_taps(double start, double length, int out, int
     const double a = start + i * scale;
     const double b = a + scale;
     double total = 0.0;
-    for (int s = std::max(0, static_cast<int>(std::floor(a))); s < std::min(limit, static_cast<int>(std::ceil(b))); ++s) {
+    for (int s = std::max(0, static_cast<int>(std::floor(a)));
+         s < std::min(limit, static_cast<int>(std::ceil(b))); ++s) {
       const double w = std::min(b, s + 1.0) - std::max(a, static_cast<double>(s));
       if (w > 0.0) {
         taps[i].push_back({s, w});
@@ -42,13 +43,15 @@ std::vector<std::vector<Tap>> box_taps(double start, double length, int out, int
 
 }  // namespace
 
-void resample_area(ConstImageView src, double x, double y, double w, double h, int out_w, int out_h, ImageRGB8& out) {
+void resample_area(ConstImageView src, double x, double y, double w, double h, int out_w, int out_h,
+                   ImageRGB8& out) {
   GP_CHECK(out_w > 0 && out_h > 0, "resample_area: empty output");
   if (out.width != out_w || out.height != out_h) out = ImageRGB8(out_w, out_h);
   const bool integral = x == std::floor(x) && y == std::floor(y) && w == out_w && h == out_h;
   if (integral && x >= 0 && y >= 0 && x + w <= src.width && y + h <= src.height) {
     for (int r = 0; r < out_h; ++r) {
-      std::copy_n(src.pixel(static_cast<int>(x), static_cast<int>(y) + r), 3 * out_w, out.data.data() + 3 * out_w * r);
+      std::copy_n(src.pixel(static_cast<int>(x), static_cast<int>(y) + r), 3 * out_w,
+                  out.data.data() + 3 * out_w * r);
     }
     return;
   }
@@ -69,7 +72,8 @@ void resample_area(ConstImageView src, double x, double y, double w, double h, i
       }
     }
     std::uint8_t* o = out.data.data() + 3 * static_cast<std::size_t>(out_w) * r;
-    for (int k = 0; k < 3 * out_w; ++k) o[k] = static_cast<std::uint8_t>(std::clamp(std::lround(line[k]), 0L, 255L));
+    for (int k = 0; k < 3 * out_w; ++k)
+      o[k] = static_cast<std::uint8_t>(std::clamp(std::lround(line[k]), 0L, 255L));
   }
 }
 

@@ -11,7 +11,8 @@ namespace gp::prompt {
 // pixel coordinates, inside the image) to out_w x out_h: each output pixel is the
 // coverage-weighted mean of the source pixels under its footprint. Exact copy when the
 // rectangle is integral and the size unchanged.
-void resample_area(ConstImageView src, double x, double y, double w, double h, int out_w, int out_h, ImageRGB8& out);
+void resample_area(ConstImageView src, double x, double y, double w, double h, int out_w, int out_h,
+                   ImageRGB8& out);
 
 // Bilinear sample at continuous position p (clamped to the image).
 void sample_bilinear(ConstImageView src, Vec2 p, std::uint8_t rgb[3]);

@@ -7,10 +7,10 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/video.h"
 #include "prompt/calibration.h"
 #include "prompt/image_ops.h"
-#include "core/json_file.h"
 
 namespace gp::prompt {
 
@@ -52,7 +52,8 @@ double finite_number(const nlohmann::json& j, const std::string& name, const std
 
 Vec3 vec3_field(const nlohmann::json& j, const std::string& name, const std::string& where) {
   const auto& v = json_field(j, name, where);
-  if (!v.is_array() || v.size() != 3) throw UserError(where + ": field '" + name + "' must be [x, y, z], got " + v.dump());
+  if (!v.is_array() || v.size() != 3)
+    throw UserError(where + ": field '" + name + "' must be [x, y, z], got " + v.dump());
   Vec3 out;
   double* dst[3] = {&out.x, &out.y, &out.z};
   for (int i = 0; i < 3; ++i) {
@@ -67,8 +68,8 @@ std::vector<double> number_list(const nlohmann::json& j, const std::string& name
                                 const std::string& where) {
   const auto& v = json_field(j, name, where);
   if (!v.is_array() || v.size() != dim)
-    throw UserError(where + ": field '" + name + "' must be a list of " + std::to_string(dim) + " numbers, got " +
-                    std::to_string(v.is_array() ? v.size() : 0) + " entries");
+    throw UserError(where + ": field '" + name + "' must be a list of " + std::to_string(dim) +
+                    " numbers, got " + std::to_string(v.is_array() ? v.size() : 0) + " entries");
   std::vector<double> out;
   for (const auto& x : v) {
     if (!x.is_number()) throw UserError(where + ": field '" + name + "' must hold numbers");
@@ -91,7 +92,8 @@ RawRecording open_raw_recording(const fs::path& root) {
   const std::string src = meta.string();
   if (!j.is_object() || j.value("format", "") != kFormat)
     throw UserError(src + ": field 'format' must be \"" + kFormat + "\"");
-  if (j.value("version", 0) != 1) throw UserError(src + ": field 'version' must be 1, got " + j.value("version", nlohmann::json()).dump());
+  if (j.value("version", 0) != 1)
+    throw UserError(src + ": field 'version' must be 1, got " + j.value("version", nlohmann::json()).dump());
   RawRecording r;
   r.root = root;
   r.fps = json_integer(j, "fps", src);
@@ -121,12 +123,18 @@ RawRecording open_raw_recording(const fs::path& root) {
 nlohmann::json raw_recording_to_json(const RawRecording& r) {
   nlohmann::json eps = nlohmann::json::array();
   for (const auto& e : r.episodes) eps.push_back({{"dir", e.dir}, {"task", e.task}, {"frames", e.frames}});
-  return {{"format", kFormat},          {"version", 1},
-          {"fps", r.fps},               {"robot_type", r.robot_type},
-          {"calibration", r.calibration}, {"head_camera", r.head_camera},
-          {"wrist_cameras", r.wrist_cameras}, {"state_dim", r.state_dim},
-          {"action_dim", r.action_dim}, {"state_names", r.state_names},
-          {"action_names", r.action_names}, {"episodes", eps}};
+  return {{"format", kFormat},
+          {"version", 1},
+          {"fps", r.fps},
+          {"robot_type", r.robot_type},
+          {"calibration", r.calibration},
+          {"head_camera", r.head_camera},
+          {"wrist_cameras", r.wrist_cameras},
+          {"state_dim", r.state_dim},
+          {"action_dim", r.action_dim},
+          {"state_names", r.state_names},
+          {"action_names", r.action_names},
+          {"episodes", eps}};
 }
 
 std::vector<RawGazeSample> read_gaze(const RawRecording& r, const RawEpisode& e) {
@@ -135,7 +143,8 @@ std::vector<RawGazeSample> read_gaze(const RawRecording& r, const RawEpisode& e)
     RawGazeSample s;
     s.frame = json_integer(j, "frame", where);
     if (s.frame != static_cast<std::int64_t>(out.size()))
-      throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " + std::to_string(out.size()));
+      throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " +
+                      std::to_string(out.size()));
     s.t_s = finite_number(j, "t", where);
     const auto& valid = json_field(j, "valid", where);
     if (!valid.is_boolean()) throw UserError(where + ": field 'valid' must be true or false");
@@ -159,7 +168,8 @@ std::vector<RawRobotSample> read_robot(const RawRecording& r, const RawEpisode& 
     RawRobotSample s;
     s.frame = json_integer(j, "frame", where);
     if (s.frame != static_cast<std::int64_t>(out.size()))
-      throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " + std::to_string(out.size()));
+      throw UserError(where + ": field 'frame' is " + std::to_string(s.frame) + ", expected " +
+                      std::to_string(out.size()));
     s.t_s = finite_number(j, "t", where);
     s.state = number_list(j, "state", r.state_dim, where);
     s.action = number_list(j, "action", r.action_dim, where);
@@ -180,7 +190,8 @@ Calibration sim_calibration(int view_size) {
   c.fisheye.k = {0.02, -0.005, 0.001, -0.0002};
   // The view's corners sit at 88 degrees off-axis, so every view pixel is inside the lens and
   // the VR180 panorama (a real fisheye's corners are black; the simulator's are not).
-  c.fisheye.fx = c.fisheye.fy = std::sqrt(2.0) * 0.5 * eye / c.fisheye.radius(88.0 * std::numbers::pi / 180.0);
+  c.fisheye.fx = c.fisheye.fy =
+      std::sqrt(2.0) * 0.5 * eye / c.fisheye.radius(88.0 * std::numbers::pi / 180.0);
   c.fisheye.cx = c.fisheye.cy = 0.5 * eye;
   c.raw_width = 2 * eye;
   c.raw_height = eye;
@@ -191,8 +202,8 @@ Calibration sim_calibration(int view_size) {
   return c;
 }
 
-RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibration& calib, const fs::path& out,
-                                    const RawWriteOptions& options) {
+RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibration& calib,
+                                    const fs::path& out, const RawWriteOptions& options) {
   calib.validate("calibration");
   if (fs::exists(out)) throw UserError(out.string() + ": already exists; not overwritten");
   std::string head_key = options.head_key;
@@ -207,13 +218,16 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
   const io::CameraInfo* head = nullptr;
   std::vector<const io::CameraInfo*> wrists;
   for (const auto& cam : ds.cameras()) {
-    if (cam.key == head_key) head = &cam;
-    else wrists.push_back(&cam);
+    if (cam.key == head_key)
+      head = &cam;
+    else
+      wrists.push_back(&cam);
   }
   if (!head) throw UserError(ds.root().string() + ": no camera '" + head_key + "'");
   if (head->width != calib.view_width || head->height != calib.view_height)
-    throw UserError("calibration: view is " + std::to_string(calib.view_width) + "x" + std::to_string(calib.view_height) +
-                    " but " + head_key + " frames are " + std::to_string(head->width) + "x" + std::to_string(head->height));
+    throw UserError("calibration: view is " + std::to_string(calib.view_width) + "x" +
+                    std::to_string(calib.view_height) + " but " + head_key + " frames are " +
+                    std::to_string(head->width) + "x" + std::to_string(head->height));
   if (calib.raw_width % 2 || calib.raw_height % 2)
     throw UserError("calibration: raw size must be even for the H.264 head video");
   // The unfiltered gaze: a gaze_raw column, else the simulator's meta/sim_truth.json
@@ -276,13 +290,15 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
       const auto cols = ds.read_columns(ep);
       const io::Column& ts = cols.at("timestamp");
       const io::Column* gz = truth_raw.empty() ? &cols.at(gaze_col) : nullptr;
-      const io::Column* valid = cols.count("observation.gaze_valid") ? &cols.at("observation.gaze_valid") : nullptr;
+      const io::Column* valid =
+          cols.count("observation.gaze_valid") ? &cols.at("observation.gaze_valid") : nullptr;
       const nlohmann::json* traw = nullptr;
       if (!truth_raw.empty()) {
         auto it = truth_raw.find(em.episode_index);
         if (it == truth_raw.end() || static_cast<std::int64_t>(it->second.size()) != em.length)
-          throw UserError(ds.root().string() + "/meta/sim_truth.json: no gaze_raw of " + std::to_string(em.length) +
-                          " frames for episode " + std::to_string(em.episode_index));
+          throw UserError(ds.root().string() + "/meta/sim_truth.json: no gaze_raw of " +
+                          std::to_string(em.length) + " frames for episode " +
+                          std::to_string(em.episode_index));
         traw = &it->second;
       }
       {
@@ -297,7 +313,8 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
           }
           std::optional<GazeRay> ray;
           if (q && std::isfinite(q->x) && std::isfinite(q->y)) ray = view_to_gaze_ray(calib, *q, options.eye);
-          g << "{\"frame\": " << i << ", \"t\": " << json_number(ts.at(i)) << ", \"valid\": " << (ray ? "true" : "false");
+          g << "{\"frame\": " << i << ", \"t\": " << json_number(ts.at(i))
+            << ", \"valid\": " << (ray ? "true" : "false");
           if (ray) {
             g << ", \"origin\": [" << json_number(ray->origin.x) << ", " << json_number(ray->origin.y) << ", "
               << json_number(ray->origin.z) << "], \"direction\": [" << json_number(ray->direction.x) << ", "
@@ -314,9 +331,11 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
         std::ofstream rb(dir / "robot.jsonl");
         for (std::int64_t i = 0; i < em.length; ++i) {
           rb << "{\"frame\": " << i << ", \"t\": " << json_number(ts.at(i)) << ", \"state\": [";
-          for (int k = 0; k < rec.state_dim; ++k) rb << (k ? ", " : "") << json_number(cols.at("observation.state").at(i, k));
+          for (int k = 0; k < rec.state_dim; ++k)
+            rb << (k ? ", " : "") << json_number(cols.at("observation.state").at(i, k));
           rb << "], \"action\": [";
-          for (int k = 0; k < rec.action_dim; ++k) rb << (k ? ", " : "") << json_number(cols.at("action").at(i, k));
+          for (int k = 0; k < rec.action_dim; ++k)
+            rb << (k ? ", " : "") << json_number(cols.at("action").at(i, k));
           rb << "]}\n";
         }
         if (!rb) throw UserError((dir / "robot.jsonl").string() + ": write failed");
@@ -331,7 +350,8 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
         enc.finish();
         if (enc.frames_written() != em.length)
           throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " has " +
-                          std::to_string(enc.frames_written()) + " head frames, expected " + std::to_string(em.length));
+                          std::to_string(enc.frames_written()) + " head frames, expected " +
+                          std::to_string(em.length));
       }
       for (const auto* w : wrists) {
         auto reader = ds.open_video(ep, w->key);
@@ -342,8 +362,9 @@ RawWriteSummary write_raw_recording(const io::LeRobotDataset& ds, const Calibrat
       rec.episodes.push_back(re);
       ++summary.episodes;
       summary.frames += em.length;
-      if (options.progress) std::fprintf(stderr, "\rmake-raw: episode %lld/%lld", static_cast<long long>(ep + 1),
-                                         static_cast<long long>(ds.num_episodes()));
+      if (options.progress)
+        std::fprintf(stderr, "\rmake-raw: episode %lld/%lld", static_cast<long long>(ep + 1),
+                     static_cast<long long>(ds.num_episodes()));
     }
     if (options.progress) std::fprintf(stderr, "\n");
     save_calibration(calib, tmp / "calibration.json");

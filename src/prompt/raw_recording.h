@@ -25,10 +25,9 @@
 // Errors: gp::UserError naming the file, line and field. Thread-safety: plain data + pure
 // functions; the writer is single-threaded.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -87,10 +86,10 @@ std::vector<RawRobotSample> read_robot(const RawRecording& r, const RawEpisode& 
 // --- raw recordings from simulated datasets -----------------------------------------------
 
 struct RawWriteOptions {
-  std::string head_key;  // camera key of the square head view; "" picks cam_high or the first
+  std::string head_key;        // camera key of the square head view; "" picks cam_high or the first
   Vec3 eye{-0.032, 0.0, 0.0};  // gaze-ray origin, headset frame (offset from the sphere centre)
-  int crf = 12;              // H.264 quality of the written MP4s (near-lossless)
-  bool progress = false;     // progress line on stderr
+  int crf = 12;                // H.264 quality of the written MP4s (near-lossless)
+  bool progress = false;       // progress line on stderr
 };
 
 struct RawWriteSummary {

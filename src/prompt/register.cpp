@@ -34,7 +34,8 @@ KalmanConfig gaze_kalman_defaults() {
   return k;
 }
 
-std::vector<std::optional<Vec2>> register_episode_gaze(const Calibration& c, const std::vector<RawGazeSample>& gaze,
+std::vector<std::optional<Vec2>> register_episode_gaze(const Calibration& c,
+                                                       const std::vector<RawGazeSample>& gaze,
                                                        std::map<std::string, std::int64_t>* failures) {
   std::vector<std::optional<Vec2>> out(gaze.size());
   for (std::size_t i = 0; i < gaze.size(); ++i) {
@@ -57,9 +58,10 @@ RegisterSummary register_recording(const RegisterOptions& options) {
   const auto recorded = static_cast<std::int64_t>(rec.episodes.size());
   if (!options.shard.whole()) {
     if (options.shard.begin(recorded) == options.shard.end(recorded))
-      throw UserError("--shard " + options.shard.to_string() + ": selects none of the " + std::to_string(recorded) +
-                      " episodes of " + options.recording.string());
-    rec.episodes = {rec.episodes.begin() + options.shard.begin(recorded), rec.episodes.begin() + options.shard.end(recorded)};
+      throw UserError("--shard " + options.shard.to_string() + ": selects none of the " +
+                      std::to_string(recorded) + " episodes of " + options.recording.string());
+    rec.episodes = {rec.episodes.begin() + options.shard.begin(recorded),
+                    rec.episodes.begin() + options.shard.end(recorded)};
   }
   const fs::path calib_path = options.calibration.empty() ? rec.root / rec.calibration : options.calibration;
   const Calibration calib = load_calibration(calib_path);
@@ -82,7 +84,8 @@ RegisterSummary register_recording(const RegisterOptions& options) {
   spec.fps = rec.fps;
   spec.robot_type = rec.robot_type;
   spec.video = options.video;
-  if (rec.state_dim > 0) spec.features.push_back({"observation.state", "float32", rec.state_dim, rec.state_names});
+  if (rec.state_dim > 0)
+    spec.features.push_back({"observation.state", "float32", rec.state_dim, rec.state_names});
   if (rec.action_dim > 0) spec.features.push_back({"action", "float32", rec.action_dim, rec.action_names});
   spec.features.push_back({"observation.gaze", "float32", 2, nlohmann::json::array({"x", "y"})});
   spec.features.push_back({"observation.gaze_valid", "bool", 1, nullptr});
@@ -130,16 +133,17 @@ RegisterSummary register_recording(const RegisterOptions& options) {
 
     io::VideoDecoder head(rec.head_video(e));
     std::vector<std::unique_ptr<io::VideoDecoder>> wrists;
-    for (const auto& w : rec.wrist_cameras) wrists.push_back(std::make_unique<io::VideoDecoder>(rec.wrist_video(e, w)));
+    for (const auto& w : rec.wrist_cameras)
+      wrists.push_back(std::make_unique<io::VideoDecoder>(rec.wrist_video(e, w)));
     std::int64_t registered_count = 0;
     for (std::int64_t i = 0; i < e.frames; ++i) {
       if (!head.next(raw))
-        throw UserError(rec.head_video(e).string() + ": has " + std::to_string(i) + " frames, recording.json says " +
-                        std::to_string(e.frames));
+        throw UserError(rec.head_video(e).string() + ": has " + std::to_string(i) +
+                        " frames, recording.json says " + std::to_string(e.frames));
       if (raw.width != calib.raw_width || raw.height != calib.raw_height)
         throw UserError(rec.head_video(e).string() + ": frames are " + std::to_string(raw.width) + "x" +
-                        std::to_string(raw.height) + ", calibration raw is " + std::to_string(calib.raw_width) + "x" +
-                        std::to_string(calib.raw_height));
+                        std::to_string(raw.height) + ", calibration raw is " +
+                        std::to_string(calib.raw_width) + "x" + std::to_string(calib.raw_height));
       crop_view_from_raw(calib, raw.view(), view);
       io::FrameData f;
       if (rec.state_dim > 0) f.values["observation.state"] = robot[i].state;
@@ -150,8 +154,8 @@ RegisterSummary register_recording(const RegisterOptions& options) {
       f.images[head_key] = view.view();
       for (std::size_t w = 0; w < wrists.size(); ++w) {
         if (!wrists[w]->next(wrist_frames[w]))
-          throw UserError(wrists[w]->path().string() + ": has " + std::to_string(i) + " frames, recording.json says " +
-                          std::to_string(e.frames));
+          throw UserError(wrists[w]->path().string() + ": has " + std::to_string(i) +
+                          " frames, recording.json says " + std::to_string(e.frames));
         f.images["observation.images." + rec.wrist_cameras[w]] = wrist_frames[w].view();
       }
       writer.add_frame(f);
@@ -170,8 +174,7 @@ RegisterSummary register_recording(const RegisterOptions& options) {
                                {"filter_rejected", trace.rejected},
                                {"filter_lost", trace.lost}});
     ++summary.episodes;
-    if (options.progress)
-      std::fprintf(stderr, "\rregister: episode %zu/%zu", ei + 1, rec.episodes.size());
+    if (options.progress) std::fprintf(stderr, "\rregister: episode %zu/%zu", ei + 1, rec.episodes.size());
   }
   if (options.progress) std::fprintf(stderr, "\n");
   writer.add_meta_file("gazeprompt_registration.json",
@@ -179,10 +182,14 @@ RegisterSummary register_recording(const RegisterOptions& options) {
                         {"calibration", calibration_to_json(calib)},
                         {"filter", to_string(options.filter)},
                         {"kalman_2160px",
-                         {{"r_x", kcfg.r_x}, {"r_y", kcfg.r_y}, {"sigma_a", kcfg.sigma_a}, {"gate_px", kcfg.gate_px},
+                         {{"r_x", kcfg.r_x},
+                          {"r_y", kcfg.r_y},
+                          {"sigma_a", kcfg.sigma_a},
+                          {"gate_px", kcfg.gate_px},
                           {"max_coast", kcfg.max_coast}}},
                         {"episodes", episodes_report}});
-  if (!options.shard.whole()) writer.add_meta_file(io::kShardManifest, io::shard_manifest(options.shard, options.recording, recorded));
+  if (!options.shard.whole())
+    writer.add_meta_file(io::kShardManifest, io::shard_manifest(options.shard, options.recording, recorded));
   writer.finalize();
   return summary;
 }

@@ -45,7 +45,7 @@ struct RegisterOptions {
   std::filesystem::path out;
   TraceFilter filter = TraceFilter::kKalman;
   KalmanConfig kalman = gaze_kalman_defaults();
-  io::VideoOptions video;  // dataset video encoding (LeRobot's AV1 defaults)
+  io::VideoOptions video;       // dataset video encoding (LeRobot's AV1 defaults)
   std::string format = "v3.0";  // LeRobot codebase_version written: v3.0 or v2.1
   bool progress = false;
   // Only this shard (core/shard.h) of the recording's episodes, in recording order, renumbered
@@ -57,7 +57,7 @@ struct RegisterOptions {
 struct RegisterSummary {
   std::int64_t episodes = 0;
   std::int64_t frames = 0;
-  std::int64_t registered = 0;  // frames with gaze_valid = true
+  std::int64_t registered = 0;                   // frames with gaze_valid = true
   std::map<std::string, std::int64_t> failures;  // status name -> frames ("invalid_sample" for valid=false)
   std::int64_t rejected = 0;
   std::int64_t lost = 0;
@@ -67,7 +67,8 @@ RegisterSummary register_recording(const RegisterOptions& options);
 
 // The registered (unfiltered) gaze of one episode: view pixels where the ray registered
 // (status kOk), nullopt elsewhere; `failures` counts the others by status name.
-std::vector<std::optional<Vec2>> register_episode_gaze(const Calibration& c, const std::vector<RawGazeSample>& gaze,
-                                                       std::map<std::string, std::int64_t>* failures = nullptr);
+std::vector<std::optional<Vec2>> register_episode_gaze(
+    const Calibration& c, const std::vector<RawGazeSample>& gaze,
+    std::map<std::string, std::int64_t>* failures = nullptr);
 
 }  // namespace gp::prompt

@@ -13,7 +13,8 @@
 //
 // reset() discards the waiting frame and any result still in flight and resets the inner
 // source on the worker before the next frame. set_instruction() is forwarded to the inner source
-// (in order with the frames) when the text differs from the last one forwarded. Thread-safety: one caller thread; the destructor joins the worker.
+// (in order with the frames) when the text differs from the last one forwarded. Thread-safety: one caller
+// thread; the destructor joins the worker.
 
 #include <condition_variable>
 #include <cstdint>

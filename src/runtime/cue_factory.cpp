@@ -18,7 +18,8 @@ std::unique_ptr<CueSource> make_cue(const std::string& name, const CueOptions& o
   return make_position_cue(name, options);
 }
 
-std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& name, const CueOptions& options,
+std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& name,
+                                                             const CueOptions& options,
                                                              const std::string& predictor_run_dir,
                                                              const std::string& device, bool background,
                                                              double min_confidence) {
@@ -27,7 +28,8 @@ std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& 
   gaze.min_confidence = min_confidence;
   if (name == "gaze") {
     if (predictor_run_dir.empty()) throw UserError("cue 'gaze' needs a predictor run (--predictor RUN)");
-    run = std::make_shared<model::PredictorRun>(model::load_predictor_run(predictor_run_dir, model::parse_device(device)));
+    run = std::make_shared<model::PredictorRun>(
+        model::load_predictor_run(predictor_run_dir, model::parse_device(device)));
     gaze.model_mutex = std::make_shared<std::mutex>();
   } else {
     make_position_cue(name, options);  // validates the name now

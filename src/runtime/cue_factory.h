@@ -23,9 +23,8 @@ std::unique_ptr<CueSource> make_cue(const std::string& name, const CueOptions& o
 // a factory whose every call builds a fresh cue with its own streaming state; all gaze cues
 // share the modules under one mutex. Each call to the factory for "random" gets seed
 // options.seed + k for the k-th call. `background` wraps each cue in an AsyncCue.
-std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& name, const CueOptions& options,
-                                                             const std::string& predictor_run_dir,
-                                                             const std::string& device, bool background = false,
-                                                             double min_confidence = 0.0);
+std::function<std::unique_ptr<CueSource>()> make_cue_factory(
+    const std::string& name, const CueOptions& options, const std::string& predictor_run_dir,
+    const std::string& device, bool background = false, double min_confidence = 0.0);
 
 }  // namespace gp::runtime

@@ -20,7 +20,7 @@ namespace gp::runtime {
 
 struct GazeCueOptions {
   StreamingOptions streaming{};
-  double min_confidence = 0.0;  // in [0, 1]; 0 draws every cue
+  double min_confidence = 0.0;              // in [0, 1]; 0 draws every cue
   std::shared_ptr<std::mutex> model_mutex;  // shared by every cue on one run; made if null
 };
 

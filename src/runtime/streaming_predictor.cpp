@@ -65,7 +65,8 @@ torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
   torch::Tensor rgb;
   if (device_.is_cuda()) {
     if (!host_rgb_.defined() || host_rgb_.size(0) != frame.height || host_rgb_.size(1) != frame.width) {
-      host_rgb_ = torch::empty({frame.height, frame.width, 3}, torch::TensorOptions().dtype(torch::kUInt8).pinned_memory(true));
+      host_rgb_ = torch::empty({frame.height, frame.width, 3},
+                               torch::TensorOptions().dtype(torch::kUInt8).pinned_memory(true));
     }
     host_rgb_.copy_(src);
     rgb = host_rgb_.to(device_, /*non_blocking=*/true);
@@ -77,7 +78,8 @@ torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
 
 GazeStep StreamingPredictor::step(ConstImageView frame) {
   if (frame.data == nullptr || frame.width <= 0 || frame.height <= 0) {
-    throw UserError("gaze predictor: empty frame (" + std::to_string(frame.width) + "x" + std::to_string(frame.height) + ")");
+    throw UserError("gaze predictor: empty frame (" + std::to_string(frame.width) + "x" +
+                    std::to_string(frame.height) + ")");
   }
   torch::InferenceMode guard;
   GazeStep out;
@@ -85,7 +87,7 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   std::unique_lock<std::mutex> lock(*mutex_);
   if (instruction_dirty_) encode_instruction_locked();
   model::ClipVisionModel vision = run_->encoders.clip().vision;
-  const auto tokens = vision->forward(pixels(frame)).last_hidden_state;                   // [1,197,Dv]
+  const auto tokens = vision->forward(pixels(frame)).last_hidden_state;                    // [1,197,Dv]
   const auto conditioned = run_->head->condition_frame(tokens, text_tokens_, text_mask_);  // [1,196,D]
   if (cache_.empty()) {
     cache_.assign(static_cast<std::size_t>(frames_), conditioned);

@@ -30,13 +30,13 @@
 // Thread-safety: one StreamingPredictor per stream, used from one thread at a time. Several
 // streams may share one PredictorRun: its modules are called under `model_mutex`.
 
+#include <torch/torch.h>
+
 #include <memory>
 #include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "core/heatmap.h"
 #include "core/image.h"
@@ -50,13 +50,13 @@ struct StreamingOptions {
 };
 
 struct GazeStep {
-  Vec2 gaze;                // EMA-smoothed, frame pixels
-  Vec2 raw;                 // soft-argmax before the EMA, frame pixels
-  double confidence = 0.0;  // [0, 1]: peak_mass relative to a perfect prediction of the target
-  double peak_mass = 0.0;   // probability mass in the 3x3 around the heatmap's peak
-  double encode_ms = 0.0;   // preprocessing + CLIP vision + condition_frame
-  double fuse_ms = 0.0;     // fuse_and_decode
-  double readout_ms = 0.0;  // softmax + copy + soft-argmax + EMA
+  Vec2 gaze;                    // EMA-smoothed, frame pixels
+  Vec2 raw;                     // soft-argmax before the EMA, frame pixels
+  double confidence = 0.0;      // [0, 1]: peak_mass relative to a perfect prediction of the target
+  double peak_mass = 0.0;       // probability mass in the 3x3 around the heatmap's peak
+  double encode_ms = 0.0;       // preprocessing + CLIP vision + condition_frame
+  double fuse_ms = 0.0;         // fuse_and_decode
+  double readout_ms = 0.0;      // softmax + copy + soft-argmax + EMA
   std::int64_t step_index = 0;  // frames since reset()
 };
 
@@ -92,10 +92,10 @@ class StreamingPredictor {
 
   std::string instruction_;
   bool instruction_dirty_ = true;
-  torch::Tensor text_tokens_;  // [1,T,Dt]
-  torch::Tensor text_mask_;    // [1,T]
+  torch::Tensor text_tokens_;         // [1,T,Dt]
+  torch::Tensor text_mask_;           // [1,T]
   std::vector<torch::Tensor> cache_;  // N x [1,196,D], oldest first
-  torch::Tensor host_rgb_;     // pinned [H,W,3] uint8 (CUDA) for the newest frame
+  torch::Tensor host_rgb_;            // pinned [H,W,3] uint8 (CUDA) for the newest frame
   std::vector<float> probs_;
   double target_peak_mass_ = 1.0;  // target_peak_mass_3x3(run sigma)
   Ema ema_;

@@ -38,17 +38,26 @@ const msgpack::object* map_get_str_key(const msgpack::object& map, std::string_v
 
 std::string type_name(const msgpack::object& obj) {
   switch (obj.type) {
-    case msgpack::type::NIL: return "nil";
-    case msgpack::type::BOOLEAN: return "bool";
+    case msgpack::type::NIL:
+      return "nil";
+    case msgpack::type::BOOLEAN:
+      return "bool";
     case msgpack::type::POSITIVE_INTEGER:
-    case msgpack::type::NEGATIVE_INTEGER: return "int";
+    case msgpack::type::NEGATIVE_INTEGER:
+      return "int";
     case msgpack::type::FLOAT32:
-    case msgpack::type::FLOAT64: return "float";
-    case msgpack::type::STR: return "str";
-    case msgpack::type::BIN: return "bin";
-    case msgpack::type::ARRAY: return "array";
-    case msgpack::type::MAP: return "map";
-    case msgpack::type::EXT: return "ext";
+    case msgpack::type::FLOAT64:
+      return "float";
+    case msgpack::type::STR:
+      return "str";
+    case msgpack::type::BIN:
+      return "bin";
+    case msgpack::type::ARRAY:
+      return "array";
+    case msgpack::type::MAP:
+      return "map";
+    case msgpack::type::EXT:
+      return "ext";
   }
   return "unknown";
 }
@@ -81,9 +90,7 @@ Frame unpack_frame(const char* data, std::size_t size, std::string_view what) {
 }
 
 std::size_t dtype_itemsize(std::string_view dtype) {
-  auto bad = [&](const std::string& why) {
-    return UserError("dtype '" + std::string(dtype) + "': " + why);
-  };
+  auto bad = [&](const std::string& why) { return UserError("dtype '" + std::string(dtype) + "': " + why); };
   if (dtype.size() < 3) throw bad("not a numpy dtype string");
   const char order = dtype[0];
   if (order != '<' && order != '>' && order != '|' && order != '=') throw bad("bad byte order character");
@@ -134,7 +141,8 @@ NdArrayView as_ndarray(const msgpack::object& obj, std::string_view path) {
   for (std::uint32_t i = 0; i < shape->via.array.size; ++i) {
     const msgpack::object& d = shape->via.array.ptr[i];
     if (d.type != msgpack::type::POSITIVE_INTEGER) {
-      throw UserError(quoted(path) + ": ndarray shape entries must be non-negative ints, got " + type_name(d));
+      throw UserError(quoted(path) + ": ndarray shape entries must be non-negative ints, got " +
+                      type_name(d));
     }
     if (d.via.u64 > (1ull << 40)) throw UserError(quoted(path) + ": ndarray dimension too large");
     view.shape.push_back(static_cast<std::int64_t>(d.via.u64));
@@ -195,7 +203,8 @@ std::string with_top_level_key(std::string_view frame, std::string_view key, std
     pk.pack_map(root.via.map.size);
     for (std::uint32_t i = 0; i < root.via.map.size; ++i) {
       const msgpack::object_kv& kv = root.via.map.ptr[i];
-      if (kv.key.type == msgpack::type::STR && std::string_view(kv.key.via.str.ptr, kv.key.via.str.size) == key) {
+      if (kv.key.type == msgpack::type::STR &&
+          std::string_view(kv.key.via.str.ptr, kv.key.via.str.size) == key) {
         continue;
       }
       pk.pack(kv.key);

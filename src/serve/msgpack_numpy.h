@@ -13,10 +13,9 @@
 // naming the key path and the offending value; none aborts on bad input. Thread-safety: pure
 // functions; a Frame is immutable after unpack_frame.
 
-#include <msgpack.hpp>
-
 #include <cstddef>
 #include <cstdint>
+#include <msgpack.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -27,10 +26,10 @@ namespace gp::serve {
 
 // A decoded ndarray; `data` points into the frame buffer.
 struct NdArrayView {
-  std::string_view dtype;             // numpy dtype.str, e.g. "|u1"
-  std::vector<std::int64_t> shape;    // numpy shape (C order)
+  std::string_view dtype;           // numpy dtype.str, e.g. "|u1"
+  std::vector<std::int64_t> shape;  // numpy shape (C order)
   const std::uint8_t* data = nullptr;
-  std::size_t size = 0;               // bytes, == itemsize * prod(shape)
+  std::size_t size = 0;  // bytes, == itemsize * prod(shape)
 };
 
 // One decoded msgpack message. The object tree refers into the original buffer.

@@ -32,7 +32,8 @@ ImageLayout parse_layout(std::string_view name) {
 }
 
 RequestProcessor::RequestProcessor(ProcessorOptions options, std::unique_ptr<CueSource> cue)
-    : options_(std::move(options)), stream_(std::move(cue), CueStreamOptions{options_.style, options_.episode_gap_s}) {
+    : options_(std::move(options)),
+      stream_(std::move(cue), CueStreamOptions{options_.style, options_.episode_gap_s}) {
   if (options_.head_key.empty()) throw UserError("--head-key: must name the head image key");
 }
 
@@ -54,11 +55,18 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
   const bool rank3 = shape.size() == 3;
   bool chw = false;
   switch (options_.layout) {
-    case ImageLayout::kAuto: chw = rank3 && shape[0] == 3; break;
-    case ImageLayout::kChw: chw = true; break;
-    case ImageLayout::kHwc: chw = false; break;
+    case ImageLayout::kAuto:
+      chw = rank3 && shape[0] == 3;
+      break;
+    case ImageLayout::kChw:
+      chw = true;
+      break;
+    case ImageLayout::kHwc:
+      chw = false;
+      break;
   }
-  const bool ok = rank3 && (chw ? shape[0] == 3 : shape[2] == 3) && shape[0] > 0 && shape[1] > 0 && shape[2] > 0;
+  const bool ok =
+      rank3 && (chw ? shape[0] == 3 : shape[2] == 3) && shape[0] > 0 && shape[1] > 0 && shape[2] > 0;
   if (!ok) {
     throw UserError("'" + options_.head_key + "': shape " + shape_text(shape) + " is not " +
                     (options_.layout == ImageLayout::kAuto ? "(H, W, 3) or (3, H, W)"
@@ -74,7 +82,8 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
   step.new_episode = stream_.observe(t_seconds, prompt);
 
   // The ndarray's bytes live inside `frame`; the view is const only because the decoder is.
-  auto* pixels = reinterpret_cast<std::uint8_t*>(frame) + (image.data - reinterpret_cast<const std::uint8_t*>(frame));
+  auto* pixels =
+      reinterpret_cast<std::uint8_t*>(frame) + (image.data - reinterpret_cast<const std::uint8_t*>(frame));
   const std::size_t plane = static_cast<std::size_t>(step.width) * step.height;
   ImageView view{pixels, step.width, step.height, 3 * static_cast<std::ptrdiff_t>(step.width)};
   if (chw) {
@@ -112,8 +121,8 @@ StepInfo RequestProcessor::process_request(char* frame, std::size_t size, double
   return step;
 }
 
-std::string RequestProcessor::process_response(std::string_view upstream, const StepInfo& step, double upstream_ms,
-                                               double total_ms) const {
+std::string RequestProcessor::process_response(std::string_view upstream, const StepInfo& step,
+                                               double upstream_ms, double total_ms) const {
   msgpack::sbuffer value(256);
   msgpack::packer<msgpack::sbuffer> pk(value);
   pk.pack_map(4);

@@ -44,9 +44,9 @@ enum class ImageLayout { kAuto, kHwc, kChw };
 ImageLayout parse_layout(std::string_view name);
 
 struct ProcessorOptions {
-  std::string head_key;                  // e.g. "images/cam_high" or "observation/image"
+  std::string head_key;                     // e.g. "images/cam_high" or "observation/image"
   ImageLayout layout = ImageLayout::kAuto;  // auto: CHW iff shape[0] == 3 (openpi's own rule)
-  double episode_gap_s = 5.0;            // <= 0 disables the gap rule
+  double episode_gap_s = 5.0;               // <= 0 disables the gap rule
   CrosshairStyle style{};
 };
 

@@ -6,7 +6,6 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -144,8 +143,8 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void upstream_failed(const std::string& stage, error_code ec) {
-    const std::string msg = "gazeprompt serve: cannot reach upstream " + shared_->upstream.text + " (" + stage +
-                            ": " + ec.message() + ")\n";
+    const std::string msg = "gazeprompt serve: cannot reach upstream " + shared_->upstream.text + " (" +
+                            stage + ": " + ec.message() + ")\n";
     log(msg.substr(0, msg.size() - 1));
     send_http(http::status::bad_gateway, msg);
   }
@@ -169,8 +168,9 @@ class Session : public std::enable_shared_from_this<Session> {
     upstream_ws_.auto_fragment(false);
     const std::string host = shared_->upstream.host + ":" + shared_->upstream.port;
     beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
-    upstream_ws_.async_handshake(host, shared_->upstream.target,
-                                 [self = shared_from_this()](error_code e) { self->on_upstream_handshake(e); });
+    upstream_ws_.async_handshake(host, shared_->upstream.target, [self = shared_from_this()](error_code e) {
+      self->on_upstream_handshake(e);
+    });
   }
 
   void on_upstream_handshake(error_code ec) {
@@ -231,8 +231,9 @@ class Session : public std::enable_shared_from_this<Session> {
     const std::size_t limit = opts().max_message_bytes;
     const std::size_t have = client_buffer_.size();
     const std::size_t room = have <= limit ? limit - have + 1 : 1;
-    client_ws_->async_read_some(client_buffer_, std::min(kReadChunk, room),
-                                [self = shared_from_this()](error_code ec, std::size_t) { self->on_client_read(ec); });
+    client_ws_->async_read_some(
+        client_buffer_, std::min(kReadChunk, room),
+        [self = shared_from_this()](error_code ec, std::size_t) { self->on_client_read(ec); });
   }
 
   void on_client_read(error_code ec) {
@@ -294,7 +295,8 @@ class Session : public std::enable_shared_from_this<Session> {
       self->upstream_writing_ = false;
       self->retired_ = beast::flat_buffer();
       if (e && !self->closing_) {
-        return self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
+        return self->fail("forwarding to upstream " + self->shared_->upstream.text +
+                          " failed: " + e.message());
       }
       if (self->forward_pending_ && !self->closing_) {
         self->forward_pending_ = false;
@@ -305,14 +307,15 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void on_timer(error_code ec, unsigned long long id) {
     if (ec || closing_ || !in_flight_ || id != request_id_ || replied_id_ == id) return;
-    fail("upstream " + shared_->upstream.text + " did not reply within " + std::to_string(opts().upstream_timeout_s) +
-         " s");
+    fail("upstream " + shared_->upstream.text + " did not reply within " +
+         std::to_string(opts().upstream_timeout_s) + " s");
   }
 
   void read_upstream() {
     if (closing_) return;
-    upstream_ws_.async_read(upstream_buffer_,
-                            [self = shared_from_this()](error_code ec, std::size_t) { self->on_upstream_read(ec); });
+    upstream_ws_.async_read(upstream_buffer_, [self = shared_from_this()](error_code ec, std::size_t) {
+      self->on_upstream_read(ec);
+    });
   }
 
   void on_upstream_read(error_code ec) {
@@ -379,14 +382,15 @@ class Session : public std::enable_shared_from_this<Session> {
     error_pending_ = false;
     writing_ = true;
     client_ws_->text(true);
-    client_ws_->async_write(asio::buffer(error_text_), [self = shared_from_this()](error_code ec, std::size_t) {
-      self->writing_ = false;
-      if (ec) return self->shutdown_client();
-      self->client_ws_->async_close(
-          websocket::close_reason(websocket::close_code::internal_error,
-                                  "Internal server error. Traceback included in previous frame."),
-          [self](error_code) { self->shutdown_client(); });
-    });
+    client_ws_->async_write(
+        asio::buffer(error_text_), [self = shared_from_this()](error_code ec, std::size_t) {
+          self->writing_ = false;
+          if (ec) return self->shutdown_client();
+          self->client_ws_->async_close(
+              websocket::close_reason(websocket::close_code::internal_error,
+                                      "Internal server error. Traceback included in previous frame."),
+              [self](error_code) { self->shutdown_client(); });
+        });
   }
 
   void end_session() {
@@ -459,7 +463,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
 UpstreamUrl parse_upstream_url(const std::string& url) {
   const std::string scheme = "ws://";
-  if (url.rfind("wss://", 0) == 0) throw UserError("--upstream '" + url + "': wss:// is not supported, use ws://");
+  if (url.rfind("wss://", 0) == 0)
+    throw UserError("--upstream '" + url + "': wss:// is not supported, use ws://");
   if (url.rfind(scheme, 0) != 0) throw UserError("--upstream '" + url + "': expected ws://HOST:PORT");
   UpstreamUrl out;
   out.text = url;
@@ -476,8 +481,9 @@ UpstreamUrl parse_upstream_url(const std::string& url) {
     out.port = "80";
   }
   if (out.host.empty()) throw UserError("--upstream '" + url + "': missing host");
-  if (out.port.empty() || out.port.size() > 5 || out.port.find_first_not_of("0123456789") != std::string::npos ||
-      std::stoi(out.port) < 1 || std::stoi(out.port) > 65535) {
+  if (out.port.empty() || out.port.size() > 5 ||
+      out.port.find_first_not_of("0123456789") != std::string::npos || std::stoi(out.port) < 1 ||
+      std::stoi(out.port) > 65535) {
     throw UserError("--upstream '" + url + "': bad port '" + out.port + "'");
   }
   return out;
@@ -500,8 +506,8 @@ struct ProxyServer::Impl {
     if (!ec) acceptor.bind(endpoint, ec);
     if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
     if (ec) {
-      throw UserError("cannot listen on " + shared->options.host + ":" + std::to_string(shared->options.port) + ": " +
-                      ec.message());
+      throw UserError("cannot listen on " + shared->options.host + ":" +
+                      std::to_string(shared->options.port) + ": " + ec.message());
     }
   }
 

@@ -46,22 +46,22 @@ struct UpstreamUrl {
 UpstreamUrl parse_upstream_url(const std::string& url);
 
 struct ProxyOptions {
-  std::string upstream;                 // ws://HOST:PORT
-  std::string host = "127.0.0.1";       // bind address
-  unsigned short port = 8000;           // 0 picks a free port (see ProxyServer::port)
+  std::string upstream;            // ws://HOST:PORT
+  std::string host = "127.0.0.1";  // bind address
+  unsigned short port = 8000;      // 0 picks a free port (see ProxyServer::port)
   std::size_t max_message_bytes = 64u << 20;
-  double upstream_timeout_s = 60.0;     // connect+handshake+metadata, and each reply
-  int threads = 0;                      // 0: max(2, hardware threads)
+  double upstream_timeout_s = 60.0;  // connect+handshake+metadata, and each reply
+  int threads = 0;                   // 0: max(2, hardware threads)
   ProcessorOptions processor;
   // Builds one cue source per client connection (the connection's own streaming state).
   std::function<std::unique_ptr<CueSource>()> make_cue;
 };
 
 struct ProxyStats {
-  std::atomic<long> connections{0};      // accepted websocket sessions, total
-  std::atomic<long> active{0};           // open websocket sessions
-  std::atomic<long> requests{0};         // replies delivered
-  std::atomic<long> errors{0};           // sessions ended by an error
+  std::atomic<long> connections{0};  // accepted websocket sessions, total
+  std::atomic<long> active{0};       // open websocket sessions
+  std::atomic<long> requests{0};     // replies delivered
+  std::atomic<long> errors{0};       // sessions ended by an error
 };
 
 class ProxyServer {

@@ -199,7 +199,8 @@ EpisodeGenerator::EpisodeGenerator(TaskId task, std::uint64_t seed, const SimOpt
     j["frame"] = frame;
     j["target"] = e.target;
     j["anchor_px"] = px_json(project(e.anchor));
-    j["planted_lead_s"] = e.planted_lead >= 0 ? nlohmann::json(r3(e.planted_lead + (t - e.t))) : nlohmann::json(nullptr);
+    j["planted_lead_s"] =
+        e.planted_lead >= 0 ? nlohmann::json(r3(e.planted_lead + (t - e.t))) : nlohmann::json(nullptr);
     events.push_back(j);
   }
   truth["events"] = events;

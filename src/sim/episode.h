@@ -101,7 +101,7 @@ struct EpisodeData {
   std::vector<Vec2> gaze_true;  // where the eye actually pointed (before tracker noise)
   bool success = false;         // the world's success predicate at the end (world.h)
   double progress = 0.0;
-  nlohmann::json truth;         // the episode's meta/sim_truth.json entry
+  nlohmann::json truth;  // the episode's meta/sim_truth.json entry
 };
 
 struct FrameImages {

@@ -27,7 +27,6 @@ const Rgb kOrange{255, 120, 0};
 const Rgb kRingRed{200, 30, 70};
 const Rgb kWhite{238, 238, 232};
 
-
 inline double sample_lead(Rng& rng, const LeadDistribution& d) {
   return rng.normal_clipped(d.mean_s, d.sd_s, d.min_s, d.max_s);
 }
@@ -70,7 +69,8 @@ struct Body {
 using Bodies = std::vector<Body>;
 
 // Top of body i over time, carried bodies following the planned tips.
-inline std::function<Vec3(double)> body_pursuit(std::shared_ptr<Bodies> bs, std::shared_ptr<Arms> arms, int i) {
+inline std::function<Vec3(double)> body_pursuit(std::shared_ptr<Bodies> bs, std::shared_ptr<Arms> arms,
+                                                int i) {
   return [bs, arms, i](double t) {
     const Body& b = (*bs)[i];
     return b.top(b.base_at(t, [&](int a) { return (*arms)[a].at(t).tip; }));
@@ -81,7 +81,7 @@ inline std::function<Vec3(double)> body_pursuit(std::shared_ptr<Bodies> bs, std:
 // 2160-px view, the paper's T3 radius) of `anchor`, so that the measured dwell on the anchor
 // starts when the eyes jump there (t_until), not while they follow the object in.
 inline void add_pursuit(std::vector<Fixation>& fixations, int head_size, double t_from, double t_until,
-                 std::function<Vec3(double)> moving, Vec3 anchor, const std::string& label) {
+                        std::function<Vec3(double)> moving, Vec3 anchor, const std::string& label) {
   const double radius_px = 150.0 / 2160.0 * head_size;
   HeadCamera cam(head_size);
   Vec2 ap;

@@ -145,8 +145,8 @@ void Canvas::convex_polygon(const std::vector<Vec2>& pts, Rgb colour, double alp
   for (int r = r0; r <= r1; ++r) {
     const double y = r + 0.5;
     double lo, hi, flo, fhi;
-    span(y, 0.5 + grow, 1e-6, lo, hi);                // any coverage
-    span(y, grow - 0.5, -1e-6, flo, fhi);             // full coverage
+    span(y, 0.5 + grow, 1e-6, lo, hi);     // any coverage
+    span(y, grow - 0.5, -1e-6, flo, fhi);  // full coverage
     // Clamped in double before the conversion: a span may be unbounded (+-1e30).
     auto to_col = [&](double v) { return static_cast<int>(std::clamp(v, c_lo - 1.0, c_hi + 1.0)); };
     const int a = std::max(c_lo, to_col(std::floor(lo - 0.5)));

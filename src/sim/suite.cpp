@@ -52,8 +52,8 @@ SuiteSummary write_suite(const SuiteOptions& options, const std::function<void(c
     throw UserError("--out: '" + options.out.string() + "' already exists");
   if (options.tasks.empty()) throw UserError("--tasks: no task selected");
   if (options.seed >= kFirstEvalSeed && !options.allow_eval_seeds)
-    throw UserError("--seed " + std::to_string(options.seed) + " is an evaluation seed (>= " +
-                    std::to_string(kFirstEvalSeed) +
+    throw UserError("--seed " + std::to_string(options.seed) +
+                    " is an evaluation seed (>= " + std::to_string(kFirstEvalSeed) +
                     "); training suites use seeds below it (use --allow-eval-seeds to write one anyway)");
 
   const auto start = std::chrono::steady_clock::now();

@@ -10,7 +10,8 @@ struct StageTimes {
   std::vector<std::pair<double, double>> t;
   std::vector<double> progress_at(double time) const {
     std::vector<double> p;
-    for (const auto& [t0, t1] : t) p.push_back(time <= t0 ? 0.0 : min_jerk(std::min(1.0, (time - t0) / (t1 - t0))));
+    for (const auto& [t0, t1] : t)
+      p.push_back(time <= t0 ? 0.0 : min_jerk(std::min(1.0, (time - t0) / (t1 - t0))));
     return p;
   }
 };
@@ -60,8 +61,11 @@ void plan_t4(TaskPlan& plan, Operator& op) {
       tr_a.move(grasp, d_desc);
       const double tga = tr_a.grip(0.0, d_close);
       tr_a.hold_until(t0);
-      tr_a.follow([node_at, nd, t0, t1](double u) { return node_at(nd, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012}; },
-                  t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
+      tr_a.follow(
+          [node_at, nd, t0, t1](double u) {
+            return node_at(nd, t0 + u * (t1 - t0)) + Vec3{0, 0, 0.012};
+          },
+          t1 - t0, tr_a.end_yaw() + (fold ? 0.0 : kPi / 2));
       tr_a.hold_until(tr - 0.5 * d_open);
       const double tra = tr_a.grip(1.0, d_open);
       tr_a.move(tr_a.end_position() + Vec3{0, 0, 0.10}, 0.5 * s);

@@ -73,7 +73,8 @@ void plan_t6(TaskPlan& plan, Operator& op) {
                 bin + Vec3{0, 0, 0.06}, "ball (carried)");
     p.fixations.push_back({tr - lead_r, [bin](double) { return bin + Vec3{0, 0, 0.06}; }, "bin"});
   };
-  op.set_scene({make_fixture("ramp", "ramp", {}), tray("bin", bin, 0.075, 0.065, {55, 55, 65}, {85, 85, 98})});
+  op.set_scene(
+      {make_fixture("ramp", "ramp", {}), tray("bin", bin, 0.075, 0.065, {55, 55, 65}, {85, 85, 98})});
   plan.scene.ball = 0;
   plan.scene.ball_dir = dir;
   plan.scene.ball_speed = v;

@@ -17,11 +17,11 @@ const Rgb kFloorColour{88, 86, 92};
 constexpr double kCloseBelow = 0.5;  // gripper opening that counts as closing on something
 constexpr double kOpenAbove = 0.6;   // ... and as letting go (hysteresis)
 constexpr double kJointNoise = 0.0002;
-constexpr double kTowelReach = 0.05;       // m, fingertip to the stage's edge node
-constexpr double kTowelComplete = 0.8;     // stage progress that stays done on release
-constexpr double kBallBlock = 0.035;       // m, open fingertips to ball centre that stop it
-constexpr double kSpindleTolerance = 0.02; // m, roll centre to post for threading
-constexpr double kHandoverReach = 0.045;   // m, fingertips to an object the other gripper holds
+constexpr double kTowelReach = 0.05;        // m, fingertip to the stage's edge node
+constexpr double kTowelComplete = 0.8;      // stage progress that stays done on release
+constexpr double kBallBlock = 0.035;        // m, open fingertips to ball centre that stop it
+constexpr double kSpindleTolerance = 0.02;  // m, roll centre to post for threading
+constexpr double kHandoverReach = 0.045;    // m, fingertips to an object the other gripper holds
 
 double dist_xy(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -75,7 +75,8 @@ Perturbations parse_perturbations(const std::string& text) {
           throw UserError("--perturb: distractor count must be in [0, 6], got " + item.substr(12));
       }
     } else {
-      throw UserError("--perturb: unknown perturbation '" + item + "' (expected none, distractors[=N], table)");
+      throw UserError("--perturb: unknown perturbation '" + item +
+                      "' (expected none, distractors[=N], table)");
     }
   }
   return p;
@@ -84,12 +85,18 @@ Perturbations parse_perturbations(const std::string& text) {
 double World::time_limit_s(TaskId task) {
   // About twice the mean demonstration length of each task (docs/sim.md#time-limits).
   switch (task) {
-    case TaskId::kT1: return 24.0;
-    case TaskId::kT2: return 24.0;
-    case TaskId::kT3: return 76.0;
-    case TaskId::kT4: return 72.0;
-    case TaskId::kT5: return 13.0;
-    case TaskId::kT6: return 13.0;
+    case TaskId::kT1:
+      return 24.0;
+    case TaskId::kT2:
+      return 24.0;
+    case TaskId::kT3:
+      return 76.0;
+    case TaskId::kT4:
+      return 72.0;
+    case TaskId::kT5:
+      return 13.0;
+    case TaskId::kT6:
+      return 13.0;
   }
   return 30.0;
 }
@@ -306,7 +313,8 @@ struct World::Impl {
     const ObjectShape& sh = shape(scene.ball);
     for (int arm = 0; arm < 2; ++arm) {
       const ArmPose& p = poses[arm];
-      if (p.gripper > kCloseBelow && p.tip.z < sh.height + 0.04 && dist_xy(p.tip, b.base) < kBallBlock) return;
+      if (p.gripper > kCloseBelow && p.tip.z < sh.height + 0.04 && dist_xy(p.tip, b.base) < kBallBlock)
+        return;
     }
     s.ball_rolled += scene.ball_speed * dt;
     b.base = ball_base();
@@ -417,7 +425,8 @@ struct World::Impl {
     if (task == TaskId::kT1) {
       const std::string other = instructed_colour(instruction) == "red" ? "yellow" : "red";
       for (std::size_t i = 0; i < scene.shapes.size(); ++i)
-        if (starts_with(scene.shapes[i].name, other + "_bowl") && !untouched(static_cast<int>(i))) return false;
+        if (starts_with(scene.shapes[i].name, other + "_bowl") && !untouched(static_cast<int>(i)))
+          return false;
     }
     return true;
   }
@@ -447,7 +456,8 @@ struct World::Impl {
     for (int arm = 0; arm < 2; ++arm) {
       const ArmPose p = forward_kinematics(arm_geometry(arm), joints_from_state(st.q, arm));
       ImageRGB8& img = arm == kRightArm ? out.right_wrist : out.left_wrist;
-      render_view(ps, WristCamera(opt.wrist_width, opt.wrist_height, p.tip, p.yaw, arm), scene.table, img.view());
+      render_view(ps, WristCamera(opt.wrist_width, opt.wrist_height, p.tip, p.yaw, arm), scene.table,
+                  img.view());
       draw_wrist_fingers(p.gripper, img.view());
     }
   }
@@ -455,12 +465,13 @@ struct World::Impl {
 
 World::World(TaskId task, std::uint64_t seed, const SimOptions& options, const std::string& instruction,
              const Perturbations& perturb)
-    : World(task, seed, options, instruction,
-            [&] {
-              Rng rng(seed);
-              return plan_task(task, rng, options, instruction).scene;
-            }(),
-            perturb) {}
+    : World(
+          task, seed, options, instruction,
+          [&] {
+            Rng rng(seed);
+            return plan_task(task, rng, options, instruction).scene;
+          }(),
+          perturb) {}
 
 World::World(TaskId task, std::uint64_t seed, const SimOptions& options, const std::string& instruction,
              SceneSpec scene, const Perturbations& perturb)

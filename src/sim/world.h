@@ -41,8 +41,8 @@ using State14 = std::array<double, 14>;
 
 // Perturbations at reset (paper `app:robustness`), off by default. Drawn from the episode seed.
 struct Perturbations {
-  int distractors = 0;         // extra objects in free spots of the table
-  bool table_colour = false;   // a different table colour
+  int distractors = 0;        // extra objects in free spots of the table
+  bool table_colour = false;  // a different table colour
   bool any() const { return distractors > 0 || table_colour; }
 };
 
@@ -66,13 +66,13 @@ struct SceneSpec {
 struct ObjectState {
   Vec3 base;
   double yaw = 0.0;
-  int held_by = -1;        // arm, or -1
-  Vec3 hold_offset;        // base - fingertip at the grasp, in the gripper's yaw frame
-  double hold_yaw = 0.0;   // object yaw - gripper yaw at the grasp
-  int on = -1;             // object it rests on, or -1
-  int in_fixture = -1;     // bin/spindle it rests in, or -1
-  bool moved = false;      // ever grasped
-  bool lost = false;       // rolled off the table
+  int held_by = -1;       // arm, or -1
+  Vec3 hold_offset;       // base - fingertip at the grasp, in the gripper's yaw frame
+  double hold_yaw = 0.0;  // object yaw - gripper yaw at the grasp
+  int on = -1;            // object it rests on, or -1
+  int in_fixture = -1;    // bin/spindle it rests in, or -1
+  bool moved = false;     // ever grasped
+  bool lost = false;      // rolled off the table
   bool distractor = false;
 };
 
@@ -159,7 +159,8 @@ class World {
 // from (task, seed, instruction) alone (open loop, as the recorded demonstrations are).
 class Expert {
  public:
-  Expert(TaskId task, std::uint64_t seed, const SimOptions& options = {}, const std::string& instruction = "");
+  Expert(TaskId task, std::uint64_t seed, const SimOptions& options = {},
+         const std::string& instruction = "");
   ~Expert();
   Expert(Expert&&) noexcept;
   State14 action(int step) const;  // holds the final pose after the plan ends

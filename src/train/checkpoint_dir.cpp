@@ -4,26 +4,35 @@
 #include <vector>
 
 #include "core/error.h"
-#include "model/module_weights.h"
+#include "core/files.h"
 #include "core/json_file.h"
+#include "model/module_weights.h"
 
 namespace gp::train {
 
 void save_checkpoint_dir(const std::filesystem::path& out, const torch::nn::Module& module,
                          torch::optim::Optimizer& optimizer, const nlohmann::json& state,
                          const std::string& weights_name, const std::string& what) {
-  const auto tmp = out / "checkpoint.tmp";
   const auto dst = out / "checkpoint";
-  const auto old = out / "checkpoint.old";
-  std::filesystem::remove_all(tmp);
-  std::filesystem::create_directories(tmp);
-  model::save_module_weights(module, tmp / weights_name, what);
-  torch::save(optimizer, (tmp / "optim.pt").string());
-  torch::save(at::detail::getDefaultCPUGenerator().get_state(), (tmp / "rng.pt").string());
-  write_json_atomic(tmp / "state.json", state);
+  const auto old = out / "checkpoint.old";  // the previous checkpoint while the new one moves in
+  remove_stale_temps(dst);
+  const auto tmp = temp_path_for(dst);
+  try {
+    std::filesystem::create_directories(tmp);
+    model::save_module_weights(module, tmp / weights_name, what);
+    torch::save(optimizer, (tmp / "optim.pt").string());
+    torch::save(at::detail::getDefaultCPUGenerator().get_state(), (tmp / "rng.pt").string());
+    write_json_atomic(tmp / "state.json", state);
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove_all(tmp, ec);
+    throw;
+  }
+  // A folder cannot be renamed over a non-empty one: the old checkpoint steps aside first, and
+  // a kill between the two renames leaves checkpoint.old, which loading falls back to.
   std::filesystem::remove_all(old);
   if (std::filesystem::exists(dst)) std::filesystem::rename(dst, old);
-  std::filesystem::rename(tmp, dst);
+  commit_temp(tmp, dst);
   std::filesystem::remove_all(old);
 }
 
@@ -36,7 +45,8 @@ nlohmann::json load_checkpoint_dir(const std::filesystem::path& out, torch::nn::
                                    torch::optim::Optimizer& optimizer, const std::string& weights_name,
                                    const std::string& what) {
   auto dir = out / "checkpoint";
-  if (!std::filesystem::exists(dir / "state.json") && std::filesystem::exists(out / "checkpoint.old" / "state.json"))
+  if (!std::filesystem::exists(dir / "state.json") &&
+      std::filesystem::exists(out / "checkpoint.old" / "state.json"))
     dir = out / "checkpoint.old";
   if (!std::filesystem::exists(dir / "state.json"))
     throw UserError((out / "checkpoint").string() + ": no checkpoint to resume from");
@@ -49,7 +59,8 @@ nlohmann::json load_checkpoint_dir(const std::filesystem::path& out, torch::nn::
     auto gen = at::detail::getDefaultCPUGenerator();
     gen.set_state(rng);
   } catch (const c10::Error& e) {
-    throw UserError(dir.string() + ": cannot read the optimiser or generator state: " + e.what_without_backtrace());
+    throw UserError(dir.string() +
+                    ": cannot read the optimiser or generator state: " + e.what_without_backtrace());
   }
   return state;
 }

@@ -1,7 +1,7 @@
 #pragma once
 // A training run's resumable checkpoint: RUN/checkpoint/ holding the module's weights
 // (`weights_name`), the optimiser (optim.pt), the CPU generator state (rng.pt) and state.json,
-// replaced as a whole: written to checkpoint.tmp/, the old one moved to checkpoint.old/, the new
+// replaced as a whole: written to a core/files.h temporary, the old one moved to checkpoint.old/, the new
 // one renamed into place, then checkpoint.old/ removed. A kill at any point leaves checkpoint/ or
 // checkpoint.old/ complete, and load_checkpoint_dir() takes whichever is.
 // Also: the metrics.jsonl lines to keep when resuming.
@@ -9,9 +9,8 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace gp::train {
 

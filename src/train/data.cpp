@@ -50,8 +50,10 @@ Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fracti
     std::sort(ids.begin(), ids.end());
     std::shuffle(ids.begin(), ids.end(), rng);
     auto n_val = static_cast<std::size_t>(std::llround(val_fraction * static_cast<double>(ids.size())));
-    if (ids.size() >= 2) n_val = std::clamp<std::size_t>(n_val, 1, ids.size() - 1);
-    else n_val = 0;
+    if (ids.size() >= 2)
+      n_val = std::clamp<std::size_t>(n_val, 1, ids.size() - 1);
+    else
+      n_val = 0;
     s.val.insert(s.val.end(), ids.begin(), ids.begin() + static_cast<std::ptrdiff_t>(n_val));
     s.train.insert(s.train.end(), ids.begin() + static_cast<std::ptrdiff_t>(n_val), ids.end());
   }
@@ -65,8 +67,8 @@ int timesteps_for_length(std::int64_t length) {
   return static_cast<int>(std::min<std::int64_t>(k, length));
 }
 
-std::vector<Sample> sample_timesteps(const std::vector<GazeEpisode>& episodes, const std::vector<std::int64_t>& which,
-                                     std::uint64_t seed) {
+std::vector<Sample> sample_timesteps(const std::vector<GazeEpisode>& episodes,
+                                     const std::vector<std::int64_t>& which, std::uint64_t seed) {
   std::map<std::int64_t, const GazeEpisode*> by_index;
   for (const auto& e : episodes) by_index[e.episode_index] = &e;
   std::vector<Sample> out;
@@ -91,8 +93,8 @@ std::vector<std::int64_t> window_frames(std::int64_t t, int num_frames) {
   return f;
 }
 
-TaskBalancedSampler::TaskBalancedSampler(const std::vector<Sample>& samples, const std::vector<std::string>& sample_tasks,
-                                         std::uint64_t seed)
+TaskBalancedSampler::TaskBalancedSampler(const std::vector<Sample>& samples,
+                                         const std::vector<std::string>& sample_tasks, std::uint64_t seed)
     : seed_(seed) {
   GP_CHECK(samples.size() == sample_tasks.size() && !samples.empty(), "sampler: samples and tasks");
   std::map<std::string, std::size_t> count;

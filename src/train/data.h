@@ -6,12 +6,11 @@
 // the 224 grid by (224 / width, 224 / height).
 // Thread-safety: a GazeDataSource may be read from one thread at a time.
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
@@ -38,7 +37,8 @@ class GazeDataSource {
   // Changes whenever the data could have changed (keys the feature cache).
   virtual std::string identity() const = 0;
   // Decodes frames of one episode; `frames` sorted ascending, unique, within [0, length).
-  virtual std::vector<ImageRGB8> read_frames(std::int64_t episode_index, const std::vector<std::int64_t>& frames) const = 0;
+  virtual std::vector<ImageRGB8> read_frames(std::int64_t episode_index,
+                                             const std::vector<std::int64_t>& frames) const = 0;
 
   const GazeEpisode& episode(std::int64_t episode_index) const;
 };
@@ -47,7 +47,8 @@ class GazeDataSource {
 // camera whose key contains "high" or "head", else the first camera. Identity: hash of
 // meta/info.json, meta/sim_truth.json and the names, sizes and mtimes of every file under data/
 // and videos/. UserError naming the dataset when observation.gaze is absent.
-std::unique_ptr<GazeDataSource> open_lerobot_gaze(const std::filesystem::path& root, const std::string& camera = "");
+std::unique_ptr<GazeDataSource> open_lerobot_gaze(const std::filesystem::path& root,
+                                                  const std::string& camera = "");
 
 // The meta/sim_truth.json entry of each episode when the file exists (keyed by episode index).
 // Accepted layouts: a list of entries, {"episodes": [...]}, or {"<index>": entry}; an entry's
@@ -76,8 +77,8 @@ struct Sample {
 };
 
 // Timesteps of each episode: evenly spaced strata with one seeded uniform draw in each.
-std::vector<Sample> sample_timesteps(const std::vector<GazeEpisode>& episodes, const std::vector<std::int64_t>& which,
-                                     std::uint64_t seed);
+std::vector<Sample> sample_timesteps(const std::vector<GazeEpisode>& episodes,
+                                     const std::vector<std::int64_t>& which, std::uint64_t seed);
 
 // Frames a sample's N-frame window reads: t-N+1 .. t clamped at 0 (so early frames repeat the first).
 std::vector<std::int64_t> window_frames(std::int64_t t, int num_frames);

@@ -8,7 +8,6 @@
 
 namespace gp::train {
 
-
 std::filesystem::path packaged_bpe_file() {
   if (const char* env = std::getenv("GAZEPROMPT_CLIP_BPE"); env && *env) return env;
 #ifdef GP_OPEN_CLIP_BPE
@@ -17,8 +16,8 @@ std::filesystem::path packaged_bpe_file() {
   return {};
 }
 
-nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir, torch::Device device,
-                                std::unique_ptr<model::FrozenEncoders>& out) {
+nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir,
+                                torch::Device device, std::unique_ptr<model::FrozenEncoders>& out) {
   if (!choice.clip_dir.empty()) {
     out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(choice.clip_dir, device));
     return {{"kind", "clip"},
@@ -26,7 +25,8 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
             {"identity", out->identity()}};
   }
   if (choice.encoder != "tiny")
-    throw UserError("--encoder must be 'tiny' (or give --clip DIR for real weights), got '" + choice.encoder + "'");
+    throw UserError("--encoder must be 'tiny' (or give --clip DIR for real weights), got '" + choice.encoder +
+                    "'");
   auto enc = model::FrozenEncoders::make_tiny(kTinyEncoderSeed, torch::kCPU);
   std::filesystem::create_directories(run_dir);
   const auto dir = run_dir / "encoder";

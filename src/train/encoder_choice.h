@@ -4,9 +4,8 @@
 //   --encoder tiny  random tiny CLIP from a fixed seed; saved to RUN/encoder/ (config.json +
 //                   model.safetensors) so eval and serve rebuild exactly the same encoder.
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "model/predictor_run.h"
 

@@ -47,7 +47,8 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
     std::vector<std::int64_t> fr(all.begin() + f0, all.begin() + std::min(ep.length, f0 + kChunk));
     auto vis = cache.get(episode_index, fr).to(device);  // [c,196,Dv]
     const auto c = vis.size(0);
-    cond_parts.push_back(run.head->condition_frame(vis, text.tokens.expand({c, -1, -1}), text.mask.expand({c, -1})));
+    cond_parts.push_back(
+        run.head->condition_frame(vis, text.tokens.expand({c, -1, -1}), text.mask.expand({c, -1})));
   }
   auto cond = torch::cat(cond_parts, 0);  // [L,196,D]
   std::set<std::int64_t> keep(keep_heatmaps.begin(), keep_heatmaps.end());
@@ -61,8 +62,8 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
       auto idx = torch::tensor(window_frames(t, n), torch::kInt64).to(device);
       windows.push_back(cond.index_select(0, idx));  // [N,196,D]
     }
-    auto logits = run.head->fuse_and_decode(torch::stack(windows, 0));                      // [c,224,224]
-    const auto probs = model::gaze_probabilities(logits);  // [c,224*224]
+    auto logits = run.head->fuse_and_decode(torch::stack(windows, 0));  // [c,224,224]
+    const auto probs = model::gaze_probabilities(logits);               // [c,224*224]
     for (std::int64_t i = 0; i < f1 - f0; ++i) {
       std::span<const float> p(probs[i].data_ptr<float>(), static_cast<std::size_t>(s) * s);
       const GazeReading reading = read_gaze(p, s, s, source.width(), source.height(), target_mass);
@@ -75,7 +76,8 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
   return out;
 }
 
-nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source, const EvalOptions& o) {
+nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source,
+                                  const EvalOptions& o) {
   const auto split = Split::from_json(run.run.at("split"));
   FeatureCache cache(o.cache_dir, run.encoders, source);
   // Training-set mean gaze (stored pixels).
@@ -132,8 +134,8 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
         const auto& p = pred.ema[static_cast<std::size_t>(f)];
         const auto& r = pred.raw[static_cast<std::size_t>(f)];
         char row[256];
-        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f\n", static_cast<long long>(f),
-                      g.x, g.y, p.x, p.y, r.x, r.y, dist(p, g), conf);
+        std::snprintf(row, sizeof row, ",%lld,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f\n",
+                      static_cast<long long>(f), g.x, g.y, p.x, p.y, r.x, r.y, dist(p, g), conf);
         csv << e << ',' << csv_field(ep.task) << row;
       }
     }
@@ -144,7 +146,8 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
         const auto f = keep[i];
         std::string safe_task;
         for (char c : ep.task) safe_task += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-        const std::string stem = safe_task.substr(0, 24) + "_ep" + std::to_string(e) + "_f" + std::to_string(f);
+        const std::string stem =
+            safe_task.substr(0, 24) + "_ep" + std::to_string(e) + "_f" + std::to_string(f);
         write_sample_png(sample_dir / (stem + ".png"), frames[i]);
         write_heatmap_png(sample_dir / (stem + "_heat.png"), pred.heatmaps[i], run.config.output_size());
         const auto& g = ep.gaze[static_cast<std::size_t>(f)];
@@ -188,21 +191,20 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
                     {"l2_2160", b.n ? nlohmann::json(b.ema / n * to2160) : nlohmann::json(nullptr)},
                     {"l2_2160_raw", b.n ? nlohmann::json(b.raw / n * to2160) : nlohmann::json(nullptr)}});
   }
-  nlohmann::json result = {
-      {"tasks", tasks},
-      {"mean",
-       {{"n_frames", total.n},
-        {"l2_2160", sum_ema / k * to2160},
-        {"l2_224", sum_ema / k * to224},
-        {"l2_2160_raw", sum_raw / k * to2160},
-        {"l2_224_raw", sum_raw / k * to224},
-        {"baseline_center_l2_2160", sum_c / k * to2160},
-        {"baseline_mean_l2_2160", sum_m / k * to2160}}},
-      {"confidence_bins", bins},
-      {"episodes", split.val},
-      {"run", run.dir.string()},
-      {"dataset", o.dataset},
-      {"image_size", {source.width(), source.height()}}};
+  nlohmann::json result = {{"tasks", tasks},
+                           {"mean",
+                            {{"n_frames", total.n},
+                             {"l2_2160", sum_ema / k * to2160},
+                             {"l2_224", sum_ema / k * to224},
+                             {"l2_2160_raw", sum_raw / k * to2160},
+                             {"l2_224_raw", sum_raw / k * to224},
+                             {"baseline_center_l2_2160", sum_c / k * to2160},
+                             {"baseline_mean_l2_2160", sum_m / k * to2160}}},
+                           {"confidence_bins", bins},
+                           {"episodes", split.val},
+                           {"run", run.dir.string()},
+                           {"dataset", o.dataset},
+                           {"image_size", {source.width(), source.height()}}};
   write_json_atomic(o.out_json.empty() ? run.dir / "eval.json" : o.out_json, result);
   if (!o.per_frame_csv.empty()) write_text_atomic(o.per_frame_csv, csv.str());
   if (o.write_samples) write_json_atomic(run.dir / "eval_samples.json", samples);

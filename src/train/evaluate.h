@@ -19,10 +19,9 @@
 //   eval_samples/ (head frame as stored; heatmap grayscale 224x224, probability / max * 255).
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "model/predictor_run.h"
 #include "train/data.h"
@@ -31,16 +30,17 @@
 namespace gp::train {
 
 struct EpisodePrediction {
-  std::vector<Vec2> raw;  // soft-argmax readout, stored pixels
-  std::vector<Vec2> ema;  // after causal EMA, stored pixels
-  std::vector<double> confidence;  // [0, 1] per frame, as the streaming runtime reports it
+  std::vector<Vec2> raw;                     // soft-argmax readout, stored pixels
+  std::vector<Vec2> ema;                     // after causal EMA, stored pixels
+  std::vector<double> confidence;            // [0, 1] per frame, as the streaming runtime reports it
   std::vector<std::vector<float>> heatmaps;  // probabilities [224*224] for frames in keep_heatmaps
 };
 
 // Predicts every frame of one episode with `instruction` (not necessarily the episode's own).
 EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache, const GazeDataSource& source,
                                   std::int64_t episode_index, const std::string& instruction,
-                                  const std::vector<std::int64_t>& keep_heatmaps = {}, double ema_alpha = 0.2);
+                                  const std::vector<std::int64_t>& keep_heatmaps = {},
+                                  double ema_alpha = 0.2);
 
 struct EvalOptions {
   std::filesystem::path cache_dir;  // shared feature cache; empty: in memory
@@ -54,6 +54,7 @@ struct EvalOptions {
   std::filesystem::path per_frame_csv;
 };
 
-nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source, const EvalOptions& options);
+nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source,
+                                  const EvalOptions& options);
 
 }  // namespace gp::train

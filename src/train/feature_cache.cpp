@@ -30,13 +30,15 @@ torch::Tensor encode_frames_uncached(model::FrozenEncoders& encoders, const Gaze
   std::vector<torch::Tensor> parts;
   constexpr std::size_t kChunk = 16;
   for (std::size_t i = 0; i < images.size(); i += kChunk) {
-    std::vector<ImageRGB8> chunk(images.begin() + static_cast<std::ptrdiff_t>(i),
-                                 images.begin() + static_cast<std::ptrdiff_t>(std::min(images.size(), i + kChunk)));
+    std::vector<ImageRGB8> chunk(
+        images.begin() + static_cast<std::ptrdiff_t>(i),
+        images.begin() + static_cast<std::ptrdiff_t>(std::min(images.size(), i + kChunk)));
     parts.push_back(encoders.encode_images(chunk).to(torch::kCPU));  // [c,196,Dv]
   }
   auto all = torch::cat(parts, 0);  // [U,196,Dv]
   std::vector<std::int64_t> rows;
-  for (auto f : frames) rows.push_back(std::distance(sorted.begin(), std::lower_bound(sorted.begin(), sorted.end(), f)));
+  for (auto f : frames)
+    rows.push_back(std::distance(sorted.begin(), std::lower_bound(sorted.begin(), sorted.end(), f)));
   return all.index_select(0, torch::tensor(rows, torch::kInt64));  // [n,196,Dv]
 }
 
@@ -46,7 +48,9 @@ FeatureCache::FeatureCache(std::filesystem::path cache_dir, model::FrozenEncoder
   key_ = hash_key(encoders_.identity(), source_.identity());
 }
 
-std::filesystem::path FeatureCache::directory() const { return cache_dir_.empty() ? cache_dir_ : cache_dir_ / key_; }
+std::filesystem::path FeatureCache::directory() const {
+  return cache_dir_.empty() ? cache_dir_ : cache_dir_ / key_;
+}
 
 FeatureCache::Entry& FeatureCache::entry(std::int64_t episode_index) {
   auto& e = entries_[episode_index];
@@ -97,7 +101,8 @@ void FeatureCache::ensure(std::int64_t episode_index, std::vector<std::int64_t> 
   if (missing.empty()) return;
   std::sort(missing.begin(), missing.end());
   missing.erase(std::unique(missing.begin(), missing.end()), missing.end());
-  auto fresh = encode_frames_uncached(encoders_, source_, episode_index, missing).to(torch::kFloat16);  // [m,196,Dv]
+  auto fresh =
+      encode_frames_uncached(encoders_, source_, episode_index, missing).to(torch::kFloat16);  // [m,196,Dv]
   const std::int64_t base = e.tokens.defined() ? e.tokens.size(0) : 0;
   e.tokens = e.tokens.defined() ? torch::cat({e.tokens, fresh}, 0) : fresh;
   for (std::size_t i = 0; i < missing.size(); ++i) e.row[missing[i]] = base + static_cast<std::int64_t>(i);

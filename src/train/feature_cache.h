@@ -26,7 +26,8 @@ namespace gp::train {
 class FeatureCache {
  public:
   // cache_dir empty: in-memory only (nothing persisted).
-  FeatureCache(std::filesystem::path cache_dir, model::FrozenEncoders& encoders, const GazeDataSource& source);
+  FeatureCache(std::filesystem::path cache_dir, model::FrozenEncoders& encoders,
+               const GazeDataSource& source);
 
   // Makes sure the given frames of an episode are available (computing and storing missing ones).
   void ensure(std::int64_t episode_index, std::vector<std::int64_t> frames);

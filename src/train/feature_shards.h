@@ -9,9 +9,9 @@
 // encoder. Frames: with all_frames every frame; otherwise the frames a training run with
 // `--seed seed` and a `window`-frame predictor reads (the windows of the episode's sampled
 // timesteps for both the training seed and the validation seed seed + 1, so whichever split
-// the episode lands in, train computes nothing; at most 2 x 80 x window frames per episode). A tiny encoder is saved to OUT/encoder/
-// (as a training run saves it). OUT/features.json (kFeatureManifest), written last and
-// atomically, marks the shard complete:
+// the episode lands in, train computes nothing; at most 2 x 80 x window frames per episode). A tiny encoder
+// is saved to OUT/encoder/ (as a training run saves it). OUT/features.json (kFeatureManifest), written last
+// and atomically, marks the shard complete:
 //   {"format": "gazeprompt-features", "key", "encoder": {...}, "dataset": "<path as given>",
 //    "shard": "I/N", "index", "count", "episodes": [episode indices], "frames": total,
 //    "frame_rule": "all" | {"seeds": [seed, seed + 1], "window": window}}
@@ -66,6 +66,7 @@ struct FeatureMergeSummary {
   std::int64_t episodes = 0;
 };
 
-FeatureMergeSummary merge_feature_shards(const std::vector<std::filesystem::path>& in, const std::filesystem::path& out);
+FeatureMergeSummary merge_feature_shards(const std::vector<std::filesystem::path>& in,
+                                         const std::filesystem::path& out);
 
 }  // namespace gp::train

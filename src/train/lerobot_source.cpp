@@ -4,9 +4,9 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/lerobot.h"
 #include "train/data.h"
-#include "core/json_file.h"
 
 namespace gp::train {
 namespace {
@@ -28,7 +28,8 @@ class LeRobotGazeSource : public GazeDataSource {
   LeRobotGazeSource(const std::filesystem::path& root, const std::string& camera)
       : dataset_(io::LeRobotDataset::open(root)) {
     if (!dataset_.has_feature("observation.gaze"))
-      throw UserError(root.string() + ": dataset has no 'observation.gaze' feature (a gaze dataset is needed)");
+      throw UserError(root.string() +
+                      ": dataset has no 'observation.gaze' feature (a gaze dataset is needed)");
     const auto& cams = dataset_.cameras();
     if (cams.empty()) throw UserError(root.string() + ": dataset has no video feature (head camera)");
     const io::CameraInfo* pick = nullptr;
@@ -38,13 +39,15 @@ class LeRobotGazeSource : public GazeDataSource {
       if (!pick) throw UserError(root.string() + ": camera '" + camera + "' not in meta/info.json");
     } else {
       for (const auto& c : cams)
-        if (!pick && (c.key.find("high") != std::string::npos || c.key.find("head") != std::string::npos)) pick = &c;
+        if (!pick && (c.key.find("high") != std::string::npos || c.key.find("head") != std::string::npos))
+          pick = &c;
       if (!pick) pick = &cams.front();
     }
     camera_ = pick->key;
     width_ = pick->width;
     height_ = pick->height;
-    if (width_ <= 0 || height_ <= 0) throw UserError(root.string() + ": camera '" + camera_ + "' has no size");
+    if (width_ <= 0 || height_ <= 0)
+      throw UserError(root.string() + ": camera '" + camera_ + "' has no size");
     auto truth = read_sim_truth(root);
     for (std::int64_t e = 0; e < dataset_.num_episodes(); ++e) {
       const auto& meta = dataset_.episode(e);
@@ -58,11 +61,12 @@ class LeRobotGazeSource : public GazeDataSource {
       if (ep.task.empty()) ep.task = ep.instruction;
       auto col = dataset_.read_column(meta.episode_index, "observation.gaze");
       if (col.dim != 2)
-        throw UserError(root.string() + ": 'observation.gaze' must have 2 values per frame, has " + std::to_string(col.dim));
+        throw UserError(root.string() + ": 'observation.gaze' must have 2 values per frame, has " +
+                        std::to_string(col.dim));
       const auto n = static_cast<std::int64_t>(col.values.size() / 2);
       if (n != meta.length)
-        throw UserError(root.string() + ": episode " + std::to_string(meta.episode_index) + " has " + std::to_string(n) +
-                        " gaze rows but length " + std::to_string(meta.length));
+        throw UserError(root.string() + ": episode " + std::to_string(meta.episode_index) + " has " +
+                        std::to_string(n) + " gaze rows but length " + std::to_string(meta.length));
       for (std::int64_t f = 0; f < n; ++f) ep.gaze.push_back({col.at(f, 0), col.at(f, 1)});
       episodes_.push_back(std::move(ep));
     }
@@ -75,7 +79,8 @@ class LeRobotGazeSource : public GazeDataSource {
       if (!std::filesystem::exists(root / sub)) continue;
       for (const auto& f : std::filesystem::recursive_directory_iterator(root / sub)) {
         if (!f.is_regular_file()) continue;
-        files.push_back(std::filesystem::relative(f.path(), root).string() + ":" + std::to_string(f.file_size()) + ":" +
+        files.push_back(std::filesystem::relative(f.path(), root).string() + ":" +
+                        std::to_string(f.file_size()) + ":" +
                         std::to_string(f.last_write_time().time_since_epoch().count()));
       }
     }
@@ -91,7 +96,8 @@ class LeRobotGazeSource : public GazeDataSource {
   int height() const override { return height_; }
   std::string identity() const override { return identity_; }
 
-  std::vector<ImageRGB8> read_frames(std::int64_t episode_index, const std::vector<std::int64_t>& frames) const override {
+  std::vector<ImageRGB8> read_frames(std::int64_t episode_index,
+                                     const std::vector<std::int64_t>& frames) const override {
     std::vector<ImageRGB8> out;
     if (frames.empty()) return out;
     auto reader = dataset_.open_video(episode_index, camera_);
@@ -106,8 +112,9 @@ class LeRobotGazeSource : public GazeDataSource {
       ++f;
     }
     if (next != frames.size())
-      throw UserError(dataset_.root().string() + ": episode " + std::to_string(episode_index) + " video of '" + camera_ +
-                      "' has only " + std::to_string(f) + " frames, frame " + std::to_string(frames[next]) + " requested");
+      throw UserError(dataset_.root().string() + ": episode " + std::to_string(episode_index) +
+                      " video of '" + camera_ + "' has only " + std::to_string(f) + " frames, frame " +
+                      std::to_string(frames[next]) + " requested");
     return out;
   }
 
@@ -127,14 +134,17 @@ std::map<std::int64_t, nlohmann::json> read_sim_truth(const std::filesystem::pat
   if (!std::filesystem::exists(path)) return out;
   auto j = read_json_file(path);
   const nlohmann::json* list = nullptr;
-  if (j.is_array()) list = &j;
-  else if (j.is_object() && j.contains("episodes") && j["episodes"].is_array()) list = &j["episodes"];
+  if (j.is_array())
+    list = &j;
+  else if (j.is_object() && j.contains("episodes") && j["episodes"].is_array())
+    list = &j["episodes"];
   if (list) {
     std::int64_t pos = 0;
     for (const auto& e : *list) {
-      const auto idx = (e.is_object() && e.contains("episode_index") && e["episode_index"].is_number_integer())
-                           ? e["episode_index"].get<std::int64_t>()
-                           : pos;
+      const auto idx =
+          (e.is_object() && e.contains("episode_index") && e["episode_index"].is_number_integer())
+              ? e["episode_index"].get<std::int64_t>()
+              : pos;
       out[idx] = e;
       ++pos;
     }
@@ -149,7 +159,8 @@ std::map<std::int64_t, nlohmann::json> read_sim_truth(const std::filesystem::pat
   return out;
 }
 
-std::unique_ptr<GazeDataSource> open_lerobot_gaze(const std::filesystem::path& root, const std::string& camera) {
+std::unique_ptr<GazeDataSource> open_lerobot_gaze(const std::filesystem::path& root,
+                                                  const std::string& camera) {
   return std::make_unique<LeRobotGazeSource>(root, camera);
 }
 

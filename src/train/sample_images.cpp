@@ -8,7 +8,9 @@
 
 namespace gp::train {
 
-void write_sample_png(const std::filesystem::path& path, const ImageRGB8& image) { io::write_png(path, image.view()); }
+void write_sample_png(const std::filesystem::path& path, const ImageRGB8& image) {
+  io::write_png(path, image.view());
+}
 
 void write_heatmap_png(const std::filesystem::path& path, std::span<const float> probs, int size) {
   GP_CHECK(probs.size() == static_cast<std::size_t>(size) * size, "heatmap size");

@@ -1,5 +1,4 @@
 #include "train/sweep.h"
-#include "model/device.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +7,9 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "train/evaluate.h"
 #include "core/json_file.h"
+#include "model/device.h"
+#include "train/evaluate.h"
 
 namespace gp::train {
 namespace {
@@ -26,7 +26,8 @@ std::string sigma_name(double s) {
 }  // namespace
 
 nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::filesystem::path& out,
-                           const std::vector<double>& sigmas, const EncoderChoice& encoder, TrainOptions base) {
+                           const std::vector<double>& sigmas, const EncoderChoice& encoder,
+                           TrainOptions base) {
   if (sigmas.empty()) throw UserError("--sigmas: need at least one value");
   for (double s : sigmas)
     if (!(s > 0)) throw UserError("--sigmas: every sigma must be > 0, got " + sigma_name(s));
@@ -74,7 +75,11 @@ nlohmann::json sigma_sweep_table(const nlohmann::json& rows, const std::string& 
       best_sigma = r["sigma"];
     }
   }
-  return {{"sigmas", sigmas}, {"columns", columns}, {"rows", rows}, {"best_sigma", best_sigma}, {"dataset", dataset}};
+  return {{"sigmas", sigmas},
+          {"columns", columns},
+          {"rows", rows},
+          {"best_sigma", best_sigma},
+          {"dataset", dataset}};
 }
 
 void write_sigma_sweep(const std::filesystem::path& out, const nlohmann::json& sweep) {
@@ -94,7 +99,8 @@ std::string sigma_table_markdown(const nlohmann::json& sweep) {
     }
   std::ostringstream md;
   md << "| sigma |";
-  for (const auto& c : cols) md << " " << (c == "mean" ? "Mean" : names.count(c) ? names[c] + " (" + c + ")" : c) << " |";
+  for (const auto& c : cols)
+    md << " " << (c == "mean" ? "Mean" : names.count(c) ? names[c] + " (" + c + ")" : c) << " |";
   md << "\n|---|";
   for (std::size_t i = 0; i < cols.size(); ++i) md << "---:|";
   md << "\n";
@@ -108,7 +114,8 @@ std::string sigma_table_markdown(const nlohmann::json& sweep) {
     }
     md << "\n";
   }
-  md << "\nPixel-L2 in 2160-px head-crop units, causal EMA (alpha 0.2) + 3x3 soft-argmax, validation episodes.\n";
+  md << "\nPixel-L2 in 2160-px head-crop units, causal EMA (alpha 0.2) + 3x3 soft-argmax, validation "
+        "episodes.\n";
   return md.str();
 }
 

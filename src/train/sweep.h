@@ -26,7 +26,8 @@
 namespace gp::train {
 
 nlohmann::json sweep_sigma(const std::filesystem::path& dataset, const std::filesystem::path& out,
-                           const std::vector<double>& sigmas, const EncoderChoice& encoder, TrainOptions base);
+                           const std::vector<double>& sigmas, const EncoderChoice& encoder,
+                           TrainOptions base);
 
 // The sweep JSON from its rows [{"sigma", "tasks": {task: l2_2160}, "mean"}] (in sweep order):
 // adds "sigmas", "columns", "best_sigma" and "dataset". Throws gp::UserError for no rows.

@@ -1,6 +1,6 @@
 #pragma once
-// An in-memory GazeDataSource for tests and benchmarks: each frame is a dark image with a bright square at the
-// gaze point, which wanders per episode; task "a" and "b" use different instructions. With
+// An in-memory GazeDataSource for tests and benchmarks: each frame is a dark image with a bright square at
+// the gaze point, which wanders per episode; task "a" and "b" use different instructions. With
 // `two_instructions`, task "a"'s odd episodes say "look at the yellow square" instead.
 #include <cmath>
 #include <string>
@@ -24,8 +24,9 @@ class SyntheticSource : public GazeDataSource {
         // Built, then moved in: assigning the literal trips GCC 12's false -Wrestrict in
         // std::string's replace (GCC bug 105329), which fails -DGP_WERROR=ON builds.
         ep.task = std::string(t == 0 ? "a" : "b");
-        ep.instruction = t == 0 ? (two_instructions && e % 2 ? "look at the yellow square" : "look at the square")
-                                : "watch the block";
+        ep.instruction =
+            t == 0 ? (two_instructions && e % 2 ? "look at the yellow square" : "look at the square")
+                   : "watch the block";
         ep.length = length + static_cast<int>(idx % 3) * 5;
         for (std::int64_t f = 0; f < ep.length; ++f) {
           const double ph = 0.1 * static_cast<double>(f) + static_cast<double>(idx);
@@ -38,7 +39,8 @@ class SyntheticSource : public GazeDataSource {
   int width() const override { return size_; }
   int height() const override { return size_; }
   std::string identity() const override { return identity_; }
-  std::vector<ImageRGB8> read_frames(std::int64_t episode_index, const std::vector<std::int64_t>& frames) const override {
+  std::vector<ImageRGB8> read_frames(std::int64_t episode_index,
+                                     const std::vector<std::int64_t>& frames) const override {
     ++reads;
     const auto& ep = episode(episode_index);
     std::vector<ImageRGB8> out;

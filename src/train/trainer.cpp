@@ -1,29 +1,29 @@
 #include "train/trainer.h"
 
+#include <ATen/autocast_mode.h>
 #include <unistd.h>
 
-#include <ATen/autocast_mode.h>
-
 #include <chrono>
-#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/heatmap.h"
+#include "core/json_file.h"
+#include "core/progress.h"
 #include "core/version.h"
 #include "train/checkpoint_dir.h"
 #include "train/feature_cache.h"
-#include "core/progress.h"
-#include "core/json_file.h"
 
 namespace gp::train {
 
-double learning_rate(std::int64_t step, std::int64_t total_steps, double lr, double min_lr, int warmup_steps) {
+double learning_rate(std::int64_t step, std::int64_t total_steps, double lr, double min_lr,
+                     int warmup_steps) {
   if (step < warmup_steps) return lr * static_cast<double>(step + 1) / warmup_steps;
   const double span = std::max<double>(1.0, static_cast<double>(total_steps - warmup_steps));
   const double t = std::min(1.0, static_cast<double>(step - warmup_steps) / span);
@@ -75,13 +75,15 @@ struct Batcher {
     auto it = text.find(instruction);
     if (it == text.end()) {
       auto t = encoders.encode_text(instruction);
-      it = text.emplace(instruction, model::TextTokens{t.tokens.to(torch::kCPU), t.mask.to(torch::kCPU)}).first;
+      it = text.emplace(instruction, model::TextTokens{t.tokens.to(torch::kCPU), t.mask.to(torch::kCPU)})
+               .first;
     }
     return it->second;
   }
 
   // vision [B,N,196,Dv], text [B,T,Dt], mask [B,T], target [B,224*224]
-  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor, torch::Tensor> make(const std::vector<Sample>& batch) {
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor, torch::Tensor> make(
+      const std::vector<Sample>& batch) {
     std::vector<torch::Tensor> vis;
     std::vector<const model::TextTokens*> txt;
     const std::size_t cells = static_cast<std::size_t>(grid) * grid;
@@ -96,11 +98,13 @@ struct Batcher {
                               : cache.get(s.episode_index, frames));  // [N,196,Dv]
       txt.push_back(&text_for(ep.instruction));
       const Vec2 g = ep.gaze[static_cast<std::size_t>(s.frame)];
-      gaussian_target({g.x * sx, g.y * sy}, sigma, grid, grid, std::span<float>(targets.data() + i * cells, cells));
+      gaussian_target({g.x * sx, g.y * sy}, sigma, grid, grid,
+                      std::span<float>(targets.data() + i * cells, cells));
     }
     auto [tokens, mask] = pad_text(txt);
     const auto b = static_cast<std::int64_t>(batch.size());
-    auto target = torch::from_blob(targets.data(), {b, static_cast<std::int64_t>(cells)}, torch::kFloat32).clone();
+    auto target =
+        torch::from_blob(targets.data(), {b, static_cast<std::int64_t>(cells)}, torch::kFloat32).clone();
     return {torch::stack(vis, 0).to(device), tokens.to(device), mask.to(device), target.to(device)};
   }
 
@@ -142,12 +146,14 @@ struct State {
 
 void save_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt,
                      const State& st) {
-  nlohmann::json j = {{"epochs_done", st.epochs_done}, {"step", st.step},         {"best_val_loss", st.best_val},
-                      {"best_epoch", st.best_epoch},   {"bad_epochs", st.bad_epochs}, {"commit", git_commit()}};
+  nlohmann::json j = {{"epochs_done", st.epochs_done}, {"step", st.step},
+                      {"best_val_loss", st.best_val},  {"best_epoch", st.best_epoch},
+                      {"bad_epochs", st.bad_epochs},   {"commit", git_commit()}};
   save_checkpoint_dir(out, *head, opt, j, "head.pt", "predictor weights");
 }
 
-State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& head, torch::optim::AdamW& opt) {
+State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& head,
+                      torch::optim::AdamW& opt) {
   const auto j = load_checkpoint_dir(out, *head, opt, "head.pt", "predictor weights");
   State st;
   st.epochs_done = j.at("epochs_done").get<int>();
@@ -161,7 +167,8 @@ State load_checkpoint(const std::filesystem::path& out, model::GazePredictor& he
 
 }  // namespace
 
-TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders& encoders, const TrainOptions& o) {
+TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders& encoders,
+                            const TrainOptions& o) {
   const auto t_start = Clock::now();
   TrainResult result;
   std::filesystem::create_directories(o.out);
@@ -175,7 +182,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     split = split_episodes(source.episodes(), o.val_fraction, o.seed);
   }
   if (split.train.empty() || split.val.empty())
-    throw UserError("dataset " + o.dataset + ": need at least 2 episodes of some task for a train/validation split, got " +
+    throw UserError("dataset " + o.dataset +
+                    ": need at least 2 episodes of some task for a train/validation split, got " +
                     std::to_string(source.episodes().size()) + " episodes");
   result.split = split;
   const auto train_samples = sample_timesteps(source.episodes(), split.train, o.seed);
@@ -215,9 +223,9 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
   torch::manual_seed(o.seed);
   model::GazePredictor head(cfg);
   head->to(device);
-  torch::optim::AdamW opt(head->parameters(), torch::optim::AdamWOptions(o.lr)
-                                                  .betas(std::make_tuple(0.9, 0.999))
-                                                  .weight_decay(o.weight_decay));
+  torch::optim::AdamW opt(
+      head->parameters(),
+      torch::optim::AdamWOptions(o.lr).betas(std::make_tuple(0.9, 0.999)).weight_decay(o.weight_decay));
   State st;
   const auto metrics_path = o.out / "metrics.jsonl";
   // A kill between the checkpoint's two renames leaves only checkpoint.old: resume from it.
@@ -225,7 +233,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     st = load_checkpoint(o.out, head, opt);
     truncate_metrics(metrics_path, st.epochs_done, st.step);
   } else {
-    if (o.resume) std::fprintf(stderr, "train: --resume given but no checkpoint in %s: starting fresh\n", o.out.c_str());
+    if (o.resume)
+      std::fprintf(stderr, "train: --resume given but no checkpoint in %s: starting fresh\n", o.out.c_str());
     std::filesystem::remove(metrics_path);
     std::filesystem::remove_all(o.out / "checkpoint");
     nlohmann::json run = {{"encoder", o.encoder_json},
@@ -250,7 +259,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     write_json_atomic(run_json, run);
   }
 
-  Batcher batcher{source, encoders, cache, o.recompute_features, cfg.num_frames, o.sigma, cfg.output_size(), device, {}};
+  Batcher batcher{source, encoders, cache, o.recompute_features, cfg.num_frames, o.sigma, cfg.output_size(),
+                  device, {}};
   const auto n_train = train_samples.size();
   const auto steps_per_epoch = static_cast<std::int64_t>((n_train + o.batch_size - 1) / o.batch_size);
   const auto total_steps = steps_per_epoch * o.epochs;
@@ -269,7 +279,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
     bar.start("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), steps_per_epoch);
     for (std::int64_t b = 0; b < steps_per_epoch; ++b) {
       std::vector<Sample> batch;
-      for (std::size_t i = static_cast<std::size_t>(b) * o.batch_size; i < std::min(n_train, (b + 1) * static_cast<std::size_t>(o.batch_size)); ++i)
+      for (std::size_t i = static_cast<std::size_t>(b) * o.batch_size;
+           i < std::min(n_train, (b + 1) * static_cast<std::size_t>(o.batch_size)); ++i)
         batch.push_back(train_samples[order[i]]);
       const auto batch_n = static_cast<std::int64_t>(batch.size());
       auto [vis, txt, msk, target] = batcher.make(batch);
@@ -287,12 +298,14 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
           const auto it = other_instructions.find({ep.task, ep.instruction});
           if (it == other_instructions.end()) continue;
           rows.push_back(static_cast<std::int64_t>(i));
-          others.push_back(it->second[static_cast<std::size_t>(st.step + static_cast<std::int64_t>(i)) % it->second.size()]);
+          others.push_back(it->second[static_cast<std::size_t>(st.step + static_cast<std::int64_t>(i)) %
+                                      it->second.size()]);
         }
         if (!rows.empty()) {
           auto idx = torch::tensor(rows, torch::kLong).to(device);
           auto [ct, cm] = batcher.text_batch(others);
-          contrast = counterfactual_instruction_loss(head->forward(vis.index_select(0, idx), ct, cm), target.index_select(0, idx));
+          contrast = counterfactual_instruction_loss(head->forward(vis.index_select(0, idx), ct, cm),
+                                                     target.index_select(0, idx));
         }
       }
       const double l = loss.item<double>();
@@ -301,7 +314,8 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       opt.step();
       loss_sum += l * static_cast<double>(batch_n);
       loss_n += batch_n;
-      nlohmann::json step_row = {{"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}};
+      nlohmann::json step_row = {
+          {"kind", "step"}, {"step", st.step}, {"epoch", epoch}, {"loss", l}, {"lr", lr}};
       if (contrast.defined()) step_row["contrast"] = contrast.item<double>();
       metrics << step_row.dump() << "\n";
       ++st.step;
@@ -315,10 +329,12 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       torch::NoGradGuard ng;
       for (std::size_t i = 0; i < val_samples.size(); i += static_cast<std::size_t>(o.batch_size)) {
         std::vector<Sample> batch(val_samples.begin() + static_cast<std::ptrdiff_t>(i),
-                                  val_samples.begin() + static_cast<std::ptrdiff_t>(std::min(val_samples.size(), i + o.batch_size)));
+                                  val_samples.begin() + static_cast<std::ptrdiff_t>(
+                                                            std::min(val_samples.size(), i + o.batch_size)));
         auto [vis, txt, msk, target] = batcher.make(batch);
         CudaAutocast ac(autocast);
-        val_sum += loss_of(head->forward(vis, txt, msk), target).item<double>() * static_cast<double>(batch.size());
+        val_sum +=
+            loss_of(head->forward(vis, txt, msk), target).item<double>() * static_cast<double>(batch.size());
       }
     }
     const double val_loss = val_sum / static_cast<double>(val_samples.size());
@@ -333,9 +349,14 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
       ++st.bad_epochs;
     }
     const double secs = since(t_epoch);
-    bar.finish("train " + std::to_string(train_loss).substr(0, 6) + " val " + std::to_string(val_loss).substr(0, 6));
-    metrics << nlohmann::json{{"kind", "epoch"}, {"epoch", epoch}, {"train_loss", train_loss},
-                              {"val_loss", val_loss}, {"seconds", secs}}.dump()
+    bar.finish("train " + std::to_string(train_loss).substr(0, 6) + " val " +
+               std::to_string(val_loss).substr(0, 6));
+    metrics << nlohmann::json{{"kind", "epoch"},
+                              {"epoch", epoch},
+                              {"train_loss", train_loss},
+                              {"val_loss", val_loss},
+                              {"seconds", secs}}
+                   .dump()
             << "\n";
     metrics.flush();
     save_checkpoint(o.out, head, opt, st);

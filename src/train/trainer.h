@@ -23,9 +23,8 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "model/predictor_run.h"
 #include "train/data.h"
@@ -54,8 +53,8 @@ struct TrainOptions {
   // the step. Validation loss and early stopping use the cross-entropy alone.
   double instruction_contrast = 0.0;
   bool resume = false;
-  bool progress = false;      // force the progress bar (default: only when stderr is a TTY)
-  int stop_after_epochs = 0;  // > 0: return after this many epochs of this call (simulates a kill)
+  bool progress = false;             // force the progress bar (default: only when stderr is a TTY)
+  int stop_after_epochs = 0;         // > 0: return after this many epochs of this call (simulates a kill)
   model::PredictorConfig predictor;  // widths are overwritten from the encoders
   nlohmann::json encoder_json;       // recorded as run.json "encoder"
   std::string dataset;               // recorded in run.json
@@ -74,7 +73,8 @@ struct TrainResult {
   Split split;
 };
 
-TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders& encoders, const TrainOptions& options);
+TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders& encoders,
+                            const TrainOptions& options);
 
 // The counterfactual-instruction term for logits [B,H,W] (or [B,H*W]) computed with another
 // instruction and the actual Gaussian targets [B,H*W]: mean over B of -log(1 - q),

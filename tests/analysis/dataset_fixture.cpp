@@ -51,7 +51,8 @@ void capsule(ImageRGB8& im, Vec2 a, Vec2 b, double r) {
 
 }  // namespace
 
-std::vector<PlantedEpisode> write_planted_dataset(const std::filesystem::path& root, int episodes, bool shuffle_gaze) {
+std::vector<PlantedEpisode> write_planted_dataset(const std::filesystem::path& root, int episodes,
+                                                  bool shuffle_gaze) {
   io::DatasetSpec spec;
   spec.fps = 15;
   spec.features = {{"observation.state", "float32", 14, nullptr},

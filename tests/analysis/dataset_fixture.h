@@ -19,6 +19,7 @@ struct PlantedEpisode {
 };
 
 // shuffle_gaze: the negative control, gaze of episode (i + 1) % n in episode i.
-std::vector<PlantedEpisode> write_planted_dataset(const std::filesystem::path& root, int episodes, bool shuffle_gaze);
+std::vector<PlantedEpisode> write_planted_dataset(const std::filesystem::path& root, int episodes,
+                                                  bool shuffle_gaze);
 
 }  // namespace gp::analysis::testing

@@ -1,9 +1,8 @@
 #include "report_fixture.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 
@@ -40,7 +39,8 @@ ImageRGB8 heatmap(double cx, double cy, double sigma) {
   ImageRGB8 im(224, 224);
   for (int y = 0; y < 224; ++y) {
     for (int x = 0; x < 224; ++x) {
-      const double v = std::exp(-((x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy)) / (2 * sigma * sigma));
+      const double v = std::exp(-((x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy)) /
+                                (2 * sigma * sigma));
       std::uint8_t* p = &im.data[3 * (y * 224 + x)];
       p[0] = static_cast<std::uint8_t>(255 * std::min(1.0, 1.6 * v));
       p[1] = static_cast<std::uint8_t>(255 * std::max(0.0, 1.6 * v - 0.6));
@@ -60,36 +60,56 @@ void write_run_fixture(const fs::path& run) {
     for (int epoch = 0; epoch < 30; ++epoch) {
       for (int k = 0; k < 10; ++k, ++step) {
         const double loss = 9.5 - 1.2 * std::log1p(step / 20.0) + 0.08 * std::sin(step * 1.7);
-        m << nlohmann::json{{"kind", "step"}, {"step", step}, {"epoch", epoch}, {"loss", loss}, {"lr", 1e-4}}.dump() << "\n";
+        m << nlohmann::json{{"kind", "step"}, {"step", step}, {"epoch", epoch}, {"loss", loss}, {"lr", 1e-4}}
+                 .dump()
+          << "\n";
       }
       const double train = 9.4 - 1.2 * std::log1p(step / 20.0);
-      m << nlohmann::json{{"kind", "epoch"}, {"epoch", epoch}, {"train_loss", train},
-                          {"val_loss", train + 0.15 + 0.004 * epoch}, {"seconds", 12.5}}.dump() << "\n";
+      m << nlohmann::json{{"kind", "epoch"},
+                          {"epoch", epoch},
+                          {"train_loss", train},
+                          {"val_loss", train + 0.15 + 0.004 * epoch},
+                          {"seconds", 12.5}}
+               .dump()
+        << "\n";
     }
   }
   // Per-task errors of tab:sigma (sigma 16) against two plausible baselines.
-  const std::vector<std::pair<std::string, double>> tasks = {{"bowls", 65.3}, {"cubes", 105.3}, {"bus", 92.4},
-                                                             {"towel", 61.5}, {"insert", 90.6}, {"catch", 165.8}};
+  const std::vector<std::pair<std::string, double>> tasks = {
+      {"bowls", 65.3}, {"cubes", 105.3}, {"bus", 92.4}, {"towel", 61.5}, {"insert", 90.6}, {"catch", 165.8}};
   nlohmann::json eval;
   for (std::size_t i = 0; i < tasks.size(); ++i) {
     const double e = tasks[i].second;
-    eval["tasks"][tasks[i].first] = {{"n_frames", 900 + 50 * i}, {"l2_2160", e}, {"l2_224", e * 224 / 2160},
-                                     {"l2_2160_raw", e * 1.08}, {"l2_224_raw", e * 1.08 * 224 / 2160},
-                                     {"baseline_center_l2_2160", 420.0 + 20 * i}, {"baseline_mean_l2_2160", 350.0 + 15 * i}};
+    eval["tasks"][tasks[i].first] = {{"n_frames", 900 + 50 * i},
+                                     {"l2_2160", e},
+                                     {"l2_224", e * 224 / 2160},
+                                     {"l2_2160_raw", e * 1.08},
+                                     {"l2_224_raw", e * 1.08 * 224 / 2160},
+                                     {"baseline_center_l2_2160", 420.0 + 20 * i},
+                                     {"baseline_mean_l2_2160", 350.0 + 15 * i}};
   }
-  eval["mean"] = {{"n_frames", 5850}, {"l2_2160", 96.8}, {"l2_224", 10.0}, {"l2_2160_raw", 104.5},
-                  {"baseline_center_l2_2160", 470.0}, {"baseline_mean_l2_2160", 387.5}};
+  eval["mean"] = {{"n_frames", 5850},
+                  {"l2_2160", 96.8},
+                  {"l2_224", 10.0},
+                  {"l2_2160_raw", 104.5},
+                  {"baseline_center_l2_2160", 470.0},
+                  {"baseline_mean_l2_2160", 387.5}};
   eval["confidence_bins"] = nlohmann::json::array();
   for (int i = 0; i < 10; ++i) {
     const bool empty = i < 2;
-    eval["confidence_bins"].push_back({{"lo", i / 10.0}, {"hi", (i + 1) / 10.0}, {"n_frames", empty ? 0 : 100 * i},
-                                       {"l2_2160", empty ? nlohmann::json(nullptr) : nlohmann::json(200.0 - 15 * i)},
-                                       {"l2_2160_raw", empty ? nlohmann::json(nullptr) : nlohmann::json(220.0 - 15 * i)}});
+    eval["confidence_bins"].push_back(
+        {{"lo", i / 10.0},
+         {"hi", (i + 1) / 10.0},
+         {"n_frames", empty ? 0 : 100 * i},
+         {"l2_2160", empty ? nlohmann::json(nullptr) : nlohmann::json(200.0 - 15 * i)},
+         {"l2_2160_raw", empty ? nlohmann::json(nullptr) : nlohmann::json(220.0 - 15 * i)}});
   }
   std::ofstream(run / "eval.json") << eval.dump(2);
   nlohmann::json sweep = nlohmann::json::array();
-  const double sigma_table[4][7] = {{4, 180.3, 94.4, 79.2, 105.4, 98.0, 62.5}, {8, 179.3, 95.7, 70.7, 117.5, 94.7, 54.1},
-                                    {16, 165.8, 90.6, 65.3, 105.3, 92.4, 61.5}, {24, 167.2, 99.2, 67.1, 111.2, 90.0, 62.2}};
+  const double sigma_table[4][7] = {{4, 180.3, 94.4, 79.2, 105.4, 98.0, 62.5},
+                                    {8, 179.3, 95.7, 70.7, 117.5, 94.7, 54.1},
+                                    {16, 165.8, 90.6, 65.3, 105.3, 92.4, 61.5},
+                                    {24, 167.2, 99.2, 67.1, 111.2, 90.0, 62.2}};
   const char* names[6] = {"catch", "insert", "bowls", "cubes", "bus", "towel"};
   for (const auto& row : sigma_table) {
     nlohmann::json t;
@@ -111,9 +131,13 @@ void write_run_fixture(const fs::path& run) {
       const std::string stem = std::string(task) + "_" + std::to_string(i);
       io::write_png((run / "eval_samples" / (stem + ".png")).string(), frame(i, bx, by).view());
       io::write_png((run / "eval_samples" / (stem + "_heat.png")).string(), heatmap(px, py, 14.0).view());
-      samples.push_back({{"task", task}, {"episode", 3 + i}, {"frame_index", 40 * i},
-                         {"image", "eval_samples/" + stem + ".png"}, {"heatmap", "eval_samples/" + stem + "_heat.png"},
-                         {"gaze_true", {bx, by}}, {"gaze_pred", {px, py}}});
+      samples.push_back({{"task", task},
+                         {"episode", 3 + i},
+                         {"frame_index", 40 * i},
+                         {"image", "eval_samples/" + stem + ".png"},
+                         {"heatmap", "eval_samples/" + stem + "_heat.png"},
+                         {"gaze_true", {bx, by}},
+                         {"gaze_pred", {px, py}}});
     }
   }
   std::ofstream(run / "eval_samples.json") << samples.dump(2);
@@ -123,7 +147,8 @@ void write_run_fixture(const fs::path& run) {
 // curves are fig:stagewise (a): vanilla 90 70 62 62 52 42, aux-loss 90 78 58 56 26 20,
 // gaze-prompt 90 70 50 48 44 44 (percent of 50 reaching stages 1..6).
 int towel_stage(int method, int failed_index) {
-  static const int counts[3][6] = {{5, 10, 4, 0, 5, 5}, {5, 6, 10, 1, 15, 3}, {5, 10, 10, 1, 2, 0}};  // stages 0..5
+  static const int counts[3][6] = {
+      {5, 10, 4, 0, 5, 5}, {5, 6, 10, 1, 15, 3}, {5, 10, 10, 1, 2, 0}};  // stages 0..5
   int k = failed_index;
   for (int stage = 0; stage < 6; ++stage) {
     if (k < counts[method][stage]) return stage;
@@ -154,7 +179,8 @@ std::vector<LeadSample> lead_fixture() {
   std::mt19937 rng(9);
   std::normal_distribution<double> move(949, 300), grasp(1667, 400), release(933, 300);
   for (int e = 0; e < 60; ++e) {
-    v.push_back({"catch", e, LeadKind::kMovement, 100, e % 10 == 0 ? std::nullopt : std::optional<double>(move(rng)), "", std::nullopt});
+    v.push_back({"catch", e, LeadKind::kMovement, 100,
+                 e % 10 == 0 ? std::nullopt : std::optional<double>(move(rng)), "", std::nullopt});
     v.push_back({"bus", e, LeadKind::kGrasp, 100, grasp(rng), "", std::nullopt});
     v.push_back({"bus", e, LeadKind::kRelease, 200, release(rng), "", std::nullopt});
   }

@@ -1,15 +1,14 @@
-#include "analysis/anticipation.h"
-#include "analysis/anticipation_truth.h"
-
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <unistd.h>
 #include <random>
 #include <vector>
 
+#include "analysis/anticipation.h"
+#include "analysis/anticipation_truth.h"
 #include "core/error.h"
 
 namespace gp::analysis {
@@ -27,7 +26,8 @@ struct Episode {
   std::int64_t lead = 0;
 };
 
-Episode make_episode(std::mt19937& rng, std::int64_t frames, std::int64_t onset, std::int64_t lead, Vec2 target) {
+Episode make_episode(std::mt19937& rng, std::int64_t frames, std::int64_t onset, std::int64_t lead,
+                     Vec2 target) {
   Episode e;
   e.onset = onset;
   e.lead = lead;
@@ -97,7 +97,8 @@ TEST(Anticipation, NegativeControlGazeUnrelatedToMovement) {
   std::mt19937 rng(11);
   const double radius = 200.0 * 224.0 / 2160.0;
   std::vector<Episode> eps;
-  for (int ep = 0; ep < 30; ++ep) eps.push_back(make_episode(rng, 150, 40 + (ep * 37) % 60, 12 + ep % 20, {60.0 + 5 * ep, 150.0}));
+  for (int ep = 0; ep < 30; ++ep)
+    eps.push_back(make_episode(rng, 150, 40 + (ep * 37) % 60, 12 + ep % 20, {60.0 + 5 * ep, 150.0}));
   double abs_err = 0.0;
   int n = 0;
   for (std::size_t i = 0; i < eps.size(); ++i) {
@@ -134,9 +135,9 @@ TEST(Anticipation, GripperEventsWithHysteresis) {
   // open (1) -> closing ramp -> closed (0) with noise -> opening -> open.
   std::vector<double> g;
   for (int t = 0; t < 10; ++t) g.push_back(1.0);
-  for (int t = 0; t < 5; ++t) g.push_back(1.0 - 0.2 * (t + 1));  // 0.8 .. 0.0, crosses 0.4 at t=12
+  for (int t = 0; t < 5; ++t) g.push_back(1.0 - 0.2 * (t + 1));   // 0.8 .. 0.0, crosses 0.4 at t=12
   for (int t = 0; t < 10; ++t) g.push_back(t % 2 ? 0.45 : 0.05);  // chatter inside the band
-  for (int t = 0; t < 5; ++t) g.push_back(0.2 * (t + 1));          // crosses 0.6 at t=27
+  for (int t = 0; t < 5; ++t) g.push_back(0.2 * (t + 1));         // crosses 0.6 at t=27
   const auto ev = gripper_events(g);
   ASSERT_EQ(ev.size(), 2u);
   EXPECT_EQ(ev[0].kind, GripperEvent::Kind::kGrasp);
@@ -166,7 +167,7 @@ TEST(Anticipation, LargestChangeCentroid) {
   };
   for (int y = 10; y < 16; ++y)
     for (int x = 20; x < 24; ++x) set(b, x, y, 200);  // 4x6 block: centroid (22, 13)
-  set(b, 2, 2, 255);                                   // a lone changed pixel elsewhere
+  set(b, 2, 2, 255);                                  // a lone changed pixel elsewhere
   const auto c = largest_change_centroid(a, b);
   ASSERT_TRUE(c.has_value());
   EXPECT_DOUBLE_EQ(c->x, 22.0);
@@ -262,7 +263,7 @@ TEST(Anticipation, GripperEventPlacedAtItsLevelCrossing) {
   ASSERT_EQ(ev.size(), 2u);
   EXPECT_EQ(ev[0].frame, 10);  // 0.5 < 0.55
   EXPECT_EQ(ev[1].frame, 36);  // 0.6 > 0.55
-  o.event_level = 0.7;  // outside [closed_below, open_above]
+  o.event_level = 0.7;         // outside [closed_below, open_above]
   EXPECT_THROW(gripper_events(g, o), gp::UserError);
 }
 
@@ -304,11 +305,12 @@ TEST(Anticipation, ChangeBlobDirectionAndOccupancy) {
 }
 
 TEST(Anticipation, SummaryMeanMedianAndExclusions) {
-  std::vector<LeadSample> s = {{"T6", 0, LeadKind::kMovement, 50, 100.0, "", std::nullopt},
-                               {"T6", 1, LeadKind::kMovement, 50, 300.0, "", std::nullopt},
-                               {"T6", 2, LeadKind::kMovement, 50, 1100.0, "", std::nullopt},
-                               {"T6", 3, LeadKind::kMovement, 50, std::nullopt, "dwell ongoing at start", std::nullopt},
-                               {"T3", 0, LeadKind::kGrasp, 50, 200.0, "", std::nullopt}};
+  std::vector<LeadSample> s = {
+      {"T6", 0, LeadKind::kMovement, 50, 100.0, "", std::nullopt},
+      {"T6", 1, LeadKind::kMovement, 50, 300.0, "", std::nullopt},
+      {"T6", 2, LeadKind::kMovement, 50, 1100.0, "", std::nullopt},
+      {"T6", 3, LeadKind::kMovement, 50, std::nullopt, "dwell ongoing at start", std::nullopt},
+      {"T3", 0, LeadKind::kGrasp, 50, 200.0, "", std::nullopt}};
   const auto out = summarize_leads(s);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].n, 3);
@@ -324,7 +326,8 @@ TEST(Anticipation, TruthScoreCountsEveryPlantedEvent) {
   // and a left release (lead 6 at 150); the measurement gets the movement right, the grasp 2
   // frames short at frame 99, misses the release (excluded) and has an extra grasp that no
   // planted event wants.
-  const auto path = std::filesystem::temp_directory_path() / ("gp_truth_" + std::to_string(::getpid()) + ".json");
+  const auto path =
+      std::filesystem::temp_directory_path() / ("gp_truth_" + std::to_string(::getpid()) + ".json");
   {
     std::ofstream f(path);
     f << R"({"episodes": [{"episode_index": 0, "fps": 15,
@@ -334,10 +337,11 @@ TEST(Anticipation, TruthScoreCountsEveryPlantedEvent) {
                  {"type": "grasp", "arm": "left", "frame": 170, "planted_lead_s": null, "anchor_px": [0, 0]}]}]})";
   }
   const double fr = 1000.0 / 15.0;
-  std::vector<LeadSample> m = {{"t", 0, LeadKind::kMovement, 40, 10 * fr, "", std::nullopt, -1},
-                               {"t", 0, LeadKind::kGrasp, 99, 13 * fr, "", Vec2{13, 14}, 6},
-                               {"t", 0, LeadKind::kGrasp, 101, 15 * fr, "", Vec2{10, 10}, 13},  // wrong arm
-                               {"t", 0, LeadKind::kRelease, 151, std::nullopt, "no sustained dwell", Vec2{50, 50}, 13}};
+  std::vector<LeadSample> m = {
+      {"t", 0, LeadKind::kMovement, 40, 10 * fr, "", std::nullopt, -1},
+      {"t", 0, LeadKind::kGrasp, 99, 13 * fr, "", Vec2{13, 14}, 6},
+      {"t", 0, LeadKind::kGrasp, 101, 15 * fr, "", Vec2{10, 10}, 13},  // wrong arm
+      {"t", 0, LeadKind::kRelease, 151, std::nullopt, "no sustained dwell", Vec2{50, 50}, 13}};
   const TruthScore s = score_against_truth(m, path);
   ASSERT_EQ(s.events.size(), 3u);
   ASSERT_EQ(s.kinds.size(), 3u);

@@ -1,12 +1,11 @@
-#include "analysis/anticipation_dataset.h"
-
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <unistd.h>
 
+#include "analysis/anticipation_dataset.h"
 #include "dataset_fixture.h"
 
 namespace gp::analysis {
@@ -61,7 +60,8 @@ class PlantedDataset : public ::testing::Test {
 TEST_F(PlantedDataset, RecoversPlantedLeadsWithinTwoFrames) {
   const auto planted = testing::write_planted_dataset(dir_ / "ds", 4, false);
   const Errors e = measure(dir_ / "ds", planted);
-  std::printf("mean |error| (frames): movement %.2f grasp %.2f release %.2f\n", e.movement, e.grasp, e.release);
+  std::printf("mean |error| (frames): movement %.2f grasp %.2f release %.2f\n", e.movement, e.grasp,
+              e.release);
   EXPECT_EQ(e.n_movement, 4);
   EXPECT_EQ(e.n_grasp, 4);
   EXPECT_EQ(e.n_release, 4);
@@ -74,10 +74,11 @@ TEST_F(PlantedDataset, NegativeControlShuffledGazeDoesNotMatch) {
   const auto planted = testing::write_planted_dataset(dir_ / "ctl", 4, true);
   const Errors e = measure(dir_ / "ctl", planted);
   // Gaze of another episode: leads are either unmeasurable or far from the planted ones.
-  std::printf("control: n %d/%d/%d, mean |error| %.2f %.2f %.2f\n", e.n_movement, e.n_grasp, e.n_release, e.movement,
-              e.grasp, e.release);
+  std::printf("control: n %d/%d/%d, mean |error| %.2f %.2f %.2f\n", e.n_movement, e.n_grasp, e.n_release,
+              e.movement, e.grasp, e.release);
   const int found = e.n_movement + e.n_grasp + e.n_release;
-  const double mean_err = found ? (e.movement * e.n_movement + e.grasp * e.n_grasp + e.release * e.n_release) / found : 1e9;
+  const double mean_err =
+      found ? (e.movement * e.n_movement + e.grasp * e.n_grasp + e.release * e.n_release) / found : 1e9;
   EXPECT_GT(mean_err, 4.0) << "found " << found;
 }
 

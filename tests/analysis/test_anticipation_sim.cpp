@@ -10,18 +10,19 @@
 // Bounds, per kind: at least 3/4 of the planted events measured; a 10-frame-delayed gaze
 // (negative control) must be off by more than 4 frames and by more than twice the real error;
 // the grasp anchors' median distance from the planted anchor below half the event radius (the
-// release anchors' below the radius); the median |error| below 2 frames. The mean |error| bound of the original spec
+// release anchors' below the radius); the median |error| below 2 frames. The mean |error| bound of the
+// original spec
 // (< 2 frames) is met by movement leads only: grasp and release leads measure 2.1-2.4 frames
 // on the held-out seeds (docs/analysis.md says why), so their mean is held at < 3 frames, a
 // regression guard rather than the spec, and the all-events error at < 8 frames.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
-#include <unistd.h>
 
 #include "analysis/anticipation_dataset.h"
 #include "analysis/anticipation_truth.h"
@@ -59,7 +60,8 @@ const Suite* suite() {
     fs::remove_all(out->dir);
     fs::create_directories(out->dir);
     out->ds = out->dir / "suite";
-    const std::string cmd = gp + " sim --out " + out->ds.string() + " --tasks t3,t6 --episodes-per-task 10 --seed " +
+    const std::string cmd = gp + " sim --out " + out->ds.string() +
+                            " --tasks t3,t6 --episodes-per-task 10 --seed " +
                             std::to_string(GP_HELDOUT_SEED) + " --codec " + GP_HELDOUT_CODEC + " --quiet";
     if (std::system(cmd.c_str()) != 0) return std::unique_ptr<Suite>();
     const fs::path truth = out->ds / "meta" / "sim_truth.json";
@@ -86,18 +88,20 @@ void check_kind(LeadKind kind) {
   const TruthKindScore* c = find(s->control, kind);
   ASSERT_NE(g, nullptr) << lead_kind_name(kind) << ": no planted events";
   ASSERT_NE(c, nullptr);
-  std::printf("seed %d %-8s planted %3lld measured %3lld (%.3f) mean |err| %.2f median %.2f all-events %.2f frames; "
-              "anchor median %.1f px (change %.1f); delayed-gaze control: measured %lld, mean |err| %.2f\n",
-              GP_HELDOUT_SEED, lead_kind_name(kind), static_cast<long long>(g->planted),
-              static_cast<long long>(g->measured), g->measured_fraction, g->mean_abs_error_frames,
-              g->median_abs_error_frames, g->mean_abs_error_all_frames, g->anchor_median_px, g->change_anchor_median_px,
-              static_cast<long long>(c->measured), c->mean_abs_error_frames);
+  std::printf(
+      "seed %d %-8s planted %3lld measured %3lld (%.3f) mean |err| %.2f median %.2f all-events %.2f frames; "
+      "anchor median %.1f px (change %.1f); delayed-gaze control: measured %lld, mean |err| %.2f\n",
+      GP_HELDOUT_SEED, lead_kind_name(kind), static_cast<long long>(g->planted),
+      static_cast<long long>(g->measured), g->measured_fraction, g->mean_abs_error_frames,
+      g->median_abs_error_frames, g->mean_abs_error_all_frames, g->anchor_median_px,
+      g->change_anchor_median_px, static_cast<long long>(c->measured), c->mean_abs_error_frames);
   ASSERT_GE(g->planted, 10) << lead_kind_name(kind);
   EXPECT_GE(4 * g->measured, 3 * g->planted) << lead_kind_name(kind) << ": too few planted events measured";
   EXPECT_LT(g->median_abs_error_frames, 2.0) << lead_kind_name(kind);
   EXPECT_LT(g->mean_abs_error_frames, kind == LeadKind::kMovement ? 2.0 : 3.0) << lead_kind_name(kind);
   EXPECT_LT(g->mean_abs_error_all_frames, 8.0) << lead_kind_name(kind);
-  EXPECT_GT(c->mean_abs_error_frames, 4.0) << lead_kind_name(kind) << ": the control should not recover the leads";
+  EXPECT_GT(c->mean_abs_error_frames, 4.0)
+      << lead_kind_name(kind) << ": the control should not recover the leads";
   EXPECT_GT(c->mean_abs_error_frames, 2.0 * g->mean_abs_error_frames) << lead_kind_name(kind);
   if (kind != LeadKind::kMovement) {
     // A grasp's anchor (the place the object left) within half the event radius of the planted
@@ -105,7 +109,8 @@ void check_kind(LeadKind kind) {
     // site, while the truth holds the planned drop point: held to the dwell radius itself (the
     // spec's half radius is missed: 8-9 px against 7.8, docs/analysis.md).
     ASSERT_GT(g->anchors, 0) << lead_kind_name(kind) << ": no anchors";
-    EXPECT_LT(g->anchor_median_px, (kind == LeadKind::kGrasp ? 0.5 : 1.0) * s->event_radius_px) << lead_kind_name(kind);
+    EXPECT_LT(g->anchor_median_px, (kind == LeadKind::kGrasp ? 0.5 : 1.0) * s->event_radius_px)
+        << lead_kind_name(kind);
   }
 }
 

@@ -1,17 +1,16 @@
-#include "analysis/attention.h"
-
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
+#include "analysis/attention.h"
 #include "analysis/npy.h"
-#include "io/png.h"
 #include "analysis/report.h"
 #include "core/error.h"
+#include "io/png.h"
 
 namespace gp::analysis {
 namespace {
@@ -22,7 +21,8 @@ std::vector<float> bump(double cx, double cy, double sigma = 2.0) {
   std::vector<float> v(256);
   for (int y = 0; y < 16; ++y)
     for (int x = 0; x < 16; ++x)
-      v[y * 16 + x] = static_cast<float>(0.2 + std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * sigma * sigma)));
+      v[y * 16 + x] = static_cast<float>(
+          0.2 + std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * sigma * sigma)));
   return v;
 }
 
@@ -33,9 +33,7 @@ std::string slurp(const fs::path& p) {
   return b.str();
 }
 
-void write(const fs::path& p, const std::string& bytes) {
-  std::ofstream(p, std::ios::binary) << bytes;
-}
+void write(const fs::path& p, const std::string& bytes) { std::ofstream(p, std::ios::binary) << bytes; }
 
 class Attention : public ::testing::Test {
  protected:
@@ -70,7 +68,8 @@ TEST_F(Attention, NpyRoundTripAndErrors) {
     parse_npy(i8, "i.npy");
     ADD_FAILURE();
   } catch (const UserError& e) {
-    EXPECT_NE(std::string(e.what()).find("i.npy: .npy field 'descr' is '<i8'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("i.npy: .npy field 'descr' is '<i8'"), std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(parse_npy(f64.substr(0, f64.size() - 4), "t.npy"), UserError);  // truncated
   // Found by fuzz_npy: an empty 'shape' value threw std::out_of_range, and a shape whose product
@@ -82,11 +81,14 @@ TEST_F(Attention, NpyRoundTripAndErrors) {
     parse_npy(with_header("{'descr': '<f8', 'fortran_order': False, 'shape':}"), "e.npy");
     ADD_FAILURE();
   } catch (const UserError& e) {
-    EXPECT_NE(std::string(e.what()).find("e.npy: .npy field 'shape' is not a tuple"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("e.npy: .npy field 'shape' is not a tuple"), std::string::npos)
+        << e.what();
   }
-  EXPECT_THROW(parse_npy(with_header("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 8), }"),
-                         "o.npy"),
-               UserError);
+  EXPECT_THROW(
+      parse_npy(
+          with_header("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 8), }"),
+          "o.npy"),
+      UserError);
 }
 
 TEST_F(Attention, DivergenceOrdersShiftsAndMatchesStats) {
@@ -104,7 +106,8 @@ TEST_F(Attention, DivergenceOrdersShiftsAndMatchesStats) {
   for (int i = 1; i < 4; ++i) EXPECT_GT(c.frames[i].jsd, c.frames[i - 1].jsd);
   EXPECT_LT(c.frames[3].jsd, std::log(2.0));
   const auto m1 = bump(4, 8), m2 = bump(13, 8);
-  EXPECT_NEAR(c.frames[3].jsd, stats::js_divergence(std::span<const float>(m1), std::span<const float>(m2)), 1e-9);
+  EXPECT_NEAR(c.frames[3].jsd, stats::js_divergence(std::span<const float>(m1), std::span<const float>(m2)),
+              1e-9);
   EXPECT_NEAR(c.mean_jsd, (c.frames[0].jsd + c.frames[1].jsd + c.frames[2].jsd + c.frames[3].jsd) / 4, 1e-12);
   const auto c2 = compare_attention(a, b, stats::LogBase::kTwo);
   EXPECT_NEAR(c2.mean_jsd, c.mean_jsd / std::log(2.0), 1e-12);
@@ -148,8 +151,8 @@ TEST_F(Attention, WritesOverlaysAndCliReports) {
   EXPECT_NE(s.find("opacity=\"0.55\""), std::string::npos);  // over the frame
   const char* bin = std::getenv("GP_BIN_DIR");
   ASSERT_NE(bin, nullptr);
-  const std::string cmd = std::string(bin) + "/gazeprompt analyze attention --a " + (dir_ / "a").string() + " --b " +
-                          (dir_ / "b").string() + " --json";
+  const std::string cmd = std::string(bin) + "/gazeprompt analyze attention --a " + (dir_ / "a").string() +
+                          " --b " + (dir_ / "b").string() + " --json";
   FILE* f = popen(cmd.c_str(), "r");
   ASSERT_NE(f, nullptr);
   std::string out;

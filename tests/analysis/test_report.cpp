@@ -1,17 +1,16 @@
-#include "core/files.h"
-#include "analysis/report.h"
-
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
-#include "io/png.h"
+#include "analysis/report.h"
 #include "core/error.h"
+#include "core/files.h"
+#include "io/png.h"
 #include "report_fixture.h"
 #include "support/prerequisite.h"
 
@@ -68,8 +67,8 @@ TEST_F(Report, SelfContainedWithEverySection) {
   in.rollouts = summarize_rollouts(read_rollouts_csv(dir_ / "rollouts.csv"), std::string("vanilla"));
   const std::string html = render_report(in);
   for (const char* id : {"plot-loss", "plot-step-loss", "plot-error", "plot-confidence", "plot-sigma",
-                         "plot-anticipation-movement",
-                         "plot-anticipation-grasp", "plot-anticipation-release", "plot-rollouts", "plot-stages-0"}) {
+                         "plot-anticipation-movement", "plot-anticipation-grasp", "plot-anticipation-release",
+                         "plot-rollouts", "plot-stages-0"}) {
     EXPECT_NE(html.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
   }
   EXPECT_EQ(html.find("<script"), std::string::npos);
@@ -92,11 +91,13 @@ TEST_F(Report, SigmaSweepInSweepSigmaFormatIsFoundAndDrawn) {
   const fs::path sweep = dir_ / "sweep";
   fs::create_directories(sweep / "sigma_8");
   fs::remove(dir_ / "run" / "sigma_sweep.json");
-  fs::copy(dir_ / "run", sweep / "sigma_8", fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  fs::copy(dir_ / "run", sweep / "sigma_8",
+           fs::copy_options::recursive | fs::copy_options::overwrite_existing);
   nlohmann::json rows = nlohmann::json::array();
   rows.push_back({{"sigma", 8.0}, {"tasks", {{"t5", 123.5}, {"t6", 150.0}}}, {"mean", 136.75}});
   rows.push_back({{"sigma", 3.0}, {"tasks", {{"t5", 201.0}, {"t6", 180.0}}}, {"mean", 190.5}});
-  const nlohmann::json table = {{"sigmas", {8.0, 3.0}}, {"columns", {"t6", "t5"}}, {"rows", rows}, {"best_sigma", 8.0}};
+  const nlohmann::json table = {
+      {"sigmas", {8.0, 3.0}}, {"columns", {"t6", "t5"}}, {"rows", rows}, {"best_sigma", 8.0}};
   std::ofstream(sweep / "sigma_sweep.json") << table.dump();
   ReportInputs in;
   in.run = dir_ / "run";
@@ -110,14 +111,16 @@ TEST_F(Report, SigmaSweepInSweepSigmaFormatIsFoundAndDrawn) {
     const auto at = html.find("id=\"plot-sigma\"");
     ASSERT_NE(at, std::string::npos) << how;
     const std::string section = html.substr(at, html.find("</section>", at) - at);
-    for (const char* label : {">t5<", ">t6<", ">mean<"}) EXPECT_NE(section.find(label), std::string::npos) << label;
+    for (const char* label : {">t5<", ">t6<", ">mean<"})
+      EXPECT_NE(section.find(label), std::string::npos) << label;
     EXPECT_NE(section.find(">3<"), std::string::npos) << "sigma 3 on the axis";
   }
   ReportInputs missing;
   missing.sigma_sweep = dir_ / "nowhere";
   EXPECT_THROW(render_report(missing), UserError);
-  for (const char* bad : {R"({"sigmas": [8], "columns": []})", R"({"rows": [{"sigma": "8", "mean": 1}]})",
-                          R"({"rows": [{"sigma": 8}]})", R"({"rows": [{"sigma": 8, "mean": 1, "tasks": {"t1": "x"}}]})"}) {
+  for (const char* bad :
+       {R"({"sigmas": [8], "columns": []})", R"({"rows": [{"sigma": "8", "mean": 1}]})",
+        R"({"rows": [{"sigma": 8}]})", R"({"rows": [{"sigma": 8, "mean": 1, "tasks": {"t1": "x"}}]})"}) {
     std::ofstream(sweep / "sigma_sweep.json") << bad;
     try {
       ReportInputs r;
@@ -138,7 +141,8 @@ TEST_F(Report, MalformedRunFilesNameTheField) {
     render_report(in);
     ADD_FAILURE() << "no error";
   } catch (const UserError& e) {
-    EXPECT_NE(std::string(e.what()).find("eval.json: tasks.t1: field 'l2_2160'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("eval.json: tasks.t1: field 'l2_2160'"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -148,8 +152,9 @@ TEST_F(Report, RendersInHeadlessChromium) {
   const char* bin = std::getenv("GP_BIN_DIR");
   ASSERT_NE(bin, nullptr) << "GP_BIN_DIR not set";
   const fs::path cli_html = dir_ / "cli.html";
-  const std::string cmd = std::string(bin) + "/gazeprompt report --run " + (dir_ / "run").string() + " --rollouts " +
-                          (dir_ / "rollouts.csv").string() + " --baseline vanilla --out " + cli_html.string() + " 2>&1";
+  const std::string cmd = std::string(bin) + "/gazeprompt report --run " + (dir_ / "run").string() +
+                          " --rollouts " + (dir_ / "rollouts.csv").string() + " --baseline vanilla --out " +
+                          cli_html.string() + " 2>&1";
   const std::string out = run_capture(cmd);
   ASSERT_TRUE(fs::exists(cli_html)) << out;
   EXPECT_NE(slurp(cli_html).find("id=\"plot-rollouts\""), std::string::npos);
@@ -163,20 +168,22 @@ TEST_F(Report, RendersInHeadlessChromium) {
   const fs::path html = dir_ / "report.html";
   write_text_atomic(html, render_report(in));
   GP_REQUIRE(std::system("command -v chromium >/dev/null 2>&1") == 0, "chromium on PATH");
-  const std::string flags = " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
-                            " --enable-logging=stderr --v=0 ";
+  const std::string flags =
+      " --headless --no-sandbox --disable-gpu --user-data-dir=" + (dir_ / "chrome").string() +
+      " --enable-logging=stderr --v=0 ";
   const std::string dom = run_capture("chromium" + flags + "--dump-dom file://" + html.string() + " 2>" +
                                       (dir_ / "console.txt").string());
   const std::string console = slurp(dir_ / "console.txt");
   EXPECT_EQ(console.find("ERROR:CONSOLE"), std::string::npos) << console;
   EXPECT_EQ(console.find("Uncaught"), std::string::npos) << console;
-  for (const char* id : {"plot-loss", "plot-error", "plot-sigma", "plot-rollouts", "plot-anticipation-grasp"}) {
+  for (const char* id :
+       {"plot-loss", "plot-error", "plot-sigma", "plot-rollouts", "plot-anticipation-grasp"}) {
     EXPECT_NE(dom.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
   }
   EXPECT_NE(dom.find("<figure class=\"sample\">"), std::string::npos);
   if (const char* shot = std::getenv("GP_REPORT_SCREENSHOT")) {
-    run_capture("chromium" + flags + "--hide-scrollbars --window-size=1360,4200 --screenshot=" + std::string(shot) +
-                " file://" + html.string() + " 2>/dev/null");
+    run_capture("chromium" + flags + "--hide-scrollbars --window-size=1360,4200 --screenshot=" +
+                std::string(shot) + " file://" + html.string() + " 2>/dev/null");
   }
 }
 

@@ -1,5 +1,3 @@
-#include "analysis/rollouts.h"
-
 #include <gtest/gtest.h>
 
 #include <array>
@@ -9,6 +7,7 @@
 #include <string>
 #include <tuple>
 
+#include "analysis/rollouts.h"
 #include "core/error.h"
 
 namespace gp::analysis {
@@ -20,9 +19,9 @@ void emit(std::ostringstream& csv, const std::string& method, const std::string&
 }
 
 // tab:main_results, 50 rollouts per cell: successes of vanilla, aux-loss, gaze-prompt.
-const std::map<std::string, std::array<int, 3>> kMain = {
-    {"T1", {19, 30, 36}}, {"T2", {15, 22, 26}}, {"T3", {8, 4, 22}},
-    {"T4", {21, 10, 22}}, {"T5", {9, 22, 36}},  {"T6", {7, 12, 26}}};
+const std::map<std::string, std::array<int, 3>> kMain = {{"T1", {19, 30, 36}}, {"T2", {15, 22, 26}},
+                                                         {"T3", {8, 4, 22}},   {"T4", {21, 10, 22}},
+                                                         {"T5", {9, 22, 36}},  {"T6", {7, 12, 26}}};
 
 RolloutTables main_tables() {
   std::ostringstream csv;
@@ -46,8 +45,9 @@ TEST(Rollouts, ReproducesMainResultsTable) {
   const RolloutTables t = main_tables();
   ASSERT_EQ(t.methods, (std::vector<std::string>{"vanilla", "aux-loss", "gaze-prompt"}));
   // Deltas in points and Delta_norm (gaze-prompt over vanilla) as printed in the table.
-  const std::map<std::string, std::pair<double, long>> expected = {
-      {"T1", {34, 55}}, {"T2", {22, 31}}, {"T3", {28, 33}}, {"T4", {2, 3}}, {"T5", {54, 66}}, {"T6", {38, 44}}};
+  const std::map<std::string, std::pair<double, long>> expected = {{"T1", {34, 55}}, {"T2", {22, 31}},
+                                                                   {"T3", {28, 33}}, {"T4", {2, 3}},
+                                                                   {"T5", {54, 66}}, {"T6", {38, 44}}};
   int significant = 0;
   for (const auto& [task, e] : expected) {
     const Comparison& c = find(t, "gaze-prompt", task);
@@ -77,9 +77,11 @@ TEST(Rollouts, ReproducesMainResultsTable) {
 TEST(Rollouts, ReproducesCueAblationIntervalsAndPValue) {
   std::ostringstream csv;
   csv << "task,method,success\n";  // column order from the header
-  const std::vector<std::tuple<std::string, int, double, double>> rows = {
-      {"gaze", 26, 38.5, 65.2}, {"kalman", 19, 25.9, 51.8}, {"current", 6, 5.6, 23.8},
-      {"random", 5, 4.3, 21.4}, {"none", 7, 7.0, 26.2}};
+  const std::vector<std::tuple<std::string, int, double, double>> rows = {{"gaze", 26, 38.5, 65.2},
+                                                                          {"kalman", 19, 25.9, 51.8},
+                                                                          {"current", 6, 5.6, 23.8},
+                                                                          {"random", 5, 4.3, 21.4},
+                                                                          {"none", 7, 7.0, 26.2}};
   for (const auto& [m, s, lo, hi] : rows) {
     for (int i = 0; i < 50; ++i) csv << "T6," << m << "," << (i < s ? 1 : 0) << "\n";
   }
@@ -120,7 +122,8 @@ TEST(Rollouts, StageCurvesReproduceFoldTowel) {
   csv << "method,task,success,stage\n";
   const int counts[7] = {5, 10, 4, 0, 5, 5, 21};
   for (int stage = 0; stage <= 6; ++stage) {
-    for (int i = 0; i < counts[stage]; ++i) csv << "vanilla,T4," << (stage == 6 ? 1 : 0) << "," << stage << "\n";
+    for (int i = 0; i < counts[stage]; ++i)
+      csv << "vanilla,T4," << (stage == 6 ? 1 : 0) << "," << stage << "\n";
   }
   const auto t = summarize_rollouts(parse_rollouts_csv(csv.str(), "t4.csv"), std::nullopt);
   ASSERT_EQ(t.stages.size(), 1u);
@@ -140,14 +143,17 @@ void expect_error(const std::string& csv, const std::string& fragment) {
 }
 
 TEST(Rollouts, BadCsvNamesLineAndColumn) {
-  expect_error("method,task,success\nv,T1,1\nv,T1,yes\n", "bad.csv:3: column 'success' (column 3) must be 0 or 1, got 'yes'");
+  expect_error("method,task,success\nv,T1,1\nv,T1,yes\n",
+               "bad.csv:3: column 'success' (column 3) must be 0 or 1, got 'yes'");
   expect_error("method,task\nv,T1\n", "bad.csv:1: header lacks column 'success'");
   expect_error("method,task,success,colour\n", "unknown column 'colour'");
   expect_error("method,task,success\nv,\"T1,1\n", "bad.csv:2: unterminated quoted field");
   expect_error("method,task,success\nv,T1\n", "bad.csv:2: expected 3 columns, got 2");
-  expect_error("method,task,success,stage\nv,T1,1,-2\n", "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000]");
+  expect_error("method,task,success,stage\nv,T1,1,-2\n",
+               "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000]");
   // Found by fuzz_rollouts: a huge stage made the stage curve allocate without bound.
-  expect_error("method,task,success,stage\nv,T1,1,80000000000000\n", "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000], got '80000000000000'");
+  expect_error("method,task,success,stage\nv,T1,1,80000000000000\n",
+               "bad.csv:2: column 'stage' (column 4) must be an integer in [0, 1000], got '80000000000000'");
   expect_error("method,task,success,stage\nv,T1,1,2x\n", "got '2x'");
   expect_error("method,task,success\n,T1,1\n", "bad.csv:2: column 'method' (column 1) is empty");
   expect_error("", "empty file");

@@ -34,13 +34,16 @@ TEST(SweepTable, WhatSweepSigmaWritesIsWhatReportDraws) {
 
   for (int how = 0; how < 2; ++how) {
     analysis::ReportInputs in;
-    if (how == 0) in.run = out / "sigma_8";
-    else in.sigma_sweep = out;
+    if (how == 0)
+      in.run = out / "sigma_8";
+    else
+      in.sigma_sweep = out;
     const std::string html = analysis::render_report(in);
     const auto at = html.find("id=\"plot-sigma\"");
     ASSERT_NE(at, std::string::npos) << how;
     const std::string section = html.substr(at, html.find("</section>", at) - at);
-    for (const char* label : {">t5<", ">t6<", ">x9<", ">mean<"}) EXPECT_NE(section.find(label), std::string::npos) << label;
+    for (const char* label : {">t5<", ">t6<", ">x9<", ">mean<"})
+      EXPECT_NE(section.find(label), std::string::npos) << label;
   }
   EXPECT_THROW(sigma_sweep_table(nlohmann::json::array(), "ds"), UserError);
   fs::remove_all(out);

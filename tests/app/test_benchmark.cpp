@@ -2,7 +2,6 @@
 // protocol (and the proxy where the condition has a cue), results.json, report; a second run
 // skips every stage; a changed rollout count reruns only the rollout stages.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <filesystem>
@@ -37,7 +36,8 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
     EXPECT_EQ(row["task"], "t6");
     EXPECT_EQ(row["n"], 2) << row.dump();  // 2 rollouts, none an error row
   }
-  EXPECT_EQ(methods, (std::set<std::string>{"vanilla", "gaze-prompt", "aux-loss", "oracle-gaze", "no-crosshair"}));
+  EXPECT_EQ(methods,
+            (std::set<std::string>{"vanilla", "gaze-prompt", "aux-loss", "oracle-gaze", "no-crosshair"}));
   EXPECT_FALSE(r["sections"]["unified"]["comparisons"].empty());
   // Every condition evaluated the same episodes.
   std::set<std::string> seeds;

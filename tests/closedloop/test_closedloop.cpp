@@ -99,7 +99,8 @@ TEST(ClosedLoop, ExpertSucceedsThroughTheProtocolAndTheProxy) {
   o.method = "expert";
   const RolloutSummary s = run_rollouts(o);
   for (const auto& e : s.episodes)
-    if (!e.error.empty()) ADD_FAILURE() << sim::task_key(e.task) << " episode " << e.episode << ": " << e.error;
+    if (!e.error.empty())
+      ADD_FAILURE() << sim::task_key(e.task) << " episode " << e.episode << ": " << e.error;
   EXPECT_EQ(s.run, 12);
   EXPECT_EQ(s.errors, 0);
   EXPECT_EQ(s.successes, 12);
@@ -171,7 +172,8 @@ TEST(ClosedLoop, ZeroPolicyNeverSucceeds) {
   EXPECT_EQ(s.run, 6);
   EXPECT_EQ(s.errors, 0);
   EXPECT_EQ(s.successes, 0);
-  for (const auto& e : s.episodes) EXPECT_EQ(e.steps, static_cast<int>(std::lround(sim::World::time_limit_s(e.task) * 15)));
+  for (const auto& e : s.episodes)
+    EXPECT_EQ(e.steps, static_cast<int>(std::lround(sim::World::time_limit_s(e.task) * 15)));
   fs::remove_all(out);
 }
 
@@ -212,7 +214,8 @@ TEST(ClosedLoop, ServerProblemsAreErrorRowsNotFailures) {
     ASSERT_EQ(t.rows.size(), 2u);
     EXPECT_EQ(t.rows[0][5], "") << "an error has no success value";
     EXPECT_FALSE(t.rows[0][10].empty());
-    EXPECT_THROW(analysis::read_rollouts_csv(out / "rollouts.csv"), UserError) << "errors only: nothing to count";
+    EXPECT_THROW(analysis::read_rollouts_csv(out / "rollouts.csv"), UserError)
+        << "errors only: nothing to count";
     fs::remove_all(out);
   }
 }

@@ -129,7 +129,8 @@ TEST(Cue, RandomNewEpisodeIsANewSequence) {
   }
   for (int e = 0; e < 4; ++e) {
     EXPECT_EQ(same(ea[e], eb[e]), 20) << "episode " << e << " not reproducible";
-    for (int g = 0; g < e; ++g) EXPECT_EQ(same(ea[e], ea[g]), 0) << "episode " << e << " replays episode " << g;
+    for (int g = 0; g < e; ++g)
+      EXPECT_EQ(same(ea[e], ea[g]), 0) << "episode " << e << " replays episode " << g;
     for (unsigned long long k = 1; k <= 4; ++k) {
       auto other = make_position_cue("random", seeded(7 + k));
       EXPECT_EQ(same(ea[e], episode(*other, 20)), 0) << "episode " << e << " equals seed " << 7 + k;

@@ -1,11 +1,10 @@
-#include "core/geometry.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
 #include "core/error.h"
+#include "core/geometry.h"
 
 namespace gp {
 namespace {

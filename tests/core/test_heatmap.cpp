@@ -205,7 +205,8 @@ TEST(Ema, IsCausalAndConverges) {
 // The reference mass: a normalised sigma Gaussian has density ~1/(2 pi sigma^2) at its peak.
 TEST(Confidence, TargetPeakMassIsTheGaussiansOwn) {
   for (double sigma : {8.0, 16.0, 24.0}) {
-    EXPECT_NEAR(target_peak_mass_3x3(sigma), 9.0 / (2 * M_PI * sigma * sigma), 0.02 * 9.0 / (2 * M_PI * sigma * sigma))
+    EXPECT_NEAR(target_peak_mass_3x3(sigma), 9.0 / (2 * M_PI * sigma * sigma),
+                0.02 * 9.0 / (2 * M_PI * sigma * sigma))
         << sigma;
   }
   EXPECT_GT(target_peak_mass_3x3(1.0), 0.5);

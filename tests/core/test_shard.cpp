@@ -12,12 +12,14 @@ TEST(Shard, ParsesAndRejectsWithTheValue) {
   EXPECT_EQ(s.index, 2);
   EXPECT_EQ(s.count, 5);
   EXPECT_EQ(s.to_string(), "2/5");
-  for (const char* bad : {"", "3", "1/", "/2", "a/2", "2/2", "5/3", "0/0", "-1/2", "1/2/3", "1 /2", "9999999999/1"}) {
+  for (const char* bad :
+       {"", "3", "1/", "/2", "a/2", "2/2", "5/3", "0/0", "-1/2", "1/2/3", "1 /2", "9999999999/1"}) {
     try {
       gp::Shard::parse(bad, "--shard");
       ADD_FAILURE() << "accepted '" << bad << "'";
     } catch (const gp::UserError& e) {
-      EXPECT_NE(std::string(e.what()).find(std::string("--shard '") + bad + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(std::string("--shard '") + bad + "'"), std::string::npos)
+          << e.what();
     }
   }
 }

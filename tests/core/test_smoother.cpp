@@ -1,11 +1,10 @@
-#include "core/smoother.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
 #include "core/error.h"
+#include "core/smoother.h"
 
 namespace gp {
 namespace {
@@ -153,8 +152,8 @@ TEST(Smoother, GapsAreMarkedAndCoastedNotInvented) {
 }
 
 TEST(Smoother, EmptyOfMeasurementsUsesFallback) {
-  const FilteredTrace f =
-      filter_trace({0.0, 0.1, 0.2}, {std::nullopt, std::nullopt, std::nullopt}, TraceFilter::kRts, {}, {112, 112});
+  const FilteredTrace f = filter_trace({0.0, 0.1, 0.2}, {std::nullopt, std::nullopt, std::nullopt},
+                                       TraceFilter::kRts, {}, {112, 112});
   for (const Vec2& p : f.position) {
     EXPECT_EQ(p.x, 112);
     EXPECT_EQ(p.y, 112);

@@ -1,11 +1,10 @@
-#include "core/stats.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
 #include "core/error.h"
+#include "core/stats.h"
 
 namespace gp::stats {
 namespace {

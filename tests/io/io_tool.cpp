@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
   using namespace gp::io;
   try {
     if (argc >= 4 && std::strcmp(argv[1], "write") == 0) {
-      const VideoCodec codec = argc >= 5 && std::strcmp(argv[4], "h264") == 0 ? VideoCodec::kH264 : VideoCodec::kAv1;
+      const VideoCodec codec =
+          argc >= 5 && std::strcmp(argv[4], "h264") == 0 ? VideoCodec::kH264 : VideoCodec::kAv1;
       testing::write_small(argv[2], std::stoi(argv[3]), 3, codec, argc >= 6 ? argv[5] : "v3.0");
       return 0;
     }
@@ -30,12 +31,15 @@ int main(int argc, char** argv) {
         nlohmann::json e;
         e["tasks"] = ds.episode(ep).tasks;
         e["length"] = ds.episode(ep).length;
-        for (const auto& [name, col] : ds.read_columns(ep)) e["columns"][name] = {{"dim", col.dim}, {"values", col.values}};
+        for (const auto& [name, col] : ds.read_columns(ep))
+          e["columns"][name] = {{"dim", col.dim}, {"values", col.values}};
         for (const auto& cam : ds.cameras()) {
           auto r = ds.open_video(ep, cam.key);
           std::ofstream f(out / (cam.key + "_ep" + std::to_string(ep) + ".rgb"), std::ios::binary);
           gp::ImageRGB8 img;
-          while (r->next(img)) f.write(reinterpret_cast<const char*>(img.data.data()), static_cast<std::streamsize>(img.data.size()));
+          while (r->next(img))
+            f.write(reinterpret_cast<const char*>(img.data.data()),
+                    static_cast<std::streamsize>(img.data.size()));
           e["frames"][cam.key] = r->frames_read();
         }
         j[std::to_string(ep)] = e;
@@ -43,7 +47,8 @@ int main(int argc, char** argv) {
       std::ofstream(out / "columns.json") << j.dump();
       return 0;
     }
-    std::fprintf(stderr, "usage: io_tool write OUT EPISODES [av1|h264] [v3.0|v2.1] | io_tool dump DATASET OUTDIR\n");
+    std::fprintf(stderr,
+                 "usage: io_tool write OUT EPISODES [av1|h264] [v3.0|v2.1] | io_tool dump DATASET OUTDIR\n");
     return 2;
   } catch (const gp::UserError& e) {
     std::fprintf(stderr, "io_tool: error: %s\n", e.what());

@@ -1,6 +1,5 @@
 // Writing is atomic: the dataset directory appears complete in finalize() or not at all.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -33,7 +32,9 @@ void add_frames(LeRobotWriter& w, int n) {
   ImageRGB8 img = test_image(64, 64, 0, 0);
   for (int t = 0; t < n; ++t) {
     FrameData f;
-    f.values = {{"observation.state", {1, 2, 3, 4}}, {"action", {1, 2, 3, 4}}, {"observation.gaze", {1, 2}},
+    f.values = {{"observation.state", {1, 2, 3, 4}},
+                {"action", {1, 2, 3, 4}},
+                {"observation.gaze", {1, 2}},
                 {"observation.gaze_valid", {1}}};
     f.images[spec.cameras[0].key] = img.view();
     w.add_frame(f);
@@ -50,7 +51,7 @@ TEST(AtomicWrite, NothingVisibleBeforeFinalize) {
     w.finalize();
   }
   EXPECT_TRUE(loads(dir / "ds"));
-  EXPECT_EQ(entries(dir), 1u);  // no temp dir left behind
+  EXPECT_EQ(entries(dir), 1u);                                        // no temp dir left behind
   EXPECT_THROW(LeRobotWriter(dir / "ds", small_spec(1)), UserError);  // never overwrites
   fs::remove_all(dir);
 }

@@ -54,7 +54,9 @@ class BadInput : public ::testing::Test {
     ss << in.rdbuf();
     return ss.str();
   }
-  static void write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary | std::ios::trunc) << s; }
+  static void write(const fs::path& p, const std::string& s) {
+    std::ofstream(p, std::ios::binary | std::ios::trunc) << s;
+  }
   static void truncate(const fs::path& p, double keep) {
     const std::string s = read(p);
     write(p, s.substr(0, static_cast<std::size_t>(s.size() * keep)));
@@ -87,23 +89,33 @@ TEST_F(BadInput, CorruptInfoJson) {
 TEST_F(BadInput, BadFieldsInInfoJson) {
   edit_info([](auto& j) { j["fps"] = -3; });
   EXPECT_NE(load_all().find("'fps' must be a positive integer, got -3"), std::string::npos) << load_all();
-  edit_info([](auto& j) { j["fps"] = 10; j["features"]["action"]["shape"] = "four"; });
+  edit_info([](auto& j) {
+    j["fps"] = 10;
+    j["features"]["action"]["shape"] = "four";
+  });
   EXPECT_NE(load_all().find("feature 'action': 'shape'"), std::string::npos) << load_all();
-  edit_info([](auto& j) { j["features"]["action"]["shape"] = {4}; j["codebase_version"] = "v9.0"; });
+  edit_info([](auto& j) {
+    j["features"]["action"]["shape"] = {4};
+    j["codebase_version"] = "v9.0";
+  });
   EXPECT_NE(load_all().find("unsupported codebase_version 'v9.0'"), std::string::npos) << load_all();
 }
 
 TEST_F(BadInput, ShapeDisagreesWithInfoJson) {
   edit_info([](auto& j) { j["features"]["observation.state"]["shape"] = {5}; });
   const std::string msg = load_all();
-  EXPECT_NE(msg.find("data/chunk-000/file-000.parquet: column 'observation.state'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("data/chunk-000/file-000.parquet: column 'observation.state'"), std::string::npos)
+      << msg;
   EXPECT_NE(msg.find("info.json shape says 5"), std::string::npos) << msg;
 }
 
 TEST_F(BadInput, FeatureMissingFromParquet) {
-  edit_info([](auto& j) { j["features"]["observation.extra"] = {{"dtype", "float32"}, {"shape", {1}}, {"names", nullptr}}; });
+  edit_info([](auto& j) {
+    j["features"]["observation.extra"] = {{"dtype", "float32"}, {"shape", {1}}, {"names", nullptr}};
+  });
   const std::string msg = load_all();
-  EXPECT_NE(msg.find("column 'observation.extra' declared in meta/info.json is missing"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("column 'observation.extra' declared in meta/info.json is missing"), std::string::npos)
+      << msg;
 }
 
 TEST_F(BadInput, MissingOrCorruptParquet) {
@@ -118,7 +130,8 @@ TEST_F(BadInput, MissingOrCorruptParquet) {
   }
   truncate(root_ / "meta/tasks.parquet", 0.5);
   EXPECT_NE(load_all().find("meta/tasks.parquet"), std::string::npos) << load_all();
-  fs::copy_file(base_ / "ds/meta/tasks.parquet", root_ / "meta/tasks.parquet", fs::copy_options::overwrite_existing);
+  fs::copy_file(base_ / "ds/meta/tasks.parquet", root_ / "meta/tasks.parquet",
+                fs::copy_options::overwrite_existing);
   truncate(root_ / "meta/episodes/chunk-000/file-000.parquet", 0.7);
   EXPECT_NE(load_all().find("meta/episodes/chunk-000/file-000.parquet"), std::string::npos) << load_all();
 }
@@ -158,9 +171,12 @@ TEST_F(BadInput, FuzzMetadata) {
         const int flips = 1 + static_cast<int>(rng() % 8);
         for (int k = 0; k < flips; ++k) {
           const std::size_t pos = rng() % s.size();
-          if (kind == 1) s[pos] = static_cast<char>(s[pos] ^ (1u << (rng() % 8)));
-          else if (kind == 2) s[pos] = "0123456789{}[]\",:-.e"[rng() % 20];
-          else s[pos] = static_cast<char>(rng() % 256);
+          if (kind == 1)
+            s[pos] = static_cast<char>(s[pos] ^ (1u << (rng() % 8)));
+          else if (kind == 2)
+            s[pos] = "0123456789{}[]\",:-.e"[rng() % 20];
+          else
+            s[pos] = static_cast<char>(rng() % 256);
         }
       }
       write(root_ / rel, s);

@@ -2,7 +2,6 @@
 // where an episode starts on a keyframe; atomic, refuses to overwrite, restartable; bad v2.1
 // input is a named error with nothing written.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -135,12 +134,14 @@ TEST(Convert, RefusesExistingOutputAndRestartsAfterAKill) {
   waitpid(child, &status, 0);
   EXPECT_FALSE(fs::exists(dir / "out"));
   int temps = 0;
-  for (const auto& e : fs::directory_iterator(dir)) temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
   EXPECT_EQ(temps, 1);
   const auto s = convert_dataset({dir / "v3", dir / "out", "v2.1", {}, {}, {}});
   EXPECT_EQ(s.stale_removed, 1);
   temps = 0;
-  for (const auto& e : fs::directory_iterator(dir)) temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    temps += e.path().filename().string().rfind(".out.tmp-", 0) == 0;
   EXPECT_EQ(temps, 0);
   EXPECT_NO_THROW(LeRobotDataset::open(dir / "out"));
   fs::remove_all(dir);
@@ -154,7 +155,8 @@ class BadV21 : public ::testing::Test {
   }
   static void TearDownTestSuite() { fs::remove_all(base_); }
   void SetUp() override {
-    dir_ = temp_dir(std::string("bad_v21_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ =
+        temp_dir(std::string("bad_v21_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::copy(base_ / "ds", dir_ / "ds", fs::copy_options::recursive);
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -184,12 +186,16 @@ class BadV21 : public ::testing::Test {
 TEST_F(BadV21, MissingEpisodeFile) {
   fs::remove(dir_ / "ds/data/chunk-000/episode_000001.parquet");
   const std::string msg = convert_error();
-  EXPECT_NE(msg.find("data/chunk-000/episode_000001.parquet: data file of episode 1 missing"), std::string::npos) << msg;
-  fs::copy(base_ / "ds/data/chunk-000/episode_000001.parquet", dir_ / "ds/data/chunk-000/episode_000001.parquet");
+  EXPECT_NE(msg.find("data/chunk-000/episode_000001.parquet: data file of episode 1 missing"),
+            std::string::npos)
+      << msg;
+  fs::copy(base_ / "ds/data/chunk-000/episode_000001.parquet",
+           dir_ / "ds/data/chunk-000/episode_000001.parquet");
   fs::remove(dir_ / "ds/videos/chunk-000/observation.images.cam_high/episode_000002.mp4");
   const std::string msg2 = convert_error();
-  EXPECT_NE(msg2.find("episode_000002.mp4: video file of episode 2, camera 'observation.images.cam_high' missing"),
-            std::string::npos)
+  EXPECT_NE(
+      msg2.find("episode_000002.mp4: video file of episode 2, camera 'observation.images.cam_high' missing"),
+      std::string::npos)
       << msg2;
 }
 
@@ -212,7 +218,9 @@ TEST_F(BadV21, EpisodeIndexGap) {
   text.replace(pos, from.size(), to);
   write(dir_ / "ds/meta/episodes.jsonl", text);
   const std::string msg = convert_error();
-  EXPECT_NE(msg.find("meta/episodes.jsonl: episode_index gap: expected episode 2, found 3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("meta/episodes.jsonl: episode_index gap: expected episode 2, found 3"),
+            std::string::npos)
+      << msg;
 }
 
 TEST_F(BadV21, StatsEntryOfTheWrongShape) {
@@ -223,7 +231,8 @@ TEST_F(BadV21, StatsEntryOfTheWrongShape) {
   text.replace(line2, text.find('\n', line2) - line2, j.dump());
   write(dir_ / "ds/meta/episodes_stats.jsonl", text);
   const std::string msg = convert_error();
-  EXPECT_NE(msg.find("meta/episodes_stats.jsonl: line 2 (episode 1): stats 'observation.state/mean' has shape [3], expected [4]"),
+  EXPECT_NE(msg.find("meta/episodes_stats.jsonl: line 2 (episode 1): stats 'observation.state/mean' has "
+                     "shape [3], expected [4]"),
             std::string::npos)
       << msg;
 }

@@ -1,18 +1,17 @@
 // `gazeprompt info` validates what it summarises: for every kind of damage the reader rejects,
 // either open() fails naming the file, or describe_dataset() lists a problem naming it (at the
 // summary depth when the summary reads that file, else at the every-file depth of --check).
-#include "io/dataset_info.h"
-
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
-#include <fstream>
 #include <cstdlib>
+#include <fstream>
 #include <functional>
 #include <sstream>
 
 #include "core/error.h"
+#include "io/dataset_info.h"
 #include "support/prerequisite.h"
 #include "test_util.h"
 
@@ -27,7 +26,9 @@ std::string read(const fs::path& p) {
   ss << in.rdbuf();
   return ss.str();
 }
-void write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary | std::ios::trunc) << s; }
+void write(const fs::path& p, const std::string& s) {
+  std::ofstream(p, std::ios::binary | std::ios::trunc) << s;
+}
 
 const char* kVideo = "videos/observation.images.cam_high/chunk-000/file-000.mp4";
 const char* kData = "data/chunk-000/file-000.parquet";
@@ -96,35 +97,44 @@ TEST_F(DatasetInfo, GazeShapeDisagreeingWithParquetIsNamed) {
 struct Damage {
   const char* name;
   std::function<void(const DatasetInfo&, const fs::path&)> apply;
-  const char* expect;       // substring of the error or of a problem
-  bool summary_finds;       // the default depth must find it (else only --check)
+  const char* expect;  // substring of the error or of a problem
+  bool summary_finds;  // the default depth must find it (else only --check)
 };
 
 TEST_F(DatasetInfo, EveryKindOfDamageIsNamed) {
   const std::vector<Damage> damages = {
-      {"state shape", [](const DatasetInfo& t, const fs::path&) {
+      {"state shape",
+       [](const DatasetInfo& t, const fs::path&) {
          t.edit_info([](auto& j) { j["features"]["observation.state"]["shape"] = {5}; });
-       }, "column 'observation.state'", true},
-      {"declared column missing", [](const DatasetInfo& t, const fs::path&) {
+       },
+       "column 'observation.state'", true},
+      {"declared column missing",
+       [](const DatasetInfo& t, const fs::path&) {
          t.edit_info([](auto& j) {
            j["features"]["observation.extra"] = {{"dtype", "float32"}, {"shape", {1}}, {"names", nullptr}};
          });
-       }, "column 'observation.extra' declared in meta/info.json is missing", true},
+       },
+       "column 'observation.extra' declared in meta/info.json is missing", true},
       {"data parquet missing", [](const DatasetInfo&, const fs::path& r) { fs::remove(r / kData); },
        "parquet file not found", true},
-      {"data parquet truncated", [](const DatasetInfo&, const fs::path& r) {
+      {"data parquet truncated",
+       [](const DatasetInfo&, const fs::path& r) {
          const std::string s = read(r / kData);
          write(r / kData, s.substr(0, s.size() / 2));
-       }, kData, true},
+       },
+       kData, true},
       {"video missing", [](const DatasetInfo&, const fs::path& r) { fs::remove(r / kVideo); },
        "video file not found", true},
-      {"video not an mp4", [](const DatasetInfo&, const fs::path& r) { write(r / kVideo, "not an mp4 at all"); },
-       kVideo, true},
-      {"video truncated", [](const DatasetInfo&, const fs::path& r) {
+      {"video not an mp4",
+       [](const DatasetInfo&, const fs::path& r) { write(r / kVideo, "not an mp4 at all"); }, kVideo, true},
+      {"video truncated",
+       [](const DatasetInfo&, const fs::path& r) {
          const std::string s = read(r / kVideo);
          write(r / kVideo, s.substr(0, s.size() / 3));
-       }, kVideo, false},
-      {"camera size", [](const DatasetInfo& t, const fs::path&) {
+       },
+       kVideo, false},
+      {"camera size",
+       [](const DatasetInfo& t, const fs::path&) {
          t.edit_info([](auto& j) {
            auto& cam = j["features"]["observation.images.cam_high"];
            cam["shape"] = {32, 48, 3};
@@ -133,33 +143,42 @@ TEST_F(DatasetInfo, EveryKindOfDamageIsNamed) {
              cam["info"]["video.width"] = 48;
            }
          });
-       }, "decodes at 64x64 but", true},
-      {"total_frames", [](const DatasetInfo& t, const fs::path&) {
-         t.edit_info([](auto& j) { j["total_frames"] = 19; });
-       }, "total_frames is 19 but the episodes' lengths add up to 18", true},
-      {"total_episodes", [](const DatasetInfo& t, const fs::path&) {
-         t.edit_info([](auto& j) { j["total_episodes"] = 4; });
-       }, "total_episodes is 4", true},
+       },
+       "decodes at 64x64 but", true},
+      {"total_frames",
+       [](const DatasetInfo& t, const fs::path&) { t.edit_info([](auto& j) { j["total_frames"] = 19; }); },
+       "total_frames is 19 but the episodes' lengths add up to 18", true},
+      {"total_episodes",
+       [](const DatasetInfo& t, const fs::path&) { t.edit_info([](auto& j) { j["total_episodes"] = 4; }); },
+       "total_episodes is 4", true},
       {"info.json missing", [](const DatasetInfo&, const fs::path& r) { fs::remove(r / "meta/info.json"); },
        "meta/info.json", true},
-      {"info.json malformed", [](const DatasetInfo&, const fs::path& r) {
+      {"info.json malformed",
+       [](const DatasetInfo&, const fs::path& r) {
          const std::string s = read(r / "meta/info.json");
          write(r / "meta/info.json", s.substr(0, s.size() / 2));
-       }, "meta/info.json: malformed JSON", true},
+       },
+       "meta/info.json: malformed JSON", true},
       {"fps", [](const DatasetInfo& t, const fs::path&) { t.edit_info([](auto& j) { j["fps"] = 0; }); },
        "'fps' must be a positive integer", true},
-      {"version", [](const DatasetInfo& t, const fs::path&) {
+      {"version",
+       [](const DatasetInfo& t, const fs::path&) {
          t.edit_info([](auto& j) { j["codebase_version"] = "v9.0"; });
-       }, "unsupported codebase_version 'v9.0'", true},
-      {"tasks truncated", [](const DatasetInfo&, const fs::path& r) {
+       },
+       "unsupported codebase_version 'v9.0'", true},
+      {"tasks truncated",
+       [](const DatasetInfo&, const fs::path& r) {
          const std::string s = read(r / "meta/tasks.parquet");
          write(r / "meta/tasks.parquet", s.substr(0, s.size() / 2));
-       }, "meta/tasks.parquet", true},
-      {"episodes metadata truncated", [](const DatasetInfo&, const fs::path& r) {
+       },
+       "meta/tasks.parquet", true},
+      {"episodes metadata truncated",
+       [](const DatasetInfo&, const fs::path& r) {
          const auto p = r / "meta/episodes/chunk-000/file-000.parquet";
          const std::string s = read(p);
          write(p, s.substr(0, s.size() * 7 / 10));
-       }, "meta/episodes/chunk-000/file-000.parquet", true},
+       },
+       "meta/episodes/chunk-000/file-000.parquet", true},
   };
   for (const auto& d : damages) {
     fresh();

@@ -61,8 +61,10 @@ TEST_P(RoundTrip, ColumnsFramesAndStats) {
     // Stored per-episode stats: exact for numeric features, [3,1,1] for cameras.
     const auto& stats = ds.episode_stats(ep);
     ASSERT_TRUE(stats.contains("observation.state")) << stats.dump();
-    EXPECT_NEAR(stats["observation.state"]["min"][0].get<double>(), static_cast<float>(state_value(ep, 0, 0)), 1e-6);
-    EXPECT_NEAR(stats["observation.state"]["max"][0].get<double>(), static_cast<float>(state_value(ep, 4 + ep, 0)), 1e-6);
+    EXPECT_NEAR(stats["observation.state"]["min"][0].get<double>(), static_cast<float>(state_value(ep, 0, 0)),
+                1e-6);
+    EXPECT_NEAR(stats["observation.state"]["max"][0].get<double>(),
+                static_cast<float>(state_value(ep, 4 + ep, 0)), 1e-6);
     EXPECT_EQ(stats["observation.state"]["count"][0].get<int>(), 5 + ep);
     EXPECT_EQ(stats["observation.gaze_valid"]["min"][0], false);
     EXPECT_EQ(stats[ds.cameras()[0].key]["mean"].size(), 3u);
@@ -92,8 +94,9 @@ TEST_P(RoundTrip, ColumnsFramesAndStats) {
   fs::remove_all(dir);
 }
 
-INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"),
-                         [](const auto& param_info) { return param_info.param == "v3.0" ? std::string("v30") : std::string("v21"); });
+INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"), [](const auto& param_info) {
+  return param_info.param == "v3.0" ? std::string("v30") : std::string("v21");
+});
 
 TEST(LeRobot, H264RoundTrip) {
   const fs::path dir = temp_dir("h264");

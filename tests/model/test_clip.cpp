@@ -5,9 +5,9 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "model/checkpoint.h"
 #include "model/clip.h"
-#include "core/files.h"
 #include "model/safetensors.h"
 
 using namespace gp::model;
@@ -41,13 +41,17 @@ TEST(Clip, ConfigJsonRoundTripAndValidation) {
   EXPECT_EQ(back.text.eos_token_id, 2);
   EXPECT_EQ(back.text.hidden_size, 512);
   // Legacy *_config_dict wins, absent fields take the class defaults.
-  const auto legacy = parse_clip_config(R"({"text_config":{"hidden_size":64},"text_config_dict":{"hidden_size":128,"num_attention_heads":4},
-                                            "vision_config_dict":{"patch_size":16}})", "legacy");
+  const auto legacy = parse_clip_config(
+      R"({"text_config":{"hidden_size":64},"text_config_dict":{"hidden_size":128,"num_attention_heads":4},
+                                            "vision_config_dict":{"patch_size":16}})",
+      "legacy");
   EXPECT_EQ(legacy.text.hidden_size, 128);
   EXPECT_EQ(legacy.vision.hidden_size, 768);
   EXPECT_EQ(legacy.vision.patch_size, 16);
-  EXPECT_THROW(parse_clip_config(R"({"vision_config":{"hidden_size":30,"num_attention_heads":4}})", "x"), gp::UserError);
-  EXPECT_THROW(parse_clip_config(R"({"vision_config":{"image_size":30,"patch_size":8}})", "x"), gp::UserError);
+  EXPECT_THROW(parse_clip_config(R"({"vision_config":{"hidden_size":30,"num_attention_heads":4}})", "x"),
+               gp::UserError);
+  EXPECT_THROW(parse_clip_config(R"({"vision_config":{"image_size":30,"patch_size":8}})", "x"),
+               gp::UserError);
   EXPECT_THROW(parse_clip_config(R"({"text_config":{"hidden_act":"relu6"}})", "x"), gp::UserError);
   EXPECT_THROW(parse_clip_config(R"({"model_type":"bert"})", "x"), gp::UserError);
   EXPECT_THROW(parse_clip_config("{", "x"), gp::UserError);
@@ -92,7 +96,8 @@ TEST(Clip, CorruptFilesAreUserErrors) {
   const auto dir = temp_dir("corrupt");
   save_clip(dir, make_random_clip(tiny_clip_config(), 3));
   const auto bytes = gp::read_file_bytes(dir / "model.safetensors");
-  for (std::size_t cut : {std::size_t{0}, std::size_t{5}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
+  for (std::size_t cut :
+       {std::size_t{0}, std::size_t{5}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
     gp::write_file_atomic(dir / "model.safetensors", {bytes.data(), cut});
     EXPECT_THROW(load_clip(dir), gp::UserError) << cut;
   }

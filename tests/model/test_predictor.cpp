@@ -41,7 +41,8 @@ TEST(Predictor, ForwardShapesAndStages) {
   EXPECT_EQ(logits.sizes(), (std::vector<int64_t>{2, 224, 224}));
   // forward == condition_frame per frame + fuse_and_decode; CLS is dropped.
   std::vector<torch::Tensor> frames;
-  for (int n = 0; n < 3; ++n) frames.push_back(m->condition_frame(vision.select(1, n).slice(1, 1), text, mask));
+  for (int n = 0; n < 3; ++n)
+    frames.push_back(m->condition_frame(vision.select(1, n).slice(1, 1), text, mask));
   auto cond = torch::stack(frames, 1);
   EXPECT_EQ(cond.sizes(), (std::vector<int64_t>{2, 3, 196, 32}));
   EXPECT_TRUE(torch::allclose(m->fuse_and_decode(cond), logits, 1e-5, 1e-5));

@@ -51,7 +51,9 @@ TEST(Safetensors, RoundTripInMemoryAndOnDisk) {
   EXPECT_FALSE(f.contains("nope"));
   EXPECT_THROW(f.info("nope"), gp::UserError);
 
-  const auto path = std::filesystem::temp_directory_path() / ("gp_st_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + ".safetensors");
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("gp_st_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + ".safetensors");
   const float w[2] = {0.5f, -1.5f};
   write_safetensors(path, {{"w", "F32", {2}, {reinterpret_cast<const std::uint8_t*>(w), sizeof w}}});
   SafetensorsFile g(path);
@@ -83,12 +85,14 @@ TEST(Safetensors, HeaderValidationNamesTheProblem) {
   EXPECT_NE(msg(with_header("[]", 0)).find("object"), std::string::npos);
   EXPECT_NE(msg(with_header(R"({"a":{"dtype":"X","shape":[1],"data_offsets":[0,4]}})", 4)).find("dtype 'X'"),
             std::string::npos);
-  EXPECT_NE(msg(with_header(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,4]}})", 4)).find("expected 8"),
-            std::string::npos);
+  EXPECT_NE(
+      msg(with_header(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,4]}})", 4)).find("expected 8"),
+      std::string::npos);
   EXPECT_NE(msg(with_header(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]}})", 2)).find("beyond"),
             std::string::npos);
-  EXPECT_NE(msg(with_header(R"({"a":{"dtype":"F32","shape":[-1],"data_offsets":[0,4]}})", 4)).find("non-negative"),
-            std::string::npos);
+  EXPECT_NE(
+      msg(with_header(R"({"a":{"dtype":"F32","shape":[-1],"data_offsets":[0,4]}})", 4)).find("non-negative"),
+      std::string::npos);
   EXPECT_NE(msg(with_header(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},)"
                             R"("b":{"dtype":"F32","shape":[1],"data_offsets":[2,6]}})",
                             6))
@@ -96,9 +100,11 @@ TEST(Safetensors, HeaderValidationNamesTheProblem) {
             std::string::npos);
   EXPECT_NE(msg(with_header(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})", 8)).find("hole"),
             std::string::npos);
-  EXPECT_NE(msg(with_header(R"({"a":{"dtype":"U8","shape":[4294967296,4294967296,4294967296],"data_offsets":[0,1]}})", 1))
-                .find("overflow"),
-            std::string::npos);
+  EXPECT_NE(
+      msg(with_header(
+              R"({"a":{"dtype":"U8","shape":[4294967296,4294967296,4294967296],"data_offsets":[0,1]}})", 1))
+          .find("overflow"),
+      std::string::npos);
   auto big = with_header("{}", 0);
   big[7] = 0x7f;
   EXPECT_NE(msg(big).find("exceeds"), std::string::npos);
@@ -123,11 +129,21 @@ TEST(Safetensors, FuzzHeaderParser) {
       if (span == 0) break;
       const std::size_t pos = rng() % span;
       switch (kind) {
-        case 0: bytes[pos] = static_cast<std::uint8_t>(rng()); break;                      // random byte
-        case 1: bytes[pos] = "0123456789[]{}\",:-eE. "[rng() % 22]; break;                   // JSON-ish byte
-        case 2: bytes.erase(bytes.begin() + static_cast<std::ptrdiff_t>(pos)); break;      // deletion
-        case 3: bytes.insert(bytes.begin() + static_cast<std::ptrdiff_t>(pos), static_cast<std::uint8_t>(rng())); break;
-        default: bytes.resize(pos); break;                                                 // truncation
+        case 0:
+          bytes[pos] = static_cast<std::uint8_t>(rng());
+          break;  // random byte
+        case 1:
+          bytes[pos] = "0123456789[]{}\",:-eE. "[rng() % 22];
+          break;  // JSON-ish byte
+        case 2:
+          bytes.erase(bytes.begin() + static_cast<std::ptrdiff_t>(pos));
+          break;  // deletion
+        case 3:
+          bytes.insert(bytes.begin() + static_cast<std::ptrdiff_t>(pos), static_cast<std::uint8_t>(rng()));
+          break;
+        default:
+          bytes.resize(pos);
+          break;  // truncation
       }
     }
     try {

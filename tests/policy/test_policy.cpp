@@ -2,7 +2,6 @@
 // resume gives the uninterrupted weights), the runner, and the run served over the openpi
 // protocol to the closed-loop rollout client.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -14,13 +13,13 @@
 #include "closedloop/policy_server.h"
 #include "closedloop/rollout.h"
 #include "core/error.h"
+#include "core/json_file.h"
 #include "policy/policy_data.h"
 #include "policy/policy_model.h"
 #include "policy/policy_run.h"
 #include "policy/policy_train.h"
 #include "sim/suite.h"
 #include "sim/world.h"
-#include "core/json_file.h"
 
 namespace fs = std::filesystem;
 
@@ -57,7 +56,8 @@ TEST(PolicyModel, ShapesAttentionAndConfig) {
   auto out = m->forward(torch::randint(0, 256, {b, 3, 224, 224}, torch::kUInt8),
                         torch::randint(0, 256, {b, 3, 96, 128}, torch::kUInt8),
                         torch::randint(0, 256, {b, 3, 96, 128}, torch::kUInt8), torch::randn({b, 14}),
-                        torch::randn({b, 5, 32}), torch::tensor({{1, 1, 1, 0, 0}, {1, 1, 1, 1, 1}}).to(torch::kBool));
+                        torch::randn({b, 5, 32}),
+                        torch::tensor({{1, 1, 1, 0, 0}, {1, 1, 1, 1, 1}}).to(torch::kBool));
   EXPECT_EQ(out.actions.sizes(), (std::vector<std::int64_t>{b, c.horizon, 14}));
   ASSERT_EQ(out.attention.sizes(), (std::vector<std::int64_t>{b, g * g}));
   for (int i = 0; i < b; ++i) EXPECT_NEAR(out.attention[i].sum().item<double>(), 1.0, 1e-5);
@@ -180,7 +180,8 @@ TEST(PolicyRun, ActsAndIsServedOverTheProtocol) {
   in.head = obs.images.head.view();
   in.left = obs.images.left_wrist.view();
   in.right = obs.images.right_wrist.view();
-  for (int k = 0; k < 14; ++k) in.state[static_cast<std::size_t>(k)] = static_cast<float>(obs.state[static_cast<std::size_t>(k)]);
+  for (int k = 0; k < 14; ++k)
+    in.state[static_cast<std::size_t>(k)] = static_cast<float>(obs.state[static_cast<std::size_t>(k)]);
   in.instruction = obs.instruction;
   const auto a = r->act(in);
   ASSERT_EQ(a.size(), static_cast<std::size_t>(r->horizon() * 14));

@@ -3,14 +3,13 @@
 // exported, then replayed through serve with the background worker; the served points are the
 // exported points of the previous frame, and the crosshairs lie where the export drew them. The
 // gaze cue with a trained predictor: test_cue_check_serve_gaze.cpp.
-#include "prompt/cue_check_serve.h"
-
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <string>
 
 #include "core/error.h"
+#include "prompt/cue_check_serve.h"
 #include "prompt/export.h"
 #include "test_support.h"
 
@@ -85,11 +84,12 @@ void expect_equivalent(const ServeCueCheckResult& r, const std::string& cue) {
 TEST(CueCheckServe, PositionCuesThroughServeWithTheBackgroundWorker) {
   for (const std::string cue : {"current", "kalman-future", "random", "none"}) {
     const ServeCueCheckResult r = serve_cue_check(fixture().exported(cue));
-    std::printf("%-14s compared %lld online %lld stale %lld mismatch %lld max diff %.4g px (mean %.4g), "
-                "client clock %.4g px, crosshair shift %.3f px\n",
-                cue.c_str(), static_cast<long long>(r.compared), static_cast<long long>(r.online_cues),
-                static_cast<long long>(r.stale), static_cast<long long>(r.point_mismatch), r.max_point_diff_px,
-                r.mean_point_diff_px, r.max_point_diff_client_clock_px, r.max_crosshair_shift_px);
+    std::printf(
+        "%-14s compared %lld online %lld stale %lld mismatch %lld max diff %.4g px (mean %.4g), "
+        "client clock %.4g px, crosshair shift %.3f px\n",
+        cue.c_str(), static_cast<long long>(r.compared), static_cast<long long>(r.online_cues),
+        static_cast<long long>(r.stale), static_cast<long long>(r.point_mismatch), r.max_point_diff_px,
+        r.mean_point_diff_px, r.max_point_diff_client_clock_px, r.max_crosshair_shift_px);
     expect_equivalent(r, cue);
   }
 }

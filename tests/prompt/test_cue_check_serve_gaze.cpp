@@ -48,7 +48,8 @@ TEST(CueCheckServe, PredictedGazeThroughServe) {
                           (f.tmp.path / "train.log").string() + " 2>&1";
   GP_REQUIRE(std::system((std::string(bin) + "/gazeprompt train --help >/dev/null 2>&1").c_str()) == 0,
              "`gazeprompt train` in GP_BIN_DIR");
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << "training the tiny predictor failed: see " << (f.tmp.path / "train.log");
+  ASSERT_EQ(std::system(cmd.c_str()), 0)
+      << "training the tiny predictor failed: see " << (f.tmp.path / "train.log");
   ServeCueCheckOptions o;
   o.predictor_run = run.string();
   // Room for a tiny-encoder prediction per request on a busy 2-core machine (at 5 fps the suite's

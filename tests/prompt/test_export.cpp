@@ -4,18 +4,18 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "core/json_file.h"
 #include "io/lerobot.h"
 #include "prompt/cue_check.h"
 #include "prompt/export.h"
-#include "core/json_file.h"
 #include "test_support.h"
 
 namespace gp::prompt {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::temporaries_of;
 using testing::TempDir;
+using testing::temporaries_of;
 using testing::write_tiny_dataset;
 
 std::string bytes(const fs::path& p) {
@@ -175,7 +175,9 @@ TEST(Export, ConvertsBetweenV30AndV21) {
       }
       EXPECT_NE(src.episode_stats(e)[head]["mean"], dst.episode_stats(e)[head]["mean"]) << name;
       EXPECT_EQ(src.episode_stats(e)[wrist]["mean"], dst.episode_stats(e)[wrist]["mean"]) << name;
-      EXPECT_EQ(src.episode_stats(e)["observation.state"]["max"], dst.episode_stats(e)["observation.state"]["max"]) << name;
+      EXPECT_EQ(src.episode_stats(e)["observation.state"]["max"],
+                dst.episode_stats(e)["observation.state"]["max"])
+          << name;
     }
     const CueCheckResult r = cue_check(o.out, "gaze");
     EXPECT_EQ(r.max_diff_px, 0.0) << name;

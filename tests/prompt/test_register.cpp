@@ -14,8 +14,8 @@ namespace gp::prompt {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::temporaries_of;
 using testing::TempDir;
+using testing::temporaries_of;
 using testing::write_tiny_dataset;
 
 TEST(Calibration, JsonRoundTripAndFieldErrors) {
@@ -79,7 +79,8 @@ TEST(Register, RawFromSimRegistersBackToTheTruth) {
       EXPECT_TRUE(std::isfinite(g.at(i, 0)) && std::isfinite(g.at(i, 1)));
       EXPECT_NEAR(s.at(i, 0), 0.1 * i, 1e-6);
       if (!truth[e].gaze_valid[i]) continue;
-      worst = std::max(worst, std::hypot(g.at(i, 0) - truth[e].gaze_raw[i].x, g.at(i, 1) - truth[e].gaze_raw[i].y));
+      worst = std::max(worst,
+                       std::hypot(g.at(i, 0) - truth[e].gaze_raw[i].x, g.at(i, 1) - truth[e].gaze_raw[i].y));
     }
   }
   EXPECT_LT(worst, 0.5);   // the bound

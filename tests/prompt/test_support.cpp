@@ -1,9 +1,10 @@
 #include "test_support.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <random>
 #include <string>
-#include <unistd.h>
 
 #include "io/lerobot.h"
 
@@ -20,8 +21,8 @@ TempDir::~TempDir() {
   fs::remove_all(path, ec);
 }
 
-std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, int frames, int size, unsigned seed,
-                                            bool av1, const std::string& version) {
+std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, int frames, int size,
+                                            unsigned seed, bool av1, const std::string& version) {
   io::DatasetSpec spec;
   spec.fps = 15;
   spec.codebase_version = version;
@@ -30,7 +31,8 @@ std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, 
                    {"observation.gaze", "float32", 2, nlohmann::json::array({"x", "y"})},
                    {"observation.gaze_valid", "bool", 1, nullptr},
                    {"observation.gaze_raw", "float32", 2, nlohmann::json::array({"x", "y"})}};
-  spec.cameras = {{"observation.images.cam_high", size, size, ""}, {"observation.images.cam_left_wrist", 32, 24, ""}};
+  spec.cameras = {{"observation.images.cam_high", size, size, ""},
+                  {"observation.images.cam_left_wrist", 32, 24, ""}};
   spec.video.codec = av1 ? io::VideoCodec::kAv1 : io::VideoCodec::kH264;
   io::LeRobotWriter w(root, spec);
   std::mt19937 rng(seed);
@@ -77,7 +79,10 @@ std::vector<TinyEpisode> write_tiny_dataset(const fs::path& root, int episodes, 
 
 int temporaries_of(const std::filesystem::path& target) {
   int n = 0;
-  const std::string prefix = "." + target.filename().string() + ".tmp-";
+  // Appended piecewise: `"." + string + ...` trips GCC 12's false -Wrestrict (bug 105329).
+  std::string prefix = ".";
+  prefix += target.filename().string();
+  prefix += ".tmp-";
   for (const auto& e : std::filesystem::directory_iterator(target.parent_path()))
     if (e.path().filename().string().rfind(prefix, 0) == 0) ++n;
   return n;

@@ -11,7 +11,7 @@
 namespace gp::prompt::testing {
 
 struct TinyEpisode {
-  std::vector<Vec2> gaze_raw;     // view pixels
+  std::vector<Vec2> gaze_raw;  // view pixels
   std::vector<bool> gaze_valid;
 };
 
@@ -29,7 +29,8 @@ struct TempDir {
 // How many of `target`'s temporaries (core/files.h temp_path_for) are left beside it.
 int temporaries_of(const std::filesystem::path& target);
 
-std::vector<TinyEpisode> write_tiny_dataset(const std::filesystem::path& root, int episodes, int frames, int size,
-                                            unsigned seed, bool av1 = false, const std::string& version = "v3.0");
+std::vector<TinyEpisode> write_tiny_dataset(const std::filesystem::path& root, int episodes, int frames,
+                                            int size, unsigned seed, bool av1 = false,
+                                            const std::string& version = "v3.0");
 
 }  // namespace gp::prompt::testing

@@ -1,12 +1,12 @@
 // AsyncCue: which frame a returned cue belongs to, dropping when busy, reset semantics.
-#include "runtime/async_cue.h"
-
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
 #include <thread>
 #include <vector>
+
+#include "runtime/async_cue.h"
 
 namespace gp::runtime {
 namespace {

@@ -24,12 +24,13 @@
 namespace gp::runtime {
 namespace {
 
-#define GP_REQUIRE_CUDA()                                                                             \
-  do {                                                                                                \
-    if (!torch::cuda::is_available()) {                                                               \
-      if (std::getenv("GP_REQUIRE_GPU") != nullptr) FAIL() << "GP_REQUIRE_GPU is set but CUDA is not available"; \
-      GTEST_SKIP() << "no CUDA device";                                                               \
-    }                                                                                                 \
+#define GP_REQUIRE_CUDA()                                            \
+  do {                                                               \
+    if (!torch::cuda::is_available()) {                              \
+      if (std::getenv("GP_REQUIRE_GPU") != nullptr)                  \
+        FAIL() << "GP_REQUIRE_GPU is set but CUDA is not available"; \
+      GTEST_SKIP() << "no CUDA device";                              \
+    }                                                                \
   } while (0)
 
 // The same weights on any device: the towers and the head are drawn on the CPU from fixed
@@ -67,8 +68,8 @@ void compare_devices(bool bf16, double gaze_tol, double conf_tol) {
     worst_gaze = std::max(worst_gaze, std::hypot(a.raw.x - b.raw.x, a.raw.y - b.raw.y));
     worst_conf = std::max(worst_conf, std::abs(a.confidence - b.confidence));
   }
-  std::printf("%s: max |raw gaze| difference %.4g px, max |confidence| difference %.4g\n", bf16 ? "bf16" : "fp32",
-              worst_gaze, worst_conf);
+  std::printf("%s: max |raw gaze| difference %.4g px, max |confidence| difference %.4g\n",
+              bf16 ? "bf16" : "fp32", worst_gaze, worst_conf);
   EXPECT_LE(worst_gaze, gaze_tol);
   EXPECT_LE(worst_conf, conf_tol);
 }
@@ -81,7 +82,8 @@ TEST(Gpu, CudaBenchRuns) {
   GP_REQUIRE_CUDA();
   const char* bin = std::getenv("GP_BIN_DIR");
   ASSERT_NE(bin, nullptr) << "GP_BIN_DIR";
-  const std::string cmd = std::string(bin) + "/gazeprompt bench --json --repetitions 2 --filter step_vitb16_cuda runtime";
+  const std::string cmd =
+      std::string(bin) + "/gazeprompt bench --json --repetitions 2 --filter step_vitb16_cuda runtime";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
   std::string out;

@@ -53,19 +53,22 @@ TEST(StreamingPredictor, MatchesTheOfflineWindowForwardEveryFrame) {
     EXPECT_EQ(step.step_index, static_cast<std::int64_t>(k));
     tokens.push_back(run->encoders.encode_images({episode[k]}));  // [1,196,Dv]
     std::vector<torch::Tensor> window;
-    for (int j = static_cast<int>(k) - 2; j <= static_cast<int>(k); ++j) window.push_back(tokens[std::max(j, 0)]);
+    for (int j = static_cast<int>(k) - 2; j <= static_cast<int>(k); ++j)
+      window.push_back(tokens[std::max(j, 0)]);
     const auto logits = run->head->forward(torch::stack(window, 1), text.tokens, text.mask);  // [1,224,224]
     const auto probs = torch::softmax(logits.flatten(1), 1).contiguous();
     std::vector<float> ref(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel());
     const auto& got = stream.last_probabilities();
     ASSERT_EQ(got.size(), ref.size());
     double max_diff = 0.0;
-    for (std::size_t i = 0; i < ref.size(); ++i) max_diff = std::max(max_diff, std::abs(double(got[i]) - ref[i]));
+    for (std::size_t i = 0; i < ref.size(); ++i)
+      max_diff = std::max(max_diff, std::abs(double(got[i]) - ref[i]));
     EXPECT_LT(max_diff, 1e-6) << "frame " << k;
     const Vec2 g = soft_argmax_3x3(ref);
     EXPECT_NEAR(step.raw.x, g.x * 96 / 224, 1e-3);
     EXPECT_NEAR(step.raw.y, g.y * 64 / 224, 1e-3);
-    smoothed = k == 0 ? step.raw : Vec2{0.2 * step.raw.x + 0.8 * smoothed.x, 0.2 * step.raw.y + 0.8 * smoothed.y};
+    smoothed =
+        k == 0 ? step.raw : Vec2{0.2 * step.raw.x + 0.8 * smoothed.x, 0.2 * step.raw.y + 0.8 * smoothed.y};
     EXPECT_NEAR(step.gaze.x, smoothed.x, 1e-9);
     EXPECT_NEAR(step.gaze.y, smoothed.y, 1e-9);
     // Confidence: the 3x3 peak mass relative to a perfect prediction of the run's target.

@@ -1,7 +1,5 @@
 // The openpi msgpack-numpy codec: byte-exact agreement with openpi-client's Packer, round trips,
 // and hostile inputs (truncation at every length, bad fields, size bombs, deep nesting).
-#include "serve/msgpack_numpy.h"
-
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -9,13 +7,15 @@
 #include <vector>
 
 #include "core/error.h"
+#include "serve/msgpack_numpy.h"
 
 namespace gp::serve {
 namespace {
 
 std::string from_hex(const std::string& hex) {
   std::string out;
-  for (std::size_t i = 0; i + 1 < hex.size(); i += 2) out.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
+  for (std::size_t i = 0; i + 1 < hex.size(); i += 2)
+    out.push_back(static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16)));
   return out;
 }
 
@@ -24,10 +24,14 @@ std::string from_hex(const std::string& hex) {
 //    'images': {'cam_high': np.arange(12, dtype=np.uint8).reshape(2, 2, 3)},
 //    'prompt': 'pick', 'n': np.int32(-7), 'f': np.float32(0.5), 'b': np.bool_(True)}
 const std::string kOpenpiGolden = from_hex(
-    "86a5737461746584c40b5f5f6e6461727261795f5fc3c40464617461c40c000000000000803f00000040c4056474797065a33c6634c4"
-    "0573686170659103a6696d6167657381a863616d5f6869676884c40b5f5f6e6461727261795f5fc3c40464617461c40c000102030405"
-    "060708090a0bc4056474797065a37c7531c405736861706593020203a670726f6d7074a47069636ba16e83c40d5f5f6e7067656e6572"
-    "69635f5fc3c40464617461f9c4056474797065a33c6934a16683c40d5f5f6e7067656e657269635f5fc3c40464617461cb3fe0000000"
+    "86a5737461746584c40b5f5f6e6461727261795f5fc3c40464617461c40c000000000000803f00000040c4056474797065a33c66"
+    "34c4"
+    "0573686170659103a6696d6167657381a863616d5f6869676884c40b5f5f6e6461727261795f5fc3c40464617461c40c00010203"
+    "0405"
+    "060708090a0bc4056474797065a37c7531c405736861706593020203a670726f6d7074a47069636ba16e83c40d5f5f6e7067656e"
+    "6572"
+    "69635f5fc3c40464617461f9c4056474797065a33c6934a16683c40d5f5f6e7067656e657269635f5fc3c40464617461cb3fe000"
+    "0000"
     "000000c4056474797065a33c6634a16283c40d5f5f6e7067656e657269635f5fc3c40464617461c3c4056474797065a37c6231");
 
 template <class F>
@@ -96,13 +100,14 @@ TEST(MsgpackNumpy, RoundTripsShapesAndDtypes) {
     std::size_t itemsize;
   };
   const std::vector<Case> cases = {{"|u1", {224, 224, 3}, 1}, {"<f4", {50, 14}, 4}, {"<f8", {}, 8},
-                                   {"|b1", {7}, 1},           {"<i8", {0, 5}, 8},  {">i2", {3, 1, 1, 2}, 2}};
+                                   {"|b1", {7}, 1},           {"<i8", {0, 5}, 8},   {">i2", {3, 1, 1, 2}, 2}};
   for (const Case& c : cases) {
     std::size_t n = c.itemsize;
     for (auto d : c.shape) n *= static_cast<std::size_t>(d);
     std::vector<std::uint8_t> bytes(n);
     for (std::size_t i = 0; i < n; ++i) bytes[i] = static_cast<std::uint8_t>(i * 31 + 7);
-    const std::string buf = packed([&](auto& pk) { pack_ndarray(pk, c.dtype, c.shape, bytes.data(), bytes.size()); });
+    const std::string buf =
+        packed([&](auto& pk) { pack_ndarray(pk, c.dtype, c.shape, bytes.data(), bytes.size()); });
     const Frame f = unpack_frame(buf.data(), buf.size(), "case");
     const NdArrayView back = as_ndarray(f.root(), "x");
     EXPECT_EQ(back.dtype, c.dtype);
@@ -164,7 +169,8 @@ TEST(MsgpackNumpy, MalformedNdarraysNameThePath) {
   const std::vector<std::int64_t> shape = {2, 2, 3};
   const std::vector<std::uint8_t> px(11);
   expect_error(packed([&](auto& pk) { pack_ndarray(pk, "|u1", shape, px.data(), px.size()); }), "11 bytes");
-  expect_error(packed([&](auto& pk) { pack_ndarray(pk, "|O8", shape, px.data(), px.size()); }), "unsupported");
+  expect_error(packed([&](auto& pk) { pack_ndarray(pk, "|O8", shape, px.data(), px.size()); }),
+               "unsupported");
   expect_error(packed([](auto& pk) { pk.pack(std::string("not an array")); }), "str");
   expect_error(packed([](auto& pk) {
                  pk.pack_map(2);

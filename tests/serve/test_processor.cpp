@@ -1,7 +1,5 @@
 // RequestProcessor on bytes: the crosshair lands in the head image in place (HWC and CHW),
 // nothing else in the frame changes, bad requests are rejected untouched, episodes reset.
-#include "serve/processor.h"
-
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -11,6 +9,7 @@
 #include "core/crosshair.h"
 #include "core/error.h"
 #include "serve/msgpack_numpy.h"
+#include "serve/processor.h"
 
 namespace gp::serve {
 namespace {
@@ -44,7 +43,8 @@ std::vector<std::uint8_t> test_image(int w, int h, int seed) {
 }
 
 std::string observation(const std::vector<std::uint8_t>& head, std::vector<std::int64_t> head_shape,
-                        const std::vector<std::uint8_t>& wrist, const std::string& prompt, const std::string& dtype = "|u1") {
+                        const std::vector<std::uint8_t>& wrist, const std::string& prompt,
+                        const std::string& dtype = "|u1") {
   msgpack::sbuffer buf;
   msgpack::packer<msgpack::sbuffer> pk(buf);
   const float state[4] = {0.1f, 0.2f, 0.3f, 0.4f};
@@ -107,7 +107,8 @@ TEST(RequestProcessor, DrawsInPlaceOnHwcAndLeavesEverythingElse) {
 
   // Every changed byte lies inside the head image's data.
   const auto [first, last] = diff_span(original, frame);
-  const std::size_t head_off = static_cast<std::size_t>(reinterpret_cast<const char*>(out.data) - frame.data());
+  const std::size_t head_off =
+      static_cast<std::size_t>(reinterpret_cast<const char*>(out.data) - frame.data());
   EXPECT_GE(first, head_off);
   EXPECT_LT(last, head_off + head.size());
 }
@@ -134,7 +135,8 @@ TEST(RequestProcessor, DrawsOnChwPlanesLikeOnHwc) {
   for (std::size_t i = 0; i < plane; ++i)
     for (int c = 0; c < 3; ++c) ASSERT_EQ(out.data[c * plane + i], expected.data[3 * i + c]) << i << " " << c;
   const auto [first, last] = diff_span(original, frame);
-  const std::size_t head_off = static_cast<std::size_t>(reinterpret_cast<const char*>(out.data) - frame.data());
+  const std::size_t head_off =
+      static_cast<std::size_t>(reinterpret_cast<const char*>(out.data) - frame.data());
   EXPECT_GE(first, head_off);
   EXPECT_LT(last, head_off + chw.size());
 }
@@ -162,11 +164,14 @@ TEST(RequestProcessor, RejectsBadRequestsWithoutTouchingThem) {
     EXPECT_EQ(frame, original);
   };
   const auto img = test_image(224, 224, 1);
-  expect_error(observation(img, {224, 224, 3}, wrist, "p"), [] {
-    auto o = options();
-    o.head_key = "images/cam_low";
-    return o;
-  }(), "'images/cam_low' not found");
+  expect_error(
+      observation(img, {224, 224, 3}, wrist, "p"),
+      [] {
+        auto o = options();
+        o.head_key = "images/cam_low";
+        return o;
+      }(),
+      "'images/cam_low' not found");
   std::vector<std::uint8_t> floats(224 * 224 * 3 * 4);
   expect_error(observation(floats, {224, 224, 3}, wrist, "p", "<f4"), options(), "'<f4' is not supported");
   const std::vector<std::uint8_t> rgba(224 * 56 * 4, 9);
@@ -194,9 +199,9 @@ TEST(RequestProcessor, EpisodesResetOnFirstRequestPromptChangeAndGap) {
   EXPECT_TRUE(step("a", 100.0));
   EXPECT_FALSE(step("a", 100.5));
   EXPECT_FALSE(step("a", 102.0));
-  EXPECT_TRUE(step("b", 102.1));   // prompt changed
+  EXPECT_TRUE(step("b", 102.1));  // prompt changed
   EXPECT_FALSE(step("b", 103.0));
-  EXPECT_TRUE(step("b", 105.5));   // 2.5 s gap
+  EXPECT_TRUE(step("b", 105.5));  // 2.5 s gap
   EXPECT_EQ(resets, 3);
   const std::vector<double> expected = {0.0, 0.5, 2.0, 0.0, 0.9, 0.0};
   ASSERT_EQ(times.size(), expected.size());

@@ -165,11 +165,15 @@ TEST(SimWorld, T1InstructionChoosesTheColourOnTheSameLayout) {
   EXPECT_EQ(a.head.data, b.head.data);
   for (const std::string instr : {"stack red bowls", "stack yellow bowls"}) {
     const Expert right(TaskId::kT1, seed, {}, instr);
-    EXPECT_TRUE(run(TaskId::kT1, seed, [&](const World& w) { return right.action(w.steps()); }, instr).success);
+    EXPECT_TRUE(run(
+                    TaskId::kT1, seed, [&](const World& w) { return right.action(w.steps()); }, instr)
+                    .success);
     // The expert for the other colour stacks the wrong bowls: a failure under this instruction.
     const std::string other = instr == "stack red bowls" ? "stack yellow bowls" : "stack red bowls";
     const Expert wrong(TaskId::kT1, seed, {}, other);
-    EXPECT_FALSE(run(TaskId::kT1, seed, [&](const World& w) { return wrong.action(w.steps()); }, instr).success);
+    EXPECT_FALSE(run(
+                     TaskId::kT1, seed, [&](const World& w) { return wrong.action(w.steps()); }, instr)
+                     .success);
   }
   EXPECT_THROW(World(TaskId::kT2, seed, {}, "stack red bowls"), UserError);
 }

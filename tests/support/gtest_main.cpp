@@ -12,7 +12,8 @@ namespace {
 
 class SkipMarker : public ::testing::EmptyTestEventListener {
   void OnTestProgramEnd(const ::testing::UnitTest& unit) override {
-    if (unit.skipped_test_count() > 0 && unit.failed_test_count() == 0 && unit.ad_hoc_test_result().Passed()) {
+    if (unit.skipped_test_count() > 0 && unit.failed_test_count() == 0 &&
+        unit.ad_hoc_test_result().Passed()) {
       std::printf("gazeprompt-gtest: %d skipped, 0 failed\n", unit.skipped_test_count());
       std::fflush(stdout);
     }

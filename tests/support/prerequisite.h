@@ -24,12 +24,12 @@ inline bool in_ci() {
 }  // namespace gp::testing
 
 #define GP_REQUIRE(condition, message)                                                       \
-  do {                                                                                        \
-    if (!(condition)) {                                                                       \
-      if (::gp::testing::in_ci()) {                                                           \
-        FAIL() << "missing prerequisite under CI=true (a failure, not a skip): " << message;  \
-      } else {                                                                                \
+  do {                                                                                       \
+    if (!(condition)) {                                                                      \
+      if (::gp::testing::in_ci()) {                                                          \
+        FAIL() << "missing prerequisite under CI=true (a failure, not a skip): " << message; \
+      } else {                                                                               \
         GTEST_SKIP() << "missing prerequisite: " << message;                                 \
-      }                                                                                       \
-    }                                                                                         \
+      }                                                                                      \
+    }                                                                                        \
   } while (0)

@@ -5,12 +5,12 @@
 // - every GoogleTest binary registered in this build carries the skip rule;
 // - under CI=true, configuring a pytest without the Python environment is an error.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 
@@ -34,7 +34,9 @@ Result run(const std::string& command) {
   return r;
 }
 
-bool skip_rule_matches(const std::string& output) { return std::regex_search(output, std::regex(GP_SKIP_REGEX)); }
+bool skip_rule_matches(const std::string& output) {
+  return std::regex_search(output, std::regex(GP_SKIP_REGEX));
+}
 
 TEST(Prerequisite, MissingOneIsASkipOutsideCi) {
   const Result r = run("env -u CI -u GP_PROBE_FAIL " GP_PROBE);
@@ -78,15 +80,17 @@ TEST(Prerequisite, EveryGoogleTestBinaryCarriesTheSkipRule) {
     for (const auto& p : t.value("properties", nlohmann::json::array())) {
       if (p.value("name", "") == "SKIP_REGULAR_EXPRESSION") skip = p["value"].dump();
     }
-    EXPECT_NE(skip.find("gazeprompt-gtest"), std::string::npos) << t.value("name", "?") << " has no skip rule";
+    EXPECT_NE(skip.find("gazeprompt-gtest"), std::string::npos)
+        << t.value("name", "?") << " has no skip rule";
   }
   EXPECT_GT(gtests, 10);
 }
 
 TEST(Prerequisite, UnregistrablePytestIsAConfigureErrorUnderCi) {
   const fs::path dir = fs::temp_directory_path() / ("gp_ci_configure_" + std::to_string(::getpid()));
-  const std::string configure = "\"" GP_CMAKE "\" -S \"" GP_SOURCE_DIR "/tests/support/ci_configure\" -DGP_REPO=\"" GP_SOURCE_DIR
-                                "\" -B \"" + dir.string();
+  const std::string configure = "\"" GP_CMAKE "\" -S \"" GP_SOURCE_DIR
+                                "/tests/support/ci_configure\" -DGP_REPO=\"" GP_SOURCE_DIR "\" -B \"" +
+                                dir.string();
   const Result ci = run("env CI=true " + configure + "/ci\"");
   EXPECT_NE(ci.status, 0) << ci.output;
   EXPECT_NE(ci.output.find("CI=true but no GP_VENV"), std::string::npos) << ci.output;  // CMake wraps lines

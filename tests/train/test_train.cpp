@@ -1,22 +1,20 @@
 #include <gtest/gtest.h>
-
-#include <cstdio>
-#include <cstdlib>
 #include <torch/torch.h>
-
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 
+#include "core/json_file.h"
 #include "model/predictor_run.h"
-#include "train/synthetic_source.h"
 #include "train/data.h"
 #include "train/feature_cache.h"
-#include "core/json_file.h"
+#include "train/synthetic_source.h"
 #include "train/trainer.h"
 
 namespace gp::train {
@@ -200,12 +198,15 @@ TEST(Trainer, ResumeEqualsUninterrupted) {
   EXPECT_EQ(r2.epochs_done, 3);
   EXPECT_EQ(r2.frames_computed, 0);  // all features came from the cache
   for (const char* f : {"model.pt", "checkpoint/head.pt"}) {
-    model::GazePredictor a(model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
-    model::GazePredictor b(model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
+    model::GazePredictor a(
+        model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
+    model::GazePredictor b(
+        model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
     model::load_predictor_weights(a, dir / "full" / f);
     model::load_predictor_weights(b, dir / "part" / f);
     auto pa = a->parameters(), pb = b->parameters();
-    for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << f << " param " << i;
+    for (std::size_t i = 0; i < pa.size(); ++i)
+      EXPECT_TRUE(torch::equal(pa[i], pb[i])) << f << " param " << i;
   }
   auto la = epoch_lines(dir / "full" / "metrics.jsonl"), lb = epoch_lines(dir / "part" / "metrics.jsonl");
   ASSERT_EQ(la.size(), lb.size());
@@ -260,8 +261,10 @@ TEST(Trainer, InstructionContrastIsLoggedAndResumable) {
   part.stop_after_epochs = 0;
   part.resume = true;
   train_predictor(src, enc, part);
-  model::GazePredictor a(model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
-  model::GazePredictor b(model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
+  model::GazePredictor a(
+      model::PredictorConfig::from_json(read_json_file(dir / "full" / "run.json")["predictor"]));
+  model::GazePredictor b(
+      model::PredictorConfig::from_json(read_json_file(dir / "part" / "run.json")["predictor"]));
   model::load_predictor_weights(a, dir / "full" / "model.pt");
   model::load_predictor_weights(b, dir / "part" / "model.pt");
   auto pa = a->parameters(), pb = b->parameters();
