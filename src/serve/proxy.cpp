@@ -43,6 +43,118 @@ struct Shared {
   ProxyStats stats;
 };
 
+// The upstream half of a Session: the websocket client connection to the policy server. It
+// runs on the Session's strand (the executor it is made with); the Session keeps it alive, and
+// every handler given to it holds the Session.
+class UpstreamLink {
+ public:
+  UpstreamLink(const asio::any_io_executor& executor, const UpstreamUrl& url)
+      : url_(url), resolver_(executor), ws_(executor) {}
+
+  // resolve -> TCP connect -> websocket handshake -> the policy's metadata frame, all before
+  // `deadline`. done(stage, ec, metadata): on failure `stage` names the step that failed.
+  template <class Done>
+  void connect(Clock::time_point deadline, Done done) {
+    deadline_ = deadline;
+    resolver_.async_resolve(
+        url_.host, url_.port,
+        [this, done = std::move(done)](error_code ec, tcp::resolver::results_type results) {
+          if (ec) return done("resolve", ec, std::string());
+          on_resolve(std::move(results), std::move(done));
+        });
+  }
+
+  // Sends one request frame (binary). Beast allows one write in flight per stream until its
+  // completion handler has run, and a fast upstream can reply before that handler runs; a frame
+  // sent meanwhile waits (at most one can: one request is in flight at a time). The link owns
+  // the bytes until they are written. on_error(ec) when a write fails.
+  template <class OnError>
+  void send(beast::flat_buffer frame, OnError on_error) {
+    if (writing_) {
+      waiting_.emplace(std::move(frame));
+      return;
+    }
+    writing_ = true;
+    in_flight_ = std::move(frame);
+    ws_.binary(true);
+    ws_.async_write(in_flight_.data(),
+                    [this, on_error = std::move(on_error)](error_code e, std::size_t) mutable {
+                      writing_ = false;
+                      in_flight_ = beast::flat_buffer();
+                      if (e) return on_error(e);
+                      if (waiting_) {
+                        beast::flat_buffer next = std::move(*waiting_);
+                        waiting_.reset();
+                        send(std::move(next), std::move(on_error));
+                      }
+                    });
+  }
+
+  // Reads one frame: handler(ec, bytes, text).
+  template <class Handler>
+  void read(Handler handler) {
+    ws_.async_read(buffer_, [this, handler = std::move(handler)](error_code ec, std::size_t) {
+      std::string frame = beast::buffers_to_string(buffer_.data());
+      buffer_.consume(buffer_.size());
+      handler(ec, std::move(frame), !ec && ws_.got_text());
+    });
+  }
+
+  void close() {
+    waiting_.reset();
+    error_code ignored;
+    auto& sock = beast::get_lowest_layer(ws_).socket();
+    if (sock.is_open()) {
+      sock.shutdown(tcp::socket::shutdown_both, ignored);
+      sock.close(ignored);
+    }
+  }
+
+ private:
+  template <class Done>
+  void on_resolve(tcp::resolver::results_type results, Done done) {
+    beast::get_lowest_layer(ws_).expires_at(deadline_);
+    beast::get_lowest_layer(ws_).async_connect(
+        results, [this, done = std::move(done)](error_code ec, const tcp::endpoint&) mutable {
+          if (ec) return done("connect", ec, std::string());
+          beast::get_lowest_layer(ws_).socket().set_option(tcp::no_delay(true), ec);
+          ws_.read_message_max(0);  // openpi: max_size=None
+          // As a websocket client the proxy masks what it sends; Beast masks through this buffer,
+          // so the default 4 KB would split a 450 KB observation into ~110 send() calls.
+          ws_.write_buffer_bytes(256 * 1024);
+          ws_.auto_fragment(false);
+          beast::get_lowest_layer(ws_).expires_at(deadline_);
+          ws_.async_handshake(url_.host + ":" + url_.port, url_.target,
+                              [this, done = std::move(done)](error_code e) mutable {
+                                if (e) return done("websocket handshake", e, std::string());
+                                read_metadata(std::move(done));
+                              });
+        });
+  }
+
+  template <class Done>
+  void read_metadata(Done done) {
+    beast::get_lowest_layer(ws_).expires_at(deadline_);
+    read([this, done = std::move(done)](error_code ec, std::string frame, bool text) {
+      if (ec) return done("metadata frame", ec, std::string());
+      if (text)
+        return done("metadata frame", asio::error::make_error_code(asio::error::invalid_argument),
+                    std::string());
+      beast::get_lowest_layer(ws_).expires_never();  // replies are timed by the Session's timer
+      done("", error_code(), std::move(frame));
+    });
+  }
+
+  const UpstreamUrl& url_;
+  tcp::resolver resolver_;
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  Clock::time_point deadline_{};
+  bool writing_ = false;                       // an async_write has not completed yet
+  beast::flat_buffer in_flight_;               // the bytes of that write
+  std::optional<beast::flat_buffer> waiting_;  // the next frame, sent when it completes
+};
+
 // One client connection and its own upstream connection, driven by completion handlers on the
 // accepted socket's strand (ProxyServer accepts onto make_strand), which every stream, the
 // resolver and the timer share: a Session's handlers never run concurrently even with several
@@ -53,12 +165,12 @@ struct Shared {
 //   HTTP      read_http -> on_http: /healthz and non-upgrade requests get a plain HTTP answer;
 //             an upgrade request goes on (the client is not accepted yet, so a failing upstream
 //             can still be answered with HTTP 502).
-//   upstream  connect_upstream -> on_resolve -> on_upstream_connect -> on_upstream_handshake ->
-//             on_upstream_metadata (the policy's metadata frame, kept for the client) -> on_accept
-//             (client websocket accepted, metadata forwarded, RequestProcessor made).
+//   upstream  connect_upstream: UpstreamLink::connect (resolve, connect, handshake, the policy's
+//             metadata frame) -> on_upstream_metadata (RequestProcessor made, client websocket
+//             accepted) -> on_accept (the metadata forwarded to the client).
 //   steady    two independent read loops: read_client (requests queue in pending_, at most
 //             kMaxQueued) and read_upstream (one reply per request). One request is in flight at
-//             a time: process_next (draw the cue, arm the timer) -> forward_upstream ->
+//             a time: process_next (draw the cue, arm the timer) -> UpstreamLink::send ->
 //             on_upstream_read (reply + "gazeprompt" key) -> client write -> on_client_write ->
 //             process_next. openpi's protocol is strictly request/reply, so replies match
 //             requests by order; request_id_ / replied_id_ tell a stale timer or an unsolicited
@@ -72,8 +184,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Session(tcp::socket socket, std::shared_ptr<Shared> shared)
       : shared_(std::move(shared)),
         client_tcp_(std::move(socket)),
-        resolver_(client_tcp_.get_executor()),
-        upstream_ws_(client_tcp_.get_executor()),
+        upstream_(client_tcp_.get_executor(), shared_->upstream),
         timer_(client_tcp_.get_executor()) {
     error_code ec;
     const auto ep = client_tcp_.socket().remote_endpoint(ec);
@@ -135,11 +246,12 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // ---- upstream connection ----
   void connect_upstream() {
-    upstream_deadline_ = Clock::now() + upstream_timeout();
-    resolver_.async_resolve(shared_->upstream.host, shared_->upstream.port,
-                            [self = shared_from_this()](error_code ec, tcp::resolver::results_type results) {
-                              self->on_resolve(ec, std::move(results));
-                            });
+    upstream_.connect(
+        Clock::now() + upstream_timeout(),
+        [self = shared_from_this()](const std::string& stage, error_code ec, std::string metadata) {
+          if (ec) return self->upstream_failed(stage, ec);
+          self->on_upstream_metadata(std::move(metadata));
+        });
   }
 
   void upstream_failed(const std::string& stage, error_code ec) {
@@ -149,46 +261,8 @@ class Session : public std::enable_shared_from_this<Session> {
     send_http(http::status::bad_gateway, msg);
   }
 
-  void on_resolve(error_code ec, tcp::resolver::results_type results) {
-    if (ec) return upstream_failed("resolve", ec);
-    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
-    beast::get_lowest_layer(upstream_ws_)
-        .async_connect(results, [self = shared_from_this()](error_code e, const tcp::endpoint&) {
-          self->on_upstream_connect(e);
-        });
-  }
-
-  void on_upstream_connect(error_code ec) {
-    if (ec) return upstream_failed("connect", ec);
-    beast::get_lowest_layer(upstream_ws_).socket().set_option(tcp::no_delay(true), ec);
-    upstream_ws_.read_message_max(0);  // openpi: max_size=None
-    // As a websocket client the proxy masks what it sends; Beast masks through this buffer, so
-    // the default 4 KB would split a 450 KB observation into ~110 send() calls.
-    upstream_ws_.write_buffer_bytes(256 * 1024);
-    upstream_ws_.auto_fragment(false);
-    const std::string host = shared_->upstream.host + ":" + shared_->upstream.port;
-    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
-    upstream_ws_.async_handshake(host, shared_->upstream.target, [self = shared_from_this()](error_code e) {
-      self->on_upstream_handshake(e);
-    });
-  }
-
-  void on_upstream_handshake(error_code ec) {
-    if (ec) return upstream_failed("websocket handshake", ec);
-    beast::get_lowest_layer(upstream_ws_).expires_at(upstream_deadline_);
-    upstream_ws_.async_read(upstream_buffer_, [self = shared_from_this()](error_code e, std::size_t) {
-      self->on_upstream_metadata(e);
-    });
-  }
-
-  void on_upstream_metadata(error_code ec) {
-    if (ec) return upstream_failed("metadata frame", ec);
-    if (upstream_ws_.got_text()) {
-      return upstream_failed("metadata frame", asio::error::make_error_code(asio::error::invalid_argument));
-    }
-    metadata_ = beast::buffers_to_string(upstream_buffer_.data());
-    upstream_buffer_.consume(upstream_buffer_.size());
-    beast::get_lowest_layer(upstream_ws_).expires_never();  // replies are timed by timer_
+  void on_upstream_metadata(std::string metadata) {
+    metadata_ = std::move(metadata);
     try {
       processor_.emplace(opts().processor, opts().make_cue());
     } catch (const std::exception& e) {
@@ -277,31 +351,9 @@ class Session : public std::enable_shared_from_this<Session> {
     const unsigned long long id = ++request_id_;
     timer_.expires_after(upstream_timeout());
     timer_.async_wait([self = shared_from_this(), id](error_code e) { self->on_timer(e, id); });
-    forward_upstream();
-  }
-
-  // A fast upstream can reply before the completion handler of the write that carried the request
-  // has run; Beast allows one write in flight per stream until that handler runs, so the next
-  // request waits for it (forward_pending_), and the finished request's bytes are kept alive
-  // (retired_) until then.
-  void forward_upstream() {
-    if (upstream_writing_) {
-      forward_pending_ = true;
-      return;
-    }
-    upstream_writing_ = true;
-    upstream_ws_.binary(true);
-    upstream_ws_.async_write(current_.buffer.data(), [self = shared_from_this()](error_code e, std::size_t) {
-      self->upstream_writing_ = false;
-      self->retired_ = beast::flat_buffer();
-      if (e && !self->closing_) {
-        return self->fail("forwarding to upstream " + self->shared_->upstream.text +
-                          " failed: " + e.message());
-      }
-      if (self->forward_pending_ && !self->closing_) {
-        self->forward_pending_ = false;
-        self->forward_upstream();
-      }
+    upstream_.send(std::move(current_.buffer), [self = shared_from_this()](error_code e) {
+      if (!self->closing_)
+        self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
     });
   }
 
@@ -313,12 +365,12 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void read_upstream() {
     if (closing_) return;
-    upstream_ws_.async_read(upstream_buffer_, [self = shared_from_this()](error_code ec, std::size_t) {
-      self->on_upstream_read(ec);
+    upstream_.read([self = shared_from_this()](error_code ec, std::string frame, bool text) {
+      self->on_upstream_read(ec, std::move(frame), text);
     });
   }
 
-  void on_upstream_read(error_code ec) {
+  void on_upstream_read(error_code ec, std::string frame, bool text) {
     if (closing_) return;
     if (ec) {
       return fail("upstream " + shared_->upstream.text + " closed the connection (" + ec.message() + ")");
@@ -329,9 +381,7 @@ class Session : public std::enable_shared_from_this<Session> {
     replied_id_ = request_id_;
     timer_.cancel();
     const auto got = Clock::now();
-    std::string frame = beast::buffers_to_string(upstream_buffer_.data());
-    upstream_buffer_.consume(upstream_buffer_.size());
-    if (upstream_ws_.got_text()) {
+    if (text) {
       return fail("upstream policy server error:\n" + frame);
     }
     try {
@@ -356,7 +406,6 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     shared_->stats.requests.fetch_add(1);
     in_flight_ = false;
-    if (upstream_writing_) retired_ = std::move(current_.buffer);
     current_ = Pending{};
     if (error_pending_) return send_error();
     process_next();
@@ -400,14 +449,7 @@ class Session : public std::enable_shared_from_this<Session> {
     shutdown_client();
   }
 
-  void close_upstream() {
-    error_code ignored;
-    auto& sock = beast::get_lowest_layer(upstream_ws_).socket();
-    if (sock.is_open()) {
-      sock.shutdown(tcp::socket::shutdown_both, ignored);
-      sock.close(ignored);
-    }
-  }
+  void close_upstream() { upstream_.close(); }
 
   void shutdown_client() {
     if (!client_ws_) return;
@@ -426,8 +468,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   std::shared_ptr<Shared> shared_;
   beast::tcp_stream client_tcp_;
-  tcp::resolver resolver_;
-  websocket::stream<beast::tcp_stream> upstream_ws_;
+  UpstreamLink upstream_;
   asio::steady_timer timer_;
   std::optional<websocket::stream<beast::tcp_stream>> client_ws_;
   std::string peer_;
@@ -435,12 +476,10 @@ class Session : public std::enable_shared_from_this<Session> {
   beast::flat_buffer http_buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   http::request<http::string_body> request_;
-  Clock::time_point upstream_deadline_{};
   std::string metadata_;
 
   std::optional<RequestProcessor> processor_;
   beast::flat_buffer client_buffer_;
-  beast::flat_buffer upstream_buffer_;
   std::deque<Pending> pending_;
   Pending current_;
   StepInfo step_;
@@ -450,9 +489,6 @@ class Session : public std::enable_shared_from_this<Session> {
   unsigned long long replied_id_ = 0;
   bool in_flight_ = false;
   bool writing_ = false;
-  bool upstream_writing_ = false;  // an async_write on upstream_ws_ has not completed yet
-  bool forward_pending_ = false;   // the current request waits for that write
-  beast::flat_buffer retired_;     // bytes of a request whose forwarding write is still completing
   bool closing_ = false;
   bool accepted_ = false;
   bool error_pending_ = false;
