@@ -340,13 +340,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         to.dataset = fs::absolute(suite).string();
         to.seed = o.train_seed;
         to.progress = o.progress;
-        to.instruction_contrast = d.instruction_contrast;
-        to.predictor = demo_predictor_config(d.head_width);
+        apply_demo_training(to, d);
         to.epochs = sc.predictor_epochs;
-        to.patience = d.patience;
-        to.lr = d.lr;
-        to.warmup_steps = d.warmup_steps;
-        to.batch_size = d.batch_size;
         to.resume = train::has_checkpoint_dir(to.out);
         std::unique_ptr<model::FrozenEncoders> enc;
         to.encoder_json = train::prepare_encoders({"", "tiny"}, to.out, torch::kCPU, enc);

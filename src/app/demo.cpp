@@ -33,6 +33,16 @@ std::string swap_colour(const std::string& instruction) {
 
 }  // namespace
 
+void apply_demo_training(TrainOptions& to, const DemoOptions& o) {
+  to.predictor = demo_predictor_config(o.head_width);
+  to.epochs = o.epochs;
+  to.patience = o.patience;
+  to.lr = o.lr;
+  to.warmup_steps = o.warmup_steps;
+  to.batch_size = o.batch_size;
+  to.instruction_contrast = o.instruction_contrast;
+}
+
 model::PredictorConfig demo_predictor_config(int width) {
   if (width < 32 || width % 32 != 0)
     throw UserError("demo head width must be a positive multiple of 32, got " + std::to_string(width));
@@ -128,14 +138,7 @@ nlohmann::json run_demo(const DemoOptions& o) {
   to.seed = o.seed;
   to.progress = o.progress;
   to.instruction_contrast = o.instruction_contrast;
-  if (o.clip_dir.empty()) {
-    to.predictor = demo_predictor_config(o.head_width);
-    to.epochs = o.epochs;
-    to.patience = o.patience;
-    to.lr = o.lr;
-    to.warmup_steps = o.warmup_steps;
-    to.batch_size = o.batch_size;
-  }
+  if (o.clip_dir.empty()) apply_demo_training(to, o);
   int epochs_done = 0;
   if (o.eval_only) {
     if (std::filesystem::exists(run_dir / "checkpoint" / "state.json"))

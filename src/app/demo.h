@@ -37,6 +37,10 @@
 #include "io/video.h"
 #include "model/predictor.h"
 
+namespace gp::train {
+struct TrainOptions;
+}
+
 namespace gp::app {
 
 struct DemoOptions {
@@ -61,6 +65,11 @@ struct DemoOptions {
 // width W, FFNs 2W, upsampler W/2-W/4-W/4-W/8 (the paper's structure: 4 heads, 2 fusion
 // layers, 224x224 logits), small enough to train on 2 CPU cores. W must be a multiple of 32.
 model::PredictorConfig demo_predictor_config(int width = 32);
+
+// Sets the tiny demo head's training in `to`: demo_predictor_config(o.head_width), o's epochs,
+// patience, learning rate, warm-up and batch size, and the instruction-contrast weight. The
+// demo (tiny encoder) and the benchmark's predictor stage both train this way.
+void apply_demo_training(train::TrainOptions& to, const DemoOptions& o);
 
 // Returns the summary JSON; "pass" says whether every check passed. Also writes OUT/report.html
 // (analysis/report.h: the run's evaluation and the dataset's anticipation leads).

@@ -37,24 +37,15 @@ ImageRGB8 read_image(const msgpack::object& obs, const std::string& key) {
   return img;
 }
 
+// The shared reader, then float32 as the model takes it (an <f8 value beyond float's range is
+// refused as non-finite).
 std::array<float, 14> read_state14(const msgpack::object& obs) {
-  const msgpack::object* o = serve::find_path(obs, "state");
-  if (o == nullptr) throw UserError("observation: missing key 'state'");
-  const serve::NdArrayView a = serve::as_ndarray(*o, "state");
+  const sim::State14 d = read_observation_state(obs);
   std::array<float, 14> s{};
-  if (a.dtype == "<f4" && a.size == 56) {
-    std::memcpy(s.data(), a.data, 56);
-  } else if (a.dtype == "<f8" && a.size == 112) {
-    for (int k = 0; k < 14; ++k) {
-      double v;
-      std::memcpy(&v, a.data + 8 * k, 8);
-      s[static_cast<std::size_t>(k)] = static_cast<float>(v);
-    }
-  } else {
-    throw UserError("observation: 'state' must be 14 values of <f4 or <f8");
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    s[k] = static_cast<float>(d[k]);
+    if (!std::isfinite(s[k])) throw UserError("observation: 'state' holds a non-finite value");
   }
-  for (float v : s)
-    if (!std::isfinite(v)) throw UserError("observation: 'state' holds a non-finite value");
   return s;
 }
 

@@ -34,28 +34,6 @@ std::uint64_t as_u64(const msgpack::object& o, const std::string& path) {
   throw UserError("observation: '" + path + "' must be a non-negative integer");
 }
 
-sim::State14 read_state(const msgpack::object& root) {
-  const serve::NdArrayView a = serve::as_ndarray(require(root, "state"), "state");
-  std::int64_t n = 1;
-  for (std::int64_t d : a.shape) n *= d;
-  if (n != 14) throw UserError("observation: 'state' must hold 14 values, got " + std::to_string(n));
-  sim::State14 s{};
-  if (a.dtype == "<f4") {
-    for (int k = 0; k < 14; ++k) {
-      float v;
-      std::memcpy(&v, a.data + 4 * k, 4);
-      s[k] = v;
-    }
-  } else if (a.dtype == "<f8") {
-    for (int k = 0; k < 14; ++k) std::memcpy(&s[k], a.data + 8 * k, 8);
-  } else {
-    throw UserError("observation: 'state' dtype must be <f4 or <f8, got " + std::string(a.dtype));
-  }
-  for (double v : s)
-    if (!std::isfinite(v)) throw UserError("observation: 'state' holds a non-finite value");
-  return s;
-}
-
 ActionChunk chunk_of(int horizon) {
   ActionChunk c;
   c.horizon = horizon;
@@ -71,7 +49,7 @@ class ZeroPolicy : public Policy {
     return {{"policy", "zero"}, {"action_horizon", horizon_}, {"action_dim", 14}};
   }
   ActionChunk infer(const msgpack::object& obs) override {
-    const sim::State14 s = read_state(obs);
+    const sim::State14 s = read_observation_state(obs);
     ActionChunk c = chunk_of(horizon_);
     for (int h = 0; h < horizon_; ++h)
       for (double v : s) c.values.push_back(static_cast<float>(v));
@@ -132,6 +110,28 @@ class ExpertPolicy : public Policy {
 };
 
 }  // namespace
+
+sim::State14 read_observation_state(const msgpack::object& root) {
+  const serve::NdArrayView a = serve::as_ndarray(require(root, "state"), "state");
+  std::int64_t n = 1;
+  for (std::int64_t d : a.shape) n *= d;
+  if (n != 14) throw UserError("observation: 'state' must hold 14 values, got " + std::to_string(n));
+  sim::State14 s{};
+  if (a.dtype == "<f4") {
+    for (int k = 0; k < 14; ++k) {
+      float v;
+      std::memcpy(&v, a.data + 4 * k, 4);
+      s[k] = v;
+    }
+  } else if (a.dtype == "<f8") {
+    for (int k = 0; k < 14; ++k) std::memcpy(&s[k], a.data + 8 * k, 8);
+  } else {
+    throw UserError("observation: 'state' dtype must be <f4 or <f8, got " + std::string(a.dtype));
+  }
+  for (double v : s)
+    if (!std::isfinite(v)) throw UserError("observation: 'state' holds a non-finite value");
+  return s;
+}
 
 std::unique_ptr<Policy> make_builtin_policy(const std::string& name, int horizon) {
   if (horizon < 1 || horizon > 1000)

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "closedloop/policy_server.h"
+#include "sim/world.h"
 
 namespace gp::closedloop {
 
@@ -29,6 +30,10 @@ std::unique_ptr<Policy> make_builtin_policy(const std::string& name, int horizon
 // gp::UserError for an unknown name or a bad run.
 std::function<std::unique_ptr<Policy>()> make_policy_factory(const std::string& spec, int horizon,
                                                              const std::string& device = "cpu");
+
+// The observation's "state": 14 values (any shape holding 14) of <f4 or <f8, all finite;
+// gp::UserError naming the key otherwise.
+sim::State14 read_observation_state(const msgpack::object& obs);
 
 // The observation key the rollout client uses for the out-of-band episode identity.
 inline constexpr const char* kOracleKey = "sim_oracle";

@@ -9,6 +9,7 @@
 #include "core/json_file.h"
 #include "core/progress.h"
 #include "core/version.h"
+#include "model/text_batch.h"
 #include "policy/policy_data.h"
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
@@ -28,19 +29,10 @@ torch::Tensor vec_tensor(const std::vector<float>& v) { return torch::tensor(v, 
 std::pair<torch::Tensor, torch::Tensor> text_bank(model::FrozenEncoders& enc,
                                                   const std::vector<std::string>& instr) {
   std::vector<model::TextTokens> t;
-  std::int64_t longest = 1;
-  for (const auto& s : instr) {
-    t.push_back(enc.encode_text(s));
-    longest = std::max<std::int64_t>(longest, t.back().tokens.size(1));
-  }
-  auto tokens = torch::zeros({static_cast<std::int64_t>(instr.size()), longest, enc.text_width()});
-  auto mask = torch::zeros({static_cast<std::int64_t>(instr.size()), longest}, torch::kBool);
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    const auto n = t[i].tokens.size(1);
-    tokens[static_cast<std::int64_t>(i)].slice(0, 0, n).copy_(t[i].tokens[0].cpu());
-    mask[static_cast<std::int64_t>(i)].slice(0, 0, n).copy_(t[i].mask[0].cpu());
-  }
-  return {tokens, mask};
+  for (const auto& s : instr) t.push_back(enc.encode_text(s));
+  std::vector<const model::TextTokens*> ptrs;
+  for (const auto& x : t) ptrs.push_back(&x);
+  return model::pad_text_tokens(ptrs, enc.text_width());
 }
 
 struct Batch {

@@ -17,6 +17,7 @@
 #include "core/json_file.h"
 #include "core/progress.h"
 #include "core/version.h"
+#include "model/text_batch.h"
 #include "train/checkpoint_dir.h"
 #include "train/feature_cache.h"
 
@@ -117,17 +118,7 @@ struct Batcher {
   }
 
   std::pair<torch::Tensor, torch::Tensor> pad_text(const std::vector<const model::TextTokens*>& txt) const {
-    std::int64_t t_max = 0;
-    for (auto* t : txt) t_max = std::max(t_max, t->tokens.size(1));
-    const auto b = static_cast<std::int64_t>(txt.size());
-    auto tokens = torch::zeros({b, t_max, encoders.text_width()});
-    auto mask = torch::zeros({b, t_max}, torch::kBool);
-    for (std::int64_t i = 0; i < b; ++i) {
-      const auto t = txt[static_cast<std::size_t>(i)]->tokens.size(1);
-      tokens[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->tokens[0]);
-      mask[i].slice(0, 0, t).copy_(txt[static_cast<std::size_t>(i)]->mask[0]);
-    }
-    return {tokens, mask};
+    return model::pad_text_tokens(txt, encoders.text_width());
   }
 };
 
