@@ -207,6 +207,14 @@ struct Condition {
   std::string instruction;  // empty: each seed's own
 };
 
+// The rollout stage's folder of a condition (also where statistics and cue quality read it).
+std::string rollout_stage(const Condition& c) {
+  std::string name = "rollouts-" + c.section + "-" + c.method;
+  for (char& ch : name)
+    if (ch == ' ' || ch == '|') ch = '_';
+  return name;
+}
+
 struct PolicySpec {
   std::string name;     // stage name
   std::string dataset;  // "suite" or an export stage name
@@ -390,9 +398,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
 
   // --- rollouts ---
   for (const auto& c : conditions) {
-    std::string name = "rollouts-" + c.section + "-" + c.method;
-    for (char& ch : name)
-      if (ch == ' ' || ch == '|') ch = '_';
+    const std::string name = rollout_stage(c);
     const nlohmann::json config = {{"policy_key", keys.at(c.policy)},
                                    {"predictor_key", c.cue == "gaze" ? keys["predictor"] : ""},
                                    {"cue", c.cue},
@@ -427,9 +433,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   std::map<std::string, std::vector<analysis::Rollout>> by_section;
   std::vector<std::string> section_order;
   for (const auto& c : conditions) {
-    std::string name = "rollouts-" + c.section + "-" + c.method;
-    for (char& ch : name)
-      if (ch == ' ' || ch == '|') ch = '_';
+    const std::string name = rollout_stage(c);
     auto rows = analysis::read_rollouts_csv(o.out / name / "rollouts.csv");
     if (!by_section.count(c.section)) section_order.push_back(c.section);
     auto& v = by_section[c.section];
@@ -451,9 +455,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   // the drawn cue from the operator's own gaze over the requests where both exist.
   nlohmann::json cue_errors = nlohmann::json::object();
   for (const auto& c : conditions) {
-    std::string name = "rollouts-" + c.section + "-" + c.method;
-    for (char& ch : name)
-      if (ch == ' ' || ch == '|') ch = '_';
+    const std::string name = rollout_stage(c);
     const fs::path log = o.out / name / "cues.csv";
     if (!fs::exists(log)) continue;
     std::ifstream in(log);
