@@ -2,6 +2,9 @@
 // weights), batch 1 and 64, fp32 and bf16, on CPU (and CUDA with --device cuda).
 //   gazeprompt bench model [threads=N] [device=cpu|cuda] [big_reps=R] --json
 // Records carry gflop (per call, 2 flops per multiply-add); rate = gflop / median.
+//   clip_vision_b16/<device>/<fp32|bf16>/b<B>   the ClipVisionModel module (model/clip.h)
+//   clip_vision_b16_fast/<device>/bf16/b<B>     FastClipVision in bf16 (model/clip_fast.h), what the
+//                                               streaming step and the feature cache run
 // bench/model_bench_compare.py runs transformers' CLIPVisionModel on the same shapes in the
 // same run and prints the ratios (docs/perf/model.md).
 #include <torch/torch.h>
@@ -14,6 +17,7 @@
 
 #include "bench/harness.h"
 #include "model/clip.h"
+#include "model/clip_fast.h"
 
 namespace {
 
@@ -46,18 +50,27 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
   const auto config = gp::model::vit_b16_config();
   auto enc = gp::model::make_random_clip(config, 0, false);
   auto vision = enc.vision;
-  for (auto dtype : {torch::kFloat32, torch::kBFloat16}) {
-    vision->to(device, dtype);
+  const gp::model::FastClipVision fast(vision, torch::kBFloat16, device);
+  struct Variant {
+    std::string name;
+    torch::Dtype dtype;
+    bool fast;
+  };
+  for (const Variant& v : {Variant{"clip_vision_b16", torch::kFloat32, false},
+                           Variant{"clip_vision_b16", torch::kBFloat16, false},
+                           Variant{"clip_vision_b16_fast", torch::kBFloat16, true}}) {
+    const auto dtype = v.dtype;
+    if (!v.fast) vision->to(device, dtype);
     const std::string dt = dtype == torch::kFloat32 ? "fp32" : "bf16";
     for (std::int64_t batch : {1, 64}) {
-      const std::string name = "clip_vision_b16/" + device_name + "/" + dt + "/b" + std::to_string(batch);
+      const std::string name = v.name + "/" + device_name + "/" + dt + "/b" + std::to_string(batch);
       if (!rep.selected(name)) continue;
       torch::InferenceMode guard;
       auto pixels = torch::randn({batch, 3, 224, 224}).to(device, dtype);  // [B, 3, 224, 224]
       auto body = [&] {
-        auto out = vision->forward(pixels);
+        auto out = v.fast ? fast.forward(pixels) : vision->forward(pixels).last_hidden_state;
         if (device.is_cuda()) torch::cuda::synchronize();
-        gp::bench::do_not_optimize(out.pooled.data_ptr());
+        gp::bench::do_not_optimize(out.data_ptr());
       };
       const double gflop = vision_gflop(config.vision, batch);
       nlohmann::json extra = {{"batch", batch},

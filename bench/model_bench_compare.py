@@ -59,6 +59,24 @@ def main():
             print(json.dumps(row), flush=True)
             rows.append(row)
     by = {r["name"]: r for r in rows}
+    # FastClipVision (what the streaming step and the feature cache run) against both references,
+    # measured after them in the same run.
+    for batch in [int(b) for b in args.batches.split(",")]:
+        name = f"clip_vision_b16_fast/cpu/bf16/b{batch}"
+        out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
+                              "--json", "--filter", name, "--repetitions", str(args.small_reps) if batch == 1 else "0"],
+                             capture_output=True, text=True, check=True).stdout
+        rec = [json.loads(line) for line in out.splitlines() if line.startswith("{")][0]
+        ref16, ref32 = by[f"clip_vision_b16/cpu/bf16/b{batch}"], by[f"clip_vision_b16/cpu/fp32/b{batch}"]
+        row = dict(name=name, gazeprompt_ms=rec["median"] / 1e6, transformers_ms=ref16["transformers_ms"],
+                   speedup_vs_ref=ref16["transformers_ms"] / (rec["median"] / 1e6),
+                   speedup_vs_ref_fp32=ref32["transformers_ms"] / (rec["median"] / 1e6), gflop=rec["gflop"],
+                   gazeprompt_gflops=rec["gflop"] / (rec["median"] * 1e-9),
+                   frames_per_s=batch / (rec["median"] * 1e-9), threads=args.threads, commit=rec["commit"],
+                   attn=args.attn)
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    by = {r["name"]: r for r in rows}
     print("\n| measurement | gazeprompt ms | transformers ms | ref/ours | GFLOP/s |")
     print("|---|---|---|---|---|")
     for r in rows:
@@ -68,6 +86,9 @@ def main():
         f, h = by[f"clip_vision_b16/cpu/fp32/b{b}"], by[f"clip_vision_b16/cpu/bf16/b{b}"]
         print(f"bf16 speedup over fp32 (gazeprompt), batch {b}: {f['gazeprompt_ms'] / h['gazeprompt_ms']:.2f}x; "
               f"transformers: {f['transformers_ms'] / h['transformers_ms']:.2f}x")
+        fast = by[f"clip_vision_b16_fast/cpu/bf16/b{b}"]
+        print(f"FastClipVision bf16, batch {b}: {fast['frames_per_s']:.1f} frames/s, "
+              f"{fast['speedup_vs_ref']:.2f}x transformers bf16, {fast['speedup_vs_ref_fp32']:.2f}x transformers fp32")
 
 
 if __name__ == "__main__":

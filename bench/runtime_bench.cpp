@@ -3,15 +3,19 @@
 // condition_frame), fuse_and_decode over the N=3 rolling cache, softmax + 3x3 soft-argmax + EMA.
 // The instruction is encoded once before timing. The PyTorch/transformers reference with the
 // same rolling cache is bench/runtime_ref.py (run it right after, see docs/perf/serve.md).
-//   runtime/step_vitb16_cpu_fp32          CPU, float32
+//   runtime/step_vitb16_cpu_fp32          CPU, float32 (the run's own modules)
+//   runtime/step_vitb16_cpu_bf16          CPU, bf16 (FastClipVision + bf16 head), when the CPU has
+//                                         AMX-BF16 or AVX512-BF16
 //   runtime/step_vitb16_cuda_bf16|fp32    when CUDA is available
 //   runtime/step_vitb16_cpu_async_caller  caller-side cost of next() with the AsyncCue worker
 // Args: [threads (default: torch's default)]
 #include <torch/torch.h>
 
+#include <cstdio>
 #include <random>
 
 #include "bench/harness.h"
+#include "model/device.h"
 #include "runtime/async_cue.h"
 #include "runtime/gaze_cue.h"
 #include "runtime/streaming_predictor.h"
@@ -51,6 +55,8 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     bool bf16;
   };
   std::vector<Mode> modes = {{"runtime/step_vitb16_cpu_fp32", torch::kCPU, false}};
+  if (gp::model::inference_dtype(torch::kCPU) == torch::kBFloat16)
+    modes.push_back({"runtime/step_vitb16_cpu_bf16", torch::kCPU, true});
   if (torch::cuda::is_available()) {
     modes.push_back({"runtime/step_vitb16_cuda_bf16", torch::kCUDA, true});
     modes.push_back({"runtime/step_vitb16_cuda_fp32", torch::kCUDA, false});
@@ -68,8 +74,23 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     nlohmann::json extra = common;
     extra["device"] = m.device.str();
     extra["dtype"] = m.bf16 ? "bf16" : "fp32";
+    extra["kernels"] = stream.kernels();
+    double encode_ms = 0, fuse_ms = 0, readout_ms = 0;
+    int steps = 0;
     r.time_ns(
-        m.name, [&] { last = stream.step(frames[k++ % frames.size()].view()); }, extra, 7);
+        m.name,
+        [&] {
+          last = stream.step(frames[k++ % frames.size()].view());
+          encode_ms += last.encode_ms;
+          fuse_ms += last.fuse_ms;
+          readout_ms += last.readout_ms;
+          ++steps;
+        },
+        extra, 7);
+    if (steps > 0) {
+      std::fprintf(stderr, "%s: mean encode %.2f ms, fuse+decode %.2f ms, readout %.2f ms over %d steps\n",
+                   m.name.c_str(), encode_ms / steps, fuse_ms / steps, readout_ms / steps, steps);
+    }
   }
 
   const std::string async_name = "runtime/step_vitb16_cpu_async_caller";

@@ -9,7 +9,9 @@ src/model/predictor.h layer for layer (projections to 256, pre-LN cross-attentio
 an FFN, temporal embedding, 2 pre-LN fusion layers, final LN, 4 ConvTranspose2d(k2,s2)+GELU
 stages 256->128->64->32->16, 3x3 conv to 1 channel).
 
-  python bench/runtime_ref.py [threads] [device]     (device: cpu | cuda; cuda uses bf16)
+  python bench/runtime_ref.py [threads] [device] [dtype]
+      device: cpu | cuda; dtype: fp32 | bf16 (default: bf16 on cuda, fp32 on cpu). On the CPU,
+      bf16 is plain PyTorch eager in bfloat16 (oneDNN matmuls, AMX where the CPU has it).
 
 Prints one JSON line in the harness's format (ns per step)."""
 
@@ -100,7 +102,10 @@ def main():
     device = sys.argv[2] if len(sys.argv) > 2 else "cpu"
     torch.set_num_threads(threads)
     torch.manual_seed(0)
-    dtype = torch.bfloat16 if device == "cuda" else torch.float32
+    dtype_name = sys.argv[3] if len(sys.argv) > 3 else ("bf16" if device == "cuda" else "fp32")
+    if dtype_name not in ("fp32", "bf16"):
+        sys.exit(f"runtime_ref.py: dtype must be fp32 or bf16, got {dtype_name!r}")
+    dtype = torch.bfloat16 if dtype_name == "bf16" else torch.float32
     vcfg = CLIPVisionConfig(hidden_size=768, intermediate_size=3072, num_hidden_layers=12, num_attention_heads=12,
                             image_size=224, patch_size=16, hidden_act="quick_gelu")
     tcfg = CLIPTextConfig(hidden_size=512, intermediate_size=2048, num_hidden_layers=12, num_attention_heads=8,
@@ -148,7 +153,7 @@ def main():
                     break
             reps.append((time.perf_counter() - t0) / n * 1e9)
     reps.sort()
-    print(json.dumps({"name": f"runtime_ref/step_vitb16_{device}_{'bf16' if device == 'cuda' else 'fp32'}",
+    print(json.dumps({"name": f"runtime_ref/step_vitb16_{device}_{dtype_name}",
                       "unit": "ns", "min": reps[0], "median": reps[len(reps) // 2], "max": reps[-1], "n": len(reps),
                       "torch_threads": threads, "torch": torch.__version__, "implementation": "pytorch+transformers"}))
 

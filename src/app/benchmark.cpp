@@ -352,7 +352,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         to.epochs = sc.predictor_epochs;
         to.resume = train::has_checkpoint_dir(to.out);
         std::unique_ptr<model::FrozenEncoders> enc;
-        to.encoder_json = train::prepare_encoders({"", "tiny"}, to.out, torch::kCPU, enc);
+        to.encoder_json = train::prepare_encoders({"", "tiny", false}, to.out, torch::kCPU, enc);
         train::train_predictor(*source, *enc, to);
       });
   const fs::path predictor = o.out / "predictor" / "run";

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include "analysis/anticipation_dataset.h"
@@ -13,6 +14,7 @@
 #include "core/files.h"
 #include "core/json_file.h"
 #include "model/device.h"
+#include "runtime/streaming_predictor.h"
 #include "sim/suite.h"
 #include "train/encoder_choice.h"
 #include "train/evaluate.h"
@@ -109,6 +111,43 @@ SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesys
   return result;
 }
 
+// The fast path's accuracy on the trained predictor: the first `per_task` validation episodes of
+// every task streamed frame by frame through a float32 and a bf16 StreamingPredictor on the
+// same run; the raw soft-argmax compared on the 224 grid.
+PrecisionAgreement compare_precisions(const std::filesystem::path& run_dir, const GazeDataSource& source,
+                                      int per_task) {
+  PrecisionAgreement out;
+  if (model::inference_dtype(torch::kCPU) != torch::kBFloat16) return out;
+  auto run = std::make_shared<model::PredictorRun>(model::load_predictor_run(run_dir, torch::kCPU));
+  runtime::StreamingOptions fp32, bf16;
+  fp32.bf16 = false;
+  runtime::StreamingPredictor full(run, fp32), half(run, bf16);
+  out.kernels = half.kernels();
+  const auto split = Split::from_json(run->run.at("split"));
+  std::map<std::string, int> taken;
+  const int grid = run->config.output_size();
+  for (auto e : split.val) {
+    const auto& ep = source.episode(e);
+    if (taken[ep.task]++ >= per_task) continue;
+    std::vector<std::int64_t> frames(static_cast<std::size_t>(ep.length));
+    for (std::int64_t f = 0; f < ep.length; ++f) frames[static_cast<std::size_t>(f)] = f;
+    const auto images = source.read_frames(e, frames);
+    for (auto* s : {&full, &half}) {
+      s->reset();
+      s->set_instruction(ep.instruction);
+    }
+    for (const auto& image : images) {
+      const auto a = full.step(image.view()), b = half.step(image.view());
+      const double px =
+          std::hypot((a.raw.x - b.raw.x) * grid / image.width, (a.raw.y - b.raw.y) * grid / image.height);
+      out.within_1px += px <= 1.0;
+      out.max_px = std::max(out.max_px, px);
+      ++out.frames;
+    }
+  }
+  return out;
+}
+
 nlohmann::json run_demo(const DemoOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto dataset = o.out / "dataset";
@@ -146,7 +185,7 @@ nlohmann::json run_demo(const DemoOptions& o) {
     std::fprintf(stderr, "demo: evaluating the existing run %s\n", run_dir.c_str());
   } else {
     std::unique_ptr<model::FrozenEncoders> enc;
-    to.encoder_json = prepare_encoders({o.clip_dir, "tiny"}, run_dir, model::default_device(), enc);
+    to.encoder_json = prepare_encoders({o.clip_dir, "tiny", o.fp32}, run_dir, model::default_device(), enc);
     std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
     auto tr = train_predictor(*source, *enc, to);
     enc.reset();
@@ -164,6 +203,10 @@ nlohmann::json run_demo(const DemoOptions& o) {
   auto ev = evaluate_predictor(run, *source, eo);
   const auto swap = t1_swap_rate(run_dir, dataset, cache_dir);
   stages["evaluation"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_eval).count();
+  const auto t_precision = std::chrono::steady_clock::now();
+  const auto precision = compare_precisions(run_dir, *source, o.precision_episodes_per_task);
+  stages["precision_check"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_precision).count();
 
   nlohmann::json tasks = nlohmann::json::object();
   nlohmann::json checks = nlohmann::json::array();
@@ -192,6 +235,18 @@ nlohmann::json run_demo(const DemoOptions& o) {
                 100.0 * swap.rate, static_cast<long long>(swap.frames), swap_pass ? "PASS" : "FAIL");
   txt << line;
   checks.push_back({{"name", "t1_swap_rate"}, {"pass", swap_pass}, {"detail", line}});
+  if (precision.frames > 0) {
+    const bool pass = precision.fraction() >= 0.99;
+    all_pass = all_pass && pass;
+    std::snprintf(
+        line, sizeof line,
+        "bf16 streaming (%s) vs fp32: raw gaze within 1 px of the 224 grid on %.2f%% of %lld frames "
+        "(max %.2f px): %s (>= 99%%)\n",
+        precision.kernels.c_str(), 100.0 * precision.fraction(), static_cast<long long>(precision.frames),
+        precision.max_px, pass ? "PASS" : "FAIL");
+    txt << line;
+    checks.push_back({{"name", "bf16_matches_fp32"}, {"pass", pass}, {"detail", line}});
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::snprintf(line, sizeof line, "overall: %s in %.0f s (run: %s)\n", all_pass ? "PASS" : "FAIL", secs,
                 run_dir.c_str());

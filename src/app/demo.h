@@ -9,8 +9,8 @@
 //                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "t1_swap_episodes": [{"episode",
 //                   "instruction", "hits": one 0/1 per frame}], "checks": [{"name","pass","detail"}],
 //                   "pass": bool, "seconds": s, "stage_seconds": {"suite", "features", "training",
-//                   "evaluation"} (suite: generation or the check that it exists; features and
-//                   training only when this call trained)}
+//                   "evaluation", "precision_check"} (suite: generation or the check that it exists; features
+//                   and training only when this call trained)}
 // OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
 // OUT/report.html  the HTML report of the run and the dataset
 //
@@ -18,7 +18,10 @@
 // of the better of the two baselines; (2) on t1, with the instruction swapped ("red" <->
 // "yellow") on the same frames, the predicted gaze lies nearest to a bowl of the swapped colour
 // on >= 80% of the frames before the episode's first grasp (bowl positions: sim_truth
-// placements_px; first grasp: the earliest "grasp" event).
+// placements_px; first grasp: the earliest "grasp" event); (3) where the CPU has fast bf16, the
+// bf16 streaming predictor agrees with the float32 one (raw soft-argmax within 1 px of the 224
+// grid) on >= 99% of the frames of the first precision_episodes_per_task validation episodes
+// of every task (compare_precisions).
 
 #include <cstdint>
 #include <filesystem>
@@ -39,7 +42,8 @@
 
 namespace gp::train {
 struct TrainOptions;
-}
+class GazeDataSource;
+}  // namespace gp::train
 
 namespace gp::app {
 
@@ -59,7 +63,24 @@ struct DemoOptions {
   bool eval_only = false;                        // evaluate and check OUT/run as it is (no training)
   int fps = 15;                                  // of the synthetic suite, when it is generated
   io::VideoCodec codec = io::VideoCodec::kH264;  // ... (h264: fast to write)
+  bool fp32 = false;                             // frozen features in float32 (train --fp32)
+  int precision_episodes_per_task = 2;           // bf16-vs-fp32 streaming check (0: none)
 };
+
+// bf16 against float32 streaming on one run (the demo's bf16_matches_fp32 check): frames
+// compared, how many had the raw soft-argmax within 1 px of the 224 grid, the largest gap.
+// frames == 0 when the CPU has no fast bf16 (nothing is compared, no check is made).
+struct PrecisionAgreement {
+  std::int64_t frames = 0;
+  std::int64_t within_1px = 0;
+  double max_px = 0.0;
+  std::string kernels;
+  double fraction() const {
+    return frames ? static_cast<double>(within_1px) / static_cast<double>(frames) : 0.0;
+  }
+};
+PrecisionAgreement compare_precisions(const std::filesystem::path& run_dir,
+                                      const train::GazeDataSource& source, int per_task);
 
 // The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
 // width W, FFNs 2W, upsampler W/2-W/4-W/4-W/8 (the paper's structure: 4 heads, 2 fusion

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "core/cpu_features.h"
 #include "core/version.h"
 
 namespace gp::cli {
@@ -33,7 +34,8 @@ int main(int argc, char** argv) {
   CLI::App app{"gazeprompt: eye-tracker-supervised gaze prompting for VLA policies"};
   app.require_subcommand(0, 1);
   bool show_version = false;
-  app.add_flag("--version", show_version, "print the version and the git commit it was built from");
+  app.add_flag("--version", show_version,
+               "print the version, the git commit it was built from and the CPU kernels inference uses");
 
   std::map<CLI::App*, gp::cli::Runner> runners;
   for (const auto& command : gp::cli::registered_commands()) {
@@ -48,6 +50,12 @@ int main(int argc, char** argv) {
   }
   if (show_version) {
     std::printf("gazeprompt %s (commit %s)\n", gp::version(), gp::git_commit());
+    const gp::CpuFeatures& cpu = gp::cpu_features();
+    std::printf("cpu: avx512f %s, avx512_bf16 %s, amx_bf16 %s, amx_int8 %s\n", cpu.avx512f ? "yes" : "no",
+                cpu.avx512_bf16 ? "yes" : "no", cpu.amx_bf16 ? "yes" : "no", cpu.amx_int8 ? "yes" : "no");
+    std::printf(
+        "predictor inference on the cpu: %s (--fp32 forces float32)\n",
+        cpu.fast_bf16() ? ("bf16 through oneDNN, " + cpu.bf16_unit()).c_str() : "fp32 (no fast bf16 unit)");
     return 0;
   }
   for (auto& [sub, run] : runners) {

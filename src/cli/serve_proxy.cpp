@@ -23,6 +23,7 @@ struct Options {
   std::string device = "cpu";
   bool background = false;
   double min_confidence = 0.0;
+  bool fp32 = false;
 };
 
 int run_serve(const Options& o) {
@@ -33,7 +34,7 @@ int run_serve(const Options& o) {
 #if defined(GP_HAVE_RUNTIME)
   auto factory =
       gp::runtime::make_cue_factory(o.cue, cue_options, o.cue == "gaze" ? o.predictor : std::string(),
-                                    o.device, o.background, o.min_confidence);
+                                    o.device, o.background, o.min_confidence, !o.fp32);
   p.make_cue = [factory] { return factory(); };
 #else
   if (o.cue == "gaze")
@@ -82,6 +83,9 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       app.add_option("--layout", o->layout, "head image layout: auto | hwc | chw")->capture_default_str();
       app.add_option("--device", o->device, "predictor device: cpu | cuda")->capture_default_str();
+      app.add_flag("--fp32", o->fp32,
+                   "run the predictor in float32 (default: bf16 where the device has fast bf16: CUDA, or a "
+                   "CPU with AMX-BF16 / AVX512-BF16; `gazeprompt info --kernels` says which)");
       app.add_option("--threads", o->proxy.threads, "I/O threads (0: max(2, cores))")->capture_default_str();
       app.add_flag(
           "--background", o->background,

@@ -2,6 +2,7 @@
 
 #include <torch/cuda.h>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
 
 namespace gp::model {
@@ -21,6 +22,31 @@ torch::Device parse_device(const std::string& device) {
 
 torch::Device default_device() {
   return torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU);
+}
+
+torch::Dtype inference_dtype(torch::Device device, bool allow_bf16) {
+  if (!allow_bf16) return torch::kFloat32;
+  if (device.is_cuda() || cpu_features().fast_bf16()) return torch::kBFloat16;
+  return torch::kFloat32;
+}
+
+std::string dtype_name(torch::Dtype dtype) {
+  if (dtype == torch::kFloat32) return "fp32";
+  if (dtype == torch::kBFloat16) return "bf16";
+  return c10::toString(dtype);
+}
+
+torch::Dtype parse_dtype(const std::string& name, const std::string& what) {
+  if (name == "fp32") return torch::kFloat32;
+  if (name == "bf16") return torch::kBFloat16;
+  throw UserError(what + ": expected \"fp32\" or \"bf16\", got \"" + name + "\"");
+}
+
+std::string kernels_description(torch::Device device, torch::Dtype dtype) {
+  const std::string precision = dtype_name(dtype);
+  if (device.is_cuda()) return "cuda " + precision;
+  if (dtype == torch::kBFloat16) return "cpu bf16 (oneDNN, " + cpu_features().bf16_unit() + ")";
+  return "cpu " + precision;
 }
 
 }  // namespace gp::model

@@ -150,12 +150,23 @@ torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) {
   const torch::Tensor no_mask;
   for (std::size_t l = 0; l < self_.size(); ++l) {
     auto h = self_ln_attn_[l](x);
-    x = x + attend(self_[l], config_.fusion_heads, h, h, no_mask);
+    // Only the newest frame's tokens reach the output, so the last layer computes its queries
+    // and FFN for those alone (the same values: each query's attention and FFN are per token).
+    if (l + 1 == self_.size()) {
+      x = x.slice(1, (n - 1) * p) +
+          attend(self_[l], config_.fusion_heads, h.slice(1, (n - 1) * p), h, no_mask);
+    } else {
+      x = x + attend(self_[l], config_.fusion_heads, h, h, no_mask);
+    }
     x = x + self_ffn_[l]->forward(self_ln_ffn_[l](x));
   }
-  x = final_ln_(x.slice(1, (n - 1) * p));                                    // [B,196,D]
+  if (x.size(1) != p) x = x.slice(1, (n - 1) * p);                           // no fusion layers
+  x = final_ln_(x);                                                          // [B,196,D]
   auto map = x.transpose(1, 2).reshape({b, d, config_.grid, config_.grid});  // [B,D,14,14]
-  return upsampler_->forward(map).squeeze(1);                                // [B,224,224]
+  // Channels-last lets oneDNN's convolutions skip their layout reorders (inference only, so
+  // training keeps the kernels its runs were measured with).
+  if (!is_training()) map = map.contiguous(torch::MemoryFormat::ChannelsLast);
+  return upsampler_->forward(map).squeeze(1).contiguous();  // [B,224,224]
 }
 
 torch::Tensor GazePredictorImpl::forward(const torch::Tensor& vision_tokens, const torch::Tensor& text_tokens,

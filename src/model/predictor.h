@@ -13,7 +13,8 @@
 //        embedding to every patch before its transformer and the residual stream carries it.
 //     -> temporal fusion: L=2 pre-LN transformer encoder layers (H=4, GELU FFN) over all N*196
 //        tokens, final LayerNorm
-//     -> the last frame's 196 tokens, reshaped to a [D,14,14] map
+//     -> the last frame's 196 tokens, reshaped to a [D,14,14] map (only they are read out, so
+//        the last fusion layer computes its queries and FFN for them alone: the same values)
 //     -> upsampler: ConvTranspose2d(k=2,s=2) + GELU per stage (14->28->56->112->224), then a
 //        3x3 conv to one channel
 //     -> logits [B,224,224] (softmax over all 224*224 cells gives the gaze heatmap)

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/json_file.h"
 #include "model/checkpoint.h"
+#include "model/device.h"
 #include "model/predictor_tokenizer.h"
 #include "model/preprocess_torch.h"
 
@@ -152,8 +153,25 @@ torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames
         torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
     batch.push_back(predictor_pixels(t, s));
   }
-  auto out = clip_.vision->forward(torch::cat(batch, 0).to(device_));  // [B,3,224,224] -> [B,197,Dv]
-  return out.last_hidden_state.slice(1, 1).clone();                    // [B,196,Dv]
+  const auto pixels = torch::cat(batch, 0).to(device_);                                    // [B,3,224,224]
+  if (fast_vision_) return fast_vision_->forward(pixels).slice(1, 1).to(torch::kFloat32);  // [B,196,Dv]
+  return clip_.vision->forward(pixels).last_hidden_state.slice(1, 1).clone();
+}
+
+void FrozenEncoders::set_feature_dtype(torch::Dtype dtype) {
+  if (dtype == feature_dtype_) return;
+  feature_dtype_ = dtype;
+  fast_vision_.reset();
+  if (dtype != torch::kFloat32)
+    fast_vision_ = std::make_shared<const FastClipVision>(clip_.vision, dtype, device_);
+}
+
+std::string FrozenEncoders::feature_identity() const {
+  if (feature_dtype_ == torch::kFloat32) return identity_;
+  std::string id = identity_;
+  id += '+';
+  id += dtype_name(feature_dtype_);
+  return id;
 }
 
 TextTokens FrozenEncoders::encode_text(const std::string& instruction) {
@@ -187,6 +205,14 @@ FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, cons
     throw UserError(enc_dir.string() +
                     ": encoder weights differ from the ones the run was trained with (identity " +
                     encoders.identity() + ", " + source + " says " + want_id + ")");
+  const auto feature_dtype = enc.find("feature_dtype");
+  if (feature_dtype != enc.end()) {
+    if (!feature_dtype->is_string())
+      throw UserError(source + ": field 'encoder.feature_dtype' must be \"fp32\" or \"bf16\", got " +
+                      feature_dtype->dump());
+    encoders.set_feature_dtype(
+        parse_dtype(feature_dtype->get<std::string>(), source + " encoder.feature_dtype"));
+  }
   return encoders;
 }
 

@@ -27,11 +27,13 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/image.h"
 #include "model/clip.h"
+#include "model/clip_fast.h"
 #include "model/predictor.h"
 
 namespace gp::model {
@@ -67,8 +69,17 @@ class FrozenEncoders {
   // function of the seed, so no hash over the ~150M weights is taken).
   static FrozenEncoders make_random_vitb16(std::uint64_t seed, torch::Device device);
 
-  // frames at any stored size -> [B,196,Dv] float32 on the encoder device (CLS dropped).
+  // frames at any stored size -> [B,196,Dv] float32 on the encoder device (CLS dropped),
+  // computed in feature_dtype().
   torch::Tensor encode_images(const std::vector<ImageRGB8>& frames);
+  // The precision encode_images computes in: float32 (the default) or bf16 through a
+  // FastClipVision copy of the vision tower (model/clip_fast.h), made here on first use.
+  // Train, eval and `features` set model::inference_dtype (bf16 where fast, `--fp32` off).
+  void set_feature_dtype(torch::Dtype dtype);
+  torch::Dtype feature_dtype() const { return feature_dtype_; }
+  // identity() plus the feature precision ("+bf16"); keys the feature cache, since bf16
+  // features differ from float32 ones in their low bits.
+  std::string feature_identity() const;
   TextTokens encode_text(const std::string& instruction);
 
   const ClipEncoders& clip() const { return clip_; }
@@ -85,6 +96,8 @@ class FrozenEncoders {
   std::string tokenizer_name_;
   std::string identity_;
   torch::Device device_;
+  torch::Dtype feature_dtype_ = torch::kFloat32;
+  std::shared_ptr<const FastClipVision> fast_vision_;  // set while feature_dtype_ is not float32
 };
 
 // FNV-1a 64-bit over the architecture fields of the config + every named tensor (fp32 bytes), 16 hex digits.
@@ -94,22 +107,26 @@ std::string clip_identity(const ClipEncoders& clip);
 // nothing is allocated.
 std::int64_t clip_parameter_count(const ClipConfig& config);
 
+struct ReducedPrecision;
+
 struct PredictorRun {
   std::filesystem::path dir;
   nlohmann::json run;  // run.json as read
   PredictorConfig config;
   FrozenEncoders encoders;
-  GazePredictor head{nullptr};  // eval mode, on the device
+  GazePredictor head{nullptr};  // eval mode, on the device, float32
   double sigma = 16.0;
+  // bf16 inference copies, made on first use (model/reduced_precision.h).
+  std::shared_ptr<ReducedPrecision> reduced{};
 };
 
-// The frozen encoders of a run directory from its "encoder" record (prepare_encoders in
-// train/encoder_choice.h writes it): kind "tiny" loads RUN/encoder, kind "clip" its clip_dir; a
-// recorded identity must match. `source` (the JSON file) is named in errors.
 // The predictor's logits [B, G, G] (any dtype, any device) as probabilities: softmax over the
 // G*G cells, float32 [B, G*G], contiguous on the CPU (the readout, core/heatmap.h read_gaze).
 torch::Tensor gaze_probabilities(const torch::Tensor& logits);
 
+// The frozen encoders of a run directory from its "encoder" record (prepare_encoders in
+// train/encoder_choice.h writes it): kind "tiny" loads RUN/encoder, kind "clip" its clip_dir; a
+// recorded identity must match. `source` (the JSON file) is named in errors.
 FrozenEncoders load_recorded_encoders(const std::filesystem::path& run_dir, const nlohmann::json& record,
                                       const std::string& source, torch::Device device);
 

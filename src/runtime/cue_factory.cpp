@@ -22,10 +22,11 @@ std::function<std::unique_ptr<CueSource>()> make_cue_factory(const std::string& 
                                                              const CueOptions& options,
                                                              const std::string& predictor_run_dir,
                                                              const std::string& device, bool background,
-                                                             double min_confidence) {
+                                                             double min_confidence, bool bf16) {
   std::shared_ptr<model::PredictorRun> run;
   GazeCueOptions gaze;
   gaze.min_confidence = min_confidence;
+  gaze.streaming.bf16 = bf16;
   if (name == "gaze") {
     if (predictor_run_dir.empty()) throw UserError("cue 'gaze' needs a predictor run (--predictor RUN)");
     run = std::make_shared<model::PredictorRun>(

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "model/device.h"
 #include "model/preprocess_torch.h"
 
 namespace gp::runtime {
@@ -28,16 +29,16 @@ StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run,
   frames_ = run_->config.num_frames;
   image_size_ = static_cast<int>(run_->encoders.clip().config.vision.image_size);
   grid_ = run_->config.output_size();
-  if (device_.is_cuda() && options_.bf16) {
-    dtype_ = torch::kBFloat16;
+  dtype_ = model::inference_dtype(device_, options_.bf16);
+  if (dtype_ != torch::kFloat32) {
     std::lock_guard<std::mutex> lock(*mutex_);
-    model::ClipEncoders clip = run_->encoders.clip();  // module holders share the modules
-    clip.to(device_, torch::kBFloat16);
-    run_->head->to(torch::kBFloat16);
+    reduced_ = model::reduced_precision(*run_, dtype_);
   }
   probs_.resize(static_cast<std::size_t>(grid_) * grid_);
   target_peak_mass_ = target_peak_mass_3x3(run_->sigma, grid_, grid_);
 }
+
+std::string StreamingPredictor::kernels() const { return model::kernels_description(device_, dtype_); }
 
 void StreamingPredictor::set_instruction(std::string_view instruction) {
   if (instruction == instruction_ && !instruction_dirty_) return;
@@ -86,9 +87,11 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(*mutex_);
   if (instruction_dirty_) encode_instruction_locked();
-  model::ClipVisionModel vision = run_->encoders.clip().vision;
-  const auto tokens = vision->forward(pixels(frame)).last_hidden_state;                    // [1,197,Dv]
-  const auto conditioned = run_->head->condition_frame(tokens, text_tokens_, text_mask_);  // [1,196,D]
+  model::GazePredictor head = reduced_ ? reduced_->head : run_->head;
+  model::ClipVisionModel vision = run_->encoders.clip().vision;  // the holder shares the module
+  const auto tokens = reduced_ ? reduced_->vision.forward(pixels(frame))
+                               : vision->forward(pixels(frame)).last_hidden_state;   // [1,197,Dv]
+  const auto conditioned = head->condition_frame(tokens, text_tokens_, text_mask_);  // [1,196,D]
   if (cache_.empty()) {
     cache_.assign(static_cast<std::size_t>(frames_), conditioned);
   } else {
@@ -97,7 +100,7 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   }
   out.encode_ms = ms_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
-  const auto logits = run_->head->fuse_and_decode(torch::stack(cache_, 1));  // [1,N,196,D] -> [1,224,224]
+  const auto logits = head->fuse_and_decode(torch::stack(cache_, 1));  // [1,N,196,D] -> [1,224,224]
   out.fuse_ms = ms_since(t1);
   const auto t2 = std::chrono::steady_clock::now();
   const auto probs = model::gaze_probabilities(logits);  // [1,G*G]

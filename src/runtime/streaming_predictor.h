@@ -22,10 +22,15 @@
 // sharp as the targets it was trained on, lower as it spreads, comparable across runs of any
 // sigma, so callers can suppress unreliable cues (`--min-confidence`).
 //
-// Devices: CPU (float32) and CUDA. On CUDA with `bf16` the shared run's modules are converted to
-// bfloat16 in place by the constructor (so every StreamingPredictor on one run must agree), and
-// the step uses preallocated pinned-host and device buffers with non-blocking copies; softmax
-// and the readout stay float32. CUDA graphs are not used (see docs/runtime.md).
+// Devices and precision: CPU and CUDA. With `bf16` (the default) the step runs in bfloat16 where
+// the device has fast bf16 matrix units (every CUDA device; a CPU with AMX-BF16 or AVX512-BF16,
+// model::inference_dtype), through the run's reduced-precision copies (model/reduced_precision.h:
+// the vision tower as a FastClipVision with fused projections, a bf16 copy of the head; the
+// run's float32 modules are not touched, so streams of either precision can share a run);
+// elsewhere, or with `bf16 = false` (`--fp32`), in float32 through the run's own modules. The
+// instruction is encoded in float32 and its tokens cast. Softmax and the readout are float32.
+// kernels() names what runs (model::kernels_description). On CUDA the frame goes through a
+// pinned host buffer with a non-blocking copy. CUDA graphs are not used (see docs/runtime.md).
 //
 // Thread-safety: one StreamingPredictor per stream, used from one thread at a time. Several
 // streams may share one PredictorRun: its modules are called under `model_mutex`.
@@ -41,12 +46,13 @@
 #include "core/heatmap.h"
 #include "core/image.h"
 #include "model/predictor_run.h"
+#include "model/reduced_precision.h"
 
 namespace gp::runtime {
 
 struct StreamingOptions {
   double ema_alpha = 0.2;  // core Ema; 1 disables smoothing
-  bool bf16 = true;        // CUDA only; ignored on CPU
+  bool bf16 = true;        // bf16 where the device has fast bf16; false forces float32
 };
 
 struct GazeStep {
@@ -76,6 +82,7 @@ class StreamingPredictor {
   std::int64_t text_encodings() const { return text_encodings_; }
   torch::Device device() const { return device_; }
   torch::Dtype dtype() const { return dtype_; }
+  std::string kernels() const;  // "cpu bf16 (oneDNN, amx_bf16)", "cpu fp32", "cuda bf16", ...
 
  private:
   torch::Tensor pixels(ConstImageView frame);  // [1,3,224,224] normalised, device, dtype_
@@ -84,6 +91,7 @@ class StreamingPredictor {
   std::shared_ptr<model::PredictorRun> run_;
   StreamingOptions options_;
   std::shared_ptr<std::mutex> mutex_;
+  std::shared_ptr<model::ReducedPrecision> reduced_;  // null in float32
   torch::Device device_;
   torch::Dtype dtype_;
   int frames_ = 3;

@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "model/checkpoint.h"
+#include "model/device.h"
 
 namespace gp::train {
 
@@ -20,9 +21,11 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
                                 torch::Device device, std::unique_ptr<model::FrozenEncoders>& out) {
   if (!choice.clip_dir.empty()) {
     out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(choice.clip_dir, device));
+    out->set_feature_dtype(model::inference_dtype(device, !choice.fp32));
     return {{"kind", "clip"},
             {"clip_dir", std::filesystem::absolute(choice.clip_dir).string()},
-            {"identity", out->identity()}};
+            {"identity", out->identity()},
+            {"feature_dtype", model::dtype_name(out->feature_dtype())}};
   }
   if (choice.encoder != "tiny")
     throw UserError("--encoder must be 'tiny' (or give --clip DIR for real weights), got '" + choice.encoder +
@@ -44,7 +47,11 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
   out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(dir, device));
   if (out->identity() != enc.identity())
     throw UserError(dir.string() + ": saved tiny encoder does not reproduce the seeded one");
-  return {{"kind", "tiny"}, {"seed", kTinyEncoderSeed}, {"identity", out->identity()}};
+  out->set_feature_dtype(model::inference_dtype(device, !choice.fp32));
+  return {{"kind", "tiny"},
+          {"seed", kTinyEncoderSeed},
+          {"identity", out->identity()},
+          {"feature_dtype", model::dtype_name(out->feature_dtype())}};
 }
 
 }  // namespace gp::train

@@ -45,7 +45,7 @@ torch::Tensor encode_frames_uncached(model::FrozenEncoders& encoders, const Gaze
 FeatureCache::FeatureCache(std::filesystem::path cache_dir, model::FrozenEncoders& encoders,
                            const GazeDataSource& source)
     : cache_dir_(std::move(cache_dir)), encoders_(encoders), source_(source) {
-  key_ = hash_key(encoders_.identity(), source_.identity());
+  key_ = hash_key(encoders_.feature_identity(), source_.identity());
 }
 
 std::filesystem::path FeatureCache::directory() const {

@@ -2,8 +2,9 @@
 // On-disk cache of frozen CLIP vision tokens, one file per episode.
 //
 // Layout: <cache_dir>/<key>/ep<episode_index>.pt, a torch archive with "frames" [K] int64
-// (ascending) and "tokens" [K,196,Dv] float16. key = 16 hex digits of FNV-1a over the encoder
-// identity (config + weights hash) and the data source identity, so a changed encoder or
+// (ascending) and "tokens" [K,196,Dv] float16. key = 16 hex digits of FNV-1a over the encoder's
+// feature identity (config + weights hash + the precision features are computed in,
+// FrozenEncoders::feature_identity) and the data source identity, so a changed encoder or
 // dataset lands in a fresh directory (the stale one is never read). A file grows when new
 // frames are requested; it is rewritten atomically (temp + rename), so a killed run leaves a
 // valid cache. The cache is shared by runs and sigma sweeps on the same encoder + dataset.

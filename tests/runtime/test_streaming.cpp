@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "core/heatmap.h"
 #include "model/device.h"
+#include "model/preprocess_torch.h"
+#include "model/reduced_precision.h"
 #include "runtime/cue_factory.h"
 #include "runtime/gaze_cue.h"
 #include "runtime/streaming_predictor.h"
@@ -38,9 +40,17 @@ std::vector<ImageRGB8> frames(int n, int w, int h) {
   return out;
 }
 
+StreamingOptions fp32() {
+  StreamingOptions o;
+  o.bf16 = false;
+  return o;
+}
+
 TEST(StreamingPredictor, MatchesTheOfflineWindowForwardEveryFrame) {
   auto run = tiny_run();
-  StreamingPredictor stream(run);
+  StreamingPredictor stream(run, fp32());
+  EXPECT_EQ(stream.dtype(), torch::kFloat32);
+  EXPECT_EQ(stream.kernels(), "cpu fp32");
   const std::string instruction = "pick up the red cup";
   stream.set_instruction(instruction);
   const auto episode = frames(6, 96, 64);  // not 224: exercises the resize
@@ -148,6 +158,56 @@ TEST(CueFactory, BuildsEveryCueBehindOneInterface) {
   EXPECT_THROW(gp::model::parse_device("tpu"), UserError);
   auto factory = make_cue_factory("random", {}, "", "cpu", /*background=*/true);
   EXPECT_EQ(factory()->name(), "random");
+}
+
+// The bf16 path (model/reduced_precision.h) at the ViT-B/16 shape: logits within cosine 0.999 of
+// the float32 path for the same frames, the run's own float32 modules untouched, and a float32
+// stream on the same run still exact. Runs wherever bf16 runs (slowly without AMX/AVX512-BF16).
+TEST(StreamingPredictor, Bf16PathAgreesWithFp32AtTheVitB16Shape) {
+  torch::manual_seed(0);
+  auto encoders = model::FrozenEncoders::make_random_vitb16(1, torch::kCPU);
+  model::PredictorConfig config;
+  model::GazePredictor head(config);
+  head->eval();
+  auto run = std::make_shared<model::PredictorRun>(
+      model::PredictorRun{"", nlohmann::json::object(), config, std::move(encoders), head, 16.0});
+  const auto f = frames(3, 160, 120);
+  torch::InferenceMode guard;
+  const auto text = run->encoders.encode_text("pick up the red cup");
+  auto reduced = model::reduced_precision(*run, torch::kBFloat16);
+  ASSERT_EQ(reduced, model::reduced_precision(*run, torch::kBFloat16));  // made once per run
+  std::vector<torch::Tensor> full, half;
+  model::ClipVisionModel vision = run->encoders.clip().vision;
+  for (const auto& frame : f) {
+    const auto pixels =
+        model::predictor_pixels(torch::from_blob(const_cast<std::uint8_t*>(frame.data.data()),
+                                                 {frame.height, frame.width, 3}, torch::kUInt8),
+                                224);
+    full.push_back(
+        run->head->condition_frame(vision->forward(pixels).last_hidden_state, text.tokens, text.mask));
+    half.push_back(reduced->head->condition_frame(reduced->vision.forward(pixels),
+                                                  text.tokens.to(torch::kBFloat16), text.mask));
+  }
+  const auto logits32 = run->head->fuse_and_decode(torch::stack(full, 1)).flatten();
+  const auto logits16 = reduced->head->fuse_and_decode(torch::stack(half, 1)).to(torch::kFloat32).flatten();
+  EXPECT_EQ(run->head->parameters()[0].scalar_type(), torch::kFloat32);
+  const double cosine = torch::cosine_similarity(logits32, logits16, 0).item<double>();
+  EXPECT_GE(cosine, 0.999);
+  RecordProperty("logits_cosine", std::to_string(cosine));
+
+  if (model::inference_dtype(torch::kCPU) != torch::kBFloat16) GTEST_SKIP() << "no fast bf16 on this CPU";
+  StreamingPredictor b16(run), f32(run, fp32());
+  EXPECT_EQ(b16.dtype(), torch::kBFloat16);
+  EXPECT_NE(b16.kernels().find("bf16"), std::string::npos);
+  b16.set_instruction("pick up the red cup");
+  f32.set_instruction("pick up the red cup");
+  for (const auto& frame : f) {
+    b16.step(frame.view());
+    f32.step(frame.view());
+  }
+  const auto p16 = torch::from_blob(const_cast<float*>(b16.last_probabilities().data()), {224 * 224});
+  const auto p32 = torch::from_blob(const_cast<float*>(f32.last_probabilities().data()), {224 * 224});
+  EXPECT_GE(torch::cosine_similarity(p16, p32, 0).item<double>(), 0.999);
 }
 
 }  // namespace
