@@ -11,6 +11,7 @@
 #include <deque>
 #include <optional>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -28,6 +29,7 @@ using error_code = beast::error_code;
 
 constexpr std::size_t kMaxQueued = 16;
 constexpr std::size_t kReadChunk = 1u << 20;
+constexpr std::size_t kMinReadChunk = 64u << 10;
 
 double seconds_since_epoch(Clock::time_point t) {
   return std::chrono::duration<double>(t.time_since_epoch()).count();
@@ -67,7 +69,8 @@ class UpstreamLink {
   // Sends one request frame (binary). Beast allows one write in flight per stream until its
   // completion handler has run, and a fast upstream can reply before that handler runs; a frame
   // sent meanwhile waits (at most one can: one request is in flight at a time). The link owns
-  // the bytes until they are written. on_error(ec) when a write fails.
+  // the bytes until they are written, then keeps the emptied buffer (its memory) for
+  // take_spare(). on_error(ec) when a write fails.
   template <class OnError>
   void send(beast::flat_buffer frame, OnError on_error) {
     if (writing_) {
@@ -80,6 +83,8 @@ class UpstreamLink {
     ws_.async_write(in_flight_.data(),
                     [this, on_error = std::move(on_error)](error_code e, std::size_t) mutable {
                       writing_ = false;
+                      spare_ = std::move(in_flight_);
+                      spare_.clear();
                       in_flight_ = beast::flat_buffer();
                       if (e) return on_error(e);
                       if (waiting_) {
@@ -89,6 +94,10 @@ class UpstreamLink {
                       }
                     });
   }
+
+  // The buffer of the last frame written, emptied, with its capacity (or an empty buffer): the
+  // session reads the next request into it, so a steady stream of requests allocates nothing.
+  beast::flat_buffer take_spare() { return std::exchange(spare_, beast::flat_buffer()); }
 
   // Reads one frame: handler(ec, bytes, text).
   template <class Handler>
@@ -152,6 +161,7 @@ class UpstreamLink {
   Clock::time_point deadline_{};
   bool writing_ = false;                       // an async_write has not completed yet
   beast::flat_buffer in_flight_;               // the bytes of that write
+  beast::flat_buffer spare_;                   // a written frame's buffer, emptied, for reuse
   std::optional<beast::flat_buffer> waiting_;  // the next frame, sent when it completes
 };
 
@@ -305,8 +315,12 @@ class Session : public std::enable_shared_from_this<Session> {
     const std::size_t limit = opts().max_message_bytes;
     const std::size_t have = client_buffer_.size();
     const std::size_t room = have <= limit ? limit - have + 1 : 1;
+    // Read into the buffer's free capacity when it has some (a recycled request buffer), so a
+    // request of the usual size lands without the buffer growing and copying.
+    const std::size_t free_space = client_buffer_.capacity() - have;
+    const std::size_t chunk = free_space >= kMinReadChunk ? free_space : kReadChunk;
     client_ws_->async_read_some(
-        client_buffer_, std::min(kReadChunk, room),
+        client_buffer_, std::min(chunk, room),
         [self = shared_from_this()](error_code ec, std::size_t) { self->on_client_read(ec); });
   }
 
@@ -329,8 +343,10 @@ class Session : public std::enable_shared_from_this<Session> {
     if (pending_.size() >= kMaxQueued) {
       return fail("more than " + std::to_string(kMaxQueued) + " requests sent without waiting for replies");
     }
+    const std::size_t size = client_buffer_.size();
     pending_.push_back(Pending{std::move(client_buffer_), Clock::now()});
-    client_buffer_ = beast::flat_buffer();
+    client_buffer_ = upstream_.take_spare();
+    if (client_buffer_.capacity() < size) client_buffer_.reserve(size);
     process_next();
     read_client();
   }
