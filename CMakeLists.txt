@@ -43,6 +43,7 @@ foreach(module core io model train runtime serve sim prompt analysis policy clos
     endif()
   endif()
 endforeach()
+add_subdirectory(python)
 add_subdirectory(bench)
 add_subdirectory(src/cli)
 add_subdirectory(fuzz)

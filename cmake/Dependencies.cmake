@@ -5,6 +5,22 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 
+# `pip install .` (scikit-build-core, pyproject.toml): the interpreter pip runs is the one whose
+# torch and pyarrow the Python package links (python/CMakeLists.txt), wherever they are installed;
+# pyarrow's unversioned library links (which the link needs) are made as pyarrow documents.
+set(GP_SKBUILD_TORCH_DIR "")
+set(GP_SKBUILD_ARROW_DIR "")
+if(SKBUILD AND GP_VENV STREQUAL "")
+  execute_process(
+    COMMAND ${Python_EXECUTABLE} -c
+            "import os, sys, torch, pyarrow; pyarrow.create_library_symlinks(); print(sys.prefix); print(os.path.dirname(torch.__file__)); print(os.path.dirname(pyarrow.__file__))"
+    OUTPUT_VARIABLE gp_skbuild OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  string(REPLACE "\n" ";" gp_skbuild "${gp_skbuild}")
+  list(GET gp_skbuild 0 gp_prefix)
+  list(GET gp_skbuild 1 GP_SKBUILD_TORCH_DIR)
+  list(GET gp_skbuild 2 GP_SKBUILD_ARROW_DIR)
+  set(GP_VENV ${gp_prefix} CACHE PATH "" FORCE)
+endif()
 if(GP_VENV STREQUAL "" AND DEFINED ENV{GAZEPROMPT_VENV})
   set(GP_VENV $ENV{GAZEPROMPT_VENV} CACHE PATH "" FORCE)
 endif()
@@ -35,7 +51,9 @@ endforeach()
 # libtorch (from the torch wheel), imported by hand: TorchConfig.cmake insists on configuring
 # CUDA (nvcc, GPU arch detection) even though building against libtorch needs none of it.
 # libtorch_cuda is linked with --no-as-needed when present so CUDA devices register at start-up.
-if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/torch/include/torch/script.h)
+if(GP_SKBUILD_TORCH_DIR)
+  set(GP_TORCH_DIR ${GP_SKBUILD_TORCH_DIR})
+elseif(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/torch/include/torch/script.h)
   set(GP_TORCH_DIR ${GP_SITE_PACKAGES}/torch)
 elseif(DEFINED ENV{GP_TORCH_DIR})
   set(GP_TORCH_DIR $ENV{GP_TORCH_DIR})
@@ -65,8 +83,12 @@ if(GP_TORCH_DIR)
 endif()
 
 # Arrow + Parquet C++ (from the pyarrow wheel; it ships no CMake config).
-if(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/pyarrow/include/arrow/api.h)
+if(GP_SKBUILD_ARROW_DIR)
+  set(GP_ARROW_DIR ${GP_SKBUILD_ARROW_DIR})
+elseif(GP_SITE_PACKAGES AND EXISTS ${GP_SITE_PACKAGES}/pyarrow/include/arrow/api.h)
   set(GP_ARROW_DIR ${GP_SITE_PACKAGES}/pyarrow)
+endif()
+if(GP_ARROW_DIR)
   find_library(GP_ARROW_LIB arrow PATHS ${GP_ARROW_DIR} NO_DEFAULT_PATH REQUIRED)
   find_library(GP_PARQUET_LIB parquet PATHS ${GP_ARROW_DIR} NO_DEFAULT_PATH REQUIRED)
   add_library(gp_arrow INTERFACE)

@@ -36,14 +36,15 @@ function(gp_add_gtest)
   gp_gtest_properties(${T_NAME})
 endfunction()
 
-# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s] [NEEDS_LEROBOT03] [NEEDS_DATATROVE]):
-# a Python test run with the setup environment's interpreter against the built binaries (interop
-# with real peers). Without GP_VENV the test is not registered: a warning, or a configure error
+# gp_add_pytest(NAME name SCRIPT file LABELS labels... [TIMEOUT s] [PYTHONPATH dir] [NEEDS_LEROBOT03]
+# [NEEDS_DATATROVE]): a Python test run with the setup environment's interpreter against the built
+# binaries (interop with real peers); PYTHONPATH: a directory it imports from (the built Python
+# package). Without GP_VENV the test is not registered: a warning, or a configure error
 # under CI=true. NEEDS_LEROBOT03: it also calls lerobot 0.3.2's interpreter (GP_PYTHON_LEROBOT03);
 # NEEDS_DATATROVE: datatrove's (GP_PYTHON_DATATROVE). Without that environment the test is not
 # registered (a configure warning says so; a configure error under CI=true).
 function(gp_add_pytest)
-  cmake_parse_arguments(T "NEEDS_LEROBOT03;NEEDS_DATATROVE" "NAME;SCRIPT;TIMEOUT" "LABELS" ${ARGN})
+  cmake_parse_arguments(T "NEEDS_LEROBOT03;NEEDS_DATATROVE" "NAME;SCRIPT;TIMEOUT;PYTHONPATH" "LABELS" ${ARGN})
   if(GP_PYTHON STREQUAL "")
     if(GP_CI)
       message(FATAL_ERROR "CI=true but no GP_VENV (scripts/setup.sh's Python environment): "
@@ -68,4 +69,7 @@ function(gp_add_pytest)
   add_test(NAME ${T_NAME} COMMAND ${GP_PYTHON} -m pytest -q -x -p no:cacheprovider ${T_SCRIPT})
   set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
     ENVIRONMENT "GP_BIN_DIR=${CMAKE_BINARY_DIR}/bin;GP_SOURCE_DIR=${CMAKE_SOURCE_DIR};GP_PYTHON_LEROBOT03=${GP_PYTHON_LEROBOT03};GP_PYTHON_DATATROVE=${GP_PYTHON_DATATROVE};HF_HUB_OFFLINE=1;TOKENIZERS_PARALLELISM=false")
+  if(T_PYTHONPATH)
+    set_property(TEST ${T_NAME} APPEND PROPERTY ENVIRONMENT "PYTHONPATH=${T_PYTHONPATH}")
+  endif()
 endfunction()

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# clang-format over the project's own C++ (src, tests, bench, fuzz; .clang-format at the root).
+# clang-format over the project's own C++ (src, tests, bench, fuzz, python; .clang-format at the root).
 #   scripts/format.sh          rewrites the files in place
 #   scripts/format.sh --check  changes nothing; lists each file that is not formatted and exits 1
 # The test suite runs the check (ctest `format_check`). Files are the ones git tracks, plus
@@ -10,7 +10,7 @@ cd "$root"
 fmt=${CLANG_FORMAT:-clang-format}
 command -v "$fmt" >/dev/null || { echo "format.sh: $fmt not found (scripts/setup.sh installs clang-format)" >&2; exit 2; }
 mapfile -t files < <(git ls-files --cached --others --exclude-standard -- 'src/*.h' 'src/*.cpp' 'src/*.cu' \
-  'tests/*.h' 'tests/*.cpp' 'bench/*.h' 'bench/*.cpp' 'fuzz/*.h' 'fuzz/*.cpp' | sort -u)
+  'tests/*.h' 'tests/*.cpp' 'bench/*.h' 'bench/*.cpp' 'fuzz/*.h' 'fuzz/*.cpp' 'python/*.h' 'python/*.cpp' | sort -u)
 if [ "${1:-}" = "--check" ]; then
   bad=0
   for f in "${files[@]}"; do

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs everything gazeprompt needs: Debian packages, then a Python environment
 # (libtorch, Arrow/Parquet and the interop peers) in a machine-level cache keyed by
-# requirements.txt, and a second one with lerobot 0.3.2 (the LeRobot v2.1 reader openpi uses)
-# keyed by requirements-lerobot03.txt, and a third with datatrove (the scale-out engine) keyed by
+# requirements.txt, with the Python package's layer (requirements-python.txt) on top, and a
+# second one with lerobot 0.3.2 (the LeRobot v2.1 reader openpi uses) keyed by
+# requirements-lerobot03.txt, and a third with datatrove (the scale-out engine) keyed by
 # requirements-datatrove.txt. Idempotent: a second run only checks and returns.
 # Prints the environments' paths on its last lines (GAZEPROMPT_VENV_DATATROVE=...,
 # GAZEPROMPT_VENV_LEROBOT03=..., then GAZEPROMPT_VENV=...). GP_SKIP_LEROBOT03=1 skips the
@@ -48,6 +49,17 @@ if [ ! -f "$venv/.complete" ]; then
   grep -rlI --exclude-dir=lib "$venv.tmp" "$venv/bin" | xargs -r sed -i "s|$venv.tmp|$venv|g"
   "$venv/bin/python" -c 'import pyarrow; pyarrow.create_library_symlinks()'
   touch "$venv/.complete"
+fi
+
+# The Python package's layer (requirements-python.txt: nanobind, scikit-build-core, gymnasium)
+# installed into the main environment, with its own marker keyed by that file, so changing it
+# neither recreates the main environment nor changes torch's path (and the compile cache). pip
+# writes into the finished environment, so the marker goes last and a killed install reruns.
+pykey=$( (cat "$root/requirements-python.txt"; $py -c 'import sys; print(sys.version)') | sha256sum | cut -c1-16)
+if [ ! -f "$venv/.complete-python-$pykey" ]; then
+  echo "setup: installing the Python package's requirements into $venv" >&2
+  "$venv/bin/pip" install -q -r "$root/requirements-python.txt" >&2
+  touch "$venv/.complete-python-$pykey"
 fi
 
 # A side environment keyed by one requirements file and the Python version, same scheme as the

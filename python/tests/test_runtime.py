@@ -1,0 +1,98 @@
+"""StreamingPredictor and GazeCue on a predictor trained here (tiny encoder, one epoch), against
+`gazeprompt serve --cue gaze` on the same frames (the proxy reports the gaze it drew)."""
+
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+from openpi_client.websocket_client_policy import WebsocketClientPolicy
+
+import gazeprompt as gp
+from conftest import BIN, cli_error
+from serve_peers import Proxy, RecordingUpstream
+
+PROMPT = "stack red bowls"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("runtime")
+    subprocess.run([str(BIN), "sim", "--out", str(tmp / "ds"), "--tasks", "t1", "--episodes-per-task", "2", "--quiet"],
+                   check=True, capture_output=True, timeout=300)
+    subprocess.run([str(BIN), "train", "--dataset", str(tmp / "ds"), "--out", str(tmp / "run"), "--encoder", "tiny",
+                    "--epochs", "1", "--batch", "16", "--warmup", "1", "--lr", "1e-3"],
+                   check=True, capture_output=True, timeout=600)
+    return tmp / "run"
+
+
+def frames(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return [rng.integers(0, 256, (224, 224, 3), dtype=np.uint8) for _ in range(n)]
+
+
+def test_step_matches_the_proxy(run_dir):
+    fs = frames(5)
+    p = gp.StreamingPredictor(run_dir, device="cpu")
+    assert p.device == "cpu" and p.dtype == "Float"
+    p.set_instruction(PROMPT)
+    steps = [p.step(f) for f in fs]
+    for k, s in enumerate(steps):
+        assert s.step_index == steps[0].step_index + k
+        assert 0 <= s.gaze[0] < 224 and 0 <= s.gaze[1] < 224 and 0 < s.confidence <= 1
+        assert set(s.timings) == {"encode_ms", "fuse_ms", "readout_ms"} and s.timings["encode_ms"] > 0
+    probs = p.probabilities()
+    assert probs.shape == (224, 224) and abs(float(probs.sum()) - 1) < 1e-3
+    assert p.text_encodings == 1
+
+    up = RecordingUpstream()
+    proxy = Proxy(up.url, "images/cam_high", cue="gaze", extra=("--predictor", str(run_dir), "--layout", "hwc"))
+    try:
+        client = WebsocketClientPolicy(host=proxy.host, port=proxy.port)
+        for k, f in enumerate(fs):
+            reply = client.infer({"images": {"cam_high": f}, "state": np.zeros(14, np.float32), "prompt": PROMPT})
+            gaze = reply["gazeprompt"]["gaze"]
+            assert np.allclose(gaze, steps[k].gaze, atol=1e-3), (k, gaze, steps[k].gaze)
+            assert reply["gazeprompt"]["confidence"] == pytest.approx(steps[k].confidence, abs=1e-4)
+            want = f.copy()
+            gp.draw_crosshair(want, tuple(gaze))
+            assert up.received[-1]["images"]["cam_high"].tobytes() == want.tobytes()
+    finally:
+        assert proxy.close()
+        up.close()
+
+    # Reset: the same frames give the same steps again.
+    p.reset()
+    again = [p.step(f) for f in fs]
+    assert [s.gaze for s in again] == [s.gaze for s in steps]
+
+
+def test_gaze_cue(run_dir):
+    fs = frames(4, seed=1)
+    p = gp.StreamingPredictor(run_dir)
+    p.set_instruction(PROMPT)
+    want = [p.step(f) for f in fs]
+    cue = gp.GazeCue(run_dir)
+    cue.set_instruction(PROMPT)
+    for k, f in enumerate(fs):
+        xy, conf = cue.next(f, k / 15)
+        assert xy == want[k].gaze and conf == want[k].confidence
+        assert cue.last_step.gaze == xy
+    assert cue.name == "gaze"
+    strict = gp.GazeCue(run_dir, min_confidence=1.0)
+    strict.set_instruction(PROMPT)
+    xy, conf = strict.next(fs[0], 0.0)
+    assert conf is not None and (xy is None) == (conf < 1.0)
+
+
+def test_errors_are_the_clis(tmp_path):
+    missing = tmp_path / "norun"
+    with pytest.raises(gp.UserError) as e:
+        gp.StreamingPredictor(missing)
+    msg = cli_error("serve", "--upstream", "ws://127.0.0.1:9", "--head-key", "images/cam_high", "--cue", "gaze",
+                    "--predictor", missing, "--port", "0")
+    assert str(e.value) == msg
+    with pytest.raises(gp.UserError, match="cuda|CUDA|device"):
+        gp.StreamingPredictor(missing, device="tpu")
+    with pytest.raises(gp.UserError, match="ema_alpha"):
+        gp.StreamingPredictor(missing, ema_alpha=0.0)
