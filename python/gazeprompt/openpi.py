@@ -114,7 +114,8 @@ class GazePromptPolicy(_Base):
         """Computes the cue for obs's head image and draws it into a copy: (original, drawn copy in
         the original layout, record)."""
         original, chw = self._head(obs)
-        hwc = np.ascontiguousarray(np.asarray(original).transpose(1, 2, 0) if chw else original)
+        image = np.asarray(original)
+        hwc = np.array(image.transpose(1, 2, 0) if chw else image, dtype=np.uint8, order="C", copy=True)
         t = self.clock()
         prompt = obs.get("prompt")
         self._stream.observe(t, prompt if isinstance(prompt, str) else None)

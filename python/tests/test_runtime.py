@@ -52,8 +52,8 @@ def test_step_matches_the_proxy(run_dir):
         for k, f in enumerate(fs):
             reply = client.infer({"images": {"cam_high": f}, "state": np.zeros(14, np.float32), "prompt": PROMPT})
             gaze = reply["gazeprompt"]["gaze"]
-            assert np.allclose(gaze, steps[k].gaze, atol=1e-3), (k, gaze, steps[k].gaze)
-            assert reply["gazeprompt"]["confidence"] == pytest.approx(steps[k].confidence, abs=1e-4)
+            assert gaze == list(steps[k].gaze), (k, gaze, steps[k].gaze)  # the same doubles
+            assert reply["gazeprompt"]["confidence"] == steps[k].confidence
             want = f.copy()
             gp.draw_crosshair(want, tuple(gaze))
             assert up.received[-1]["images"]["cam_high"].tobytes() == want.tobytes()
