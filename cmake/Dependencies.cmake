@@ -7,10 +7,11 @@ find_package(PkgConfig REQUIRED)
 
 # `pip install .` (scikit-build-core, pyproject.toml): the interpreter pip runs is the one whose
 # torch and pyarrow the Python package links (python/CMakeLists.txt), wherever they are installed;
-# pyarrow's unversioned library links (which the link needs) are made as pyarrow documents.
+# pyarrow's unversioned library links (which the link needs) are made as pyarrow documents. Recomputed
+# at every configure: a kept build-pip/ may have been configured by another environment.
 set(GP_SKBUILD_TORCH_DIR "")
 set(GP_SKBUILD_ARROW_DIR "")
-if(SKBUILD AND GP_VENV STREQUAL "")
+if(SKBUILD)
   execute_process(
     COMMAND ${Python_EXECUTABLE} -c
             "import os, sys, torch, pyarrow; pyarrow.create_library_symlinks(); print(sys.prefix); print(os.path.dirname(torch.__file__)); print(os.path.dirname(pyarrow.__file__))"

@@ -9,6 +9,7 @@ installed into the fresh environment's own site-packages."""
 import os
 import pathlib
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -26,6 +27,12 @@ def test_pip_install_and_readme_example(tmp_path):
     env.pop("PYTHONPATH", None)
     env.setdefault("CCACHE_DIR", "/var/cache/gazeprompt/ccache")
     env["CCACHE_BASEDIR"], env["CCACHE_NOHASHDIR"] = str(SOURCE), "1"
+    # The normal build's compiler, CMake and flags (-Werror), so the compile hits its ccache
+    # entries (a different CMake orders the flags differently); two jobs.
+    env.setdefault("SKBUILD_CMAKE_DEFINE", "GP_WERROR=ON")
+    env.setdefault("CMAKE_EXECUTABLE", shutil.which("cmake", path="/usr/bin") or "cmake")
+    env.setdefault("CXX", "/usr/bin/c++")
+    env.setdefault("CMAKE_BUILD_PARALLEL_LEVEL", "2")
     r = subprocess.run([str(py), "-m", "pip", "install", "--no-build-isolation", str(SOURCE)], env=env,
                        capture_output=True, text=True, timeout=7200)
     assert r.returncode == 0, r.stdout[-5000:] + r.stderr[-5000:]
