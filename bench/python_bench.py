@@ -5,9 +5,10 @@ the same C++ call looped in C++ inside the same process, so both see the same ma
       draw_crosshair looped in C++ (_core._bench_draw_crosshair), and an OpenCV-Python crosshair
       (two cv2.line, one cv2.circle on an overlay, cv2.addWeighted for the opacity: the usual way
       to draw a translucent crosshair with OpenCV);
-  StreamingPredictor.step on a 224x224 frame (CPU, float32): from Python, and the C++ step looped
-      in C++ (StreamingPredictor._bench_step), alternated in rounds; the overhead is the median
-      per-round difference.
+  StreamingPredictor.step on a 224x224 frame (CPU, float32, a tiny-encoder run): the overhead is,
+      per call, the Python wall time of step() and reading its result minus the C++ step's own
+      time in that call (timed inside the binding); median and 90th percentile over the steps.
+      The C++ step looped in C++ (StreamingPredictor._bench_step) is printed beside it.
 
 Usage: PYTHONPATH=build/python python bench/python_bench.py [--run RUN_DIR] [--json]
 Without --run, a tiny-encoder predictor is trained first with the built CLI (GP_BIN_DIR or
@@ -73,26 +74,28 @@ def train_tiny(tmp):
     return tmp / "run"
 
 
-def bench_step(run, rounds=15, n=20):
+def bench_step(run, steps=300):
+    """Per step: the wall time of p.step(frame) plus reading gaze, confidence and timings, paired
+    with the C++ step's own duration in that same call (timed inside the binding), so the step's
+    variance under load cancels; also the C++ step looped in C++ (_bench_step) for reference."""
     p = gp.StreamingPredictor(run, device="cpu", bf16=False)
     p.set_instruction("stack red bowls")
     frame = np.random.default_rng(1).integers(0, 256, (224, 224, 3), dtype=np.uint8)
     for _ in range(5):
         p.step(frame)
-
-    def py_step():
+    wall, over = [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
         s = p.step(frame)
-        return s.gaze, s.confidence, s.timings
-
-    py, cpp = [], []
-    for _ in range(rounds):
-        py.append(per_call(py_step, n))
-        cpp.append(p._bench_step(frame, n))
-    diffs = [a - b for a, b in zip(py, cpp)]
-    return {"name": "python/streaming_step_tiny_cpu_fp32", "python_us": statistics.median(py) * 1e6,
-            "cpp_us": statistics.median(cpp) * 1e6, "overhead_us": statistics.median(diffs) * 1e6,
-            "overhead_us_min": min(diffs) * 1e6, "overhead_us_max": max(diffs) * 1e6, "rounds": rounds,
-            "steps_per_round": n}
+        s.gaze, s.confidence, s.timings
+        t1 = time.perf_counter()
+        wall.append(t1 - t0)
+        over.append(t1 - t0 - p._last_step_seconds)
+    cpp = p._bench_step(frame, 50)
+    over.sort()
+    return {"name": "python/streaming_step_tiny_cpu_fp32", "python_us": statistics.median(wall) * 1e6,
+            "cpp_us": cpp * 1e6, "overhead_us": statistics.median(over) * 1e6,
+            "overhead_us_min": over[0] * 1e6, "overhead_us_max": over[int(0.9 * len(over))] * 1e6, "steps": steps}
 
 
 def main():
@@ -112,7 +115,7 @@ def main():
         else:
             extra = f", OpenCV-Python {r['opencv_python_us']:.2f} us" if "opencv_python_us" in r else ""
             print(f"{r['name']}: Python {r['python_us']:.2f} us, C++ {r['cpp_us']:.2f} us, overhead "
-                  f"{r['overhead_us']:.2f} us (rounds {r['overhead_us_min']:.2f}..{r['overhead_us_max']:.2f}){extra}; "
+                  f"{r['overhead_us']:.2f} us ({r['overhead_us_min']:.2f}..{r['overhead_us_max']:.2f}){extra}; "
                   f"load {load[0]:.2f}")
     return 0
 

@@ -38,6 +38,7 @@ struct PyStreamingPredictor {
   std::shared_ptr<model::PredictorRun> run;
   std::unique_ptr<runtime::StreamingPredictor> predictor;
   std::mutex mutex;
+  double last_step_seconds = 0.0;  // the last step()'s C++ call alone (bench/python_bench.py)
   PyStreamingPredictor(const fs::path& run_dir, const std::string& device, bool bf16, double ema_alpha) {
     check_alpha(ema_alpha);
     run = load_run(run_dir, device);
@@ -108,9 +109,14 @@ void register_runtime(nb::module_& m) {
             frame_in(frame, "frame", in);
             nb::gil_scoped_release release;
             std::lock_guard lock(self.mutex);
-            return self.predictor->step(in.view);
+            const auto t0 = std::chrono::steady_clock::now();
+            runtime::GazeStep result = self.predictor->step(in.view);
+            self.last_step_seconds =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            return result;
           },
           nb::arg("frame"), "One step on an RGB frame (uint8 HWC, any size) -> GazeStep.")
+      .def_ro("_last_step_seconds", &PyStreamingPredictor::last_step_seconds)
       .def(
           "reset",
           [](PyStreamingPredictor& self) {
