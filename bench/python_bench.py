@@ -8,7 +8,10 @@ the same C++ call looped in C++ inside the same process, so both see the same ma
   StreamingPredictor.step on a 224x224 frame (CPU, float32, a tiny-encoder run): the overhead is,
       per call, the Python wall time of step() and reading its result minus the C++ step's own
       time in that call (timed inside the binding); median and 90th percentile over the steps.
-      The C++ step looped in C++ (StreamingPredictor._bench_step) is printed beside it.
+      The C++ step looped in C++ (StreamingPredictor._bench_step) is printed beside it;
+  a long call that is not the predictor (the C++ crosshair looped ~50 ms inside one call), with
+      the same overhead measure: the share of the step's overhead that any long GIL-released call
+      pays on return to the interpreter.
 
 Usage: PYTHONPATH=build/python python bench/python_bench.py [--run RUN_DIR] [--json]
 Without --run, a tiny-encoder predictor is trained first with the built CLI (GP_BIN_DIR or
@@ -91,11 +94,37 @@ def bench_step(run, steps=300):
         t1 = time.perf_counter()
         wall.append(t1 - t0)
         over.append(t1 - t0 - p._last_step_seconds)
+    first, again = [], []  # reading the result right after a step (cold caches), and again
+    for _ in range(30):
+        s = p.step(frame)
+        t0 = time.perf_counter()
+        s.gaze, s.confidence, s.timings
+        t1 = time.perf_counter()
+        s.gaze, s.confidence, s.timings
+        first.append(t1 - t0)
+        again.append(time.perf_counter() - t1)
     cpp = p._bench_step(frame, 50)
     over.sort()
     return {"name": "python/streaming_step_tiny_cpu_fp32", "python_us": statistics.median(wall) * 1e6,
             "cpp_us": cpp * 1e6, "overhead_us": statistics.median(over) * 1e6,
-            "overhead_us_min": over[0] * 1e6, "overhead_us_max": over[int(0.9 * len(over))] * 1e6, "steps": steps}
+            "overhead_us_min": over[0] * 1e6, "overhead_us_max": over[int(0.9 * len(over))] * 1e6, "steps": steps,
+            "read_result_first_us": statistics.median(first) * 1e6, "read_result_again_us": statistics.median(again) * 1e6}
+
+
+def bench_long_call(calls=60, n=6000):
+    """The same overhead measure around a long GIL-released call that is not the predictor: the
+    C++ crosshair looped n times in C++ (about as long as a tiny-run step); what remains beyond
+    the C++ time is the cost of coming back to the interpreter after a long call."""
+    img = np.zeros((224, 224, 3), np.uint8)
+    over = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        per = _core._bench_draw_crosshair(img, (100.5, 100.5), n)
+        over.append(time.perf_counter() - t0 - per * n)
+    over.sort()
+    return {"name": "python/return_after_long_cpp_call", "python_us": float("nan"), "cpp_us": per * n * 1e6,
+            "overhead_us": statistics.median(over) * 1e6, "overhead_us_min": over[0] * 1e6,
+            "overhead_us_max": over[int(0.9 * len(over))] * 1e6, "calls": calls}
 
 
 def main():
@@ -107,6 +136,7 @@ def main():
     with tempfile.TemporaryDirectory(prefix="gp_pybench_") as tmp:
         run = pathlib.Path(a.run) if a.run else train_tiny(pathlib.Path(tmp))
         results.append(bench_step(run))
+    results.append(bench_long_call())
     load = os.getloadavg()
     for r in results:
         r["loadavg_1m"] = round(load[0], 2)
@@ -114,6 +144,9 @@ def main():
             print(json.dumps(r))
         else:
             extra = f", OpenCV-Python {r['opencv_python_us']:.2f} us" if "opencv_python_us" in r else ""
+            if "read_result_first_us" in r:
+                extra = (f"; reading gaze/confidence/timings right after a step {r['read_result_first_us']:.2f} us, "
+                         f"again {r['read_result_again_us']:.2f} us")
             print(f"{r['name']}: Python {r['python_us']:.2f} us, C++ {r['cpp_us']:.2f} us, overhead "
                   f"{r['overhead_us']:.2f} us ({r['overhead_us_min']:.2f}..{r['overhead_us_max']:.2f}){extra}; "
                   f"load {load[0]:.2f}")
