@@ -304,18 +304,66 @@ void register_data(nb::module_& m) {
           "{'images': {'cam_high', 'cam_left_wrist', 'cam_right_wrist'}: uint8 HWC, 'state': float32 (14,), "
           "'instruction': str}")
       .def_prop_ro(
-          "state", [](PyWorld& self) { return state_array(self.world.state()); }, nb::rv_policy::automatic)
-      .def("success", [](PyWorld& self) { return self.world.success(); })
-      .def("progress", [](PyWorld& self) { return self.world.progress(); })
-      .def("done", [](PyWorld& self) { return self.world.done(); })
-      .def_prop_ro("steps", [](PyWorld& self) { return self.world.steps(); })
-      .def_prop_ro("time_s", [](PyWorld& self) { return self.world.time_s(); })
-      .def_prop_ro("stages_reached", [](PyWorld& self) { return self.world.stages_reached(); })
-      .def_prop_ro("stages_total", [](PyWorld& self) { return self.world.stages_total(); })
-      .def_prop_ro("time_limit_steps", [](PyWorld& self) { return self.world.time_limit_steps(); })
-      .def_prop_ro("instruction", [](PyWorld& self) { return self.world.instruction(); })
-      .def_prop_ro("seed", [](PyWorld& self) { return self.world.seed(); })
-      .def("describe", [](PyWorld& self) { return to_python(self.world.describe()); });
+          "state",
+          [](PyWorld& self) {
+            std::lock_guard lock(self.mutex);
+            return state_array(self.world.state());
+          },
+          nb::rv_policy::automatic)
+      .def("success",
+           [](PyWorld& self) {
+             std::lock_guard lock(self.mutex);
+             return self.world.success();
+           })
+      .def("progress",
+           [](PyWorld& self) {
+             std::lock_guard lock(self.mutex);
+             return self.world.progress();
+           })
+      .def("done",
+           [](PyWorld& self) {
+             std::lock_guard lock(self.mutex);
+             return self.world.done();
+           })
+      .def_prop_ro("steps",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.steps();
+                   })
+      .def_prop_ro("time_s",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.time_s();
+                   })
+      .def_prop_ro("stages_reached",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.stages_reached();
+                   })
+      .def_prop_ro("stages_total",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.stages_total();
+                   })
+      .def_prop_ro("time_limit_steps",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.time_limit_steps();
+                   })
+      .def_prop_ro("instruction",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.instruction();
+                   })
+      .def_prop_ro("seed",
+                   [](PyWorld& self) {
+                     std::lock_guard lock(self.mutex);
+                     return self.world.seed();
+                   })
+      .def("describe", [](PyWorld& self) {
+        std::lock_guard lock(self.mutex);
+        return to_python(self.world.describe());
+      });
 
   nb::class_<sim::Expert>(m, "SimExpert",
                           "The scripted operator's commanded joints for an episode (open loop, as recorded).")

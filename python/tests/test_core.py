@@ -133,7 +133,15 @@ def test_cue_stream_draws_like_draw_crosshair():
     assert stream.instruction == "stack red bowls"
 
 
-def test_gil_is_released_during_cpp_work():
+@pytest.mark.parametrize("call", ["crosshair_loop", "read_frames", "world_steps"])
+def test_gil_is_released_during_cpp_work(call, sim_dataset):
+    """Another Python thread runs while a long C++ call is in progress (it could not, were the GIL held)."""
+    world = gp.SimWorld("t6", 2**31, head_size=2048)
+    work = {
+        "crosshair_loop": lambda: gp._core._bench_draw_crosshair(noise(), (50.0, 50.0), 20000),
+        "read_frames": lambda: gp.read_frames(sim_dataset, 0),
+        "world_steps": lambda: world.observe(),  # renders three views, the head at 2048 px
+    }[call]
     ticks = []
     stop = threading.Event()
 
@@ -146,13 +154,12 @@ def test_gil_is_released_during_cpp_work():
     t.start()
     time.sleep(0.01)
     start = time.perf_counter()
-    gp.gaussian_target((1000.0, 1000.0), 50.0, 3000, 3000)  # ~0.1 s of C++
+    work()
     end = time.perf_counter()
     stop.set()
     t.join()
-    assert end - start > 0.02
     during = [x for x in ticks if start < x < end]
-    assert len(during) >= 3, (end - start, len(during))
+    assert end - start > 0.01 and len(during) >= 3, (call, end - start, len(during))
 
 
 def test_user_error_messages_are_the_clis(tmp_path):
