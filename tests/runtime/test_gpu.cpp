@@ -57,9 +57,10 @@ void compare_devices(bool bf16, double gaze_tol, double conf_tol) {
     for (auto& p : f.data) p = static_cast<std::uint8_t>(rng());
     frames.push_back(std::move(f));
   }
-  StreamingOptions so;
+  StreamingOptions so, reference;
   so.bf16 = bf16;
-  StreamingPredictor cpu(tiny_run(torch::kCPU), so), cuda(tiny_run(torch::kCUDA), so);
+  reference.bf16 = false;  // CUDA (fp32 or bf16) against the CPU's float32 step
+  StreamingPredictor cpu(tiny_run(torch::kCPU), reference), cuda(tiny_run(torch::kCUDA), so);
   cpu.set_instruction("stack the yellow bowls");
   cuda.set_instruction("stack the yellow bowls");
   double worst_gaze = 0.0, worst_conf = 0.0;
