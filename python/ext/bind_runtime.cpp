@@ -134,8 +134,11 @@ void register_runtime(nb::module_& m) {
       .def_prop_ro("instruction", [](PyStreamingPredictor& self) { return self.predictor->instruction(); })
       .def_prop_ro("device", [](PyStreamingPredictor& self) { return self.predictor->device().str(); })
       .def_prop_ro(
-          "dtype",
-          [](PyStreamingPredictor& self) { return std::string(c10::toString(self.predictor->dtype())); })
+          "dtype", [](PyStreamingPredictor& self) { return model::dtype_name(self.predictor->dtype()); },
+          "\"bf16\" where the device has fast bf16 and bf16=True, else \"fp32\".")
+      .def_prop_ro(
+          "kernels", [](PyStreamingPredictor& self) { return self.predictor->kernels(); },
+          "What runs the step, e.g. \"cpu bf16 (oneDNN, amx_bf16)\" or \"cpu fp32\".")
       .def_prop_ro("text_encodings",
                    [](PyStreamingPredictor& self) { return self.predictor->text_encodings(); })
       .def(

@@ -34,7 +34,8 @@ def frames(n, seed=0):
 def test_step_matches_the_proxy(run_dir):
     fs = frames(5)
     p = gp.StreamingPredictor(run_dir, device="cpu")
-    assert p.device == "cpu" and p.dtype == "Float"
+    assert p.device == "cpu" and p.dtype in ("fp32", "bf16") and p.dtype in p.kernels
+    assert gp.StreamingPredictor(run_dir, device="cpu", bf16=False).kernels == "cpu fp32"
     p.set_instruction(PROMPT)
     steps = [p.step(f) for f in fs]
     for k, s in enumerate(steps):
