@@ -27,6 +27,14 @@ def time_ref(model, batch, dtype, reps):
     return statistics.median(samples)
 
 
+def ours(args, name, batch):
+    """One record of `gazeprompt bench model` for `name`."""
+    out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
+                          "--json", "--filter", name, "--repetitions", str(args.small_reps) if batch == 1 else "0"],
+                         capture_output=True, text=True, check=True).stdout
+    return [json.loads(line) for line in out.splitlines() if line.startswith("{")][0]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default="build/bin/gazeprompt")
@@ -46,10 +54,7 @@ def main():
         for batch in [int(b) for b in args.batches.split(",")]:
             name = f"clip_vision_b16/cpu/{dt}/b{batch}"
             # gazeprompt first, then the reference, per measurement, to share machine conditions.
-            out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
-                                  "--json", "--filter", name, "--repetitions", str(args.small_reps) if batch == 1 else "0"],
-                                 capture_output=True, text=True, check=True).stdout
-            rec = [json.loads(line) for line in out.splitlines() if line.startswith("{")][0]
+            rec = ours(args, name, batch)
             ref_ns = time_ref(model, batch, dtype, args.small_reps if batch == 1 else args.big_reps)
             ours_ns = rec["median"]
             row = dict(name=name, gazeprompt_ms=ours_ns / 1e6, transformers_ms=ref_ns / 1e6,
@@ -63,10 +68,7 @@ def main():
     # measured after them in the same run.
     for batch in [int(b) for b in args.batches.split(",")]:
         name = f"clip_vision_b16_fast/cpu/bf16/b{batch}"
-        out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
-                              "--json", "--filter", name, "--repetitions", str(args.small_reps) if batch == 1 else "0"],
-                             capture_output=True, text=True, check=True).stdout
-        rec = [json.loads(line) for line in out.splitlines() if line.startswith("{")][0]
+        rec = ours(args, name, batch)
         ref16, ref32 = by[f"clip_vision_b16/cpu/bf16/b{batch}"], by[f"clip_vision_b16/cpu/fp32/b{batch}"]
         row = dict(name=name, gazeprompt_ms=rec["median"] / 1e6, transformers_ms=ref16["transformers_ms"],
                    speedup_vs_ref=ref16["transformers_ms"] / (rec["median"] / 1e6),

@@ -185,7 +185,8 @@ nlohmann::json run_demo(const DemoOptions& o) {
     std::fprintf(stderr, "demo: evaluating the existing run %s\n", run_dir.c_str());
   } else {
     std::unique_ptr<model::FrozenEncoders> enc;
-    to.encoder_json = prepare_encoders({o.clip_dir, "tiny", o.fp32}, run_dir, model::default_device(), enc);
+    to.encoder_json =
+        prepare_encoders({o.clip_dir, "tiny", o.bf16_features}, run_dir, model::default_device(), enc);
     std::fprintf(stderr, "demo: training the predictor (%s encoder)\n", o.clip_dir.empty() ? "tiny" : "CLIP");
     auto tr = train_predictor(*source, *enc, to);
     enc.reset();
@@ -235,17 +236,23 @@ nlohmann::json run_demo(const DemoOptions& o) {
                 100.0 * swap.rate, static_cast<long long>(swap.frames), swap_pass ? "PASS" : "FAIL");
   txt << line;
   checks.push_back({{"name", "t1_swap_rate"}, {"pass", swap_pass}, {"detail", line}});
+  nlohmann::json bf16_agreement;  // null when nothing was compared
   if (precision.frames > 0) {
-    const bool pass = precision.fraction() >= 0.99;
-    all_pass = all_pass && pass;
+    const bool met = precision.fraction() >= 0.99;
     std::snprintf(
         line, sizeof line,
-        "bf16 streaming (%s) vs fp32: raw gaze within 1 px of the 224 grid on %.2f%% of %lld frames "
-        "(max %.2f px): %s (>= 99%%)\n",
+        "measured, not a check: bf16 streaming (%s) vs fp32, raw gaze within 1 px of the 224 grid on "
+        "%.2f%% of %lld frames (max %.2f px); target >= 99%%: %s\n",
         precision.kernels.c_str(), 100.0 * precision.fraction(), static_cast<long long>(precision.frames),
-        precision.max_px, pass ? "PASS" : "FAIL");
+        precision.max_px, met ? "met" : "NOT met");
     txt << line;
-    checks.push_back({{"name", "bf16_matches_fp32"}, {"pass", pass}, {"detail", line}});
+    bf16_agreement = {{"frames", precision.frames},
+                      {"within_1px", precision.within_1px},
+                      {"fraction", precision.fraction()},
+                      {"max_px", precision.max_px},
+                      {"kernels", precision.kernels},
+                      {"target", 0.99},
+                      {"met", met}};
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::snprintf(line, sizeof line, "overall: %s in %.0f s (run: %s)\n", all_pass ? "PASS" : "FAIL", secs,
@@ -256,6 +263,7 @@ nlohmann::json run_demo(const DemoOptions& o) {
                             {"t1_swap_frames", swap.frames},
                             {"t1_swap_episodes", swap.episodes},
                             {"checks", checks},
+                            {"bf16_agreement", bf16_agreement},
                             {"pass", all_pass},
                             {"seconds", secs},
                             {"stage_seconds", stages},

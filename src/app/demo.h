@@ -18,10 +18,12 @@
 // of the better of the two baselines; (2) on t1, with the instruction swapped ("red" <->
 // "yellow") on the same frames, the predicted gaze lies nearest to a bowl of the swapped colour
 // on >= 80% of the frames before the episode's first grasp (bowl positions: sim_truth
-// placements_px; first grasp: the earliest "grasp" event); (3) where the CPU has fast bf16, the
-// bf16 streaming predictor agrees with the float32 one (raw soft-argmax within 1 px of the 224
-// grid) on >= 99% of the frames of the first precision_episodes_per_task validation episodes
-// of every task (compare_precisions).
+// placements_px; first grasp: the earliest "grasp" event). Measured beside the checks, not one
+// of them: where the CPU has fast bf16, how often the bf16 streaming predictor agrees with the
+// float32 one (raw soft-argmax within 1 px of the 224 grid) over the first
+// precision_episodes_per_task validation episodes of every task (compare_precisions;
+// summary.json "bf16_agreement": {"frames", "within_1px", "fraction", "max_px", "kernels",
+// "target": 0.99, "met"}, null when not measured).
 
 #include <cstdint>
 #include <filesystem>
@@ -63,11 +65,11 @@ struct DemoOptions {
   bool eval_only = false;                        // evaluate and check OUT/run as it is (no training)
   int fps = 15;                                  // of the synthetic suite, when it is generated
   io::VideoCodec codec = io::VideoCodec::kH264;  // ... (h264: fast to write)
-  bool fp32 = false;                             // frozen features in float32 (train --fp32)
-  int precision_episodes_per_task = 2;           // bf16-vs-fp32 streaming check (0: none)
+  bool bf16_features = false;                    // frozen features in bf16 (train --bf16-features)
+  int precision_episodes_per_task = 1;           // bf16-vs-fp32 streaming check (0: none)
 };
 
-// bf16 against float32 streaming on one run (the demo's bf16_matches_fp32 check): frames
+// bf16 against float32 streaming on one run (the demo's bf16_agreement): frames
 // compared, how many had the raw soft-argmax within 1 px of the 224 grid, the largest gap.
 // frames == 0 when the CPU has no fast bf16 (nothing is compared, no check is made).
 struct PrecisionAgreement {

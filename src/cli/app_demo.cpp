@@ -33,9 +33,10 @@ const bool registered = gp::cli::register_command(
           ->check(CLI::NonNegativeNumber)
           ->capture_default_str();
       app.add_flag("--progress", o->progress, "progress bar even without a TTY");
-      app.add_flag("--fp32", o->fp32,
-                   "compute the frozen features in float32 (default: bf16 where the CPU has AMX-BF16 / "
-                   "AVX512-BF16, or on CUDA)");
+      app.add_flag("--bf16-features", o->bf16_features,
+                   "compute the frozen features in bf16 (FastClipVision; where the CPU has AMX-BF16 / "
+                   "AVX512-BF16, or on CUDA): faster, but it degraded the tiny-encoder demo predictor "
+                   "(docs/performance.md)");
       app.add_option("--fps", o->fps, "frame rate of the synthetic suite (when it is generated)")
           ->check(CLI::Range(1, 120))
           ->capture_default_str();

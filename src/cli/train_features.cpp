@@ -40,9 +40,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--clip", o->f.clip_dir, "CLIP ViT-B/16 snapshot directory (real weights)");
       app.add_option("--encoder", o->f.encoder, "'tiny': seeded random small CLIP, as train --encoder")
           ->capture_default_str();
-      app.add_flag("--fp32", o->f.fp32,
-                   "compute the frozen features in float32 (default: bf16 where the CPU has AMX-BF16 / "
-                   "AVX512-BF16, or on CUDA)");
+      app.add_flag("--bf16-features", o->f.bf16_features,
+                   "compute the frozen features in bf16 (FastClipVision; where the CPU has AMX-BF16 / "
+                   "AVX512-BF16, or on CUDA): faster, but it degraded the tiny-encoder demo predictor "
+                   "(docs/performance.md)");
       app.add_option("--camera", o->f.camera, "head camera key (default: the cam_high/head camera)");
       app.add_option("--shard", o->shard,
                      "I/N: only the I-th of N contiguous episode ranges (docs/scale-out.md)")

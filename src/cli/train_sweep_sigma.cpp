@@ -41,9 +41,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--sigmas", o->sigmas, "comma-separated sigmas in grid cells")->capture_default_str();
       app.add_option("--clip", o->encoder.clip_dir, "CLIP ViT-B/16 snapshot directory");
       app.add_option("--encoder", o->encoder.encoder, "'tiny' (default without --clip)");
-      app.add_flag("--fp32", o->encoder.fp32,
-                   "compute the frozen features in float32 (default: bf16 where the CPU has AMX-BF16 / "
-                   "AVX512-BF16, or on CUDA)");
+      app.add_flag("--bf16-features", o->encoder.bf16,
+                   "compute the frozen features in bf16 (FastClipVision; where the CPU has AMX-BF16 / "
+                   "AVX512-BF16, or on CUDA): faster, but it degraded the tiny-encoder demo predictor "
+                   "(docs/performance.md)");
       app.add_option("--seed", o->train.seed, "seed")->capture_default_str();
       app.add_option("--epochs", o->train.epochs, "maximum epochs")->capture_default_str();
       app.add_option("--lr", o->train.lr, "peak learning rate")->capture_default_str();

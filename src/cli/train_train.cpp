@@ -42,9 +42,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--out", o->out, "run directory to write")->required();
       app.add_option("--clip", o->encoder.clip_dir, "CLIP ViT-B/16 snapshot directory (real weights)");
       app.add_option("--encoder", o->encoder.encoder, "'tiny': seeded random small CLIP, saved into the run");
-      app.add_flag("--fp32", o->encoder.fp32,
-                   "compute the frozen features in float32 (default: bf16 where the CPU has AMX-BF16 / "
-                   "AVX512-BF16, or on CUDA)");
+      app.add_flag("--bf16-features", o->encoder.bf16,
+                   "compute the frozen features in bf16 (FastClipVision; where the CPU has AMX-BF16 / "
+                   "AVX512-BF16, or on CUDA): faster, but it degraded the tiny-encoder demo predictor "
+                   "(docs/performance.md)");
       app.add_option("--cache", o->cache, "feature cache root (default: <out>/../feature-cache)");
       app.add_option("--camera", o->camera, "head camera key (default: the cam_high/head camera)");
       app.add_option("--sigma", o->train.sigma, "Gaussian target sigma in 224-grid cells")

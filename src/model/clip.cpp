@@ -339,8 +339,7 @@ ClipVisionModelImpl::ClipVisionModelImpl(ClipVisionConfig config) : config_(std:
       torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_size}).eps(c.layer_norm_eps)));
 }
 
-ClipOutput ClipVisionModelImpl::forward(const torch::Tensor& pixel_values) {
-  const auto& c = config_;
+void check_pixel_values(const ClipVisionConfig& c, const torch::Tensor& pixel_values) {
   if (pixel_values.dim() != 4 || pixel_values.size(1) != c.num_channels ||
       pixel_values.size(2) != c.image_size || pixel_values.size(3) != c.image_size) {
     std::ostringstream os;
@@ -348,6 +347,11 @@ ClipOutput ClipVisionModelImpl::forward(const torch::Tensor& pixel_values) {
        << c.image_size << "], got " << pixel_values.sizes();
     throw UserError(os.str());
   }
+}
+
+ClipOutput ClipVisionModelImpl::forward(const torch::Tensor& pixel_values) {
+  const auto& c = config_;
+  check_pixel_values(c, pixel_values);
   const auto& w = embeddings->patch_embedding->weight;
   auto x = pixel_values.to(w.device(), w.scalar_type());
   auto h = pre_layrnorm(embeddings(x));             // [B, 1+P, D]

@@ -88,6 +88,9 @@ ClipConfig tiny_clip_config();
 // config.json's legacy pad 1 / bos 0 / eos 2 ids.
 ClipConfig vit_b16_config();
 
+// gp::UserError unless pixel_values is [B, num_channels, image_size, image_size].
+void check_pixel_values(const ClipVisionConfig& config, const torch::Tensor& pixel_values);
+
 struct ClipOutput {
   torch::Tensor last_hidden_state;  // vision [B, 1+P, D]; text [B, T, D]
   torch::Tensor pooled;             // [B, D]

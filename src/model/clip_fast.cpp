@@ -1,7 +1,6 @@
 #include "model/clip_fast.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "core/error.h"
 
@@ -50,13 +49,7 @@ FastClipVision::FastClipVision(const ClipVisionModel& source, torch::Dtype dtype
 
 torch::Tensor FastClipVision::forward(const torch::Tensor& pixel_values) const {
   const auto& c = config_;
-  if (pixel_values.dim() != 4 || pixel_values.size(1) != c.num_channels ||
-      pixel_values.size(2) != c.image_size || pixel_values.size(3) != c.image_size) {
-    std::ostringstream os;
-    os << "CLIP vision: pixel_values must be [B, " << c.num_channels << ", " << c.image_size << ", "
-       << c.image_size << "], got " << pixel_values.sizes();
-    throw UserError(os.str());
-  }
+  check_pixel_values(c, pixel_values);
   const auto b = pixel_values.size(0);
   const auto g = c.image_size / c.patch_size, p = c.patch_size, d = c.hidden_size;
   const auto t = 1 + g * g;

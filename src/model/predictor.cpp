@@ -166,7 +166,14 @@ torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) {
   // Channels-last lets oneDNN's convolutions skip their layout reorders (inference only, so
   // training keeps the kernels its runs were measured with).
   if (!is_training()) map = map.contiguous(torch::MemoryFormat::ChannelsLast);
-  return upsampler_->forward(map).squeeze(1).contiguous();  // [B,224,224]
+  // Each stage runs in its own weights' dtype, so a reduced-precision copy can keep its last
+  // convolution (the logits) in float32 (copy_head, model/reduced_precision.h).
+  torch::Tensor y = map;
+  for (auto& stage : *upsampler_) {
+    if (const auto* conv = stage.ptr()->as<torch::nn::Conv2dImpl>()) y = y.to(conv->weight.scalar_type());
+    y = stage.forward(y);
+  }
+  return y.squeeze(1).contiguous();  // [B,224,224]
 }
 
 torch::Tensor GazePredictorImpl::forward(const torch::Tensor& vision_tokens, const torch::Tensor& text_tokens,

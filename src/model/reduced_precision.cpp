@@ -12,6 +12,11 @@ GazePredictor copy_head(const GazePredictor& head, torch::Dtype dtype, torch::De
   auto source_buffers = head->named_buffers(true);
   for (auto& b : copy->named_buffers(true)) b.value().copy_(source_buffers[b.key()]);
   copy->to(device, dtype);
+  // The last convolution makes the logits: in float32, so that the softmax and the 3x3 readout
+  // see them unrounded (bf16 keeps 8 mantissa bits, enough to swap two near-equal peaks).
+  for (auto& m : copy->modules(false)) {
+    if (auto* conv = m->as<torch::nn::Conv2dImpl>()) conv->to(device, torch::kFloat32);
+  }
   copy->eval();
   return copy;
 }

@@ -30,7 +30,8 @@ struct ReducedPrecision {
 // same dtype return them; another dtype replaces them).
 std::shared_ptr<ReducedPrecision> reduced_precision(PredictorRun& run, torch::Dtype dtype);
 
-// A copy of `head` (same config and weights) in `dtype` on `device`, eval mode.
+// A copy of `head` (same config and weights) in `dtype` on `device`, eval mode; its final 3x3
+// convolution (the only Conv2d: it makes the logits) stays float32, so the logits are float32.
 GazePredictor copy_head(const GazePredictor& head, torch::Dtype dtype, torch::Device device);
 
 }  // namespace gp::model

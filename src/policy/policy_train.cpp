@@ -104,7 +104,6 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   // --- encoders, text, normalisation ---
   train::EncoderChoice choice;
   choice.clip_dir = o.clip_dir;
-  choice.fp32 = true;  // the policy uses the text tower only; no bf16 vision copy is needed
   std::unique_ptr<model::FrozenEncoders> encoders;
   const auto encoder_json = train::prepare_encoders(choice, o.out, torch::kCPU, encoders);
   cfg.text_width = static_cast<int>(encoders->text_width());

@@ -21,7 +21,7 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
                                 torch::Device device, std::unique_ptr<model::FrozenEncoders>& out) {
   if (!choice.clip_dir.empty()) {
     out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(choice.clip_dir, device));
-    out->set_feature_dtype(model::inference_dtype(device, !choice.fp32));
+    out->set_feature_dtype(model::inference_dtype(device, choice.bf16));
     return {{"kind", "clip"},
             {"clip_dir", std::filesystem::absolute(choice.clip_dir).string()},
             {"identity", out->identity()},
@@ -47,7 +47,7 @@ nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesyst
   out = std::make_unique<model::FrozenEncoders>(model::FrozenEncoders::load(dir, device));
   if (out->identity() != enc.identity())
     throw UserError(dir.string() + ": saved tiny encoder does not reproduce the seeded one");
-  out->set_feature_dtype(model::inference_dtype(device, !choice.fp32));
+  out->set_feature_dtype(model::inference_dtype(device, choice.bf16));
   return {{"kind", "tiny"},
           {"seed", kTinyEncoderSeed},
           {"identity", out->identity()},

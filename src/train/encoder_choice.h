@@ -16,12 +16,12 @@ inline constexpr std::uint64_t kTinyEncoderSeed = 20240611;
 struct EncoderChoice {
   std::string clip_dir;
   std::string encoder = "tiny";  // used when clip_dir is empty
-  bool fp32 = false;             // `--fp32`: float32 frozen features even where bf16 is fast
+  bool bf16 = false;             // `--bf16-features`: bf16 frozen features where bf16 is fast
 };
 
 // Builds the encoders and writes RUN/encoder for tiny. Returns the run.json "encoder" record,
 // which includes "feature_dtype" ("bf16" or "fp32": model::inference_dtype on `device` unless
-// choice.fp32), the precision the frozen features are computed in; the encoders are set to it,
+// choice.bf16, else "fp32"), the precision the frozen features are computed in; the encoders are set to it,
 // and load_recorded_encoders sets it again for eval and serve.
 nlohmann::json prepare_encoders(const EncoderChoice& choice, const std::filesystem::path& run_dir,
                                 torch::Device device, std::unique_ptr<model::FrozenEncoders>& out);

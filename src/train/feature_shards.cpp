@@ -23,7 +23,7 @@ FeatureExtractSummary extract_features(const FeatureExtractOptions& o) {
   auto source = open_lerobot_gaze(o.dataset, o.camera);
   std::unique_ptr<model::FrozenEncoders> enc;
   const nlohmann::json encoder =
-      prepare_encoders({o.clip_dir, o.encoder, o.fp32}, o.out, model::default_device(), enc);
+      prepare_encoders({o.clip_dir, o.encoder, o.bf16_features}, o.out, model::default_device(), enc);
   FeatureCache cache(o.out, *enc, *source);
   FeatureExtractSummary s;
   s.key = cache.key();

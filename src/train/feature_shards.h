@@ -41,7 +41,7 @@ struct FeatureExtractOptions {
   std::filesystem::path out;
   std::string clip_dir;          // real CLIP weights; empty: `encoder`
   std::string encoder = "tiny";  // as `gazeprompt train --encoder`
-  bool fp32 = false;             // as `gazeprompt train --fp32`
+  bool bf16_features = false;    // as `gazeprompt train --bf16-features`
   std::string camera;            // head camera key; empty: the cam_high/head camera
   Shard shard{};
   bool all_frames = false;
