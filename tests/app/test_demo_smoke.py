@@ -30,8 +30,15 @@ def test_demo_small(tmp_path):
     assert s["pass"] == all(c["pass"] for c in s["checks"])
     assert (r.returncode == 0) == s["pass"]
     assert "overall: " + ("PASS" if s["pass"] else "FAIL") in r.stdout
-    assert set(s["stage_seconds"]) == {"suite", "features", "training", "evaluation"}
+    assert set(s["stage_seconds"]) == {"suite", "features", "training", "evaluation", "precision_check"}
     assert all(v >= 0 for v in s["stage_seconds"].values())
+    # bf16 against fp32 streaming: measured where the CPU has fast bf16, null elsewhere.
+    agree = s["bf16_agreement"]
+    if agree is not None:
+        assert agree["frames"] > 0 and 0 <= agree["within_1px"] <= agree["frames"]
+        assert abs(agree["fraction"] - agree["within_1px"] / agree["frames"]) < 1e-9
+        assert agree["met"] == (agree["fraction"] >= agree["target"]) and "bf16" in agree["kernels"]
+        assert ("target >= 99%: " + ("met" if agree["met"] else "NOT met")) in r.stdout
     run = json.loads((out / "run" / "run.json").read_text())
     assert run["optim"]["instruction_contrast"] == 2.0
     info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
