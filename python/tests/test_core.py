@@ -136,11 +136,11 @@ def test_cue_stream_draws_like_draw_crosshair():
 @pytest.mark.parametrize("call", ["crosshair_loop", "read_frames", "world_steps"])
 def test_gil_is_released_during_cpp_work(call, sim_dataset):
     """Another Python thread runs while a long C++ call is in progress (it could not, were the GIL held)."""
-    world = gp.SimWorld("t6", 2**31, head_size=2048)
+    world = gp.SimWorld("t6", 2**31, head_size=4096)
     work = {
         "crosshair_loop": lambda: gp._core._bench_draw_crosshair(noise(), (50.0, 50.0), 20000),
         "read_frames": lambda: gp.read_frames(sim_dataset, 0),
-        "world_steps": lambda: world.observe(),  # renders three views, the head at 2048 px
+        "world_steps": lambda: world.observe(),  # renders three views, the head at 4096 px
     }[call]
     ticks = []
     stop = threading.Event()
@@ -159,7 +159,10 @@ def test_gil_is_released_during_cpp_work(call, sim_dataset):
     stop.set()
     t.join()
     during = [x for x in ticks if start < x < end]
-    assert end - start > 0.01 and len(during) >= 3, (call, end - start, len(during))
+    # Were the GIL held, the ticker could not run between start and end (at most one tick could
+    # slip in before the call enters C++); how long the call takes on a given machine is no part
+    # of the claim.
+    assert len(during) >= 3, (call, end - start, len(during))
 
 
 def test_user_error_messages_are_the_clis(tmp_path):
