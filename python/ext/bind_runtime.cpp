@@ -3,6 +3,7 @@
 // headers. A run directory is loaded once per object; the GIL is released while a run loads and
 // while a step runs.
 #include <nanobind/stl/filesystem.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
 #include <chrono>
@@ -29,9 +30,13 @@ std::shared_ptr<model::PredictorRun> load_run(const fs::path& run_dir, const std
       model::load_predictor_run(run_dir, model::parse_device(device)));
 }
 
-void check_alpha(double ema_alpha) {
-  if (!(ema_alpha > 0.0 && ema_alpha <= 1.0))
-    throw UserError("ema_alpha: must be in (0, 1], got " + std::to_string(ema_alpha));
+// None: the run's readout alpha (model/readout.h), StreamingOptions' 0.
+double check_alpha(std::optional<double> ema_alpha) {
+  if (!ema_alpha) return 0.0;
+  if (!(*ema_alpha > 0.0 && *ema_alpha <= 1.0))
+    throw UserError("ema_alpha: must be in (0, 1] or None (the run's readout alpha), got " +
+                    std::to_string(*ema_alpha));
+  return *ema_alpha;
 }
 
 struct PyStreamingPredictor {
@@ -39,11 +44,12 @@ struct PyStreamingPredictor {
   std::unique_ptr<runtime::StreamingPredictor> predictor;
   std::mutex mutex;
   double last_step_seconds = 0.0;  // the last step()'s C++ call alone (bench/python_bench.py)
-  PyStreamingPredictor(const fs::path& run_dir, const std::string& device, bool bf16, double ema_alpha) {
-    check_alpha(ema_alpha);
+  PyStreamingPredictor(const fs::path& run_dir, const std::string& device, bool bf16,
+                       std::optional<double> ema_alpha) {
+    const double alpha = check_alpha(ema_alpha);
     run = load_run(run_dir, device);
     predictor = std::make_unique<runtime::StreamingPredictor>(
-        run, runtime::StreamingOptions{.ema_alpha = ema_alpha, .bf16 = bf16});
+        run, runtime::StreamingOptions{.ema_alpha = alpha, .bf16 = bf16});
   }
 };
 
@@ -53,12 +59,12 @@ struct PyGazeCue : PyCue {
     source = std::move(cue);
   }
   static std::unique_ptr<runtime::GazeCue> make(const fs::path& run_dir, const std::string& device, bool bf16,
-                                                double ema_alpha, double min_confidence) {
-    check_alpha(ema_alpha);
+                                                std::optional<double> ema_alpha, double min_confidence) {
+    const double alpha = check_alpha(ema_alpha);
     if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
       throw UserError("--min-confidence: must be in [0, 1], got " + std::to_string(min_confidence));
     runtime::GazeCueOptions o;
-    o.streaming = runtime::StreamingOptions{.ema_alpha = ema_alpha, .bf16 = bf16};
+    o.streaming = runtime::StreamingOptions{.ema_alpha = alpha, .bf16 = bf16};
     o.min_confidence = min_confidence;
     auto run = load_run(run_dir, device);
     return std::make_unique<runtime::GazeCue>(std::move(run), o);
@@ -99,9 +105,9 @@ void register_runtime(nb::module_& m) {
       m, "StreamingPredictor",
       "The streaming gaze predictor of a trained run (gazeprompt train's run "
       "directory): one forward per frame over a rolling cache of the last frames.")
-      .def(nb::init<const fs::path&, const std::string&, bool, double>(), nb::arg("run_dir"),
+      .def(nb::init<const fs::path&, const std::string&, bool, std::optional<double>>(), nb::arg("run_dir"),
            nb::arg("device") = "cpu", nb::arg("bf16") = runtime::StreamingOptions{}.bf16,
-           nb::arg("ema_alpha") = runtime::StreamingOptions{}.ema_alpha)
+           nb::arg("ema_alpha") = nb::none())
       .def(
           "step",
           [](PyStreamingPredictor& self, const ReadableU8& frame) {
@@ -139,6 +145,9 @@ void register_runtime(nb::module_& m) {
       .def_prop_ro(
           "kernels", [](PyStreamingPredictor& self) { return self.predictor->kernels(); },
           "What runs the step, e.g. \"cpu bf16 (oneDNN, amx_bf16)\" or \"cpu fp32\".")
+      .def_prop_ro(
+          "ema_alpha", [](PyStreamingPredictor& self) { return self.predictor->ema_alpha(); },
+          "The readout EMA's alpha in use: the one given, else the run's (run.json readout.ema_alpha).")
       .def_prop_ro("text_encodings",
                    [](PyStreamingPredictor& self) { return self.predictor->text_encodings(); })
       .def(
@@ -168,12 +177,12 @@ void register_runtime(nb::module_& m) {
                                "cues below min_confidence carry no point (but keep the confidence).")
       .def(
           "__init__",
-          [](PyGazeCue* self, const fs::path& run_dir, const std::string& device, bool bf16, double ema_alpha,
-             double min_confidence) {
+          [](PyGazeCue* self, const fs::path& run_dir, const std::string& device, bool bf16,
+             std::optional<double> ema_alpha, double min_confidence) {
             new (self) PyGazeCue(PyGazeCue::make(run_dir, device, bf16, ema_alpha, min_confidence));
           },
           nb::arg("run_dir"), nb::arg("device") = "cpu", nb::arg("bf16") = runtime::StreamingOptions{}.bf16,
-          nb::arg("ema_alpha") = runtime::StreamingOptions{}.ema_alpha, nb::arg("min_confidence") = 0.0)
+          nb::arg("ema_alpha") = nb::none(), nb::arg("min_confidence") = 0.0)
       .def_prop_ro(
           "last_step",
           [](PyGazeCue& self) {

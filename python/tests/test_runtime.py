@@ -2,6 +2,7 @@
 `gazeprompt serve --cue gaze` on the same frames (the proxy reports the gaze it drew)."""
 
 import pathlib
+import json
 import subprocess
 
 import numpy as np
@@ -45,6 +46,10 @@ def test_step_matches_the_proxy(run_dir):
     probs = p.probabilities()
     assert probs.shape == (224, 224) and abs(float(probs.sum()) - 1) < 1e-3
     assert p.text_encodings == 1
+    # The EMA is the run's readout (chosen on validation by train) unless one is given.
+    readout = json.loads((run_dir / "run.json").read_text())["readout"]
+    assert p.ema_alpha == readout["ema_alpha"] and readout["selected_on"] == "val"
+    assert gp.StreamingPredictor(run_dir, ema_alpha=1.0).ema_alpha == 1.0
 
     up = RecordingUpstream()
     proxy = Proxy(up.url, "images/cam_high", cue="gaze", extra=("--predictor", str(run_dir), "--layout", "hwc"))

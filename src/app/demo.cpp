@@ -57,14 +57,14 @@ model::PredictorConfig demo_predictor_config(int width) {
 }
 
 SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
-                        const std::filesystem::path& cache_dir) {
+                        const std::filesystem::path& cache_dir, const std::string& split_name) {
   SwapResult result;
   auto source = open_lerobot_gaze(dataset);
   auto run = model::load_predictor_run(run_dir, model::default_device());
   FeatureCache cache(cache_dir, run.encoders, *source);
   const auto split = Split::from_json(run.run.at("split"));
   std::int64_t hits = 0, frames = 0;
-  for (auto e : split.val) {
+  for (auto e : split.named(split_name)) {
     std::string trace;
     const auto& ep = source->episode(e);
     if (ep.task != "t1") continue;
@@ -115,7 +115,7 @@ SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesys
 // every task streamed frame by frame through a float32 and a bf16 StreamingPredictor on the
 // same run; the raw soft-argmax compared on the 224 grid.
 PrecisionAgreement compare_precisions(const std::filesystem::path& run_dir, const GazeDataSource& source,
-                                      int per_task) {
+                                      int per_task, const std::string& split_name) {
   PrecisionAgreement out;
   if (model::inference_dtype(torch::kCPU) != torch::kBFloat16) return out;
   auto run = std::make_shared<model::PredictorRun>(model::load_predictor_run(run_dir, torch::kCPU));
@@ -126,7 +126,7 @@ PrecisionAgreement compare_precisions(const std::filesystem::path& run_dir, cons
   const auto split = Split::from_json(run->run.at("split"));
   std::map<std::string, int> taken;
   const int grid = run->config.output_size();
-  for (auto e : split.val) {
+  for (auto e : split.named(split_name)) {
     const auto& ep = source.episode(e);
     if (taken[ep.task]++ >= per_task) continue;
     std::vector<std::int64_t> frames(static_cast<std::size_t>(ep.length));
@@ -177,6 +177,8 @@ nlohmann::json run_demo(const DemoOptions& o) {
   to.seed = o.seed;
   to.progress = o.progress;
   to.instruction_contrast = o.instruction_contrast;
+  to.val_fraction = o.val_fraction;
+  to.test_fraction = o.test_fraction;
   if (o.clip_dir.empty()) apply_demo_training(to, o);
   int epochs_done = 0;
   if (o.eval_only) {
@@ -193,19 +195,30 @@ nlohmann::json run_demo(const DemoOptions& o) {
     epochs_done = tr.epochs_done;
     stages["features"] = tr.feature_seconds;
     stages["training"] = tr.seconds - tr.feature_seconds;
-    std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; evaluating\n", tr.epochs_done,
-                 tr.best_val_loss);
+    std::fprintf(stderr, "demo: %d epochs, best val loss %.4f; choosing the readout on validation\n",
+                 tr.epochs_done, tr.best_val_loss);
   }
-  const auto t_eval = std::chrono::steady_clock::now();
   auto run = model::load_predictor_run(run_dir, model::default_device());
+  const auto t_readout = std::chrono::steady_clock::now();
+  if (!o.eval_only || !run.run.contains("readout")) select_readout(run, *source, cache_dir);
+  stages["readout_selection"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_readout).count();
+  const double alpha = run.run.at("readout").at("ema_alpha").get<double>();
+  if (Split::from_json(run.run.at("split")).test.empty())
+    throw UserError((run_dir / "run.json").string() +
+                    ": the run has no test episodes (trained before the demo held out a test split); remove "
+                    "the run folder and rerun the demo");
+  std::fprintf(stderr, "demo: EMA alpha %.1f (validation); scoring the test episodes\n", alpha);
+  const auto t_eval = std::chrono::steady_clock::now();
   EvalOptions eo;
   eo.cache_dir = cache_dir;
   eo.dataset = to.dataset;
+  eo.split = "test";
   auto ev = evaluate_predictor(run, *source, eo);
-  const auto swap = t1_swap_rate(run_dir, dataset, cache_dir);
+  const auto swap = t1_swap_rate(run_dir, dataset, cache_dir, "test");
   stages["evaluation"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_eval).count();
   const auto t_precision = std::chrono::steady_clock::now();
-  const auto precision = compare_precisions(run_dir, *source, o.precision_episodes_per_task);
+  const auto precision = compare_precisions(run_dir, *source, o.precision_episodes_per_task, "test");
   stages["precision_check"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_precision).count();
 
@@ -213,18 +226,28 @@ nlohmann::json run_demo(const DemoOptions& o) {
   nlohmann::json checks = nlohmann::json::array();
   bool all_pass = true;
   std::ostringstream txt;
-  txt << "gazeprompt demo: predictor on held-out synthetic episodes (L2 in 2160-px units, EMA readout)\n";
   char line[256];
-  std::snprintf(line, sizeof line, "%-6s %10s %10s %10s  %s\n", "task", "predictor", "centre", "mean-gaze",
-                "check");
+  std::snprintf(line, sizeof line,
+                "gazeprompt demo (seed %llu): predictor on the held-out test episodes (L2 in 2160-px units, "
+                "EMA readout, alpha %.1f chosen on validation)\n",
+                static_cast<unsigned long long>(o.seed), alpha);
+  txt << line;
+  std::snprintf(line, sizeof line, "%-6s %10s %10s %10s %7s  %s\n", "task", "predictor", "centre",
+                "mean-gaze", "ratio", "check");
   txt << line;
   for (const auto& [task, t] : ev["tasks"].items()) {
     const double l2 = t["l2_2160"], bc = t["baseline_center_l2_2160"], bm = t["baseline_mean_l2_2160"];
-    tasks[task] = {{"l2_2160", l2}, {"baseline_center_l2_2160", bc}, {"baseline_mean_l2_2160", bm}};
-    const bool pass = l2 < 0.5 * std::min(bc, bm);
+    const double threshold = 0.5 * std::min(bc, bm);
+    tasks[task] = {{"l2_2160", l2},
+                   {"baseline_center_l2_2160", bc},
+                   {"baseline_mean_l2_2160", bm},
+                   {"threshold_l2_2160", threshold},
+                   {"ratio", l2 / threshold},
+                   {"n_frames", t["n_frames"]}};
+    const bool pass = l2 < threshold;
     all_pass = all_pass && pass;
-    std::snprintf(line, sizeof line, "%-6s %10.1f %10.1f %10.1f  %s (< half of %.1f)\n", task.c_str(), l2, bc,
-                  bm, pass ? "PASS" : "FAIL", std::min(bc, bm));
+    std::snprintf(line, sizeof line, "%-6s %10.1f %10.1f %10.1f %7.3f  %s (< half of %.1f)\n", task.c_str(),
+                  l2, bc, bm, l2 / threshold, pass ? "PASS" : "FAIL", std::min(bc, bm));
     txt << line;
     checks.push_back({{"name", "l2_below_half_baseline_" + task}, {"pass", pass}, {"detail", line}});
   }
@@ -259,6 +282,11 @@ nlohmann::json run_demo(const DemoOptions& o) {
                 run_dir.c_str());
   txt << line;
   nlohmann::json summary = {{"tasks", tasks},
+                            {"seed", o.seed},
+                            {"split", "test"},
+                            {"test_episodes", ev["episodes"]},
+                            {"ema_alpha", alpha},
+                            {"readout", run.run.at("readout")},
                             {"t1_swap_rate", swap.rate},
                             {"t1_swap_frames", swap.frames},
                             {"t1_swap_episodes", swap.episodes},

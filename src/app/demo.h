@@ -5,23 +5,30 @@
 // OUT/dataset      the synthetic LeRobot suite (sim::write_suite at fps / codec; reused if present)
 // OUT/run          the predictor run (run.json, model.pt, metrics.jsonl, eval.json, eval_samples/)
 // OUT/feature-cache
-// OUT/summary.json {"tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"},
-//                   ...}, "t1_swap_rate": r, "t1_swap_frames": n, "t1_swap_episodes": [{"episode",
+// OUT/summary.json {"seed", "split": "test", "test_episodes": [...], "ema_alpha", "readout" (run.json's),
+//                   "tasks": {"t1": {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160",
+//                   "threshold_l2_2160", "ratio" (l2 / threshold; < 1 passes), "n_frames"}, ...},
+//                   "t1_swap_rate": r, "t1_swap_frames": n, "t1_swap_episodes": [{"episode",
 //                   "instruction", "hits": one 0/1 per frame}], "checks": [{"name","pass","detail"}],
 //                   "pass": bool, "seconds": s, "stage_seconds": {"suite", "features", "training",
-//                   "evaluation", "precision_check"} (suite: generation or the check that it exists; features
-//                   and training only when this call trained)}
+//                   "readout_selection", "evaluation", "precision_check"} (suite: generation or the
+//                   check that it exists; features and training only when this call trained)}
 // OUT/summary.txt  the same, readable, with PASS/FAIL per check (also printed)
 // OUT/report.html  the HTML report of the run and the dataset
 //
-// Checks (held-out episodes, EMA readout): (1) on every task the predictor's L2 is below half
+// Split: per task, val_fraction of the episodes select the best epoch and the readout's EMA
+// alpha (train::select_readout), test_fraction are held out and everything below is scored on
+// them only; the rest train. The suite's seed is --seed (the split and the initialisation use it
+// too), so other seeds give suites no tuning run has seen.
+//
+// Checks (test episodes, EMA readout): (1) on every task the predictor's L2 is below half
 // of the better of the two baselines; (2) on t1, with the instruction swapped ("red" <->
 // "yellow") on the same frames, the predicted gaze lies nearest to a bowl of the swapped colour
 // on >= 80% of the frames before the episode's first grasp (bowl positions: sim_truth
 // placements_px; first grasp: the earliest "grasp" event). Measured beside the checks, not one
 // of them: where the CPU has fast bf16, how often the bf16 streaming predictor agrees with the
 // float32 one (raw soft-argmax within 1 px of the 224 grid) over the first
-// precision_episodes_per_task validation episodes of every task (compare_precisions;
+// precision_episodes_per_task test episodes of every task (compare_precisions;
 // summary.json "bf16_agreement": {"frames", "within_1px", "fraction", "max_px", "kernels",
 // "target": 0.99, "met"}, null when not measured).
 
@@ -52,7 +59,9 @@ namespace gp::app {
 struct DemoOptions {
   std::filesystem::path out = "gazeprompt-demo";
   std::string clip_dir;  // empty: tiny random encoder
-  int episodes_per_task = 30;
+  int episodes_per_task = 36;
+  double val_fraction = 1.0 / 6.0;   // per task: 6 of 36 episodes select the epoch and the readout
+  double test_fraction = 1.0 / 6.0;  // ... 6 are held out for the checks; 24 train
   std::uint64_t seed = 0;
   int epochs = 8;
   int patience = 4;
@@ -82,7 +91,8 @@ struct PrecisionAgreement {
   }
 };
 PrecisionAgreement compare_precisions(const std::filesystem::path& run_dir,
-                                      const train::GazeDataSource& source, int per_task);
+                                      const train::GazeDataSource& source, int per_task,
+                                      const std::string& split = "test");
 
 // The predictor head the tiny demo trains (the paper's widths are used with --clip): fusion
 // width W, FFNs 2W, upsampler W/2-W/4-W/4-W/8 (the paper's structure: 4 heads, 2 fusion
@@ -100,12 +110,12 @@ nlohmann::json run_demo(const DemoOptions& options);
 
 struct SwapResult {
   double rate = 0.0;        // fraction of the frames on a bowl of the swapped colour
-  std::int64_t frames = 0;  // frames before the first grasp, over the validation t1 episodes
+  std::int64_t frames = 0;  // frames before the first grasp, over the split's t1 episodes
   nlohmann::json episodes = nlohmann::json::array();  // [{"episode","instruction","hits": "0110..."}]
 };
 
-// The t1 instruction-swap check of a run on its validation t1 episodes.
+// The t1 instruction-swap check of a run on the t1 episodes of one part of its split.
 SwapResult t1_swap_rate(const std::filesystem::path& run_dir, const std::filesystem::path& dataset,
-                        const std::filesystem::path& cache_dir);
+                        const std::filesystem::path& cache_dir, const std::string& split = "test");
 
 }  // namespace gp::app

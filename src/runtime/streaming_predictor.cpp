@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "model/device.h"
 #include "model/preprocess_torch.h"
+#include "model/readout.h"
 
 namespace gp::runtime {
 namespace {
@@ -23,8 +24,9 @@ StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run,
       mutex_(model_mutex ? std::move(model_mutex) : std::make_shared<std::mutex>()),
       device_(torch::kCPU),
       dtype_(torch::kFloat32),
-      ema_(options.ema_alpha) {
+      ema_(1.0) {
   GP_CHECK(run_ != nullptr && !run_->head.is_empty(), "StreamingPredictor needs a loaded predictor run");
+  ema_ = Ema(model::resolve_ema_alpha(options_.ema_alpha, run_->run));
   device_ = run_->encoders.device();
   frames_ = run_->config.num_frames;
   image_size_ = static_cast<int>(run_->encoders.clip().config.vision.image_size);

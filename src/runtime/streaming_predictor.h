@@ -4,10 +4,10 @@
 // Per step, only the newest frame is encoded: CLIP vision tokens (frozen tower) -> the head's
 // condition_frame -> [1,196,256], which goes into a rolling cache of the last N conditioned
 // frames (N = the run's num_frames, 3 by default). fuse_and_decode over the cache gives logits
-// [1,224,224]; softmax, the 3x3 soft-argmax (core/heatmap.h) and a causal EMA (alpha 0.2) give
-// the gaze point. The instruction is encoded once (CLIP text tower) and re-encoded only when it
-// changes; a change re-conditions nothing already cached (cached frames keep the conditioning
-// they were computed with; reset() at a new episode clears them).
+// [1,224,224]; softmax, the 3x3 soft-argmax (core/heatmap.h) and a causal EMA (the run's readout alpha,
+// model/readout.h, unless StreamingOptions::ema_alpha overrides it) give the gaze point. The instruction is
+// encoded once (CLIP text tower) and re-encoded only when it changes; a change re-conditions nothing already
+// cached (cached frames keep the conditioning they were computed with; reset() at a new episode clears them).
 //
 // Episode start: after reset() the first frame fills every cache slot (the window t-N+1..t is
 // clamped at frame 0, as in training and evaluation, train/data.h window_frames), so streaming
@@ -51,7 +51,7 @@
 namespace gp::runtime {
 
 struct StreamingOptions {
-  double ema_alpha = 0.2;  // core Ema; 1 disables smoothing
+  double ema_alpha = 0.0;  // core Ema; 0: the run's readout alpha (model/readout.h); 1 disables smoothing
   bool bf16 = true;        // bf16 where the device has fast bf16; false forces float32
 };
 
@@ -83,6 +83,7 @@ class StreamingPredictor {
   torch::Device device() const { return device_; }
   torch::Dtype dtype() const { return dtype_; }
   std::string kernels() const;  // "cpu bf16 (oneDNN, amx_bf16)", "cpu fp32", "cuda bf16", ...
+  double ema_alpha() const { return ema_.alpha(); }  // the EMA in use (options' or the run's)
 
  private:
   torch::Tensor pixels(ConstImageView frame);  // [1,3,224,224] normalised, device, dtype_

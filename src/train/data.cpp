@@ -28,20 +28,29 @@ std::string sim_truth_task(const nlohmann::json& entry) {
   return "";
 }
 
-nlohmann::json Split::to_json() const { return {{"train", train}, {"val", val}}; }
+nlohmann::json Split::to_json() const { return {{"train", train}, {"val", val}, {"test", test}}; }
+
+const std::vector<std::int64_t>& Split::named(const std::string& name) const {
+  if (name == "train") return train;
+  if (name == "val") return val;
+  if (name == "test") return test;
+  throw UserError("split: expected train, val or test, got '" + name + "'");
+}
 
 Split Split::from_json(const nlohmann::json& j) {
   Split s;
   try {
     s.train = j.at("train").get<std::vector<std::int64_t>>();
     s.val = j.at("val").get<std::vector<std::int64_t>>();
+    if (j.contains("test")) s.test = j.at("test").get<std::vector<std::int64_t>>();
   } catch (const std::exception& e) {
     throw UserError(std::string("split: expected {\"train\": [...], \"val\": [...]}: ") + e.what());
   }
   return s;
 }
 
-Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fraction, std::uint64_t seed) {
+Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fraction, std::uint64_t seed,
+                     double test_fraction) {
   std::map<std::string, std::vector<std::int64_t>> by_task;
   for (const auto& e : episodes) by_task[e.task].push_back(e.episode_index);
   Split s;
@@ -54,11 +63,20 @@ Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fracti
       n_val = std::clamp<std::size_t>(n_val, 1, ids.size() - 1);
     else
       n_val = 0;
-    s.val.insert(s.val.end(), ids.begin(), ids.begin() + static_cast<std::ptrdiff_t>(n_val));
-    s.train.insert(s.train.end(), ids.begin() + static_cast<std::ptrdiff_t>(n_val), ids.end());
+    std::size_t n_test = 0;
+    if (test_fraction > 0.0 && ids.size() >= n_val + 2)
+      n_test = std::clamp<std::size_t>(
+          static_cast<std::size_t>(std::llround(test_fraction * static_cast<double>(ids.size()))), 1,
+          ids.size() - n_val - 1);
+    const auto v = ids.begin() + static_cast<std::ptrdiff_t>(n_val);
+    const auto t = v + static_cast<std::ptrdiff_t>(n_test);
+    s.val.insert(s.val.end(), ids.begin(), v);
+    s.test.insert(s.test.end(), v, t);
+    s.train.insert(s.train.end(), t, ids.end());
   }
   std::sort(s.train.begin(), s.train.end());
   std::sort(s.val.begin(), s.val.end());
+  std::sort(s.test.begin(), s.test.end());
   return s;
 }
 

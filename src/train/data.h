@@ -57,15 +57,23 @@ std::map<std::int64_t, nlohmann::json> read_sim_truth(const std::filesystem::pat
 // "t1".."t6" from an entry's "task" / "task_id" field, or "" when absent.
 std::string sim_truth_task(const nlohmann::json& entry);
 
+// train: fitted on; val: model selection (best epoch, the readout's EMA alpha); test: never
+// touched by training or selection (empty unless asked for), what held-out claims are scored on.
 struct Split {
-  std::vector<std::int64_t> train, val;  // episode indices, ascending
-  nlohmann::json to_json() const;
-  static Split from_json(const nlohmann::json& j);
+  std::vector<std::int64_t> train, val, test;       // episode indices, ascending, disjoint
+  nlohmann::json to_json() const;                   // {"train", "val", "test"}
+  static Split from_json(const nlohmann::json& j);  // "test" may be absent (runs before it existed)
+  // "train" | "val" | "test"; throws gp::UserError naming anything else.
+  const std::vector<std::int64_t>& named(const std::string& name) const;
 };
 
-// Episode-level split, stratified by task: per task a seeded shuffle and round(fraction * n)
-// episodes (at least 1 when the task has >= 2 episodes) go to validation.
-Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fraction, std::uint64_t seed);
+// Episode-level split, stratified by task: per task a seeded shuffle; the first
+// round(val_fraction * n) episodes (at least 1 when the task has >= 2 episodes) go to
+// validation, the next round(test_fraction * n) (at least 1 when test_fraction > 0 and at least
+// two episodes remain after validation) to test, the rest to training, which always keeps at least one. The
+// validation episodes are those test_fraction = 0 would choose.
+Split split_episodes(const std::vector<GazeEpisode>& episodes, double val_fraction, std::uint64_t seed,
+                     double test_fraction = 0.0);
 
 // Number of sampled timesteps of an episode of `length` frames: clamp(round(length / 15), 25,
 // 80), at most length (25 for a ~7 s episode at 30 fps, 80 for >= 40 s).

@@ -1,9 +1,11 @@
 #include "train/evaluate.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <map>
 #include <set>
 #include <sstream>
@@ -11,6 +13,7 @@
 #include "core/error.h"
 #include "core/heatmap.h"
 #include "core/json_file.h"
+#include "model/readout.h"
 #include "train/sample_images.h"
 
 namespace gp::train {
@@ -54,7 +57,7 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
   std::set<std::int64_t> keep(keep_heatmaps.begin(), keep_heatmaps.end());
   EpisodePrediction out;
   const double target_mass = target_peak_mass_3x3(run.sigma, s, s);
-  Ema ema(ema_alpha);
+  Ema ema(model::resolve_ema_alpha(ema_alpha, run.run));
   for (std::int64_t f0 = 0; f0 < ep.length; f0 += kChunk) {
     const auto f1 = std::min(ep.length, f0 + kChunk);
     std::vector<torch::Tensor> windows;
@@ -79,6 +82,13 @@ EpisodePrediction predict_episode(model::PredictorRun& run, FeatureCache& cache,
 nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource& source,
                                   const EvalOptions& o) {
   const auto split = Split::from_json(run.run.at("split"));
+  if (o.split != "val" && o.split != "test")
+    throw UserError("eval split: expected val or test, got '" + o.split + "'");
+  const auto& episodes = split.named(o.split);
+  if (episodes.empty())
+    throw UserError((run.dir / "run.json").string() + ": the split has no " + o.split +
+                    " episodes (train with --test-fraction > 0 for a test split)");
+  const double alpha = model::resolve_ema_alpha(o.ema_alpha, run.run);
   FeatureCache cache(o.cache_dir, run.encoders, source);
   // Training-set mean gaze (stored pixels).
   Vec2 mean{0, 0};
@@ -108,7 +118,7 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
   std::set<std::string> sampled_tasks;
   const auto sample_dir = run.dir / "eval_samples";
   if (o.write_samples) std::filesystem::create_directories(sample_dir);
-  for (auto e : split.val) {
+  for (auto e : episodes) {
     const auto& ep = source.episode(e);
     std::vector<std::int64_t> keep;
     const bool take = o.write_samples && !sampled_tasks.count(ep.task);
@@ -116,7 +126,7 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
       const auto start = std::max<std::int64_t>(0, ep.length / 2 - o.sample_strip / 2);
       for (std::int64_t f = start; f < std::min(ep.length, start + o.sample_strip); ++f) keep.push_back(f);
     }
-    auto pred = predict_episode(run, cache, source, e, ep.instruction, keep);
+    auto pred = predict_episode(run, cache, source, e, ep.instruction, keep, alpha);
     auto& a = acc[ep.task];
     for (std::int64_t f = 0; f < ep.length; ++f) {
       const auto& g = ep.gaze[static_cast<std::size_t>(f)];
@@ -201,7 +211,9 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
                              {"baseline_center_l2_2160", sum_c / k * to2160},
                              {"baseline_mean_l2_2160", sum_m / k * to2160}}},
                            {"confidence_bins", bins},
-                           {"episodes", split.val},
+                           {"episodes", episodes},
+                           {"split", o.split},
+                           {"ema_alpha", alpha},
                            {"run", run.dir.string()},
                            {"dataset", o.dataset},
                            {"image_size", {source.width(), source.height()}}};
@@ -209,6 +221,49 @@ nlohmann::json evaluate_predictor(model::PredictorRun& run, const GazeDataSource
   if (!o.per_frame_csv.empty()) write_text_atomic(o.per_frame_csv, csv.str());
   if (o.write_samples) write_json_atomic(run.dir / "eval_samples.json", samples);
   return result;
+}
+
+nlohmann::json select_readout(model::PredictorRun& run, const GazeDataSource& source,
+                              const std::filesystem::path& cache_dir) {
+  const auto split = Split::from_json(run.run.at("split"));
+  if (split.val.empty())
+    throw UserError((run.dir / "run.json").string() + ": no validation episodes to select on");
+  FeatureCache cache(cache_dir, run.encoders, source);
+  constexpr std::size_t kGrid = std::size(kReadoutAlphaGrid);
+  // per task: summed error per grid alpha, frames
+  std::map<std::string, std::pair<std::array<double, kGrid>, std::int64_t>> acc;
+  std::int64_t frames = 0;
+  for (auto e : split.val) {
+    const auto& ep = source.episode(e);
+    const auto pred = predict_episode(run, cache, source, e, ep.instruction, {}, 1.0);
+    auto& [sums, n] = acc[ep.task];
+    for (std::size_t k = 0; k < kGrid; ++k) {
+      Ema ema(kReadoutAlphaGrid[k]);
+      for (std::int64_t f = 0; f < ep.length; ++f)
+        sums[k] +=
+            dist(ema.update(pred.raw[static_cast<std::size_t>(f)]), ep.gaze[static_cast<std::size_t>(f)]);
+    }
+    n += ep.length;
+    frames += ep.length;
+  }
+  const double to2160 = 2160.0 / source.width();
+  std::array<double, kGrid> mean{};
+  for (const auto& [task, a] : acc)
+    for (std::size_t k = 0; k < kGrid; ++k)
+      mean[k] += a.first[k] / static_cast<double>(std::max<std::int64_t>(1, a.second)) * to2160 /
+                 static_cast<double>(acc.size());
+  const auto best = static_cast<std::size_t>(std::min_element(mean.begin(), mean.end()) - mean.begin());
+  nlohmann::json readout = {
+      {"ema_alpha", kReadoutAlphaGrid[best]},
+      {"selected_on", "val"},
+      {"grid", std::vector<double>(std::begin(kReadoutAlphaGrid), std::end(kReadoutAlphaGrid))},
+      {"val_l2_2160", std::vector<double>(mean.begin(), mean.end())},
+      {"val_frames", frames}};
+  auto on_disk = read_json_file(run.dir / "run.json");
+  on_disk["readout"] = readout;
+  write_json_atomic(run.dir / "run.json", on_disk);
+  run.run["readout"] = readout;
+  return readout;
 }
 
 }  // namespace gp::train

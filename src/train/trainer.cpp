@@ -170,7 +170,7 @@ TrainResult train_predictor(const GazeDataSource& source, model::FrozenEncoders&
   if (o.resume && std::filesystem::exists(run_json)) {
     split = Split::from_json(read_json_file(run_json).at("split"));
   } else {
-    split = split_episodes(source.episodes(), o.val_fraction, o.seed);
+    split = split_episodes(source.episodes(), o.val_fraction, o.seed, o.test_fraction);
   }
   if (split.train.empty() || split.val.empty())
     throw UserError("dataset " + o.dataset +

@@ -45,6 +45,7 @@ struct TrainOptions {
   int warmup_steps = 200;
   double weight_decay = 0.01;
   double val_fraction = 0.2;
+  double test_fraction = 0.0;  // episodes per task in the split's test part (never trained or selected on)
   // Weight of the counterfactual-instruction term (0: the paper's loss alone). For a training
   // sample whose task has several instructions in the training split, the head is also run on
   // the same frames with another of them; the term -log(1 - q) penalises that prediction's

@@ -9,7 +9,7 @@ BIN = os.path.join(os.environ.get("GP_BIN_DIR", "build/bin"), "gazeprompt")
 
 
 def demo(out, *extra):
-    return subprocess.run([BIN, "demo", "--out", str(out), "--episodes-per-task", "2", "--epochs", "1",
+    return subprocess.run([BIN, "demo", "--out", str(out), "--episodes-per-task", "3", "--epochs", "1",
                            "--head-width", "32", "--batch", "16", *extra],
                           capture_output=True, text=True, timeout=900)
 
@@ -21,8 +21,20 @@ def test_demo_small(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert set(s["tasks"]) == {"t1", "t2", "t3", "t4", "t5", "t6"}
     for t in s["tasks"].values():
-        assert set(t) == {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160"}
+        assert set(t) == {"l2_2160", "baseline_center_l2_2160", "baseline_mean_l2_2160", "threshold_l2_2160",
+                          "ratio", "n_frames"}
         assert all(v > 0 for v in t.values())
+        assert t["threshold_l2_2160"] == 0.5 * min(t["baseline_center_l2_2160"], t["baseline_mean_l2_2160"])
+        assert abs(t["ratio"] - t["l2_2160"] / t["threshold_l2_2160"]) < 1e-12
+    # Scored on the test episodes only: disjoint from what trained and what selected; the EMA
+    # alpha is the one chosen on validation and recorded in the run.
+    run = json.loads((out / "run" / "run.json").read_text())
+    split = run["split"]
+    assert s["split"] == "test" and s["test_episodes"] == split["test"] and len(split["test"]) == 6
+    assert not set(split["test"]) & (set(split["train"]) | set(split["val"]))
+    assert s["ema_alpha"] == run["readout"]["ema_alpha"] and s["readout"] == run["readout"]
+    assert {e["episode"] for e in s["t1_swap_episodes"]} <= set(split["test"])
+    assert f"alpha {s['ema_alpha']:.1f} chosen on validation" in r.stdout
     assert 0.0 <= s["t1_swap_rate"] <= 1.0 and s["t1_swap_frames"] > 0
     hits = "".join(e["hits"] for e in s["t1_swap_episodes"])
     assert len(hits) == s["t1_swap_frames"] and set(hits) <= {"0", "1"}
@@ -30,7 +42,8 @@ def test_demo_small(tmp_path):
     assert s["pass"] == all(c["pass"] for c in s["checks"])
     assert (r.returncode == 0) == s["pass"]
     assert "overall: " + ("PASS" if s["pass"] else "FAIL") in r.stdout
-    assert set(s["stage_seconds"]) == {"suite", "features", "training", "evaluation", "precision_check"}
+    assert set(s["stage_seconds"]) == {"suite", "features", "training", "readout_selection", "evaluation",
+                                       "precision_check"}
     assert all(v >= 0 for v in s["stage_seconds"].values())
     # bf16 against fp32 streaming: measured where the CPU has fast bf16, null elsewhere.
     agree = s["bf16_agreement"]
@@ -39,7 +52,6 @@ def test_demo_small(tmp_path):
         assert abs(agree["fraction"] - agree["within_1px"] / agree["frames"]) < 1e-9
         assert agree["met"] == (agree["fraction"] >= agree["target"]) and "bf16" in agree["kernels"]
         assert ("target >= 99%: " + ("met" if agree["met"] else "NOT met")) in r.stdout
-    run = json.loads((out / "run" / "run.json").read_text())
     assert run["optim"]["instruction_contrast"] == 2.0
     info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
     assert info["features"]["observation.images.cam_high"]["info"]["video.codec"] == "h264"
@@ -49,7 +61,14 @@ def test_demo_small(tmp_path):
     assert again.returncode == r.returncode, again.stderr
     s2 = json.loads((out / "summary.json").read_text())
     assert s2["tasks"] == s["tasks"] and s2["t1_swap_rate"] == s["t1_swap_rate"]
-
+    # `gazeprompt eval --split test` gives the demo's figures.
+    test_json = tmp_path / "test.json"
+    subprocess.run([BIN, "eval", "--dataset", str(out / "dataset"), "--predictor", str(out / "run"), "--no-samples",
+                    "--split", "test", "--json", str(test_json)], check=True, capture_output=True, timeout=600)
+    ev_test = json.loads(test_json.read_text())
+    assert ev_test["split"] == "test" and ev_test["ema_alpha"] == s["ema_alpha"]
+    for task, t in s["tasks"].items():
+        assert ev_test["tasks"][task]["l2_2160"] == t["l2_2160"], task
 
     # Per-frame CSV of `gazeprompt eval`: one row per validation frame, errors averaging to eval.json.
     csv_path, json_path = tmp_path / "frames.csv", tmp_path / "eval.json"

@@ -122,6 +122,28 @@ TEST(StreamingPredictor, ResetStartsAFreshEpisode) {
   EXPECT_DOUBLE_EQ(after.gaze.y, fresh.gaze.y);
 }
 
+TEST(StreamingPredictor, SmoothsWithTheRunsReadoutAlphaUnlessTold) {
+  auto run = tiny_run();
+  const auto f = frames(5, 224, 224);
+  EXPECT_DOUBLE_EQ(StreamingPredictor(run, fp32()).ema_alpha(), 0.2);  // no "readout": the default
+  run->run["readout"] = {{"ema_alpha", 0.6}};
+  StreamingPredictor chosen(run, fp32());
+  auto told_options = fp32();
+  told_options.ema_alpha = 1.0;
+  StreamingPredictor told(run, told_options);
+  EXPECT_DOUBLE_EQ(chosen.ema_alpha(), 0.6);
+  EXPECT_DOUBLE_EQ(told.ema_alpha(), 1.0);
+  Vec2 smoothed{};
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    const GazeStep a = chosen.step(f[k].view()), b = told.step(f[k].view());
+    smoothed = k == 0 ? a.raw : Vec2{0.6 * a.raw.x + 0.4 * smoothed.x, 0.6 * a.raw.y + 0.4 * smoothed.y};
+    EXPECT_NEAR(a.gaze.x, smoothed.x, 1e-9);
+    EXPECT_NEAR(a.gaze.y, smoothed.y, 1e-9);
+    EXPECT_DOUBLE_EQ(b.gaze.x, b.raw.x);  // alpha 1: no smoothing
+    EXPECT_DOUBLE_EQ(b.gaze.y, b.raw.y);
+  }
+}
+
 TEST(GazeCue, ReportsConfidenceAndSuppressesBelowThreshold) {
   auto run = tiny_run();
   const auto f = frames(1, 224, 224);

@@ -10,9 +10,12 @@
 #include <fstream>
 #include <map>
 
+#include "core/error.h"
 #include "core/json_file.h"
 #include "model/predictor_run.h"
 #include "train/data.h"
+#include "train/encoder_choice.h"
+#include "train/evaluate.h"
 #include "train/feature_cache.h"
 #include "train/synthetic_source.h"
 #include "train/trainer.h"
@@ -72,6 +75,41 @@ TEST(TrainData, SplitIsStratifiedSeededAndDisjoint) {
   EXPECT_EQ(val_tasks["b"], 1);
   for (auto v : a.val) EXPECT_EQ(std::count(a.train.begin(), a.train.end(), v), 0);
   EXPECT_EQ(a.train.size() + a.val.size(), 10u);
+}
+
+TEST(TrainData, TestSplitIsHeldOutPerTaskAndLeavesValidationAsItWas) {
+  SyntheticSource src(6, 30, 64);  // 6 episodes of each of 2 tasks
+  const auto plain = split_episodes(src.episodes(), 1.0 / 6.0, 4);
+  const auto s = split_episodes(src.episodes(), 1.0 / 6.0, 4, 1.0 / 3.0);
+  EXPECT_TRUE(plain.test.empty());
+  EXPECT_EQ(s.val, plain.val);
+  std::map<std::string, int> val_tasks, test_tasks;
+  for (auto v : s.val) ++val_tasks[src.episode(v).task];
+  for (auto t : s.test) ++test_tasks[src.episode(t).task];
+  EXPECT_EQ(val_tasks, (std::map<std::string, int>{{"a", 1}, {"b", 1}}));
+  EXPECT_EQ(test_tasks, (std::map<std::string, int>{{"a", 2}, {"b", 2}}));
+  std::vector<std::int64_t> all = s.train;
+  all.insert(all.end(), s.val.begin(), s.val.end());
+  all.insert(all.end(), s.test.begin(), s.test.end());
+  std::sort(all.begin(), all.end());
+  EXPECT_EQ(std::adjacent_find(all.begin(), all.end()), all.end());  // disjoint
+  EXPECT_EQ(all.size(), 12u);
+  // Training keeps an episode even when the fractions ask for everything.
+  const auto greedy = split_episodes(src.episodes(), 0.5, 4, 0.9);
+  for (const auto& task : {"a", "b"})
+    EXPECT_EQ(std::count_if(greedy.train.begin(), greedy.train.end(),
+                            [&](std::int64_t e) { return src.episode(e).task == task; }),
+              1);
+  // JSON round trip; a split written before "test" existed reads as having none.
+  const auto back = Split::from_json(s.to_json());
+  EXPECT_EQ(back.train, s.train);
+  EXPECT_EQ(back.val, s.val);
+  EXPECT_EQ(back.test, s.test);
+  auto old = s.to_json();
+  old.erase("test");
+  EXPECT_TRUE(Split::from_json(old).test.empty());
+  EXPECT_EQ(&s.named("test"), &s.test);
+  EXPECT_THROW(s.named("validation"), UserError);
 }
 
 TEST(TrainData, TimestepsScaleWithLength) {
@@ -157,6 +195,59 @@ TEST(Trainer, LossDecreasesOnSyntheticData) {
   EXPECT_TRUE(fs::exists(dir / "run" / "model.pt"));
   auto run = read_json_file(dir / "run" / "run.json");
   EXPECT_EQ(run["split"]["val"].size(), 2u);
+  fs::remove_all(dir);
+}
+
+// The readout's alpha is the grid's argmin of validation L2, and that L2 is what evaluation
+// (a separate code path: the EMA inside predict_episode) measures at the chosen alpha; the test
+// split is what `split = "test"` scores.
+TEST(Trainer, ReadoutAlphaIsChosenOnValidationAndTestIsScoredApart) {
+  auto dir = fresh_dir("readout");
+  SyntheticSource src(6, 26, 112);
+  auto o = small_options(dir / "run", dir / "cache");
+  std::unique_ptr<model::FrozenEncoders> tiny;
+  o.encoder_json = prepare_encoders({"", "tiny", false}, dir / "run", torch::kCPU, tiny);
+  o.epochs = 2;
+  o.val_fraction = 1.0 / 6.0;
+  o.test_fraction = 1.0 / 6.0;
+  train_predictor(src, *tiny, o);
+  auto run = model::load_predictor_run(dir / "run", torch::kCPU);
+  const auto split = Split::from_json(run.run.at("split"));
+  ASSERT_EQ(split.test.size(), 2u);
+  const auto readout = select_readout(run, src, dir / "cache");
+  EXPECT_EQ(read_json_file(dir / "run" / "run.json")["readout"], readout);
+  const auto l2 = readout.at("val_l2_2160").get<std::vector<double>>();
+  ASSERT_EQ(l2.size(), std::size(kReadoutAlphaGrid));
+  const auto best = std::min_element(l2.begin(), l2.end()) - l2.begin();
+  EXPECT_DOUBLE_EQ(readout.at("ema_alpha").get<double>(), kReadoutAlphaGrid[best]);
+  EXPECT_GT(*std::max_element(l2.begin(), l2.end()), l2[static_cast<std::size_t>(best)]);
+  EvalOptions eo;
+  eo.cache_dir = dir / "cache";
+  eo.write_samples = false;
+  eo.out_json = dir / "val.json";
+  const auto val = evaluate_predictor(run, src, eo);
+  EXPECT_DOUBLE_EQ(val.at("ema_alpha").get<double>(), readout.at("ema_alpha").get<double>());
+  EXPECT_NEAR(val.at("mean").at("l2_2160").get<double>(), l2[static_cast<std::size_t>(best)], 1e-6);
+  eo.split = "test";
+  eo.out_json = dir / "test.json";
+  const auto test = evaluate_predictor(run, src, eo);
+  EXPECT_EQ(test.at("split"), "test");
+  EXPECT_EQ(test.at("episodes").get<std::vector<std::int64_t>>(), split.test);
+  eo.split = "train";
+  EXPECT_THROW(evaluate_predictor(run, src, eo), UserError);
+  // A run without a test split says so instead of scoring nothing.
+  auto o2 = small_options(dir / "run2", dir / "cache");
+  o2.encoder_json = prepare_encoders({"", "tiny", false}, dir / "run2", torch::kCPU, tiny);
+  o2.epochs = 1;
+  train_predictor(src, *tiny, o2);
+  auto run2 = model::load_predictor_run(dir / "run2", torch::kCPU);
+  eo.split = "test";
+  try {
+    evaluate_predictor(run2, src, eo);
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("--test-fraction"), std::string::npos) << e.what();
+  }
   fs::remove_all(dir);
 }
 
