@@ -59,9 +59,9 @@ namespace gp::app {
 struct DemoOptions {
   std::filesystem::path out = "gazeprompt-demo";
   std::string clip_dir;  // empty: tiny random encoder
-  int episodes_per_task = 36;
-  double val_fraction = 1.0 / 6.0;   // per task: 6 of 36 episodes select the epoch and the readout
-  double test_fraction = 1.0 / 6.0;  // ... 6 are held out for the checks; 24 train
+  int episodes_per_task = 48;
+  double val_fraction = 1.0 / 6.0;   // per task: 8 of 48 episodes select the epoch and the readout
+  double test_fraction = 1.0 / 6.0;  // ... 8 are held out for the checks; 32 train
   std::uint64_t seed = 0;
   int epochs = 8;
   int patience = 4;
