@@ -91,6 +91,30 @@ def test_gaze_cue(run_dir):
     assert conf is not None and (xy is None) == (conf < 1.0)
 
 
+def test_serve_fp32_is_the_float32_predictor(run_dir):
+    """`serve --fp32` replies with exactly the float32 StreamingPredictor's gaze (and, on a CPU with
+    fast bf16, with something else than the default bf16 step at least once)."""
+    fs = frames(4, seed=2)
+    streams = {}
+    for bf16 in (False, True):
+        p = gp.StreamingPredictor(run_dir, bf16=bf16)
+        p.set_instruction(PROMPT)
+        streams[bf16] = [p.step(f).gaze for f in fs]
+    up = RecordingUpstream()
+    proxy = Proxy(up.url, "images/cam_high", cue="gaze",
+                  extra=("--predictor", str(run_dir), "--layout", "hwc", "--fp32"))
+    try:
+        client = WebsocketClientPolicy(host=proxy.host, port=proxy.port)
+        got = [tuple(client.infer({"images": {"cam_high": f}, "state": np.zeros(14, np.float32),
+                                   "prompt": PROMPT})["gazeprompt"]["gaze"]) for f in fs]
+    finally:
+        assert proxy.close()
+        up.close()
+    assert got == streams[False]
+    if gp.StreamingPredictor(run_dir).dtype == "bf16":
+        assert streams[True] != streams[False]
+
+
 def test_errors_are_the_clis(tmp_path):
     missing = tmp_path / "norun"
     with pytest.raises(gp.UserError) as e:
