@@ -32,6 +32,7 @@
 #include "train/checkpoint_dir.h"
 #include "train/data.h"
 #include "train/encoder_choice.h"
+#include "train/evaluate.h"
 #include "train/trainer.h"
 
 namespace gp::app {
@@ -338,8 +339,9 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
 
   // --- the gaze predictor (the demo's tiny-encoder configuration) ---
   keys["predictor"] = stages.run(
-      "predictor", {{"suite", keys["suite"]}, {"epochs", sc.predictor_epochs}, {"seed", o.train_seed}}, true,
-      [&](const fs::path& dir) {
+      "predictor",
+      {{"suite", keys["suite"]}, {"epochs", sc.predictor_epochs}, {"seed", o.train_seed}, {"readout", "val"}},
+      true, [&](const fs::path& dir) {
         const DemoOptions d;
         auto source = train::open_lerobot_gaze(suite);
         train::TrainOptions to;
@@ -354,6 +356,9 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         std::unique_ptr<model::FrozenEncoders> enc;
         to.encoder_json = train::prepare_encoders({"", "tiny", false}, to.out, torch::kCPU, enc);
         train::train_predictor(*source, *enc, to);
+        enc.reset();
+        auto run = model::load_predictor_run(to.out, torch::kCPU);
+        train::select_readout(run, *source, to.cache_dir);
       });
   const fs::path predictor = o.out / "predictor" / "run";
 
