@@ -121,6 +121,35 @@ def test_position_cues():
         cur.next(np.zeros((4, 4), np.uint8), 0.0)
 
 
+def test_torch_cpu_tensors_are_images_like_numpy_arrays():
+    import torch
+    frame = noise()
+    t = torch.from_numpy(frame.copy())
+    gp.draw_crosshair(t, (60.0, 70.0))  # in place, through DLPack
+    ref = frame.copy()
+    gp.draw_crosshair(ref, (60.0, 70.0))
+    assert t.numpy().tobytes() == ref.tobytes()
+    cue = gp.CurrentPositionCue()
+    assert cue.next(torch.from_numpy(frame), 0.0) == gp.CurrentPositionCue().next(frame, 0.0)
+
+
+def test_one_object_used_from_several_threads_gives_the_serial_results():
+    """Objects holding C++ state serialise concurrent calls: four threads stepping one world
+    (each step a GIL-free C++ call) leave it where the same number of serial steps would."""
+    actions = np.linspace(-0.3, 0.3, 14).astype(np.float32)
+    serial = gp.SimWorld("t6", 7)
+    for _ in range(40):
+        serial.step(actions)
+    shared = gp.SimWorld("t6", 7)
+    threads = [threading.Thread(target=lambda: [shared.step(actions) for _ in range(10)]) for _ in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert shared.steps == serial.steps == 40
+    assert shared.state.tobytes() == serial.state.tobytes() and shared.describe() == serial.describe()
+
+
 def test_cue_stream_draws_like_draw_crosshair():
     frame = noise()
     stream = gp.CueStream(gp.RecordedCue([(30.0, 40.0)]))

@@ -90,6 +90,24 @@ def test_healthz(droid_proxy):
     assert droid_proxy.healthz() == (200, "OK\n")
 
 
+def test_plain_http_gets_426_and_the_proxy_serves_on(droid_proxy):
+    import http.client
+    for method, path in (("GET", "/"), ("POST", "/infer"), ("GET", "/healthz/x")):
+        conn = http.client.HTTPConnection(droid_proxy.host, droid_proxy.port, timeout=5)
+        conn.request(method, path)
+        r = conn.getresponse()
+        assert r.status == 426 and "openpi websocket endpoint" in r.read().decode(), (method, path)
+    assert droid_proxy.healthz() == (200, "OK\n")
+
+
+def test_host_defaults_to_loopback(upstream):
+    p = Proxy(upstream.url, "observation/exterior_image_1_left")
+    try:
+        assert p.host == "127.0.0.1"
+    finally:
+        assert p.close()
+
+
 def test_droid_hwc_crosshair_and_passthrough(upstream, droid_proxy):
     client = WebsocketClientPolicy(host=droid_proxy.url)
     for step in range(3):
