@@ -6,3 +6,5 @@ gp_add_pytest(NAME closedloop_interop SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_cl
               TIMEOUT 600)
 gp_add_pytest(NAME closedloop_rollout_shard SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_rollout_shard.py LABELS unit
               TIMEOUT 300)
+gp_add_pytest(NAME closedloop_rollout_errors SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_rollout_errors.py LABELS unit
+              TIMEOUT 300)
