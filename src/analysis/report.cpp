@@ -152,6 +152,13 @@ std::string predictor_section(const fs::path& run) {
   const json j = parse_json(*text, p);
   if (!j.contains("tasks") || !j["tasks"].is_object())
     throw UserError(p.string() + ": field 'tasks' must be an object");
+  // eval.json before the test split existed has no "split": it was validation.
+  const std::string split_name =
+      j.contains("split") && j["split"].is_string() && j["split"] == "test" ? "held-out test" : "validation";
+  s << "<p class=\"note\">Scored on the run's " << split_name << " episodes";
+  if (j.contains("ema_alpha") && j["ema_alpha"].is_number())
+    s << ", readout EMA alpha " << fmt("%.2f", j["ema_alpha"].get<double>());
+  s << ".</p>";
   std::vector<std::string> cats;
   svg::BarSeries pred{"predictor (EMA)", {}, {}, {}}, raw{"predictor (raw)", {}, {}, {}},
       centre{"image centre", {}, {}, {}}, mean{"dataset mean", {}, {}, {}};
@@ -203,7 +210,7 @@ std::string predictor_section(const fs::path& run) {
     if (!bins.empty()) {
       s << "<div class=\"row\"><div class=\"card\">"
         << svg::bar_chart("plot-confidence", bins, {ema, raw_err},
-                          {"Gaze error by predictor confidence (validation frames)", "px", 0.0,
+                          {"Gaze error by predictor confidence (" + split_name + " frames)", "px", 0.0,
                            std::max(520, 110 + 70 * static_cast<int>(bins.size())), 330})
         << "<p class=\"note\">Frames per confidence bin: " << escape(counts.str()) << "</p></div></div>";
     }

@@ -59,6 +59,19 @@ TEST_F(Report, Base64AndPngSize) {
   EXPECT_THROW(png_size("GIF89a...........................", "x.gif"), UserError);
 }
 
+TEST_F(Report, NamesTheSplitAndAlphaTheEvaluationUsed) {
+  auto eval = nlohmann::json::parse(std::ifstream(dir_ / "run" / "eval.json"));
+  eval["split"] = "test";
+  eval["ema_alpha"] = 0.7;
+  std::ofstream(dir_ / "run" / "eval.json") << eval.dump();
+  ReportInputs in;
+  in.run = dir_ / "run";
+  const std::string html = render_report(in);
+  EXPECT_NE(html.find("Scored on the run's held-out test episodes, readout EMA alpha 0.70."),
+            std::string::npos);
+  EXPECT_NE(html.find("by predictor confidence (held-out test frames)"), std::string::npos);
+}
+
 TEST_F(Report, SelfContainedWithEverySection) {
   ReportInputs in;
   in.run = dir_ / "run";
@@ -78,6 +91,9 @@ TEST_F(Report, SelfContainedWithEverySection) {
   }
   EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);
   EXPECT_NE(html.find("class=\"gaze-true\""), std::string::npos);
+  // The fixture's eval.json names no split (as before the test split existed): validation.
+  EXPECT_NE(html.find("Scored on the run's validation episodes."), std::string::npos);
+  EXPECT_NE(html.find("by predictor confidence (validation frames)"), std::string::npos);
   EXPECT_NE(html.find("class=\"gaze-pred\""), std::string::npos);
   EXPECT_NE(html.find("72.0 [58.3, 82.5]"), std::string::npos);  // T1 gaze-prompt cell
   // Empty confidence bins are left out; the others are drawn with their frame counts.
