@@ -199,15 +199,15 @@ nlohmann::json run_demo(const DemoOptions& o) {
                  tr.epochs_done, tr.best_val_loss);
   }
   auto run = model::load_predictor_run(run_dir, model::default_device());
+  if (Split::from_json(run.run.at("split")).test.empty())
+    throw UserError((run_dir / "run.json").string() +
+                    ": the run has no test episodes (trained before the demo held out a test split); remove "
+                    "the run folder and rerun the demo");
   const auto t_readout = std::chrono::steady_clock::now();
   if (!o.eval_only || !run.run.contains("readout")) select_readout(run, *source, cache_dir);
   stages["readout_selection"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_readout).count();
   const double alpha = run.run.at("readout").at("ema_alpha").get<double>();
-  if (Split::from_json(run.run.at("split")).test.empty())
-    throw UserError((run_dir / "run.json").string() +
-                    ": the run has no test episodes (trained before the demo held out a test split); remove "
-                    "the run folder and rerun the demo");
   std::fprintf(stderr, "demo: EMA alpha %.1f (validation); scoring the test episodes\n", alpha);
   const auto t_eval = std::chrono::steady_clock::now();
   EvalOptions eo;
