@@ -5,12 +5,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
 #include "io/convert.h"
 #include "io/lerobot.h"
+#include "io/video.h"
 #include "test_util.h"
 
 namespace gp::io {
@@ -147,6 +149,60 @@ TEST(Convert, RefusesExistingOutputAndRestartsAfterAKill) {
   fs::remove_all(dir);
 }
 
+// x264's defaults (ours and lerobot's) put B-frames in H.264 streams, so the fixture makes both
+// episodes' files with the ffmpeg CLI from the dataset's own frames: episode 0 with B-frames,
+// episode 1 without.
+TEST(Convert, H264WithBFramesIsReencodedNotCopied) {
+  const fs::path dir = temp_dir("convert_bframes");
+  write_small(dir / "ds", 2, 1, VideoCodec::kH264, "v2.1");
+  const fs::path videos = dir / "ds/videos/chunk-000/observation.images.cam_high";
+  for (int ep = 0; ep < 2; ++ep) {
+    const fs::path raw = dir / ("ep" + std::to_string(ep) + ".rgb");
+    {
+      std::ofstream out(raw, std::ios::binary);
+      for (int t = 0; t < 5 + ep; ++t) {
+        const ImageRGB8 img = test_image(64, 64, t, 0);
+        out.write(reinterpret_cast<const char*>(img.data.data()),
+                  static_cast<std::streamsize>(img.data.size()));
+      }
+    }
+    const fs::path video = videos / ("episode_00000" + std::to_string(ep) + ".mp4");
+    const std::string cmd = "ffmpeg -loglevel error -y -f rawvideo -pix_fmt rgb24 -s 64x64 -r 10 -i '" +
+                            raw.string() + "' -c:v libx264 -pix_fmt yuv420p -g 50 -x264-params " +
+                            (ep == 0 ? "bframes=2:b-adapt=0" : "bframes=0") + " '" + video.string() + "'";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  std::string why;
+  EXPECT_FALSE(can_copy_segment(videos / "episode_000000.mp4", 0.0, 0.5, &why));
+  EXPECT_EQ(why, "the stream reorders frames (B-frames)");
+  EXPECT_TRUE(can_copy_segment(videos / "episode_000001.mp4", 0.0, 0.6, &why)) << why;
+
+  std::vector<std::string> log;
+  ConvertOptions o{dir / "ds", dir / "out", "v2.1", {}, {}, {}};
+  o.log = [&](const std::string& line) { log.push_back(line); };
+  const ConvertSummary s = convert_dataset(o);
+  EXPECT_EQ(s.videos_reencoded, 1);
+  EXPECT_EQ(s.videos_copied, 1);
+  bool said = false;
+  for (const auto& l : log)
+    said |= l.find("episode 0") != std::string::npos && l.find("B-frames") != std::string::npos;
+  EXPECT_TRUE(said) << ::testing::PrintToString(log);
+  const auto out = LeRobotDataset::open(dir / "out");
+  const auto frames = frames_of(out, 0, "observation.images.cam_high");
+  ASSERT_EQ(frames.size(), 5u);
+  // In display order: each frame is nearest to its own source picture (the square moves 3 px a frame).
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const double own = mean_abs_diff(frames[i], test_image(64, 64, static_cast<int>(i), 0));
+    EXPECT_LT(own, 6.0) << "frame " << i;
+    for (int j = 0; j < 5; ++j) {
+      if (j != static_cast<int>(i)) {
+        EXPECT_LT(own, mean_abs_diff(frames[i], test_image(64, 64, j, 0))) << i << " vs " << j;
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
 class BadV21 : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -235,6 +291,28 @@ TEST_F(BadV21, StatsEntryOfTheWrongShape) {
                      "shape [3], expected [4]"),
             std::string::npos)
       << msg;
+}
+
+TEST_F(BadV21, ImageAndStringFeaturesAreRefusedByName) {
+  for (const char* dtype : {"image", "string"}) {
+    auto info = nlohmann::ordered_json::parse(read(dir_ / "ds/meta/info.json"));
+    info["features"]["observation.extra"] = {{"dtype", dtype}, {"shape", {1}}, {"names", nullptr}};
+    write(dir_ / "ds/meta/info.json", info.dump(4));
+    const std::string msg = convert_error();
+    EXPECT_NE(msg.find("meta/info.json: feature 'observation.extra' has dtype '" + std::string(dtype) +
+                       "', which convert does not carry"),
+              std::string::npos)
+        << msg;
+  }
+}
+
+TEST_F(BadV21, TaskIndexOutsideTheTasksTableIsNamed) {
+  std::string tasks = read(dir_ / "ds/meta/tasks.jsonl");
+  ASSERT_NE(tasks.find("stack yellow bowls"), std::string::npos) << tasks;
+  write(dir_ / "ds/meta/tasks.jsonl", tasks.substr(0, tasks.find('\n') + 1));
+  const std::string msg = convert_error();
+  EXPECT_NE(msg.find(": episode 1: task_index 1"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("is not in the tasks table"), std::string::npos) << msg;
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <thread>
 
 #include "core/error.h"
 #include "io/lerobot.h"
@@ -97,6 +99,92 @@ TEST_P(RoundTrip, ColumnsFramesAndStats) {
 INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"), [](const auto& param_info) {
   return param_info.param == "v3.0" ? std::string("v30") : std::string("v21");
 });
+
+// A 64x48 camera whose info.json gives only `shape` and `names` (no video info block), once in
+// LeRobot's HWC order and once in the CHW order of openpi's converters.
+TEST(LeRobot, CameraSizeFollowsTheAxisNamesOfTheShape) {
+  const fs::path dir = temp_dir("chw");
+  DatasetSpec spec = small_spec(1);
+  spec.cameras[0].width = 64;
+  spec.cameras[0].height = 48;
+  {
+    LeRobotWriter w(dir / "ds", spec);
+    for (int t = 0; t < 4; ++t) {
+      FrameData f;
+      const ImageRGB8 img = test_image(64, 48, t, 0);
+      f.values["observation.state"] = {0, 0, 0, 0};
+      f.values["action"] = {0, 0, 0, 0};
+      f.values["observation.gaze"] = {1, 2};
+      f.values["observation.gaze_valid"] = {1};
+      f.images[spec.cameras[0].key] = img.view();
+      w.add_frame(f);
+    }
+    w.save_episode("look");
+    w.finalize();
+  }
+  const fs::path info_path = dir / "ds/meta/info.json";
+  const auto original = nlohmann::ordered_json::parse(std::ifstream(info_path));
+  const std::vector<std::pair<nlohmann::json, nlohmann::json>> layouts = {
+      {{48, 64, 3}, {"height", "width", "channels"}}, {{3, 48, 64}, {"channels", "height", "width"}}};
+  for (const auto& [shape, names] : layouts) {
+    auto info = original;
+    auto& cam = info["features"]["observation.images.cam_high"];
+    cam.erase("info");
+    cam.erase("video_info");
+    cam["shape"] = shape;
+    cam["names"] = names;
+    std::ofstream(info_path, std::ios::trunc) << info.dump(4);
+    const auto ds = LeRobotDataset::open(dir / "ds");
+    ASSERT_EQ(ds.cameras().size(), 1u);
+    EXPECT_EQ(ds.cameras()[0].width, 64) << names.dump();
+    EXPECT_EQ(ds.cameras()[0].height, 48) << names.dump();
+    const ImageRGB8 frame = ds.read_frame(0, "observation.images.cam_high", 2);
+    EXPECT_EQ(frame.width, 64);
+    EXPECT_EQ(frame.height, 48);
+    EXPECT_LT(mean_abs_diff(frame, test_image(64, 48, 2, 0)), 6.0) << names.dump();
+  }
+  fs::remove_all(dir);
+}
+
+// One LeRobotDataset read from four threads at once gives what a single thread reads.
+TEST(LeRobot, ConcurrentReadsOfOneDatasetAgreeWithASerialRead) {
+  const fs::path dir = temp_dir("concurrent");
+  write_small(dir / "ds", 4, 2);
+  const auto ds = LeRobotDataset::open(dir / "ds");
+  struct Read {
+    std::vector<std::vector<double>> state;
+    std::vector<std::vector<std::uint8_t>> frames;
+  };
+  auto read_all = [&ds] {
+    Read r;
+    for (std::int64_t e = 0; e < ds.num_episodes(); ++e) {
+      r.state.push_back(ds.read_column(e, "observation.state").values);
+      for (const auto& cam : ds.cameras()) {
+        auto v = ds.open_video(e, cam.key);
+        ImageRGB8 img;
+        while (v->next(img)) r.frames.push_back(img.data);
+        r.frames.push_back(ds.read_frame(e, cam.key, 3).data);
+      }
+    }
+    return r;
+  };
+  const Read serial = read_all();
+  ASSERT_EQ(serial.state.size(), 4u);
+  std::vector<Read> parallel(4);
+  {
+    std::vector<std::thread> threads;
+    for (auto& p : parallel)
+      threads.emplace_back([&p, &read_all] {
+        for (int k = 0; k < 3; ++k) p = read_all();
+      });
+    for (auto& t : threads) t.join();
+  }
+  for (const auto& p : parallel) {
+    EXPECT_EQ(p.state, serial.state);
+    EXPECT_EQ(p.frames, serial.frames);
+  }
+  fs::remove_all(dir);
+}
 
 TEST(LeRobot, H264RoundTrip) {
   const fs::path dir = temp_dir("h264");

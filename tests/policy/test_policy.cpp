@@ -66,6 +66,17 @@ TEST(PolicyModel, ShapesAttentionAndConfig) {
   EXPECT_THROW(PolicyConfig::from_json({{"dim", -4}}), UserError);
 }
 
+// docs/policy.md's size, which bench/policy_ref.py's PyTorch network also has
+// (tests/policy/test_policy_ref.py).
+TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
+  PolicyConfig c;
+  EXPECT_EQ(c.text_width, 64);
+  VisuomotorPolicy m(c);
+  std::int64_t n = 0;
+  for (const auto& p : m->parameters()) n += p.numel();
+  EXPECT_EQ(n, 2004636);
+}
+
 TEST(PolicyModel, Losses) {
   auto t = torch::softmax(torch::randn({3, 196}), 1);
   EXPECT_NEAR(attention_kl_loss(t, t).item<double>(), 0.0, 1e-6);
