@@ -2,6 +2,7 @@
 openpi-client's codec and websockets, recording what it receives."""
 
 import socket
+import time
 
 import numpy as np
 import pytest
@@ -291,3 +292,70 @@ def test_bad_arguments_fail_fast():
         cmd = [gazeprompt_bin(), "serve", *[x for kv in opts.items() for x in kv]]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=10)
         assert r.returncode != 0 and needle in r.stderr, (args, r.stderr)
+
+
+def slow_upstream(seconds):
+    """An upstream whose replies take `seconds` each (it blocks its own loop, as a busy policy does)."""
+    def respond(obs):
+        time.sleep(seconds)
+        return RecordingUpstream.default_respond(obs)
+    return RecordingUpstream(respond=respond)
+
+
+def numbered_obs(i):
+    return {"observation/image": np.full((32, 32, 3), i % 256, np.uint8),
+            "state": np.array([float(i)], np.float32), "prompt": "x"}
+
+
+def test_ping_is_answered_while_a_request_is_in_flight():
+    up = slow_upstream(1.5)
+    p = Proxy(up.url, "observation/image", cue="none")
+    try:
+        with websockets.sync.client.connect(p.url, compression=None, max_size=None) as ws:
+            ws.recv()  # metadata
+            ws.send(msgpack_numpy.packb(numbered_obs(3)))
+            time.sleep(0.2)  # the request is at the upstream now
+            sent = time.monotonic()
+            assert ws.ping().wait(1.0), "no pong while the request was in flight"
+            pong_s = time.monotonic() - sent
+            reply = msgpack_numpy.unpackb(ws.recv(timeout=10))
+            reply_s = time.monotonic() - sent
+        assert pong_s < 0.5 and reply_s > 1.0, (pong_s, reply_s)
+        assert reply["actions"][0][0] == 3.0
+    finally:
+        assert p.close(), p.stderr()
+        up.close()
+
+
+def test_pipelined_requests_queue_up_to_16_and_are_answered_in_order():
+    up = slow_upstream(0.05)
+    p = Proxy(up.url, "observation/image", cue="none")
+    try:
+        with websockets.sync.client.connect(p.url, compression=None, max_size=None) as ws:
+            ws.recv()
+            for i in range(17):  # one in flight + 16 queued
+                ws.send(msgpack_numpy.packb(numbered_obs(i)))
+            firsts = [msgpack_numpy.unpackb(ws.recv(timeout=10))["actions"][0][0] for _ in range(17)]
+        assert firsts == [float(i) for i in range(17)]
+        # One more than that, sent while the first is still at the upstream: a clear error, then 1011.
+        up_slow = slow_upstream(1.0)
+        q = Proxy(up_slow.url, "observation/image", cue="none")
+        try:
+            with websockets.sync.client.connect(q.url, compression=None, max_size=None) as ws:
+                ws.recv()
+                for i in range(18):
+                    ws.send(msgpack_numpy.packb(numbered_obs(i)))
+                messages = []
+                with pytest.raises(websockets.ConnectionClosed) as closed:
+                    while True:
+                        messages.append(ws.recv(timeout=10))
+            texts = [m for m in messages if isinstance(m, str)]
+            assert texts and "more than 16 requests sent without waiting for replies" in texts[-1], messages
+            assert closed.value.rcvd.code == 1011
+            assert q.healthz() == (200, "OK\n")
+        finally:
+            assert q.close(), q.stderr()
+            up_slow.close()
+    finally:
+        assert p.close(), p.stderr()
+        up.close()
