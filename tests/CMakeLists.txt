@@ -5,6 +5,10 @@ foreach(script ${GP_CLI_TESTS})
   gp_add_pytest(NAME cli_${stem} SCRIPT ${script} LABELS unit)
 endforeach()
 add_subdirectory(support)
+# docs/architecture.md's include and link rules (tests/test_architecture.py).
+if(TARGET gazeprompt)
+  gp_add_pytest(NAME architecture_rules SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_architecture.py LABELS unit)
+endif()
 # The datatrove scale-out pipeline (scripts/datatrove_gazeprompt.py), in its own environment.
 if(TARGET gazeprompt)
   gp_add_pytest(NAME scale_datatrove SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/scale/test_datatrove.py LABELS unit
