@@ -1,6 +1,6 @@
 # The README's main command on a very small setting: every stage runs, summary.json has the
 # shape the issue fixes, the exit status agrees with the checks, and --eval-only reproduces the
-# figures from the saved run. (Accuracy needs the defaults: see docs/predictor.md#demo-status.)
+# figures from the saved run, and a second run from scratch gives the same figures. (Accuracy needs the defaults: see docs/predictor.md#demo-status.)
 import json
 import os
 import subprocess
@@ -57,6 +57,15 @@ def test_demo_small(tmp_path):
     assert info["features"]["observation.images.cam_high"]["info"]["video.codec"] == "h264"
     html = (out / "report.html").read_text()
     assert html.startswith("<!DOCTYPE html>") and "<svg" in html
+    # Deterministic from scratch: a second run into a fresh folder gives the same figures to the
+    # last digit (same machine and thread count; docs/predictor.md Demo status).
+    fresh = tmp_path / "demo_again"
+    r2 = demo(fresh)
+    assert r2.returncode == r.returncode, r2.stderr
+    s_fresh = json.loads((fresh / "summary.json").read_text())
+    for key in ("tasks", "t1_swap_rate", "t1_swap_episodes", "readout", "ema_alpha", "checks", "test_episodes",
+                "bf16_agreement"):
+        assert s_fresh[key] == s[key], key
     again = demo(out, "--eval-only")
     assert again.returncode == r.returncode, again.stderr
     s2 = json.loads((out / "summary.json").read_text())
