@@ -359,3 +359,29 @@ def test_pipelined_requests_queue_up_to_16_and_are_answered_in_order():
     finally:
         assert p.close(), p.stderr()
         up.close()
+
+
+def random_gazes(url, n=5):
+    client = WebsocketClientPolicy(host=url)
+    return [tuple(client.infer(droid_obs())["gazeprompt"]["gaze"]) for _ in range(n)]
+
+
+def test_connection_k_draws_with_seed_plus_k_and_threads_serve_concurrent_connections(upstream):
+    key = "observation/exterior_image_1_left"
+    p = Proxy(upstream.url, key, cue="random", extra=("--seed", "11", "--threads", "3"))
+    try:
+        first, second = random_gazes(p.url), random_gazes(p.url)
+        # Three connections open at once, requests interleaved across them.
+        clients = [WebsocketClientPolicy(host=p.url) for _ in range(3)]
+        for _ in range(3):
+            for c in clients:
+                result = c.infer(droid_obs())
+                assert result["gazeprompt"]["cue"] == "random" and "actions" in result
+    finally:
+        assert p.close(), p.stderr()
+    q = Proxy(upstream.url, key, cue="random", extra=("--seed", "12"))
+    try:
+        assert random_gazes(q.url) == second
+    finally:
+        assert q.close(), q.stderr()
+    assert first != second
