@@ -57,6 +57,43 @@ TEST(Crosshair, DefaultsMatchPaper) {
   EXPECT_LE(s.opacity, 1.0);
 }
 
+// docs/core.md's shape at 2160 px: arms 20 px thick, a ring of outer radius 40 and thickness
+// 14, opacity 0.85 (measured on the drawn pixels, not read off the struct).
+TEST(Crosshair, ShapeAtTheDocumentedSizesAndOpacity) {
+  const CrosshairStyle s;
+  EXPECT_DOUBLE_EQ(s.opacity, 0.85);
+  const int w = 2160;
+  ImageRGB8 img(w, w);
+  const double c = 1080.0;
+  ASSERT_TRUE(draw_crosshair(img.view(), {c, c}, s));
+  auto coverage = [&](int x, int y) { return img.view().pixel(x, y)[1] / (255.0 * s.opacity); };
+  // Arm thickness: the summed coverage across the horizontal arm, 80 px right of the centre.
+  double across = 0;
+  for (int y = 1000; y < 1160; ++y) across += coverage(1160, y);
+  EXPECT_NEAR(across, 20.0, 0.05);
+  // Arm length: covered out to 120 px from the centre, nothing beyond.
+  EXPECT_GT(coverage(static_cast<int>(c) + 118, static_cast<int>(c)), 0.99);
+  EXPECT_EQ(coverage(static_cast<int>(c) + 122, static_cast<int>(c)), 0.0);
+  // Ring: along the diagonal, past the arms (10 px either side of each axis), covered from
+  // radius 26 to 40 only.
+  double ring = 0;
+  for (int k = 12; k < 60; ++k) {
+    const int x = static_cast<int>(c) + k;
+    ring += coverage(x, x) * std::sqrt(2.0);
+    const double r = std::hypot(x + 0.5 - c, x + 0.5 - c);
+    if (r < 24.0 || r > 42.0) {
+      EXPECT_EQ(coverage(x, x), 0.0) << r;
+    }
+    if (r > 28.0 && r < 38.0) {
+      EXPECT_GT(coverage(x, x), 0.99) << r;
+    }
+  }
+  EXPECT_NEAR(ring, 14.0, 1.5);
+  // A fully covered pixel is 0.85 cyan over the background.
+  EXPECT_EQ(img.view().pixel(1160, 1080)[1], static_cast<int>(std::lround(255 * 0.85)));
+  EXPECT_EQ(img.view().pixel(1160, 1080)[0], 0);
+}
+
 TEST(Crosshair, DrawsCyanAtCentreWithOpacity) {
   ImageRGB8 img = filled(224, 224, 100, 50, 200);
   ASSERT_TRUE(draw_crosshair(img.view(), {112.0, 112.0}));
