@@ -55,6 +55,10 @@ const bool registered = gp::cli::register_command(
       app.add_option("--warmup", t.warmup_steps, "warm-up steps")->capture_default_str();
       app.add_option("--horizon", t.config.horizon, "action chunk length")->capture_default_str();
       app.add_option("--dim", t.config.dim, "token width of the head encoder")->capture_default_str();
+      app.add_option("--augment-shift", t.augment_shift,
+                     "random-shift augmentation of training images, px per axis (0: off)")
+          ->check(CLI::Range(0, 32))
+          ->capture_default_str();
       app.add_option("--seed", t.seed, "seed for split, sampling and init")->capture_default_str();
       app.add_option("--val-fraction", t.val_fraction, "episodes per task held out for validation")
           ->capture_default_str();

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <random>
 
 #include "core/error.h"
 #include "core/json_file.h"
@@ -33,6 +34,25 @@ std::pair<torch::Tensor, torch::Tensor> text_bank(model::FrozenEncoders& enc,
   std::vector<const model::TextTokens*> ptrs;
   for (const auto& x : t) ptrs.push_back(&x);
   return model::pad_text_tokens(ptrs, enc.text_width());
+}
+
+// Each sample of x [B,C,H,W] shifted by its own (dx, dy) in [-pad, pad], edges repeated: the
+// crop of a replicate-padded image. Offsets come from (seed, step), so a resumed run draws the
+// same ones.
+torch::Tensor random_shift(const torch::Tensor& x, int pad, std::uint64_t seed, std::int64_t step) {
+  if (pad <= 0) return x;
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(step) + 1);
+  std::uniform_int_distribution<int> offset(-pad, pad);
+  const auto h = x.size(2), w = x.size(3);
+  const auto rows = torch::arange(h, torch::kInt64), cols = torch::arange(w, torch::kInt64);
+  std::vector<torch::Tensor> out;
+  out.reserve(static_cast<std::size_t>(x.size(0)));
+  for (std::int64_t b = 0; b < x.size(0); ++b) {
+    const int dx = offset(rng), dy = offset(rng);
+    out.push_back(
+        x[b].index_select(1, (rows + dy).clamp(0, h - 1)).index_select(2, (cols + dx).clamp(0, w - 1)));
+  }
+  return torch::stack(out);
 }
 
 struct Batch {
@@ -187,7 +207,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
                           {"min_lr", o.min_lr},
                           {"warmup_steps", o.warmup_steps},
                           {"weight_decay", o.weight_decay},
-                          {"val_fraction", o.val_fraction}}}};
+                          {"val_fraction", o.val_fraction},
+                          {"augment_shift", o.augment_shift}}}};
   if (o.resume && train::has_checkpoint_dir(o.out)) {
     const auto st = train::load_checkpoint_dir(o.out, *model, opt, "model.pt", "policy weights");
     epochs_done = st.at("epochs_done").get<int>();
@@ -226,7 +247,12 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
       for (std::int64_t i = s * o.batch_size; i < std::min<std::int64_t>(per_epoch, (s + 1) * o.batch_size);
            ++i)
         rows.push_back(sample_row[order[static_cast<std::size_t>(i)]]);
-      const Batch b = make_batch(rows);
+      Batch b = make_batch(rows);
+      if (o.augment_shift > 0) {
+        b.head = random_shift(b.head, o.augment_shift, o.seed * 3 + 0, step);
+        b.left = random_shift(b.left, o.augment_shift, o.seed * 3 + 1, step);
+        b.right = random_shift(b.right, o.augment_shift, o.seed * 3 + 2, step);
+      }
       const double lr = train::learning_rate(step, total_steps, o.lr, o.min_lr, o.warmup_steps);
       for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
       auto out = model->forward(b.head, b.left, b.right, b.state, b.text, b.mask);

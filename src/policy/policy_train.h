@@ -48,6 +48,11 @@ struct PolicyTrainOptions {
   int warmup_steps = 100;
   double weight_decay = 1e-4;
   double val_fraction = 0.1;
+  // Random-shift augmentation of the training batches (DrQ-style): every image of a sample is
+  // moved by an offset drawn uniformly from [-augment_shift, augment_shift] px on each axis, the
+  // edge pixels repeated into the gap; 0 turns it off. Validation batches are never shifted. The
+  // aux-loss gaze target is not moved (a few px is a fraction of one 16-px head cell).
+  int augment_shift = 0;
   std::uint64_t seed = 0;
   int threads = 0;  // torch intra-op threads; 0 keeps torch's default
   bool resume = false;

@@ -180,6 +180,39 @@ TEST(PolicyTrain, LossFallsAndResumeMatchesAnUninterruptedRun) {
   fs::remove_all(b);
 }
 
+// Random-shift augmentation is active (weights differ from an unshifted run) and reproducible
+// across a resume (the offsets come from the seed and the step).
+TEST(PolicyTrain, AugmentationChangesTrainingAndResumesExactly) {
+  const auto a = tmp("aug_a"), b = tmp("aug_b"), c = tmp("aug_c");
+  auto oa = small(a, 3);
+  oa.augment_shift = 3;
+  train_policy(oa);
+  EXPECT_EQ(gp::read_json_file(a / "run.json")["train"]["augment_shift"], 3);
+  auto ob = oa;
+  ob.out = b;
+  ob.stop_after_epochs = 1;
+  train_policy(ob);
+  ob.stop_after_epochs = 0;
+  ob.resume = true;
+  train_policy(ob);
+  auto oc = small(c, 3);
+  train_policy(oc);
+  auto load = [](const fs::path& run) {
+    VisuomotorPolicy m(PolicyConfig::from_json(gp::read_json_file(run / "run.json")["config"]));
+    load_policy_weights(m, run / "checkpoint" / "model.pt");
+    return m;
+  };
+  auto ma = load(a), mb = load(b), mc = load(c);
+  auto pa = ma->named_parameters(), pb = mb->named_parameters(), pc = mc->named_parameters();
+  bool differs = false;
+  for (const auto& item : pa) {
+    EXPECT_TRUE(torch::equal(item.value(), pb[item.key()])) << item.key();
+    differs = differs || !torch::equal(item.value(), pc[item.key()]);
+  }
+  EXPECT_TRUE(differs);
+  for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
 TEST(PolicyRun, ActsAndIsServedOverTheProtocol) {
   const auto run = tmp("run");
   train_policy(small(run, 1));
