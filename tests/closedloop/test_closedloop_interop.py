@@ -152,3 +152,52 @@ def test_deployment_chain_feeds_stats(tmp_path):
     finally:
         assert proxy.close(), "gazeprompt serve died"
         assert policy.close(), "policy-serve died"
+
+
+def test_oracle_gaze_draws_the_operators_recorded_gaze(tmp_path):
+    """`rollout --oracle-gaze` draws the crosshair at the gaze `sim` records for the same episode
+    seed (held at its last sample after the plan ends): the head image of each request differs
+    from a plain rollout's only in a crosshair centred there."""
+    import pyarrow.parquet as pq
+
+    sim = tmp_path / "sim"
+    subprocess.run([gazeprompt_bin(), "sim", "--out", str(sim), "--tasks", "t6", "--episodes-per-task", "1",
+                    "--seed", "999", "--quiet"], check=True, capture_output=True, timeout=120)
+    table = pq.read_table(next((sim / "data").rglob("*.parquet"))).to_pandas()
+    gaze = np.stack(table["observation.gaze"].to_numpy())
+    valid = table["observation.gaze_valid"].to_numpy().astype(bool)
+
+    def hold(obs):
+        return {"actions": np.tile(np.asarray(obs["state"], np.float32)[None, :], (50, 1))}
+
+    received = {}
+    for name, extra in (("plain", []), ("oracle", ["--oracle-gaze"])):
+        up = RecordingUpstream(respond=hold)
+        try:
+            res = subprocess.run([gazeprompt_bin(), "rollout", "--server", up.url, "--tasks", "t6", "--episodes", "1",
+                                  "--seed", "999", "--allow-training-seeds", "--replan", "25",
+                                  "--out", str(tmp_path / name), *extra],
+                                 capture_output=True, text=True, timeout=120)
+            assert res.returncode == 0, res.stderr
+            received[name] = list(up.received)
+        finally:
+            up.close()
+    assert len(received["oracle"]) == len(received["plain"]) > len(gaze) // 25 + 1  # the plan ends mid-episode
+    last = int(np.nonzero(valid)[0][-1])
+    checked = 0
+    for plain, oracle in zip(received["plain"], received["oracle"]):
+        step = oracle["sim_oracle"]["step"]
+        k = min(step, last)
+        if not valid[k]:
+            continue
+        a = plain["images"]["cam_high"].transpose(1, 2, 0).astype(int)
+        b = oracle["images"]["cam_high"].transpose(1, 2, 0).astype(int)
+        ys, xs = np.nonzero(np.any(a != b, axis=2))
+        assert 30 <= len(xs) <= 1000, (step, len(xs))
+        centre = ((xs.min() + xs.max() + 1) / 2, (ys.min() + ys.max() + 1) / 2)
+        # the bounding box is whole pixels: its centre is within 1 px of the true centre unless clipped
+        if 13 <= gaze[k][0] <= 224 - 13 and 13 <= gaze[k][1] <= 224 - 13:
+            assert abs(centre[0] - gaze[k][0]) <= 1.0 and abs(centre[1] - gaze[k][1]) <= 1.0, (step, centre, gaze[k])
+            checked += 1
+        assert (b[ys, xs, 1] >= a[ys, xs, 1]).all() and (b[ys, xs, 2] >= a[ys, xs, 2]).all()  # blended towards cyan
+    assert checked >= 3
