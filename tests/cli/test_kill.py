@@ -1,7 +1,7 @@
 # labels: unit
 """SIGKILL a `gazeprompt sim` and a `gazeprompt export` at three seeded random points each, then:
 no output that loads as complete (the output directory does not exist, or `info --check`
-rejects it),
+rejects it) unless the kill came after the final rename, and then every file is there,
 a rerun into the same path succeeds, and its result equals an uninterrupted run's (the truth
 sidecar / the cue sidecar, byte for byte). The train kill test is tests/train/test_kill_train.py
 (label slow)."""
@@ -43,6 +43,10 @@ def loads_as_complete(path):
     return subprocess.run([BIN, "info", "--check", str(path)], capture_output=True).returncode == 0
 
 
+def files_of(root):
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+
+
 def check_kills(tmp, make_cmd, reference, compare, rng):
     full = timed(make_cmd(reference))
     killed = 0
@@ -56,7 +60,12 @@ def check_kills(tmp, make_cmd, reference, compare, rng):
             compare(reference, out)
             continue
         killed += 1
-        assert not loads_as_complete(out), f"{out} loads as complete after SIGKILL at {t:.2f} s of {full:.2f} s"
+        if loads_as_complete(out):
+            # Killed after its final rename (while it exited): then it must be the whole output,
+            # every file of an uninterrupted run's, not a partial one that happens to load.
+            assert files_of(out) == files_of(reference), f"{out}: partial output loads after SIGKILL at {t:.2f} s"
+            compare(reference, out)
+            continue
         subprocess.run(make_cmd(out), check=True, capture_output=True, timeout=300)  # the rerun succeeds
         assert loads_as_complete(out)
         compare(reference, out)
