@@ -67,9 +67,11 @@ void expect_equivalent(const ServeCueCheckResult& r, const std::string& cue) {
     // Its clock is the request arrival time (paced at the dataset's fps), not the dataset's
     // timestamps, so its velocity estimate sees the pacing jitter, which the 0.541 s horizon
     // amplifies (the disc moves up to 170 px/s): close on average, not exact.
-    // (The paper measured 0.706 px.) Within 2 px of the export; the max is near 1 px here.
-    EXPECT_LT(r.max_point_diff_px, 2.0);
+    // (The paper measured 0.706 px.) Replayed on the client's send times it is within 2 px of
+    // the export; on the arrival times the max depends on the machine's load (0.06-0.9 px on a
+    // quiet machine, 4.6 px once under CI's parallel tests), so only its mean is held.
     EXPECT_LT(r.max_point_diff_client_clock_px, 2.0);
+    EXPECT_LT(r.mean_point_diff_px, 1.0);
     EXPECT_GT(r.max_point_diff_px, 0.0);  // the dataset clock is not the serving clock
     EXPECT_LT(r.max_crosshair_shift_px, r.max_point_diff_px + 1.5);
   } else {
