@@ -104,24 +104,7 @@ INSTANTIATE_TEST_SUITE_P(Versions, RoundTrip, ::testing::Values("v3.0", "v2.1"),
 // LeRobot's HWC order and once in the CHW order of openpi's converters.
 TEST(LeRobot, CameraSizeFollowsTheAxisNamesOfTheShape) {
   const fs::path dir = temp_dir("chw");
-  DatasetSpec spec = small_spec(1);
-  spec.cameras[0].width = 64;
-  spec.cameras[0].height = 48;
-  {
-    LeRobotWriter w(dir / "ds", spec);
-    for (int t = 0; t < 4; ++t) {
-      FrameData f;
-      const ImageRGB8 img = test_image(64, 48, t, 0);
-      f.values["observation.state"] = {0, 0, 0, 0};
-      f.values["action"] = {0, 0, 0, 0};
-      f.values["observation.gaze"] = {1, 2};
-      f.values["observation.gaze_valid"] = {1};
-      f.images[spec.cameras[0].key] = img.view();
-      w.add_frame(f);
-    }
-    w.save_episode("look");
-    w.finalize();
-  }
+  write_small(dir / "ds", 1, 1, VideoCodec::kAv1, "v3.0", 64, 48);
   const fs::path info_path = dir / "ds/meta/info.json";
   const auto original = nlohmann::ordered_json::parse(std::ifstream(info_path));
   const std::vector<std::pair<nlohmann::json, nlohmann::json>> layouts = {

@@ -48,17 +48,22 @@ inline DatasetSpec small_spec(int cameras = 1, VideoCodec codec = VideoCodec::kA
 
 inline double state_value(int ep, int t, int k) { return 0.25 * ep + 0.01 * t + 0.1 * k; }
 
-// Writes `episodes` episodes of lengths 5, 6, 7... to `root`.
+// Writes `episodes` episodes of lengths 5, 6, 7... to `root`, cameras of width x height.
 inline void write_small(const std::filesystem::path& root, int episodes, int cameras = 1,
-                        VideoCodec codec = VideoCodec::kAv1, const std::string& version = "v3.0") {
+                        VideoCodec codec = VideoCodec::kAv1, const std::string& version = "v3.0",
+                        int width = 64, int height = 64) {
   DatasetSpec spec = small_spec(cameras, codec);
   spec.codebase_version = version;
+  for (auto& c : spec.cameras) {
+    c.width = width;
+    c.height = height;
+  }
   LeRobotWriter w(root, spec);
   for (int ep = 0; ep < episodes; ++ep) {
     for (int t = 0; t < 5 + ep; ++t) {
       FrameData f;
       std::vector<ImageRGB8> imgs;
-      for (int c = 0; c < cameras; ++c) imgs.push_back(test_image(64, 64, t, c));
+      for (int c = 0; c < cameras; ++c) imgs.push_back(test_image(width, height, t, c));
       f.values["observation.state"] = {state_value(ep, t, 0), state_value(ep, t, 1), state_value(ep, t, 2),
                                        state_value(ep, t, 3)};
       f.values["action"] = {-state_value(ep, t, 0), 1, 2, 3};
