@@ -5,6 +5,8 @@
 //   clip_vision_b16/<device>/<fp32|bf16>/b<B>   the ClipVisionModel module (model/clip.h)
 //   clip_vision_b16_fast/<device>/bf16/b<B>     FastClipVision in bf16 (model/clip_fast.h), what the
 //                                               streaming step and the feature cache run
+//   clip_vision_b16_fast_unpacked/cpu/bf16/b<B> the same with at::linear instead of PackedLinear
+//                                               (only where PackedLinear runs: AMX-BF16)
 // bench/model_bench_compare.py runs transformers' CLIPVisionModel on the same shapes in the
 // same run and prints the ratios (docs/perf/model.md).
 #include <torch/torch.h>
@@ -51,14 +53,17 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
   auto enc = gp::model::make_random_clip(config, 0, false);
   auto vision = enc.vision;
   const gp::model::FastClipVision fast(vision, torch::kBFloat16, device);
+  const gp::model::FastClipVision unpacked(vision, torch::kBFloat16, device, /*allow_packed=*/false);
   struct Variant {
     std::string name;
     torch::Dtype dtype;
-    bool fast;
+    const gp::model::FastClipVision* fast;
   };
-  for (const Variant& v : {Variant{"clip_vision_b16", torch::kFloat32, false},
-                           Variant{"clip_vision_b16", torch::kBFloat16, false},
-                           Variant{"clip_vision_b16_fast", torch::kBFloat16, true}}) {
+  for (const Variant& v : {Variant{"clip_vision_b16", torch::kFloat32, nullptr},
+                           Variant{"clip_vision_b16", torch::kBFloat16, nullptr},
+                           Variant{"clip_vision_b16_fast", torch::kBFloat16, &fast},
+                           Variant{"clip_vision_b16_fast_unpacked", torch::kBFloat16, &unpacked}}) {
+    if (v.fast == &unpacked && !fast.fused_kernels()) continue;  // the same as clip_vision_b16_fast
     const auto dtype = v.dtype;
     if (!v.fast) vision->to(device, dtype);
     const std::string dt = dtype == torch::kFloat32 ? "fp32" : "bf16";
@@ -68,7 +73,7 @@ void run(gp::bench::Reporter& rep, const std::vector<std::string>& args) {
       torch::InferenceMode guard;
       auto pixels = torch::randn({batch, 3, 224, 224}).to(device, dtype);  // [B, 3, 224, 224]
       auto body = [&] {
-        auto out = v.fast ? fast.forward(pixels) : vision->forward(pixels).last_hidden_state;
+        auto out = v.fast ? v.fast->forward(pixels) : vision->forward(pixels).last_hidden_state;
         if (device.is_cuda()) torch::cuda::synchronize();
         gp::bench::do_not_optimize(out.data_ptr());
       };

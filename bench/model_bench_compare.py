@@ -32,7 +32,8 @@ def ours(args, name, batch):
     out = subprocess.run([args.bin, "bench", "model", f"threads={args.threads}", f"big_reps={args.big_reps}",
                           "--json", "--filter", name, "--repetitions", str(args.small_reps) if batch == 1 else "0"],
                          capture_output=True, text=True, check=True).stdout
-    return [json.loads(line) for line in out.splitlines() if line.startswith("{")][0]
+    records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return records[0] if records else None
 
 
 def main():
@@ -66,9 +67,13 @@ def main():
     by = {r["name"]: r for r in rows}
     # FastClipVision (what the streaming step and the feature cache run) against both references,
     # measured after them in the same run.
-    for batch in [int(b) for b in args.batches.split(",")]:
-        name = f"clip_vision_b16_fast/cpu/bf16/b{batch}"
+    # clip_vision_b16_fast_unpacked (at::linear instead of PackedLinear) exists only where
+    # PackedLinear runs (AMX-BF16).
+    for batch, variant in [(int(b), v) for b in args.batches.split(",") for v in ("fast", "fast_unpacked")]:
+        name = f"clip_vision_b16_{variant}/cpu/bf16/b{batch}"
         rec = ours(args, name, batch)
+        if rec is None:
+            continue
         ref16, ref32 = by[f"clip_vision_b16/cpu/bf16/b{batch}"], by[f"clip_vision_b16/cpu/fp32/b{batch}"]
         row = dict(name=name, gazeprompt_ms=rec["median"] / 1e6, transformers_ms=ref16["transformers_ms"],
                    speedup_vs_ref=ref16["transformers_ms"] / (rec["median"] / 1e6),
@@ -88,9 +93,12 @@ def main():
         f, h = by[f"clip_vision_b16/cpu/fp32/b{b}"], by[f"clip_vision_b16/cpu/bf16/b{b}"]
         print(f"bf16 speedup over fp32 (gazeprompt), batch {b}: {f['gazeprompt_ms'] / h['gazeprompt_ms']:.2f}x; "
               f"transformers: {f['transformers_ms'] / h['transformers_ms']:.2f}x")
-        fast = by[f"clip_vision_b16_fast/cpu/bf16/b{b}"]
-        print(f"FastClipVision bf16, batch {b}: {fast['frames_per_s']:.1f} frames/s, "
-              f"{fast['speedup_vs_ref']:.2f}x transformers bf16, {fast['speedup_vs_ref_fp32']:.2f}x transformers fp32")
+        for variant in ("fast", "fast_unpacked"):
+            fast = by.get(f"clip_vision_b16_{variant}/cpu/bf16/b{b}")
+            if fast:
+                print(f"FastClipVision bf16 ({variant}), batch {b}: {fast['frames_per_s']:.1f} frames/s, "
+                      f"{fast['speedup_vs_ref']:.2f}x transformers bf16, "
+                      f"{fast['speedup_vs_ref_fp32']:.2f}x transformers fp32")
 
 
 if __name__ == "__main__":
