@@ -6,6 +6,8 @@
 //   runtime/step_vitb16_cpu_fp32          CPU, float32 (the run's own modules)
 //   runtime/step_vitb16_cpu_bf16          CPU, bf16 (FastClipVision + bf16 head), when the CPU has
 //                                         AMX-BF16 or AVX512-BF16
+//   runtime/step_vitb16_cpu_bf16_unpacked the same with at::linear in the vision tower instead of
+//                                         PackedLinear (model/packed_linear.h), only where that runs
 //   runtime/step_vitb16_cuda_bf16|fp32    when CUDA is available
 //   runtime/step_vitb16_cpu_async_caller  caller-side cost of next() with the AsyncCue worker
 // Args: [threads (default: torch's default)]
@@ -16,6 +18,8 @@
 
 #include "bench/harness.h"
 #include "model/device.h"
+#include "model/packed_linear.h"
+#include "model/reduced_precision.h"
 #include "runtime/async_cue.h"
 #include "runtime/gaze_cue.h"
 #include "runtime/streaming_predictor.h"
@@ -53,10 +57,14 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     std::string name;
     torch::Device device;
     bool bf16;
+    bool unpacked = false;
   };
   std::vector<Mode> modes = {{"runtime/step_vitb16_cpu_fp32", torch::kCPU, false}};
-  if (gp::model::inference_dtype(torch::kCPU) == torch::kBFloat16)
+  if (gp::model::inference_dtype(torch::kCPU) == torch::kBFloat16) {
     modes.push_back({"runtime/step_vitb16_cpu_bf16", torch::kCPU, true});
+    if (gp::model::PackedLinear::supported())
+      modes.push_back({"runtime/step_vitb16_cpu_bf16_unpacked", torch::kCPU, true, true});
+  }
   if (torch::cuda::is_available()) {
     modes.push_back({"runtime/step_vitb16_cuda_bf16", torch::kCUDA, true});
     modes.push_back({"runtime/step_vitb16_cuda_fp32", torch::kCUDA, false});
@@ -64,6 +72,13 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
   for (const Mode& m : modes) {
     if (!r.selected(m.name)) continue;
     auto run = vitb16_run(m.device);
+    if (m.unpacked) {
+      // The stream takes the run's reduced copies when their dtype matches, so these are used.
+      run->reduced = std::make_shared<gp::model::ReducedPrecision>(gp::model::ReducedPrecision{
+          torch::kBFloat16,
+          gp::model::FastClipVision(run->encoders.clip().vision, torch::kBFloat16, m.device, false),
+          gp::model::copy_head(run->head, torch::kBFloat16, m.device)});
+    }
     gp::runtime::StreamingOptions so;
     so.bf16 = m.bf16;
     gp::runtime::StreamingPredictor stream(run, so);
@@ -75,6 +90,8 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     extra["device"] = m.device.str();
     extra["dtype"] = m.bf16 ? "bf16" : "fp32";
     extra["kernels"] = stream.kernels();
+    extra["packed_linear"] =
+        !m.unpacked && m.bf16 && m.device.is_cpu() && gp::model::PackedLinear::supported();
     double encode_ms = 0, fuse_ms = 0, readout_ms = 0;
     int steps = 0;
     r.time_ns(

@@ -8,7 +8,7 @@
 //   serve/roundtrip_direct          client -> upstream
 //   serve/roundtrip_proxy_<cue>     client -> proxy -> upstream, per cue (none, random)
 //   serve/process_request_<cue>     the proxy's per-request transform alone (no sockets)
-// Args: [requests per mode (default 400)]
+// Args: [requests per mode (default 400)] [threads=N: the proxy's I/O threads (default 2)]
 // GCC 12 reports -Wnull-dereference inside Asio's scheduler after inlining (not this code).
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 #include <algorithm>
@@ -161,7 +161,14 @@ double median(std::vector<double> v) {
 }
 
 void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
-  const int requests = args.empty() ? 400 : std::stoi(args[0]);
+  int requests = 400, proxy_threads = 2;
+  for (const auto& a : args) {
+    if (a.rfind("threads=", 0) == 0) {
+      proxy_threads = std::stoi(a.substr(8));
+    } else {
+      requests = std::stoi(a);
+    }
+  }
   const std::string frame = observation_frame();
   Upstream upstream;
 
@@ -185,7 +192,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     gp::serve::ProxyOptions o;
     o.upstream = "ws://127.0.0.1:" + std::to_string(upstream.port());
     o.port = 0;
-    o.threads = 2;
+    o.threads = proxy_threads;
     o.processor.head_key = "observation/image";
     o.make_cue = [cue] { return gp::make_position_cue(cue); };
     gp::serve::ProxyServer proxy(std::move(o));
@@ -213,6 +220,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
                  {{"frame_bytes", frame.size()},
                   {"images", 3},
                   {"added_us_median", median(via) - median(direct)},
+                  {"proxy_threads", proxy_threads},
                   {"ratio_median", median(via) / median(direct)}});
       }
     } catch (...) {

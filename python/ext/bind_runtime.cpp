@@ -144,7 +144,7 @@ void register_runtime(nb::module_& m) {
           "\"bf16\" where the device has fast bf16 and bf16=True, else \"fp32\".")
       .def_prop_ro(
           "kernels", [](PyStreamingPredictor& self) { return self.predictor->kernels(); },
-          "What runs the step, e.g. \"cpu bf16 (oneDNN, amx_bf16)\" or \"cpu fp32\".")
+          "What runs the step, e.g. \"cpu bf16 (oneDNN + packed AMX GEMMs, amx_bf16)\" or \"cpu fp32\".")
       .def_prop_ro(
           "ema_alpha", [](PyStreamingPredictor& self) { return self.predictor->ema_alpha(); },
           "The readout EMA's alpha in use: the one given, else the run's (run.json readout.ema_alpha).")

@@ -4,6 +4,7 @@
 
 #include "core/cpu_features.h"
 #include "core/error.h"
+#include "model/packed_linear.h"
 
 namespace gp::model {
 
@@ -45,7 +46,11 @@ torch::Dtype parse_dtype(const std::string& name, const std::string& what) {
 std::string kernels_description(torch::Device device, torch::Dtype dtype) {
   const std::string precision = dtype_name(dtype);
   if (device.is_cuda()) return "cuda " + precision;
-  if (dtype == torch::kBFloat16) return "cpu bf16 (oneDNN, " + cpu_features().bf16_unit() + ")";
+  if (dtype == torch::kBFloat16) {
+    // The vision tower's products run on PackedLinear where it is supported (model/clip_fast.h).
+    const std::string gemm = PackedLinear::supported() ? "oneDNN + packed AMX GEMMs" : "oneDNN";
+    return "cpu bf16 (" + gemm + ", " + cpu_features().bf16_unit() + ")";
+  }
   return "cpu " + precision;
 }
 

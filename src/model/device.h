@@ -27,7 +27,8 @@ std::string dtype_name(torch::Dtype dtype);
 torch::Dtype parse_dtype(const std::string& name, const std::string& what);
 
 // What runs the matrix products for `device` and `dtype`, for logs and `gazeprompt info`:
-// "cpu fp32", "cpu bf16 (oneDNN, amx_bf16)", "cuda bf16", ...
+// "cpu fp32", "cpu bf16 (oneDNN, avx512_bf16)", "cpu bf16 (oneDNN + packed AMX GEMMs, amx_bf16)"
+// (the vision tower on model/packed_linear.h), "cuda bf16", ...
 std::string kernels_description(torch::Device device, torch::Dtype dtype);
 
 }  // namespace gp::model

@@ -82,7 +82,7 @@ class StreamingPredictor {
   std::int64_t text_encodings() const { return text_encodings_; }
   torch::Device device() const { return device_; }
   torch::Dtype dtype() const { return dtype_; }
-  std::string kernels() const;  // "cpu bf16 (oneDNN, amx_bf16)", "cpu fp32", "cuda bf16", ...
+  std::string kernels() const;  // model::kernels_description: "cpu fp32", "cuda bf16", ...
   double ema_alpha() const { return ema_.alpha(); }  // the EMA in use (options' or the run's)
 
  private:

@@ -9,6 +9,7 @@
 #include "model/clip.h"
 #include "model/clip_fast.h"
 #include "model/device.h"
+#include "model/packed_linear.h"
 
 using namespace gp::model;
 
@@ -73,7 +74,8 @@ TEST(InferenceDtype, Bf16OnlyWhereItIsFast) {
   EXPECT_EQ(inference_dtype(torch::kCPU, true), want);
   EXPECT_EQ(kernels_description(torch::kCPU, torch::kFloat32), "cpu fp32");
   if (gp::cpu_features().fast_bf16()) {
+    const std::string gemm = PackedLinear::supported() ? "oneDNN + packed AMX GEMMs" : "oneDNN";
     EXPECT_EQ(kernels_description(torch::kCPU, torch::kBFloat16),
-              "cpu bf16 (oneDNN, " + gp::cpu_features().bf16_unit() + ")");
+              "cpu bf16 (" + gemm + ", " + gp::cpu_features().bf16_unit() + ")");
   }
 }
