@@ -3,6 +3,7 @@
 #include <exception>
 #include <map>
 #include <memory>
+#include <string>
 
 #include "cli/command.h"
 #include "core/cpu_features.h"
@@ -53,9 +54,12 @@ int main(int argc, char** argv) {
     const gp::CpuFeatures& cpu = gp::cpu_features();
     std::printf("cpu: avx512f %s, avx512_bf16 %s, amx_bf16 %s, amx_int8 %s\n", cpu.avx512f ? "yes" : "no",
                 cpu.avx512_bf16 ? "yes" : "no", cpu.amx_bf16 ? "yes" : "no", cpu.amx_int8 ? "yes" : "no");
-    std::printf(
-        "predictor inference on the cpu: %s (--fp32 forces float32)\n",
-        cpu.fast_bf16() ? ("bf16 through oneDNN, " + cpu.bf16_unit()).c_str() : "fp32 (no fast bf16 unit)");
+    // The CPUID side of model::PackedLinear::supported() (which also asks libtorch), without
+    // pulling libtorch's headers into main.
+    const char* gemm = cpu.amx_bf16 && cpu.avx512_bf16 ? "oneDNN + packed AMX GEMMs" : "oneDNN";
+    std::printf("predictor inference on the cpu: %s (--fp32 forces float32)\n",
+                cpu.fast_bf16() ? ("bf16 through " + std::string(gemm) + ", " + cpu.bf16_unit()).c_str()
+                                : "fp32 (no fast bf16 unit)");
     return 0;
   }
   for (auto& [sub, run] : runners) {
