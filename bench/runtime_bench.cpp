@@ -8,7 +8,9 @@
 //                                         AMX-BF16 or AVX512-BF16
 //   runtime/step_vitb16_cpu_bf16_unpacked the same with at::linear in the vision tower instead of
 //                                         PackedLinear (model/packed_linear.h), only where that runs
-//   runtime/step_vitb16_cuda_bf16|fp32    when CUDA is available
+//   runtime/step_vitb16_cuda_bf16|fp32    when CUDA is available: the step as a CUDA graph where the
+//                                         build has them (runtime/cuda_graph.h)
+//   runtime/step_vitb16_cuda_bf16_eager   the same without the graph
 //   runtime/step_vitb16_cpu_async_caller  caller-side cost of next() with the AsyncCue worker
 // Args: [threads (default: torch's default)]
 #include <torch/torch.h>
@@ -58,6 +60,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     torch::Device device;
     bool bf16;
     bool unpacked = false;
+    bool cuda_graph = true;
   };
   std::vector<Mode> modes = {{"runtime/step_vitb16_cpu_fp32", torch::kCPU, false}};
   if (gp::model::inference_dtype(torch::kCPU) == torch::kBFloat16) {
@@ -68,6 +71,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
   if (torch::cuda::is_available()) {
     modes.push_back({"runtime/step_vitb16_cuda_bf16", torch::kCUDA, true});
     modes.push_back({"runtime/step_vitb16_cuda_fp32", torch::kCUDA, false});
+    modes.push_back({"runtime/step_vitb16_cuda_bf16_eager", torch::kCUDA, true, false, false});
   }
   for (const Mode& m : modes) {
     if (!r.selected(m.name)) continue;
@@ -81,6 +85,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     }
     gp::runtime::StreamingOptions so;
     so.bf16 = m.bf16;
+    so.cuda_graph = m.cuda_graph;
     gp::runtime::StreamingPredictor stream(run, so);
     stream.set_instruction("pick up the red cup and put it in the bowl");
     std::size_t k = 0;
@@ -90,6 +95,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
     extra["device"] = m.device.str();
     extra["dtype"] = m.bf16 ? "bf16" : "fp32";
     extra["kernels"] = stream.kernels();
+    extra["cuda_graph"] = stream.uses_cuda_graph();
     extra["packed_linear"] =
         !m.unpacked && m.bf16 && m.device.is_cpu() && gp::model::PackedLinear::supported();
     double encode_ms = 0, fuse_ms = 0, readout_ms = 0;

@@ -8,9 +8,11 @@
 #      builds the gazeprompt binary and the gpu-labelled tests;
 #   2. runs `ctest -L gpu` with GP_REQUIRE_GPU=1, so a test that finds no CUDA device fails
 #      instead of skipping (runtime_gpu_test: CUDA streaming step vs CPU in fp32 and bf16, the
+#      CUDA-graph step vs the eager CUDA step, the
 #      CUDA bench runs; test_train_gpu when gp_train is built: CUDA training steps decrease the
 #      loss);
-#   3. runs `gazeprompt bench --json runtime` (CPU fp32, CUDA bf16 and fp32) and, beside it,
+#   3. runs `gazeprompt bench --json runtime` (CPU fp32 and bf16, CUDA bf16 and fp32 as CUDA graphs,
+#      CUDA bf16 eager) and, beside it,
 #      bench/runtime_ref.py on CUDA (bf16) when transformers is importable;
 # and writes into OUTDIR: summary.json (machine, torch, commit, each step's exit status and
 # seconds), ctest.xml (JUnit), ctest.log, bench_runtime.jsonl, runtime_ref.jsonl, build.log.

@@ -1,5 +1,6 @@
 #include "runtime/streaming_predictor.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 
@@ -38,9 +39,23 @@ StreamingPredictor::StreamingPredictor(std::shared_ptr<model::PredictorRun> run,
   }
   probs_.resize(static_cast<std::size_t>(grid_) * grid_);
   target_peak_mass_ = target_peak_mass_3x3(run_->sigma, grid_, grid_);
+
+  ring_ = torch::zeros({1, frames_, run_->config.tokens_per_frame(), run_->config.fusion_dim},
+                       torch::TensorOptions().dtype(dtype_).device(device_));
+  const auto index = torch::TensorOptions().dtype(torch::kInt64);
+  const bool cuda = device_.is_cuda();
+  slot_host_ = torch::zeros({1}, cuda ? index.pinned_memory(true) : index);
+  order_host_ = torch::zeros({frames_}, cuda ? index.pinned_memory(true) : index);
+  slot_ = cuda ? torch::zeros({1}, index.device(device_)) : slot_host_;
+  order_ = cuda ? torch::zeros({frames_}, index.device(device_)) : order_host_;
+  use_graph_ = cuda && options_.cuda_graph && CapturedStep::available();
 }
 
-std::string StreamingPredictor::kernels() const { return model::kernels_description(device_, dtype_); }
+StreamingPredictor::~StreamingPredictor() = default;
+
+std::string StreamingPredictor::kernels() const {
+  return model::kernels_description(device_, dtype_) + (use_graph_ ? ", CUDA graph" : "");
+}
 
 void StreamingPredictor::set_instruction(std::string_view instruction) {
   if (instruction == instruction_ && !instruction_dirty_) return;
@@ -49,34 +64,69 @@ void StreamingPredictor::set_instruction(std::string_view instruction) {
 }
 
 void StreamingPredictor::reset() {
-  cache_.clear();
   ema_.reset();
   steps_ = 0;
 }
 
 void StreamingPredictor::encode_instruction_locked() {
   model::TextTokens text = run_->encoders.encode_text(instruction_);
-  text_tokens_ = text.tokens.to(device_, dtype_);  // [1,T,Dt]
-  text_mask_ = text.mask.to(device_);              // [1,T]
+  auto tokens = text.tokens.to(device_, dtype_);  // [1,T,Dt]
+  auto mask = text.mask.to(device_);              // [1,T]
+  if (graph_ && tokens.sizes() == text_tokens_.sizes() && mask.sizes() == text_mask_.sizes()) {
+    text_tokens_.copy_(tokens);  // the graph reads these buffers
+    text_mask_.copy_(mask);
+  } else {
+    text_tokens_ = tokens;
+    text_mask_ = mask;
+    graph_.reset();
+  }
   instruction_dirty_ = false;
   ++text_encodings_;
 }
 
-torch::Tensor StreamingPredictor::pixels(ConstImageView frame) {
+void StreamingPredictor::set_ring_indices() {
+  const std::int64_t t = steps_, n = frames_;
+  slot_host_.data_ptr<std::int64_t>()[0] = t % n;
+  auto* order = order_host_.data_ptr<std::int64_t>();
+  for (std::int64_t i = 0; i < n; ++i) order[i] = std::max<std::int64_t>(t - n + 1 + i, 0) % n;
+  if (device_.is_cuda()) {
+    // The previous step ended with a synchronising copy, so the pinned buffers are free.
+    slot_.copy_(slot_host_, /*non_blocking=*/true);
+    order_.copy_(order_host_, /*non_blocking=*/true);
+  }
+}
+
+torch::Tensor StreamingPredictor::frame_tensor(ConstImageView frame) {
   auto src = torch::from_blob(const_cast<std::uint8_t*>(frame.data), {frame.height, frame.width, 3},
                               {static_cast<std::int64_t>(frame.stride), 3, 1}, torch::kUInt8);  // [H,W,3]
-  torch::Tensor rgb;
-  if (device_.is_cuda()) {
-    if (!host_rgb_.defined() || host_rgb_.size(0) != frame.height || host_rgb_.size(1) != frame.width) {
-      host_rgb_ = torch::empty({frame.height, frame.width, 3},
-                               torch::TensorOptions().dtype(torch::kUInt8).pinned_memory(true));
-    }
-    host_rgb_.copy_(src);
-    rgb = host_rgb_.to(device_, /*non_blocking=*/true);
-  } else {
-    rgb = src;
+  if (!device_.is_cuda()) return src;
+  if (!host_rgb_.defined() || host_rgb_.size(0) != frame.height || host_rgb_.size(1) != frame.width) {
+    host_rgb_ = torch::empty({frame.height, frame.width, 3},
+                             torch::TensorOptions().dtype(torch::kUInt8).pinned_memory(true));
+    device_rgb_ = torch::empty({frame.height, frame.width, 3},
+                               torch::TensorOptions().dtype(torch::kUInt8).device(device_));
+    graph_.reset();
   }
-  return model::predictor_pixels(rgb, image_size_).to(dtype_);  // [1,3,224,224]
+  host_rgb_.copy_(src);
+  device_rgb_.copy_(host_rgb_, /*non_blocking=*/true);
+  return device_rgb_;
+}
+
+torch::Tensor StreamingPredictor::forward_locked(const torch::Tensor& rgb, GazeStep& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  model::GazePredictor head = reduced_ ? reduced_->head : run_->head;
+  model::ClipVisionModel vision = run_->encoders.clip().vision;              // the holder shares the module
+  const auto pixels = model::predictor_pixels(rgb, image_size_).to(dtype_);  // [1,3,224,224]
+  const auto tokens =
+      reduced_ ? reduced_->vision.forward(pixels) : vision->forward(pixels).last_hidden_state;  // [1,197,Dv]
+  const auto conditioned = head->condition_frame(tokens, text_tokens_, text_mask_);             // [1,196,D]
+  ring_.index_copy_(1, slot_, conditioned.unsqueeze(1));
+  out.encode_ms = ms_since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto logits = head->fuse_and_decode(ring_.index_select(1, order_));  // [1,N,196,D] -> [1,224,224]
+  auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);     // [1,G*G]
+  out.fuse_ms = ms_since(t1);
+  return probs;
 }
 
 GazeStep StreamingPredictor::step(ConstImageView frame) {
@@ -89,26 +139,26 @@ GazeStep StreamingPredictor::step(ConstImageView frame) {
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(*mutex_);
   if (instruction_dirty_) encode_instruction_locked();
-  model::GazePredictor head = reduced_ ? reduced_->head : run_->head;
-  model::ClipVisionModel vision = run_->encoders.clip().vision;  // the holder shares the module
-  const auto tokens = reduced_ ? reduced_->vision.forward(pixels(frame))
-                               : vision->forward(pixels(frame)).last_hidden_state;   // [1,197,Dv]
-  const auto conditioned = head->condition_frame(tokens, text_tokens_, text_mask_);  // [1,196,D]
-  if (cache_.empty()) {
-    cache_.assign(static_cast<std::size_t>(frames_), conditioned);
+  set_ring_indices();
+  torch::Tensor probs;
+  if (use_graph_) {
+    frame_tensor(frame);  // into device_rgb_; a new size drops the graph
+    if (!graph_) {
+      graph_ = std::make_unique<CapturedStep>([this] {
+        GazeStep untimed;
+        return forward_locked(device_rgb_, untimed);
+      });
+    }
+    probs = graph_->replay().to(torch::kCPU);
+    out.encode_ms = ms_since(t0);
   } else {
-    cache_.erase(cache_.begin());
-    cache_.push_back(conditioned);
+    probs = forward_locked(frame_tensor(frame), out).to(torch::kCPU);
   }
-  out.encode_ms = ms_since(t0);
-  const auto t1 = std::chrono::steady_clock::now();
-  const auto logits = head->fuse_and_decode(torch::stack(cache_, 1));  // [1,N,196,D] -> [1,224,224]
-  out.fuse_ms = ms_since(t1);
-  const auto t2 = std::chrono::steady_clock::now();
-  const auto probs = model::gaze_probabilities(logits);  // [1,G*G]
   lock.unlock();
+  probs = probs.contiguous();
   std::memcpy(probs_.data(), probs.data_ptr<float>(), probs_.size() * sizeof(float));
 
+  const auto t2 = std::chrono::steady_clock::now();
   const GazeReading reading = read_gaze(probs_, grid_, grid_, frame.width, frame.height, target_peak_mass_);
   out.peak_mass = reading.peak_mass;
   out.confidence = reading.confidence;

@@ -30,7 +30,16 @@
 // elsewhere, or with `bf16 = false` (`--fp32`), in float32 through the run's own modules. The
 // instruction is encoded in float32 and its tokens cast. Softmax and the readout are float32.
 // kernels() names what runs (model::kernels_description). On CUDA the frame goes through a
-// pinned host buffer with a non-blocking copy. CUDA graphs are not used (see docs/runtime.md).
+// pinned host buffer with a non-blocking copy into a static device buffer.
+//
+// The rolling cache is one static tensor [1,N,196,D] used as a ring: step t writes its frame
+// into slot t mod N and fuse_and_decode reads the slots of frames max(t-N+1, 0)..t through an
+// index tensor (index_select), so no tensor moves between steps. On CUDA with `cuda_graph`
+// (the default, where the build has CUDA graphs: runtime/cuda_graph.h) the whole step from the
+// uint8 frame to the probabilities (preprocessing, vision tower, conditioning, ring write,
+// fusion, decoder, softmax) is captured once as a CUDA graph and replayed per step; a new frame
+// size, a new device or an instruction with another token count recaptures it. With a graph,
+// encode_ms is the whole device step and fuse_ms is 0 (the stages are not timed apart).
 //
 // Thread-safety: one StreamingPredictor per stream, used from one thread at a time. Several
 // streams may share one PredictorRun: its modules are called under `model_mutex`.
@@ -47,22 +56,25 @@
 #include "core/image.h"
 #include "model/predictor_run.h"
 #include "model/reduced_precision.h"
+#include "runtime/cuda_graph.h"
 
 namespace gp::runtime {
 
 struct StreamingOptions {
   double ema_alpha = 0.0;  // core Ema; 0: the run's readout alpha (model/readout.h); 1 disables smoothing
   bool bf16 = true;        // bf16 where the device has fast bf16; false forces float32
+  bool cuda_graph = true;  // on CUDA, capture the step as a CUDA graph where the build has them
 };
 
 struct GazeStep {
-  Vec2 gaze;                    // EMA-smoothed, frame pixels
-  Vec2 raw;                     // soft-argmax before the EMA, frame pixels
-  double confidence = 0.0;      // [0, 1]: peak_mass relative to a perfect prediction of the target
-  double peak_mass = 0.0;       // probability mass in the 3x3 around the heatmap's peak
-  double encode_ms = 0.0;       // preprocessing + CLIP vision + condition_frame
-  double fuse_ms = 0.0;         // fuse_and_decode
-  double readout_ms = 0.0;      // softmax + copy + soft-argmax + EMA
+  Vec2 gaze;                // EMA-smoothed, frame pixels
+  Vec2 raw;                 // soft-argmax before the EMA, frame pixels
+  double confidence = 0.0;  // [0, 1]: peak_mass relative to a perfect prediction of the target
+  double peak_mass = 0.0;   // probability mass in the 3x3 around the heatmap's peak
+  double encode_ms =
+      0.0;               // preprocessing + CLIP vision + condition_frame (with a CUDA graph: the whole step)
+  double fuse_ms = 0.0;  // fuse_and_decode + softmax (0 with a CUDA graph)
+  double readout_ms = 0.0;      // soft-argmax + EMA
   std::int64_t step_index = 0;  // frames since reset()
 };
 
@@ -70,6 +82,7 @@ class StreamingPredictor {
  public:
   StreamingPredictor(std::shared_ptr<model::PredictorRun> run, StreamingOptions options = {},
                      std::shared_ptr<std::mutex> model_mutex = nullptr);
+  ~StreamingPredictor();
 
   void set_instruction(std::string_view instruction);
   const std::string& instruction() const { return instruction_; }
@@ -83,10 +96,13 @@ class StreamingPredictor {
   torch::Device device() const { return device_; }
   torch::Dtype dtype() const { return dtype_; }
   std::string kernels() const;  // model::kernels_description: "cpu fp32", "cuda bf16", ...
+  bool uses_cuda_graph() const { return use_graph_; }
   double ema_alpha() const { return ema_.alpha(); }  // the EMA in use (options' or the run's)
 
  private:
-  torch::Tensor pixels(ConstImageView frame);  // [1,3,224,224] normalised, device, dtype_
+  torch::Tensor frame_tensor(ConstImageView frame);                       // [H,W,3] uint8 on the device
+  torch::Tensor forward_locked(const torch::Tensor& rgb, GazeStep& out);  // -> [1,G*G] float32, device
+  void set_ring_indices();
   void encode_instruction_locked();
 
   std::shared_ptr<model::PredictorRun> run_;
@@ -101,10 +117,15 @@ class StreamingPredictor {
 
   std::string instruction_;
   bool instruction_dirty_ = true;
-  torch::Tensor text_tokens_;         // [1,T,Dt]
-  torch::Tensor text_mask_;           // [1,T]
-  std::vector<torch::Tensor> cache_;  // N x [1,196,D], oldest first
-  torch::Tensor host_rgb_;            // pinned [H,W,3] uint8 (CUDA) for the newest frame
+  torch::Tensor text_tokens_;             // [1,T,Dt]
+  torch::Tensor text_mask_;               // [1,T]
+  torch::Tensor ring_;                    // [1,N,196,D] in the head's dtype, slot t mod N holds frame t
+  torch::Tensor slot_, order_;            // int64 [1] and [N] on the device: write slot, read order
+  torch::Tensor slot_host_, order_host_;  // their host copies (pinned on CUDA)
+  torch::Tensor host_rgb_;                // pinned [H,W,3] uint8 (CUDA) for the newest frame
+  torch::Tensor device_rgb_;              // [H,W,3] uint8 on CUDA: the graph's static input
+  bool use_graph_ = false;
+  std::unique_ptr<CapturedStep> graph_;
   std::vector<float> probs_;
   double target_peak_mass_ = 1.0;  // target_peak_mass_3x3(run sigma)
   Ema ema_;

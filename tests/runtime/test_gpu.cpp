@@ -1,7 +1,8 @@
 // GPU checks (label gpu; `GP_TEST_LABELS=gpu bash scripts/test.sh`, scripts/gpu-check.sh): the
-// streaming step on CUDA equals the CPU step for the same weights, in fp32 and in bf16, and the
-// CUDA benchmark runs. Without a CUDA device each test is skipped (visible in ctest), unless
-// GP_REQUIRE_GPU is set (scripts/gpu-check.sh sets it), where that is a failure.
+// streaming step on CUDA equals the CPU step for the same weights, in fp32 and in bf16; the
+// CUDA graph step equals the eager CUDA step; the CUDA benchmark runs. Without a CUDA device each
+// test is skipped (visible in ctest), unless GP_REQUIRE_GPU is set (scripts/gpu-check.sh sets
+// it), where that is a failure.
 //
 // Tolerances (tiny random-weight run, 224x224 frames, soft-argmax readout in frame pixels):
 //   fp32: |raw gaze| <= 0.5 px, |confidence| <= 1e-3 (cuDNN may use TF32 for the patch
@@ -19,6 +20,7 @@
 #include <random>
 #include <string>
 
+#include "runtime/cuda_graph.h"
 #include "runtime/streaming_predictor.h"
 
 namespace gp::runtime {
@@ -78,6 +80,47 @@ void compare_devices(bool bf16, double gaze_tol, double conf_tol) {
 TEST(Gpu, StreamingStepCudaEqualsCpuFp32) { compare_devices(false, 0.5, 1e-3); }
 
 TEST(Gpu, StreamingStepCudaBf16CloseToCpu) { compare_devices(true, 3.0, 0.05); }
+
+// The CUDA graph replays what the eager CUDA step computes: same probabilities step for step,
+// across a reset, an instruction with another token count (recapture), one with the same count
+// (copied into the captured buffers) and a new frame size (recapture).
+TEST(Gpu, CudaGraphStepEqualsTheEagerStep) {
+  GP_REQUIRE_CUDA();
+  ASSERT_TRUE(CapturedStep::available()) << "this build has no CUDA graphs";
+  StreamingOptions graph_opts, eager_opts;
+  eager_opts.cuda_graph = false;
+  StreamingPredictor graph(tiny_run(torch::kCUDA), graph_opts), eager(tiny_run(torch::kCUDA), eager_opts);
+  EXPECT_TRUE(graph.uses_cuda_graph());
+  EXPECT_FALSE(eager.uses_cuda_graph());
+  std::mt19937 rng(5);
+  auto frame = [&](int w, int h) {
+    ImageRGB8 f(w, h);
+    for (auto& p : f.data) p = static_cast<std::uint8_t>(rng());
+    return f;
+  };
+  const std::vector<std::string> instructions = {"stack the yellow bowls", "stack the yellow bowls",
+                                                 "open the drawer", "close the drawer",
+                                                 "put the red cup in the bowl on the left"};
+  double worst = 0.0;
+  for (int i = 0; i < 14; ++i) {
+    if (i == 7) {
+      graph.reset();
+      eager.reset();
+    }
+    const std::string& text = instructions[static_cast<std::size_t>(i / 3) % instructions.size()];
+    graph.set_instruction(text);
+    eager.set_instruction(text);
+    const ImageRGB8 f = i < 10 ? frame(224, 224) : frame(320, 240);
+    graph.step(f.view());
+    eager.step(f.view());
+    const auto& a = graph.last_probabilities();
+    const auto& b = eager.last_probabilities();
+    for (std::size_t k = 0; k < a.size(); ++k)
+      worst = std::max(worst, static_cast<double>(std::abs(a[k] - b[k])));
+  }
+  std::printf("CUDA graph vs eager: max |probability| difference %.3g\n", worst);
+  EXPECT_LE(worst, 1e-6);
+}
 
 TEST(Gpu, CudaBenchRuns) {
   GP_REQUIRE_CUDA();
