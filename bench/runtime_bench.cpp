@@ -80,7 +80,8 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
       // The stream takes the run's reduced copies when their dtype matches, so these are used.
       run->reduced = std::make_shared<gp::model::ReducedPrecision>(gp::model::ReducedPrecision{
           torch::kBFloat16,
-          gp::model::FastClipVision(run->encoders.clip().vision, torch::kBFloat16, m.device, false),
+          std::make_shared<const gp::model::FastClipVision>(run->encoders.clip().vision, torch::kBFloat16,
+                                                            m.device, /*allow_packed=*/false),
           gp::model::copy_head(run->head, torch::kBFloat16, m.device)});
     }
     gp::runtime::StreamingOptions so;

@@ -51,23 +51,54 @@ GP_AVX512_BF16 inline void store_bf16(std::uint16_t* p, __m512 v, __mmask16 mask
   _mm256_mask_storeu_epi16(p, mask, reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(v)));
 }
 
-// out[m, :cols] (row stride ldo) = act(acc[m, :cols] + bias) or out += acc + bias.
-GP_AVX512_BF16 void apply_epilogue(const float* acc, std::int64_t ldacc, const float* bias, std::int64_t rows,
-                                   std::int64_t cols, std::uint16_t* out, std::int64_t ldo, bool accumulate,
+// gelu(x) = x/2 (1 + erf(x / sqrt 2)); erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7).
+GP_AVX512_BF16 inline __m512 gelu_ps(__m512 x) {
+  const __m512 z = _mm512_mul_ps(_mm512_abs_ps(x), _mm512_set1_ps(0.70710678118654752f));
+  const __m512 t = _mm512_div_ps(_mm512_set1_ps(1.0f),
+                                 _mm512_fmadd_ps(z, _mm512_set1_ps(0.3275911f), _mm512_set1_ps(1.0f)));
+  __m512 p = _mm512_set1_ps(1.061405429f);
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-1.453152027f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(1.421413741f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-0.284496736f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(0.254829592f));
+  p = _mm512_mul_ps(p, t);
+  const __m512 e = exp_ps(_mm512_sub_ps(_mm512_setzero_ps(), _mm512_mul_ps(z, z)));
+  __m512 erf = _mm512_fnmadd_ps(p, e, _mm512_set1_ps(1.0f));  // erf(|x| / sqrt 2)
+  erf = _mm512_mask_sub_ps(erf, _mm512_cmp_ps_mask(x, _mm512_setzero_ps(), _CMP_LT_OQ), _mm512_setzero_ps(),
+                           erf);
+  return _mm512_mul_ps(_mm512_mul_ps(x, _mm512_set1_ps(0.5f)), _mm512_add_ps(erf, _mm512_set1_ps(1.0f)));
+}
+
+// Where output row `m` (of the whole product), columns n0.. go.
+GP_AVX512_BF16 inline std::uint16_t* destination(const PackedLinear::Output& out, std::int64_t m,
+                                                 std::int64_t n0) {
+  if (out.h == 0) return out.base + m * out.ld + n0;
+  const std::int64_t hw = out.h * out.w, b = m / hw, y = (m % hw) / out.w, x = m % out.w;
+  const std::int64_t g = n0 / out.channels, i = g / 2, j = g % 2;
+  return out.base +
+         (((b * 2 * out.h + 2 * y + i) * 2 * out.w + 2 * x + j) * out.channels + n0 % out.channels);
+}
+
+// out(r0 + m, n0 + c) = act(acc[m, c] + bias[c]) or out += acc + bias, for m < rows, c < cols.
+GP_AVX512_BF16 void apply_epilogue(const float* acc, std::int64_t ldacc, const float* bias, std::int64_t r0,
+                                   std::int64_t rows, std::int64_t n0, std::int64_t cols,
+                                   const PackedLinear::Output& out, bool accumulate,
                                    PackedLinear::Epilogue act) {
   for (std::int64_t m = 0; m < rows; ++m) {
     const float* a = acc + m * ldacc;
-    std::uint16_t* o = out + m * ldo;
     for (std::int64_t c = 0; c < cols; c += kLanes) {
+      std::uint16_t* o = destination(out, r0 + m, n0 + c);
       const auto left = cols - c;
       const __mmask16 mask = left >= kLanes ? kAll : static_cast<__mmask16>((1u << left) - 1u);
       __m512 v = _mm512_add_ps(_mm512_maskz_loadu_ps(mask, a + c), _mm512_maskz_loadu_ps(mask, bias + c));
       if (act == PackedLinear::Epilogue::kSilu) {
         const __m512 e = exp_ps(_mm512_sub_ps(_mm512_setzero_ps(), v));
         v = _mm512_div_ps(v, _mm512_add_ps(_mm512_set1_ps(1.0f), e));
+      } else if (act == PackedLinear::Epilogue::kGelu) {
+        v = gelu_ps(v);
       }
-      if (accumulate) v = _mm512_add_ps(v, load_bf16(o + c, mask));
-      store_bf16(o + c, v, mask);
+      if (accumulate) v = _mm512_add_ps(v, load_bf16(o, mask));
+      store_bf16(o, v, mask);
     }
   }
 }
@@ -116,7 +147,7 @@ void PackedLinear::check_input(const torch::Tensor& x) const {
            "PackedLinear: x must be CPU bf16 [..., K]");
 }
 
-void PackedLinear::run(const torch::Tensor& x, std::uint16_t* out, bool accumulate, Epilogue epilogue) const {
+void PackedLinear::run(const torch::Tensor& x, const Output& out, bool accumulate, Epilogue epilogue) const {
   const auto x2 = x.reshape({-1, k_});
   GP_CHECK(x2.stride(1) == 1, "PackedLinear: x's last dimension must be contiguous");
   const std::int64_t rows = x2.size(0), ldx = x2.stride(0);
@@ -144,8 +175,7 @@ void PackedLinear::run(const torch::Tensor& x, std::uint16_t* out, bool accumula
       const std::int64_t width = j * block_ + block_ <= n_ ? block_ : round_up(cols, kLanes);
       at::native::cpublas::brgemm(nr, width, k_, ldx, width, width, false, xp + r0 * ldx,
                                   wp + j * k_ * block_, acc.data(), true);
-      apply_epilogue(acc.data(), width, bp + j * block_, nr, cols, out + r0 * n_ + j * block_, n_, accumulate,
-                     epilogue);
+      apply_epilogue(acc.data(), width, bp + j * block_, r0, nr, j * block_, cols, out, accumulate, epilogue);
     }
     at::native::cpublas::brgemm_release(true);
   }
@@ -156,7 +186,20 @@ torch::Tensor PackedLinear::forward(const torch::Tensor& x, Epilogue epilogue) c
   auto sizes = x.sizes().vec();
   sizes.back() = n_;
   auto y = torch::empty(sizes, x.options());
-  run(x, reinterpret_cast<std::uint16_t*>(y.data_ptr<at::BFloat16>()), false, epilogue);
+  run(x, Output{reinterpret_cast<std::uint16_t*>(y.data_ptr<at::BFloat16>()), n_}, false, epilogue);
+  return y;
+}
+
+torch::Tensor PackedLinear::forward_upsample2x(const torch::Tensor& x, std::int64_t batch,
+                                               std::int64_t height, std::int64_t width,
+                                               Epilogue epilogue) const {
+  check_input(x);
+  const std::int64_t channels = n_ / 4;
+  GP_CHECK(n_ % 4 == 0 && channels % kLanes == 0, "PackedLinear: upsample2x needs N = 4 x a multiple of 16");
+  GP_CHECK(x.numel() == batch * height * width * k_, "PackedLinear: upsample2x: x must be [B*H*W, K]");
+  auto y = torch::empty({batch, 2 * height, 2 * width, channels}, x.options());
+  run(x, Output{reinterpret_cast<std::uint16_t*>(y.data_ptr<at::BFloat16>()), 0, height, width, channels},
+      false, epilogue);
   return y;
 }
 
@@ -165,7 +208,8 @@ void PackedLinear::forward_add_(const torch::Tensor& x, torch::Tensor& residual)
   GP_CHECK(residual.is_contiguous() && residual.scalar_type() == torch::kBFloat16 &&
                residual.numel() == x.numel() / k_ * n_,
            "PackedLinear: the residual must be contiguous bf16 [..., N] with x's leading shape");
-  run(x, reinterpret_cast<std::uint16_t*>(residual.data_ptr<at::BFloat16>()), true, Epilogue::kNone);
+  run(x, Output{reinterpret_cast<std::uint16_t*>(residual.data_ptr<at::BFloat16>()), n_}, true,
+      Epilogue::kNone);
 }
 
 }  // namespace gp::model

@@ -15,7 +15,7 @@
 // Numerics: float32 accumulation over K, bias added in float32, one rounding to bf16 at the end
 // (at::linear rounds the same product once too; with `forward_add_`, the residual sum is rounded
 // once instead of twice). kSilu is x * sigmoid(x) with a polynomial exp (relative error < 2e-7
-// before the bf16 rounding).
+// before the bf16 rounding); kGelu uses an erf with absolute error < 1.5e-7.
 //
 // Availability: supported() is true on a CPU with AMX-BF16 and AVX512-BF16 when libtorch's
 // micro-kernel can pack bf16; elsewhere callers keep using at::linear (FastClipVision does).
@@ -30,7 +30,7 @@ namespace gp::model {
 
 class PackedLinear {
  public:
-  enum class Epilogue { kNone, kSilu };
+  enum class Epilogue { kNone, kSilu, kGelu };  // kGelu: the exact (erf) GELU
 
   // True where the packed path runs: CPU, bf16, AMX-BF16 + AVX512-BF16, libtorch can pack.
   static bool supported();
@@ -48,10 +48,24 @@ class PackedLinear {
   torch::Tensor forward(const torch::Tensor& x, Epilogue epilogue = Epilogue::kNone) const;
   // residual [..., N] bf16, contiguous, same leading shape as x: residual += x W^T + b.
   void forward_add_(const torch::Tensor& x, torch::Tensor& residual) const;
+  // A ConvTranspose2d(kernel 2, stride 2) on channels-last pixels: x [B*H*W, K] (rows in (b, y, x)
+  // order) -> [B, 2H, 2W, C] bf16 channels-last, C = N / 4 (a multiple of 16), where weight row
+  // (i*2 + j)*C + c holds the kernel tap (i, j) of output channel c (the 2x2 pixel shuffle is
+  // done by the epilogue's stores).
+  torch::Tensor forward_upsample2x(const torch::Tensor& x, std::int64_t batch, std::int64_t height,
+                                   std::int64_t width, Epilogue epilogue) const;
+
+  // Where the epilogue stores (public only for the implementation's helpers): row-major with row
+  // stride `ld`, or, with h > 0, the 2x2 pixel shuffle into [B, 2h, 2w, channels].
+  struct Output {
+    std::uint16_t* base;
+    std::int64_t ld = 0;
+    std::int64_t h = 0, w = 0, channels = 0;
+  };
 
  private:
   void check_input(const torch::Tensor& x) const;
-  void run(const torch::Tensor& x, std::uint16_t* out, bool accumulate, Epilogue epilogue) const;
+  void run(const torch::Tensor& x, const Output& out, bool accumulate, Epilogue epilogue) const;
 
   std::int64_t k_ = 0, n_ = 0;
   std::int64_t block_ = 64;  // output columns per packed block (the last may be narrower)

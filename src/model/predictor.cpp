@@ -142,7 +142,9 @@ torch::Tensor GazePredictorImpl::condition_frame(const torch::Tensor& vision_tok
   return x;  // [B,196,D]
 }
 
-torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) {
+torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) { return decode(fuse(frames)); }
+
+torch::Tensor GazePredictorImpl::fuse(const torch::Tensor& frames) {
   const auto b = frames.size(0), n = frames.size(1), p = frames.size(2), d = frames.size(3);
   GP_CHECK(n == config_.num_frames && p == config_.tokens_per_frame() && d == config_.fusion_dim,
            "fuse_and_decode: frames must be [B,N,196,D]");
@@ -160,8 +162,12 @@ torch::Tensor GazePredictorImpl::fuse_and_decode(const torch::Tensor& frames) {
     }
     x = x + self_ffn_[l]->forward(self_ln_ffn_[l](x));
   }
-  if (x.size(1) != p) x = x.slice(1, (n - 1) * p);                           // no fusion layers
-  x = final_ln_(x);                                                          // [B,196,D]
+  if (x.size(1) != p) x = x.slice(1, (n - 1) * p);  // no fusion layers
+  return final_ln_(x);                              // [B,196,D]
+}
+
+torch::Tensor GazePredictorImpl::decode(const torch::Tensor& x) {
+  const auto b = x.size(0), d = x.size(2);
   auto map = x.transpose(1, 2).reshape({b, d, config_.grid, config_.grid});  // [B,D,14,14]
   // Channels-last lets oneDNN's convolutions skip their layout reorders (inference only, so
   // training keeps the kernels its runs were measured with).

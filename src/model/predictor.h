@@ -72,6 +72,12 @@ class GazePredictorImpl : public torch::nn::Module {
   // Temporal fusion + readout. frames [B,N,196,D] (output of condition_frame, oldest first)
   // -> logits [B,224,224].
   torch::Tensor fuse_and_decode(const torch::Tensor& frames);
+  // Its two halves: fuse(frames) -> the newest frame's tokens after the final LayerNorm
+  // [B,196,D] (row p = patch (p / 14, p % 14)); decode(tokens) -> logits [B,224,224].
+  torch::Tensor fuse(const torch::Tensor& frames);
+  torch::Tensor decode(const torch::Tensor& tokens);
+  // ConvTranspose2d(k2, s2) + GELU per stage, then the 3x3 Conv2d to one channel.
+  const torch::nn::Sequential& upsampler() const { return upsampler_; }
 
   // vision_tokens [B,N,196|197,Dv], text_tokens [B,T,Dt], text_mask [B,T] -> logits [B,224,224].
   torch::Tensor forward(const torch::Tensor& vision_tokens, const torch::Tensor& text_tokens,

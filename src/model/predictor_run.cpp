@@ -153,17 +153,22 @@ torch::Tensor FrozenEncoders::encode_images(const std::vector<ImageRGB8>& frames
         torch::from_blob(const_cast<std::uint8_t*>(f.data.data()), {f.height, f.width, 3}, torch::kUInt8);
     batch.push_back(predictor_pixels(t, s));
   }
-  const auto pixels = torch::cat(batch, 0).to(device_);                                    // [B,3,224,224]
-  if (fast_vision_) return fast_vision_->forward(pixels).slice(1, 1).to(torch::kFloat32);  // [B,196,Dv]
+  const auto pixels = torch::cat(batch, 0).to(device_);  // [B,3,224,224]
+  if (feature_dtype_ != torch::kFloat32)
+    return fast_vision(feature_dtype_)->forward(pixels).slice(1, 1).to(torch::kFloat32);  // [B,196,Dv]
   return clip_.vision->forward(pixels).last_hidden_state.slice(1, 1).clone();
 }
 
 void FrozenEncoders::set_feature_dtype(torch::Dtype dtype) {
-  if (dtype == feature_dtype_) return;
   feature_dtype_ = dtype;
-  fast_vision_.reset();
-  if (dtype != torch::kFloat32)
+  if (dtype != torch::kFloat32) fast_vision(dtype);
+}
+
+std::shared_ptr<const FastClipVision> FrozenEncoders::fast_vision(torch::Dtype dtype) {
+  GP_CHECK(dtype != torch::kFloat32, "fast_vision: float32 runs the tower itself");
+  if (!fast_vision_ || fast_vision_->dtype() != dtype)
     fast_vision_ = std::make_shared<const FastClipVision>(clip_.vision, dtype, device_);
+  return fast_vision_;
 }
 
 std::string FrozenEncoders::feature_identity() const {

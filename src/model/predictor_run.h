@@ -77,6 +77,11 @@ class FrozenEncoders {
   // Train, eval and `features` set model::inference_dtype (bf16 where fast, `--fp32` off).
   void set_feature_dtype(torch::Dtype dtype);
   torch::Dtype feature_dtype() const { return feature_dtype_; }
+  // The FastClipVision copy of the vision tower in `dtype` (not float32), made on first use and
+  // shared by encode_images and the run's reduced-precision copies (model/reduced_precision.h),
+  // so a process holds one ~172 MB bf16 copy of ViT-B/16, not two. Not thread-safe: callers
+  // serialise (the streaming runtime's model mutex; training is single-threaded).
+  std::shared_ptr<const FastClipVision> fast_vision(torch::Dtype dtype);
   // identity() plus the feature precision ("+bf16"); keys the feature cache, since bf16
   // features differ from float32 ones in their low bits.
   std::string feature_identity() const;
@@ -97,7 +102,7 @@ class FrozenEncoders {
   std::string identity_;
   torch::Device device_;
   torch::Dtype feature_dtype_ = torch::kFloat32;
-  std::shared_ptr<const FastClipVision> fast_vision_;  // set while feature_dtype_ is not float32
+  std::shared_ptr<const FastClipVision> fast_vision_;  // the last fast_vision() made, any dtype
 };
 
 // FNV-1a 64-bit over the architecture fields of the config + every named tensor (fp32 bytes), 16 hex digits.

@@ -1,6 +1,7 @@
 #pragma once
 // Reduced-precision inference copies of a predictor run: the vision tower as a FastClipVision
-// (model/clip_fast.h) and a copy of the head, both in `dtype` on the run's device. The run's
+// (model/clip_fast.h, shared with the run's feature extraction) and a copy of the head, both in
+// `dtype` on the run's device. The run's
 // own modules stay float32 and untouched, so training, evaluation and any number of streams can
 // share one run whatever precision each of them uses.
 //
@@ -13,17 +14,38 @@
 #include <torch/torch.h>
 
 #include <memory>
+#include <vector>
 
 #include "model/clip_fast.h"
+#include "model/packed_linear.h"
 #include "model/predictor.h"
 #include "model/predictor_run.h"
 
 namespace gp::model {
 
+// The head's decoder (GazePredictor::decode) on PackedLinear: each ConvTranspose2d(k2, s2) + GELU
+// stage is one matrix product over the stage's pixels, with the bias, the GELU and the 2x2 pixel
+// shuffle in its epilogue, channels-last bf16 from stage to stage; the last 3x3 convolution (the
+// logits) stays float32, as in copy_head. Where supported(): PackedLinear::supported() and every
+// stage width a multiple of 16.
+class FastDecoder {
+ public:
+  static bool supported(const PredictorConfig& config);
+  explicit FastDecoder(const GazePredictor& head);  // copies the weights; any dtype
+  // tokens [B,196,D] bf16 (GazePredictor::fuse) -> logits [B,224,224] float32.
+  torch::Tensor forward(const torch::Tensor& tokens) const;
+
+ private:
+  int grid_ = 14;
+  std::vector<PackedLinear> stages_;
+  torch::Tensor conv_w_, conv_b_;  // float32 [1,C,3,3], [1]
+};
+
 struct ReducedPrecision {
   torch::Dtype dtype;
-  FastClipVision vision;
-  GazePredictor head;  // eval mode, same weights as the run's head, in dtype
+  std::shared_ptr<const FastClipVision> vision;  // the encoders' copy (FrozenEncoders::fast_vision)
+  GazePredictor head;                            // eval mode, same weights as the run's head, in dtype
+  std::shared_ptr<const FastDecoder> decoder{};  // head's decoder on PackedLinear; null where unsupported
 };
 
 // The run's copies in `dtype`, made on the first call and kept in the run (later calls with the

@@ -118,13 +118,15 @@ torch::Tensor StreamingPredictor::forward_locked(const torch::Tensor& rgb, GazeS
   model::ClipVisionModel vision = run_->encoders.clip().vision;              // the holder shares the module
   const auto pixels = model::predictor_pixels(rgb, image_size_).to(dtype_);  // [1,3,224,224]
   const auto tokens =
-      reduced_ ? reduced_->vision.forward(pixels) : vision->forward(pixels).last_hidden_state;  // [1,197,Dv]
-  const auto conditioned = head->condition_frame(tokens, text_tokens_, text_mask_);             // [1,196,D]
+      reduced_ ? reduced_->vision->forward(pixels) : vision->forward(pixels).last_hidden_state;  // [1,197,Dv]
+  const auto conditioned = head->condition_frame(tokens, text_tokens_, text_mask_);              // [1,196,D]
   ring_.index_copy_(1, slot_, conditioned.unsqueeze(1));
   out.encode_ms = ms_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
-  const auto logits = head->fuse_and_decode(ring_.index_select(1, order_));  // [1,N,196,D] -> [1,224,224]
-  auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);     // [1,G*G]
+  const auto frames = ring_.index_select(1, order_);  // [1,N,196,D], oldest first
+  const auto logits = reduced_ && reduced_->decoder ? reduced_->decoder->forward(head->fuse(frames))
+                                                    : head->fuse_and_decode(frames);  // [1,224,224]
+  auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);              // [1,G*G]
   out.fuse_ms = ms_since(t1);
   return probs;
 }

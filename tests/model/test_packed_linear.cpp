@@ -1,13 +1,16 @@
 // labels: model
 // PackedLinear (model/packed_linear.h) against the same product computed in float32 from the
 // same bf16 operands: every epilogue, shapes with a partial column block and several row
-// chunks, one and two threads; and FastClipVision taking the packed path where it exists.
+// chunks, one and two threads, the 2x2 upsampling store; FastClipVision taking the packed path
+// where it exists; FastDecoder (model/reduced_precision.h) against the head's own decoder.
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include "model/clip.h"
 #include "model/clip_fast.h"
 #include "model/packed_linear.h"
+#include "model/predictor.h"
+#include "model/reduced_precision.h"
 
 using namespace gp::model;
 
@@ -77,4 +80,41 @@ TEST(PackedLinear, FastClipVisionUsesItInBf16WhereTheCpuHasAmx) {
   EXPECT_EQ(FastClipVision(clip.vision, torch::kBFloat16, torch::kCPU).fused_kernels(),
             PackedLinear::supported());
   EXPECT_FALSE(FastClipVision(clip.vision, torch::kFloat32, torch::kCPU).fused_kernels());
+}
+
+TEST(PackedLinear, Upsample2xIsTheStride2TransposedConvolutionWithItsGelu) {
+  if (!PackedLinear::supported()) GTEST_SKIP() << "no AMX-BF16 on this CPU";
+  torch::InferenceMode guard;
+  torch::manual_seed(9);
+  const std::int64_t b = 2, cin = 32, cout = 16, h = 5, w = 7;
+  const auto x = torch::randn({b, cin, h, w}).to(torch::kBFloat16).to(torch::kFloat32);  // NCHW
+  const auto weight = (torch::randn({cin, cout, 2, 2}) * 0.2).to(torch::kBFloat16).to(torch::kFloat32);
+  const auto bias = torch::randn({cout}).to(torch::kBFloat16).to(torch::kFloat32);
+  const auto want = at::gelu(at::conv_transpose2d(x, weight, bias, 2)).permute({0, 2, 3, 1});  // [B,2H,2W,C]
+  const PackedLinear layer(weight.permute({2, 3, 1, 0}).reshape({4 * cout, cin}), bias.repeat({4}));
+  const auto rows = x.permute({0, 2, 3, 1}).reshape({b * h * w, cin}).to(torch::kBFloat16);
+  const auto got = layer.forward_upsample2x(rows, b, h, w, PackedLinear::Epilogue::kGelu);
+  ASSERT_EQ(got.sizes(), want.sizes());
+  EXPECT_LE(error_in_bf16_ulps(got, want), 1.01);
+}
+
+TEST(FastDecoder, EqualsTheHeadsDecoderWithinBf16Rounding) {
+  if (!FastDecoder::supported(PredictorConfig{})) GTEST_SKIP() << "no AMX-BF16 on this CPU";
+  torch::InferenceMode guard;
+  torch::manual_seed(4);
+  GazePredictor head(PredictorConfig{});
+  head->eval();
+  const FastDecoder fast(head);
+  const auto tokens = torch::randn({2, 196, 256});
+  const auto want = head->decode(tokens);                      // float32
+  const auto got = fast.forward(tokens.to(torch::kBFloat16));  // [2,224,224] float32
+  ASSERT_EQ(got.sizes(), want.sizes());
+  EXPECT_EQ(got.scalar_type(), torch::kFloat32);
+  const double cosine = torch::cosine_similarity(got.flatten(), want.flatten(), 0).item<double>();
+  EXPECT_GE(cosine, 0.999);
+  // The same as the bf16 copy the streaming step used before (copy_head + decode), to bf16 rounding.
+  auto copy = copy_head(head, torch::kBFloat16, torch::kCPU);
+  const auto before = copy->decode(tokens.to(torch::kBFloat16));
+  EXPECT_GE(torch::cosine_similarity(got.flatten(), before.flatten(), 0).item<double>(), 0.999);
+  RecordProperty("cosine_vs_fp32", std::to_string(cosine));
 }

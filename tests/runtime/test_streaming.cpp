@@ -207,7 +207,7 @@ TEST(StreamingPredictor, Bf16PathAgreesWithFp32AtTheVitB16Shape) {
                                 224);
     full.push_back(
         run->head->condition_frame(vision->forward(pixels).last_hidden_state, text.tokens, text.mask));
-    half.push_back(reduced->head->condition_frame(reduced->vision.forward(pixels),
+    half.push_back(reduced->head->condition_frame(reduced->vision->forward(pixels),
                                                   text.tokens.to(torch::kBFloat16), text.mask));
   }
   const auto logits32 = run->head->fuse_and_decode(torch::stack(full, 1)).flatten();
