@@ -62,16 +62,91 @@ torch::Tensor FastDecoder::forward(const torch::Tensor& tokens) const {
   return logits.squeeze(1).contiguous();  // [B,224,224]
 }
 
+bool FastFusion::supported(const PredictorConfig& config) {
+  return PackedLinear::supported() && config.fusion_dim % 2 == 0 && config.fusion_ffn % 2 == 0 &&
+         config.fusion_layers > 0;
+}
+
+FastFusion::FastFusion(const GazePredictor& head) : config_(head->config()) {
+  GP_CHECK(supported(config_), "FastFusion: unsupported configuration or CPU");
+  torch::NoGradGuard no_grad;
+  const auto params = head->named_parameters(true);
+  auto get = [&](const std::string& name, bool bf16) {
+    const auto* t = params.find(name);
+    GP_CHECK(t != nullptr, "FastFusion: the head has no expected parameter");
+    return t->detach().to(torch::kCPU, bf16 ? torch::kBFloat16 : torch::kFloat32).clone();
+  };
+  temporal_ = get("temporal_emb", true);
+  final_ln_w_ = get("final_ln.weight", true);
+  final_ln_b_ = get("final_ln.bias", true);
+  for (int l = 0; l < config_.fusion_layers; ++l) {
+    const std::string p = "fusion" + std::to_string(l);
+    Layer f;
+    f.ln_attn_w = get(p + "_ln_attn.weight", true);
+    f.ln_attn_b = get(p + "_ln_attn.bias", true);
+    f.ln_ffn_w = get(p + "_ln_ffn.weight", true);
+    f.ln_ffn_b = get(p + "_ln_ffn.bias", true);
+    auto w = [&](const std::string& n) { return get(p + n + ".weight", true); };
+    auto b = [&](const std::string& n) { return get(p + n + ".bias", true); };
+    if (l + 1 < config_.fusion_layers) {
+      f.qkv = PackedLinear(torch::cat({w("_attn_q"), w("_attn_k"), w("_attn_v")}, 0),
+                           torch::cat({b("_attn_q"), b("_attn_k"), b("_attn_v")}, 0));
+    } else {
+      f.q = PackedLinear(w("_attn_q"), b("_attn_q"));
+      f.kv = PackedLinear(torch::cat({w("_attn_k"), w("_attn_v")}, 0),
+                          torch::cat({b("_attn_k"), b("_attn_v")}, 0));
+    }
+    f.out = PackedLinear(w("_attn_out"), b("_attn_out"));
+    f.fc1 = PackedLinear(w("_ffn.0"), b("_ffn.0"));
+    f.fc2 = PackedLinear(w("_ffn.3"), b("_ffn.3"));
+    layers_.push_back(std::move(f));
+  }
+}
+
+torch::Tensor FastFusion::forward(const torch::Tensor& frames) const {
+  const auto b = frames.size(0), n = frames.size(1), p = frames.size(2), d = frames.size(3);
+  GP_CHECK(n == config_.num_frames && p == config_.tokens_per_frame() && d == config_.fusion_dim,
+           "FastFusion: frames must be [B,N,196,D]");
+  const std::int64_t heads = config_.fusion_heads, hd = d / heads;
+  auto x = (frames.to(torch::kBFloat16) + temporal_.view({1, n, 1, d})).reshape({b, n * p, d}).contiguous();
+  for (std::size_t l = 0; l < layers_.size(); ++l) {
+    const Layer& f = layers_[l];
+    const auto h = at::layer_norm(x, {d}, f.ln_attn_w, f.ln_attn_b, 1e-5);  // [B,T,D]
+    if (l + 1 < layers_.size()) {
+      const auto t = x.size(1);
+      const auto qkv = f.qkv.forward(h).view({b, t, 3, heads, hd}).permute({2, 0, 3, 1, 4});  // [3,B,H,T,hd]
+      const auto o = at::scaled_dot_product_attention(qkv[0], qkv[1], qkv[2]);                // [B,H,T,hd]
+      f.out.forward_add_(o.transpose(1, 2).reshape({b, t, d}), x);
+    } else {
+      // Only the newest frame's tokens reach the output (as GazePredictor::fuse).
+      const auto t = x.size(1);
+      const auto q =
+          f.q.forward(h.slice(1, (n - 1) * p).contiguous()).view({b, p, heads, hd}).transpose(1, 2);
+      const auto kv = f.kv.forward(h).view({b, t, 2, heads, hd}).permute({2, 0, 3, 1, 4});  // [2,B,H,T,hd]
+      const auto o = at::scaled_dot_product_attention(q, kv[0], kv[1]);                     // [B,H,P,hd]
+      x = x.slice(1, (n - 1) * p).contiguous();
+      f.out.forward_add_(o.transpose(1, 2).reshape({b, p, d}), x);
+    }
+    const auto y =
+        f.fc1.forward(at::layer_norm(x, {d}, f.ln_ffn_w, f.ln_ffn_b, 1e-5), PackedLinear::Epilogue::kGelu);
+    f.fc2.forward_add_(y, x);
+  }
+  return at::layer_norm(x, {d}, final_ln_w_, final_ln_b_, 1e-5);  // [B,196,D]
+}
+
 std::shared_ptr<ReducedPrecision> reduced_precision(PredictorRun& run, torch::Dtype dtype) {
   if (run.reduced && run.reduced->dtype == dtype) return run.reduced;
   GP_CHECK(!run.encoders.clip().vision.is_empty() && !run.head.is_empty(),
            "reduced_precision needs a loaded run");
   const torch::Device device = run.encoders.device();
   std::shared_ptr<const FastDecoder> decoder;
-  if (dtype == torch::kBFloat16 && device.is_cpu() && FastDecoder::supported(run.head->config()))
-    decoder = std::make_shared<const FastDecoder>(run.head);
-  run.reduced = std::make_shared<ReducedPrecision>(
-      ReducedPrecision{dtype, run.encoders.fast_vision(dtype), copy_head(run.head, dtype, device), decoder});
+  std::shared_ptr<const FastFusion> fusion;
+  if (dtype == torch::kBFloat16 && device.is_cpu()) {
+    if (FastDecoder::supported(run.head->config())) decoder = std::make_shared<const FastDecoder>(run.head);
+    if (FastFusion::supported(run.head->config())) fusion = std::make_shared<const FastFusion>(run.head);
+  }
+  run.reduced = std::make_shared<ReducedPrecision>(ReducedPrecision{
+      dtype, run.encoders.fast_vision(dtype), copy_head(run.head, dtype, device), decoder, fusion});
   return run.reduced;
 }
 

@@ -41,11 +41,33 @@ class FastDecoder {
   torch::Tensor conv_w_, conv_b_;  // float32 [1,C,3,3], [1]
 };
 
+// The head's temporal fusion (GazePredictor::fuse) on PackedLinear, same layer structure: q/k/v
+// fused into one product where queries and keys are the same tokens, the FFN's exact GELU in
+// fc1's epilogue, the attention and FFN outputs added into the residual stream by the products'
+// epilogues. Where supported(): PackedLinear::supported() and even widths.
+class FastFusion {
+ public:
+  static bool supported(const PredictorConfig& config);
+  explicit FastFusion(const GazePredictor& head);  // copies the weights; any dtype
+  // frames [B,N,196,D] bf16 (condition_frame outputs, oldest first) -> [B,196,D] bf16.
+  torch::Tensor forward(const torch::Tensor& frames) const;
+
+ private:
+  struct Layer {
+    torch::Tensor ln_attn_w, ln_attn_b, ln_ffn_w, ln_ffn_b;
+    PackedLinear qkv, q, kv, out, fc1, fc2;  // qkv for all layers but the last; q and kv for the last
+  };
+  PredictorConfig config_;
+  torch::Tensor temporal_, final_ln_w_, final_ln_b_;
+  std::vector<Layer> layers_;
+};
+
 struct ReducedPrecision {
   torch::Dtype dtype;
   std::shared_ptr<const FastClipVision> vision;  // the encoders' copy (FrozenEncoders::fast_vision)
   GazePredictor head;                            // eval mode, same weights as the run's head, in dtype
   std::shared_ptr<const FastDecoder> decoder{};  // head's decoder on PackedLinear; null where unsupported
+  std::shared_ptr<const FastFusion> fusion{};    // head's fusion on PackedLinear; null where unsupported
 };
 
 // The run's copies in `dtype`, made on the first call and kept in the run (later calls with the

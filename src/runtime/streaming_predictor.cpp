@@ -124,9 +124,9 @@ torch::Tensor StreamingPredictor::forward_locked(const torch::Tensor& rgb, GazeS
   out.encode_ms = ms_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
   const auto frames = ring_.index_select(1, order_);  // [1,N,196,D], oldest first
-  const auto logits = reduced_ && reduced_->decoder ? reduced_->decoder->forward(head->fuse(frames))
-                                                    : head->fuse_and_decode(frames);  // [1,224,224]
-  auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);              // [1,G*G]
+  const auto fused = reduced_ && reduced_->fusion ? reduced_->fusion->forward(frames) : head->fuse(frames);
+  const auto logits = reduced_ && reduced_->decoder ? reduced_->decoder->forward(fused) : head->decode(fused);
+  auto probs = torch::softmax(logits.flatten(1).to(torch::kFloat32), 1);  // [1,G*G]
   out.fuse_ms = ms_since(t1);
   return probs;
 }

@@ -118,3 +118,21 @@ TEST(FastDecoder, EqualsTheHeadsDecoderWithinBf16Rounding) {
   EXPECT_GE(torch::cosine_similarity(got.flatten(), before.flatten(), 0).item<double>(), 0.999);
   RecordProperty("cosine_vs_fp32", std::to_string(cosine));
 }
+
+TEST(FastFusion, EqualsTheHeadsFusionWithinBf16Rounding) {
+  if (!FastFusion::supported(PredictorConfig{})) GTEST_SKIP() << "no AMX-BF16 on this CPU";
+  torch::InferenceMode guard;
+  torch::manual_seed(6);
+  GazePredictor head(PredictorConfig{});
+  head->eval();
+  const FastFusion fast(head);
+  const auto frames = torch::randn({1, 3, 196, 256});
+  const auto want = head->fuse(frames);                        // float32 [1,196,256]
+  const auto got = fast.forward(frames.to(torch::kBFloat16));  // bf16
+  ASSERT_EQ(got.sizes(), want.sizes());
+  EXPECT_EQ(got.scalar_type(), torch::kBFloat16);
+  const double cosine =
+      torch::cosine_similarity(got.to(torch::kFloat32).flatten(), want.flatten(), 0).item<double>();
+  EXPECT_GE(cosine, 0.999);
+  RecordProperty("cosine_vs_fp32", std::to_string(cosine));
+}
