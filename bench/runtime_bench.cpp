@@ -6,8 +6,9 @@
 //   runtime/step_vitb16_cpu_fp32          CPU, float32 (the run's own modules)
 //   runtime/step_vitb16_cpu_bf16          CPU, bf16 (FastClipVision + bf16 head), when the CPU has
 //                                         AMX-BF16 or AVX512-BF16
-//   runtime/step_vitb16_cpu_bf16_unpacked the same with at::linear in the vision tower instead of
-//                                         PackedLinear (model/packed_linear.h), only where that runs
+//   runtime/step_vitb16_cpu_bf16_unpacked the same without PackedLinear (model/packed_linear.h)
+//                                         anywhere: at::linear in the vision tower, the bf16 head's
+//                                         own fusion and decoder; only where PackedLinear runs
 //   runtime/step_vitb16_cuda_bf16|fp32    when CUDA is available: the step as a CUDA graph where the
 //                                         build has them (runtime/cuda_graph.h)
 //   runtime/step_vitb16_cuda_bf16_eager   the same without the graph
