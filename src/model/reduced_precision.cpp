@@ -71,23 +71,23 @@ FastFusion::FastFusion(const GazePredictor& head) : config_(head->config()) {
   GP_CHECK(supported(config_), "FastFusion: unsupported configuration or CPU");
   torch::NoGradGuard no_grad;
   const auto params = head->named_parameters(true);
-  auto get = [&](const std::string& name, bool bf16) {
+  auto get = [&](const std::string& name) {
     const auto* t = params.find(name);
     GP_CHECK(t != nullptr, "FastFusion: the head has no expected parameter");
-    return t->detach().to(torch::kCPU, bf16 ? torch::kBFloat16 : torch::kFloat32).clone();
+    return t->detach().to(torch::kCPU, torch::kBFloat16).clone();
   };
-  temporal_ = get("temporal_emb", true);
-  final_ln_w_ = get("final_ln.weight", true);
-  final_ln_b_ = get("final_ln.bias", true);
+  temporal_ = get("temporal_emb");
+  final_ln_w_ = get("final_ln.weight");
+  final_ln_b_ = get("final_ln.bias");
   for (int l = 0; l < config_.fusion_layers; ++l) {
     const std::string p = "fusion" + std::to_string(l);
     Layer f;
-    f.ln_attn_w = get(p + "_ln_attn.weight", true);
-    f.ln_attn_b = get(p + "_ln_attn.bias", true);
-    f.ln_ffn_w = get(p + "_ln_ffn.weight", true);
-    f.ln_ffn_b = get(p + "_ln_ffn.bias", true);
-    auto w = [&](const std::string& n) { return get(p + n + ".weight", true); };
-    auto b = [&](const std::string& n) { return get(p + n + ".bias", true); };
+    f.ln_attn_w = get(p + "_ln_attn.weight");
+    f.ln_attn_b = get(p + "_ln_attn.bias");
+    f.ln_ffn_w = get(p + "_ln_ffn.weight");
+    f.ln_ffn_b = get(p + "_ln_ffn.bias");
+    auto w = [&](const std::string& n) { return get(p + n + ".weight"); };
+    auto b = [&](const std::string& n) { return get(p + n + ".bias"); };
     if (l + 1 < config_.fusion_layers) {
       f.qkv = PackedLinear(torch::cat({w("_attn_q"), w("_attn_k"), w("_attn_v")}, 0),
                            torch::cat({b("_attn_q"), b("_attn_k"), b("_attn_v")}, 0));
@@ -112,14 +112,13 @@ torch::Tensor FastFusion::forward(const torch::Tensor& frames) const {
   for (std::size_t l = 0; l < layers_.size(); ++l) {
     const Layer& f = layers_[l];
     const auto h = at::layer_norm(x, {d}, f.ln_attn_w, f.ln_attn_b, 1e-5);  // [B,T,D]
+    const auto t = x.size(1);
     if (l + 1 < layers_.size()) {
-      const auto t = x.size(1);
       const auto qkv = f.qkv.forward(h).view({b, t, 3, heads, hd}).permute({2, 0, 3, 1, 4});  // [3,B,H,T,hd]
       const auto o = at::scaled_dot_product_attention(qkv[0], qkv[1], qkv[2]);                // [B,H,T,hd]
       f.out.forward_add_(o.transpose(1, 2).reshape({b, t, d}), x);
     } else {
       // Only the newest frame's tokens reach the output (as GazePredictor::fuse).
-      const auto t = x.size(1);
       const auto q =
           f.q.forward(h.slice(1, (n - 1) * p).contiguous()).view({b, p, heads, hd}).transpose(1, 2);
       const auto kv = f.kv.forward(h).view({b, t, 2, heads, hd}).permute({2, 0, 3, 1, 4});  // [2,B,H,T,hd]
