@@ -59,6 +59,11 @@ const bool registered = gp::cli::register_command(
                      "random-shift augmentation of training images, px per axis (0: off)")
           ->check(CLI::Range(0, 32))
           ->capture_default_str();
+      app.add_option("--frame-stride", t.frame_stride,
+                     "train on every K-th frame of each episode (with its full action chunk); only those "
+                     "frames' images are held in memory")
+          ->check(CLI::Range(1, 64))
+          ->capture_default_str();
       app.add_option("--seed", t.seed, "seed for split, sampling and init")->capture_default_str();
       app.add_option("--val-fraction", t.val_fraction, "episodes per task held out for validation")
           ->capture_default_str();

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <map>
 #include <optional>
+#include <sstream>
 
 #include "core/error.h"
 #include "io/lerobot.h"
@@ -31,8 +34,28 @@ const io::CameraInfo& camera(const io::LeRobotDataset& ds, const std::string& ke
   throw UserError(ds.root().string() + ": the policy needs camera '" + key + "', which the dataset lacks");
 }
 
+// Bytes /proc/meminfo reports as MemAvailable; 0 when it cannot be read.
+std::uint64_t available_memory() {
+  std::ifstream in("/proc/meminfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    std::string key;
+    std::uint64_t kb = 0;
+    if (ls >> key >> kb && key == "MemAvailable:") return kb * 1024;
+  }
+  return 0;
+}
+
+std::string gigabytes(std::uint64_t bytes) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f GB", static_cast<double>(bytes) / 1e9);
+  return b;
+}
+
+// Decodes the frames t = 0, stride, 2*stride, ... of one episode's camera into rows first, first + 1, ...
 void decode_camera(const io::LeRobotDataset& ds, std::int64_t ep, const std::string& key, std::int64_t length,
-                   torch::Tensor& out, std::int64_t first) {
+                   int stride, torch::Tensor& out, std::int64_t first) {
   auto reader = ds.open_video(ep, key);
   ImageRGB8 img;
   const std::size_t frame_bytes = static_cast<std::size_t>(out.size(1) * out.size(2) * out.size(3));
@@ -45,7 +68,7 @@ void decode_camera(const io::LeRobotDataset& ds, std::int64_t ep, const std::str
       throw UserError(ds.root().string() + ": episode " + std::to_string(ep) + " camera " + key +
                       " frame is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
                       ", info.json says " + std::to_string(out.size(3)) + "x" + std::to_string(out.size(2)));
-    copy_chw(img, base + static_cast<std::size_t>(first + t) * frame_bytes);
+    if (t % stride == 0) copy_chw(img, base + static_cast<std::size_t>(first + t / stride) * frame_bytes);
   }
 }
 
@@ -70,10 +93,14 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
                     ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
                     std::to_string(g * g) + " values)");
 
+  if (options.frame_stride < 1)
+    throw UserError("frame stride must be >= 1, got " + std::to_string(options.frame_stride));
   PolicyData d;
   d.root = root;
   d.fps = ds.fps();
-  std::int64_t total = 0;
+  d.frame_stride = options.frame_stride;
+  std::int64_t total = 0, kept = 0;
+  std::vector<std::int64_t> image_first;
   for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
     const auto& m = ds.episode(ds.episode_index_at(i));
     PolicyEpisode e;
@@ -88,14 +115,33 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
     e.first = total;
     e.length = m.length;
     total += m.length;
+    image_first.push_back(kept);
+    kept += (m.length + d.frame_stride - 1) / d.frame_stride;
     d.episodes.push_back(e);
   }
   if (d.episodes.empty()) throw UserError(root.string() + ": no episode of the requested tasks");
 
+  const std::uint64_t image_bytes =
+      static_cast<std::uint64_t>(kept) * 3 *
+      (static_cast<std::uint64_t>(head.width) * head.height + 2ull * left.width * left.height);
+  const std::uint64_t avail = available_memory();
+  if (avail > 0 && static_cast<double>(image_bytes) > 0.9 * static_cast<double>(avail))
+    throw UserError(root.string() + ": the images of " + std::to_string(kept) + " frames (frame stride " +
+                    std::to_string(d.frame_stride) + ") need " + gigabytes(image_bytes) +
+                    "; the system has " + gigabytes(avail) +
+                    " available: raise the frame stride or train on fewer tasks or episodes");
+
   const auto u8 = torch::TensorOptions().dtype(torch::kUInt8);
-  d.head = torch::empty({total, 3, head.height, head.width}, u8);
-  d.left = torch::empty({total, 3, left.height, left.width}, u8);
-  d.right = torch::empty({total, 3, right.height, right.width}, u8);
+  d.head = torch::empty({kept, 3, head.height, head.width}, u8);
+  d.left = torch::empty({kept, 3, left.height, left.width}, u8);
+  d.right = torch::empty({kept, 3, right.height, right.width}, u8);
+  d.image_row = torch::full({total}, -1, torch::kInt64);
+  {
+    auto* ir = d.image_row.data_ptr<std::int64_t>();
+    for (std::size_t i = 0; i < d.episodes.size(); ++i)
+      for (std::int64_t t = 0; t < d.episodes[i].length; t += d.frame_stride)
+        ir[d.episodes[i].first + t] = image_first[i] + t / d.frame_stride;
+  }
   d.state = torch::empty({total, 14});
   d.action = torch::empty({total, 14});
   if (g > 0) d.gaze_target = torch::zeros({total, static_cast<std::int64_t>(g) * g});
@@ -103,7 +149,8 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
   std::map<std::string, std::int32_t> instruction_index;
 
   std::int64_t done = 0;
-  for (const auto& e : d.episodes) {
+  for (std::size_t i = 0; i < d.episodes.size(); ++i) {
+    const auto& e = d.episodes[i];
     const auto cols = ds.read_columns(e.episode_index);
     auto fill = [&](const char* name, torch::Tensor& dst) {
       const io::Column& c = cols.at(name);
@@ -145,9 +192,9 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
     if (added) d.instructions.push_back(e.instruction);
     std::fill(d.frame_instruction.begin() + e.first, d.frame_instruction.begin() + e.first + e.length,
               it->second);
-    decode_camera(ds, e.episode_index, kHeadKey, e.length, d.head, e.first);
-    decode_camera(ds, e.episode_index, kLeftKey, e.length, d.left, e.first);
-    decode_camera(ds, e.episode_index, kRightKey, e.length, d.right, e.first);
+    decode_camera(ds, e.episode_index, kHeadKey, e.length, d.frame_stride, d.head, image_first[i]);
+    decode_camera(ds, e.episode_index, kLeftKey, e.length, d.frame_stride, d.left, image_first[i]);
+    decode_camera(ds, e.episode_index, kRightKey, e.length, d.frame_stride, d.right, image_first[i]);
     if (options.progress) options.progress(++done, static_cast<std::int64_t>(d.episodes.size()));
   }
   return d;

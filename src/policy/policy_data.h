@@ -10,6 +10,12 @@
 // (`export --aux-targets G`), else computed from observation.gaze / observation.gaze_valid with
 // prompt::gaze_heatmap (sigma 1 patch). A missing camera or feature is a gp::UserError naming
 // the dataset and the key.
+// Frame stride K (LoadOptions::frame_stride): the images are kept only for frames t = 0, K, 2K,
+// ... of each episode (state, action and gaze stay for every frame, so every kept frame keeps
+// its full action chunk); at 15 fps neighbouring frames are near-duplicates, and the images are
+// what fills the memory (about 225 kB a frame for a 224 head and two 128x96 wrists). Before
+// anything is decoded the images' size is compared with the memory the system reports available
+// (/proc/meminfo MemAvailable); more than 90% of it is a gp::UserError giving both sizes.
 // Thread-safety: immutable after load.
 
 #include <torch/torch.h>
@@ -31,7 +37,7 @@ struct PolicyEpisode {
   std::int64_t episode_index = 0;
   std::string task;         // "t1".."t6" from meta/sim_truth.json, else the instruction
   std::string instruction;  // the episode's first task string
-  std::int64_t first = 0;   // row of its first frame in PolicyData's tensors
+  std::int64_t first = 0;   // row of its first frame in PolicyData's per-frame tensors
   std::int64_t length = 0;
 };
 
@@ -39,17 +45,21 @@ struct PolicyData {
   std::filesystem::path root;
   int fps = 15;
   std::vector<PolicyEpisode> episodes;
-  torch::Tensor head, left, right;              // uint8 [N,3,H,W]
-  torch::Tensor state, action;                  // float32 [N,14]
-  torch::Tensor gaze_target;                    // float32 [N,G*G], undefined unless requested
-  std::vector<std::string> instructions;        // distinct, in order of first appearance
+  int frame_stride = 1;
+  torch::Tensor head, left, right;        // uint8 [M,3,H,W], the kept frames' images
+  torch::Tensor image_row;                // int64 [N]: the frame's row in head/left/right, -1 if not kept
+  torch::Tensor state, action;            // float32 [N,14]
+  torch::Tensor gaze_target;              // float32 [N,G*G], undefined unless requested
+  std::vector<std::string> instructions;  // distinct, in order of first appearance
   std::vector<std::int32_t> frame_instruction;  // [N] index into instructions
   std::int64_t frames() const { return state.defined() ? state.size(0) : 0; }
+  bool has_images(std::int64_t t) const { return t % frame_stride == 0; }  // t: frame within its episode
 };
 
 struct LoadOptions {
   std::vector<std::string> tasks;  // empty: every episode; else only these tasks ("t1", ...)
   int gaze_grid = 0;               // > 0: fill gaze_target for a G x G grid
+  int frame_stride = 1;            // >= 1: keep the images of every frame_stride-th frame
   std::function<void(std::int64_t done, std::int64_t total)> progress;  // episodes decoded
 };
 

@@ -79,6 +79,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   LoadOptions lo;
   lo.tasks = o.tasks;
   lo.gaze_grid = o.aux_gaze_weight > 0.0 ? cfg.grid() : 0;
+  lo.frame_stride = o.frame_stride;
   ProgressBar load_bar(o.progress);
   load_bar.start("decode", 0);
   lo.progress = [&](std::int64_t done, std::int64_t total) {
@@ -96,7 +97,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   cfg.wrist_width = static_cast<int>(data.left.size(3));
   cfg.wrist_height = static_cast<int>(data.left.size(2));
   log("policy-train: " + std::to_string(data.episodes.size()) + " episodes, " +
-      std::to_string(data.frames()) + " frames decoded in " +
+      std::to_string(data.frames()) + " frames (" + std::to_string(data.head.size(0)) +
+      " with images, frame stride " + std::to_string(data.frame_stride) + ") decoded in " +
       std::to_string(static_cast<int>(result.load_seconds)) + " s");
 
   std::vector<train::GazeEpisode> ge;
@@ -110,9 +112,15 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     position_of[g.episode_index] = static_cast<std::int64_t>(i);
   }
   train::Split split;
-  if (o.resume && std::filesystem::exists(run_json))
-    split = train::Split::from_json(gp::read_json_file(run_json).at("split"));
-  else
+  if (o.resume && std::filesystem::exists(run_json)) {
+    const auto prev = gp::read_json_file(run_json);
+    const int prev_stride = prev.value("train", nlohmann::json::object()).value("frame_stride", 1);
+    if (prev_stride != o.frame_stride)
+      throw UserError(run_json.string() + ": the run was trained with frame stride " +
+                      std::to_string(prev_stride) + "; --resume with --frame-stride " +
+                      std::to_string(o.frame_stride) + " would change it");
+    split = train::Split::from_json(prev.at("split"));
+  } else
     split = train::split_episodes(ge, o.val_fraction, o.seed);
   if (split.train.empty() || split.val.empty())
     throw UserError(o.dataset.string() +
@@ -147,7 +155,7 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   std::vector<std::int64_t> sample_row;
   for (auto p : train_pos) {
     const auto& e = data.episodes[static_cast<std::size_t>(p)];
-    for (std::int64_t t = 0; t < e.length; ++t) {
+    for (std::int64_t t = 0; t < e.length; t += data.frame_stride) {
       samples.push_back({p, t});
       sample_tasks.push_back(e.task);
       sample_row.push_back(e.first + t);
@@ -156,16 +164,17 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   std::vector<std::int64_t> val_rows;
   for (auto p : val_pos) {
     const auto& e = data.episodes[static_cast<std::size_t>(p)];
-    for (std::int64_t t = 0; t < e.length; ++t) val_rows.push_back(e.first + t);
+    for (std::int64_t t = 0; t < e.length; t += data.frame_stride) val_rows.push_back(e.first + t);
   }
   train::TaskBalancedSampler sampler(samples, sample_tasks, o.seed);
 
   auto make_batch = [&](const std::vector<std::int64_t>& rows) {
     const auto idx = torch::tensor(rows, torch::kInt64);
     Batch b;
-    b.head = data.head.index_select(0, idx);
-    b.left = data.left.index_select(0, idx);
-    b.right = data.right.index_select(0, idx);
+    const auto img = data.image_row.index_select(0, idx);
+    b.head = data.head.index_select(0, img);
+    b.left = data.left.index_select(0, img);
+    b.right = data.right.index_select(0, img);
     b.state = state_n.index_select(0, idx);
     const auto ins = instr_of.index_select(0, idx);
     b.text = bank_tokens.index_select(0, ins);
@@ -208,7 +217,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
                           {"warmup_steps", o.warmup_steps},
                           {"weight_decay", o.weight_decay},
                           {"val_fraction", o.val_fraction},
-                          {"augment_shift", o.augment_shift}}}};
+                          {"augment_shift", o.augment_shift},
+                          {"frame_stride", o.frame_stride}}}};
   if (o.resume && train::has_checkpoint_dir(o.out)) {
     const auto st = train::load_checkpoint_dir(o.out, *model, opt, "model.pt", "policy weights");
     epochs_done = st.at("epochs_done").get<int>();

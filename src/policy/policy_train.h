@@ -8,9 +8,9 @@
 // language-to-vision attention) over the head patch grid (the paper's aux-loss baseline; frames
 // without a valid gaze contribute no KL). AdamW, linear warm-up then cosine to min_lr. An epoch
 // draws as many task-balanced frames (with replacement, train::TaskBalancedSampler) as the
-// training split has. Episode-level validation split (train::split_episodes, stratified by task);
-// validation L1 on every validation frame after each epoch; model.pt holds the epoch with the
-// lowest validation L1.
+// training split has (with frame_stride K: of its every K-th frame). Episode-level validation split
+// (train::split_episodes, stratified by task); validation L1 on every validation frame after each epoch;
+// model.pt holds the epoch with the lowest validation L1.
 //
 // Run directory:
 //   run.json      {"kind": "gazeprompt-policy", "config", "norm", "encoder", "dataset", "tasks",
@@ -53,6 +53,10 @@ struct PolicyTrainOptions {
   // edge pixels repeated into the gap; 0 turns it off. Validation batches are never shifted. The
   // aux-loss gaze target is not moved (a few px is a fraction of one 16-px head cell).
   int augment_shift = 0;
+  // Train and validate on every frame_stride-th frame of each episode (t = 0, K, 2K, ...), each
+  // with its full action chunk; only those frames' images are decoded into memory
+  // (policy_data.h). 1: every frame.
+  int frame_stride = 1;
   std::uint64_t seed = 0;
   int threads = 0;  // torch intra-op threads; 0 keeps torch's default
   bool resume = false;

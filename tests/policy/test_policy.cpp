@@ -127,6 +127,39 @@ TEST(PolicyData, LoadsEveryFrameAndChunks) {
       UserError);
 }
 
+// Frame stride 3: images only for frames 0, 3, 6, ... of each episode, the same pixels as the
+// stride-1 load; state, action and gaze stay per frame.
+TEST(PolicyData, FrameStrideKeepsEveryKthFramesImages) {
+  const auto all = load_policy_data(suite());
+  LoadOptions lo;
+  lo.frame_stride = 3;
+  const auto d = load_policy_data(suite(), lo);
+  EXPECT_EQ(d.frame_stride, 3);
+  EXPECT_EQ(d.frames(), all.frames());
+  EXPECT_TRUE(torch::equal(d.action, all.action));
+  std::int64_t kept = 0;
+  for (const auto& e : d.episodes) {
+    for (std::int64_t t = 0; t < e.length; ++t) {
+      const std::int64_t r = d.image_row[e.first + t].item<std::int64_t>();
+      if (t % 3 != 0) {
+        EXPECT_EQ(r, -1);
+        continue;
+      }
+      EXPECT_EQ(r, kept);
+      ++kept;
+      if (t % 9 == 0) {
+        EXPECT_TRUE(torch::equal(d.head[r], all.head[e.first + t])) << t;
+        EXPECT_TRUE(torch::equal(d.right[r], all.right[e.first + t])) << t;
+      }
+    }
+  }
+  EXPECT_EQ(d.head.size(0), kept);
+  EXPECT_EQ(d.left.size(0), kept);
+  LoadOptions bad;
+  bad.frame_stride = 0;
+  EXPECT_THROW(load_policy_data(suite(), bad), UserError);
+}
+
 PolicyTrainOptions small(const fs::path& out, int epochs) {
   PolicyTrainOptions o;
   o.dataset = suite();
@@ -211,6 +244,26 @@ TEST(PolicyTrain, AugmentationChangesTrainingAndResumesExactly) {
   }
   EXPECT_TRUE(differs);
   for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+// With a frame stride an epoch has a third of the steps; the stride is recorded, and a resume
+// with another stride is refused.
+TEST(PolicyTrain, FrameStrideTrainsOnEveryKthFrame) {
+  const auto a = tmp("stride_a"), b = tmp("stride_b");
+  auto oa = small(a, 1);
+  const auto ra = train_policy(oa);
+  auto ob = small(b, 1);
+  ob.frame_stride = 3;
+  const auto rb = train_policy(ob);
+  EXPECT_EQ(gp::read_json_file(b / "run.json")["train"]["frame_stride"], 3);
+  EXPECT_GE(rb.steps, 1);
+  EXPECT_LE(rb.steps, (ra.steps + 2) / 3 + 1);
+  EXPECT_LT(rb.steps, ra.steps);
+  ob.resume = true;
+  ob.frame_stride = 2;
+  ob.epochs = 2;
+  EXPECT_THROW(train_policy(ob), UserError);
+  for (const auto& d : {a, b}) fs::remove_all(d);
 }
 
 TEST(PolicyRun, ActsAndIsServedOverTheProtocol) {
