@@ -3,12 +3,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -16,6 +18,7 @@
 #include <tuple>
 
 #include "analysis/report.h"
+#include "analysis/rollout_merge.h"
 #include "analysis/rollouts.h"
 #include "app/demo.h"
 #include "closedloop/policies.h"
@@ -23,6 +26,7 @@
 #include "closedloop/rollout.h"
 #include "core/error.h"
 #include "core/json_file.h"
+#include "core/shard.h"
 #include "core/version.h"
 #include "policy/policy_train.h"
 #include "prompt/export.h"
@@ -64,7 +68,7 @@ std::string key_of(const nlohmann::json& j) {
 
 struct Scale {
   std::vector<sim::TaskId> suite_tasks;  // training suite and unified policies
-  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0;
+  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0, frame_stride = 1;
   bool per_task = false;      // per-task policies for t1 and t6
   bool cue_ablation = false;  // t6 cue sources
   bool swap = false;          // t1 instruction swap
@@ -74,11 +78,11 @@ Scale scale_of(const BenchmarkOptions& o) {
   using sim::TaskId;
   Scale s;
   if (o.scale == "tiny") {
-    s = {{TaskId::kT6}, 4, 2, 1, 1, false, false, false};
+    s = {{TaskId::kT6}, 4, 2, 1, 1, 1, false, false, false};
   } else if (o.scale == "quick") {
-    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 10, 6, false, false, false};
+    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 10, 6, 1, false, false, false};
   } else if (o.scale == "full") {
-    s = {sim::all_tasks(), 60, 50, 12, 8, true, true, true};
+    s = {sim::all_tasks(), 60, 50, 12, 8, 3, true, true, true};
   } else {
     throw UserError("--scale must be tiny, quick or full, got '" + o.scale + "'");
   }
@@ -86,6 +90,8 @@ Scale scale_of(const BenchmarkOptions& o) {
   if (o.rollouts > 0) s.rollouts = o.rollouts;
   if (o.policy_epochs > 0) s.policy_epochs = o.policy_epochs;
   if (o.predictor_epochs > 0) s.predictor_epochs = o.predictor_epochs;
+  if (o.policy_frame_stride > 0) s.frame_stride = o.policy_frame_stride;
+  if (o.rollout_workers < 1) throw UserError("--rollout-workers must be >= 1");
   if (s.episodes < 2) throw UserError("--episodes-per-task must be >= 2 (a train/validation split per task)");
   return s;
 }
@@ -214,6 +220,62 @@ std::string rollout_stage(const Condition& c) {
   for (char& ch : name)
     if (ch == ' ' || ch == '|') ch = '_';
   return name;
+}
+
+// Appends `from`'s rows (everything after its header line) to `to`, writing the header first
+// when `to` is empty.
+void append_csv(const fs::path& from, std::string& to) {
+  std::ifstream in(from);
+  std::string header, line;
+  std::getline(in, header);
+  if (to.empty()) to = header + "\n";
+  while (std::getline(in, line)) to += line + "\n";
+}
+
+// A rollout stage as `workers` concurrent clients (BenchmarkOptions::rollout_workers): shards
+// shard-K/ of the stage folder, merged into rollouts.csv and cues.csv in shard order.
+void run_sharded_rollouts(const closedloop::RolloutOptions& base, int workers) {
+  const fs::path shards_json = base.out / "shards.json";
+  if (workers <= 1 && !fs::exists(shards_json)) {
+    closedloop::run_rollouts(base);
+    return;
+  }
+  int shards = 4 * workers;
+  if (fs::exists(shards_json))
+    shards = gp::read_json_file(shards_json).at("shards").get<int>();
+  else
+    gp::write_json_atomic(shards_json, nlohmann::json{{"shards", shards}});
+  auto shard_dir = [&](int k) { return base.out / ("shard-" + std::to_string(k)); };
+  std::atomic<int> next{0};
+  std::mutex failed_mutex;
+  std::exception_ptr failed;
+  std::vector<std::thread> pool;
+  for (int w = 0; w < workers; ++w)
+    pool.emplace_back([&] {
+      for (int k = next++; k < shards; k = next++) {
+        closedloop::RolloutOptions ro = base;
+        ro.shard = Shard{k, shards};
+        ro.out = shard_dir(k);
+        try {
+          closedloop::run_rollouts(ro);
+        } catch (...) {
+          const std::lock_guard<std::mutex> lock(failed_mutex);
+          if (!failed) failed = std::current_exception();
+          return;
+        }
+      }
+    });
+  for (auto& t : pool) t.join();
+  if (failed) std::rethrow_exception(failed);
+  std::vector<fs::path> csvs;
+  std::string cues;
+  for (int k = 0; k < shards; ++k) {
+    if (fs::exists(shard_dir(k) / "rollouts.csv")) csvs.push_back(shard_dir(k) / "rollouts.csv");
+    if (fs::exists(shard_dir(k) / "cues.csv")) append_csv(shard_dir(k) / "cues.csv", cues);
+  }
+  fs::remove(base.out / "rollouts.csv");
+  analysis::merge_rollout_csvs(csvs, base.out / "rollouts.csv");
+  if (!cues.empty()) gp::write_text_atomic(base.out / "cues.csv", cues);
 }
 
 struct PolicySpec {
@@ -385,6 +447,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                {"tasks", task_keys(p.tasks)},
                                {"aux", p.aux},
                                {"epochs", sc.policy_epochs},
+                               {"frame_stride", sc.frame_stride},
                                {"seed", o.train_seed}},
                               true, [&](const fs::path& dir) {
                                 policy::PolicyTrainOptions po;
@@ -393,6 +456,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                 po.tasks = task_keys(p.tasks);
                                 po.aux_gaze_weight = p.aux;
                                 po.epochs = sc.policy_epochs;
+                                po.frame_stride = sc.frame_stride;
                                 po.seed = o.train_seed;
                                 po.progress = o.progress;
                                 po.resume = train::has_checkpoint_dir(po.out);
@@ -430,7 +494,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       ro.stream = o.stream;
       ro.cue_log = !c.cue.empty() || c.oracle;
       ro.timeout_s = 120.0;
-      closedloop::run_rollouts(ro);
+      run_sharded_rollouts(ro, o.rollout_workers);
     });
   }
 
@@ -494,6 +558,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"episodes_per_task", sc.episodes},
       {"rollouts_per_condition", sc.rollouts},
       {"policy_epochs", sc.policy_epochs},
+      {"policy_frame_stride", sc.frame_stride},
+      {"rollout_workers", o.rollout_workers},
       {"aux_gaze_weight", o.aux_gaze_weight},
       {"replan", o.replan},
       {"stream", o.stream},

@@ -36,11 +36,14 @@ namespace gp::app {
 
 struct BenchmarkOptions {
   std::filesystem::path out = "gazeprompt-benchmark";
-  std::string scale = "quick";   // tiny (tests) | quick | full
-  int episodes_per_task = 0;     // training suite; 0: the scale's default
-  int rollouts = 0;              // per task and condition; 0: the scale's default
-  int policy_epochs = 0;         // 0: the scale's default
-  int predictor_epochs = 0;      // 0: the scale's default
+  std::string scale = "quick";  // tiny (tests) | quick | full
+  int episodes_per_task = 0;    // training suite; 0: the scale's default
+  int rollouts = 0;             // per task and condition; 0: the scale's default
+  int policy_epochs = 0;        // 0: the scale's default
+  int predictor_epochs = 0;     // 0: the scale's default
+  // Policy training on every K-th frame of each episode (policy::PolicyTrainOptions::frame_stride);
+  // 0: the scale's default.
+  int policy_frame_stride = 0;
   double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;
@@ -48,6 +51,13 @@ struct BenchmarkOptions {
   // Rollouts send every frame (closedloop RolloutOptions::stream): the proxy's gaze predictor
   // then sees consecutive frames, as in training; the executed actions are unchanged.
   bool stream = true;
+  // Concurrent rollout clients per rollout stage (each its own connection through the proxy to
+  // the policy server). A stage's episodes are split into 4 x workers contiguous shards (the
+  // count is fixed in the stage folder at its first run, so a resume with another worker count
+  // keeps the split), each written to OUT/<stage>/shard-K/ and merged into OUT/<stage>/ in shard
+  // order, which is the order one client writes them. Episodes keep their seeds, so the results
+  // do not depend on the count (up to the floating-point reduction order of the servers' threads).
+  int rollout_workers = 2;
   bool progress = false;
   std::function<void(const std::string&)> log;  // a line per stage (elapsed, ETA)
 };

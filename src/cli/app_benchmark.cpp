@@ -46,6 +46,13 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       app.add_option("--predictor-epochs", o->predictor_epochs, "gaze predictor epochs (0: the scale's)")
           ->capture_default_str();
+      app.add_option("--policy-frame-stride", o->policy_frame_stride,
+                     "policies train on every K-th frame of each episode (0: the scale's; full: 3)")
+          ->capture_default_str();
+      app.add_option("--rollout-workers", o->rollout_workers,
+                     "concurrent rollout clients per rollout stage (results do not depend on it)")
+          ->check(CLI::Range(1, 64))
+          ->capture_default_str();
       app.add_option("--aux-gaze-weight", o->aux_gaze_weight, "KL weight of the aux-loss method")
           ->capture_default_str();
       app.add_option("--train-seed", o->train_seed, "training suite seed (< 2^31)")->capture_default_str();

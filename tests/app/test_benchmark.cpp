@@ -1,12 +1,14 @@
 // `gazeprompt benchmark --scale tiny` end to end: every stage, every condition through the real
 // protocol (and the proxy where the condition has a cue), results.json, report; a second run
-// skips every stage; a changed rollout count reruns only the rollout stages.
+// skips every stage; a changed rollout count reruns only the rollout stages; concurrent rollout
+// clients give the rows one client gives.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include "analysis/rollouts.h"
 #include "app/benchmark.h"
@@ -75,6 +77,31 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
     }
   EXPECT_EQ(ran, 5);
   for (const auto& row : r3["sections"]["unified"]["rates"]) EXPECT_EQ(row["n"], 3);
+
+  // The rollouts ran as 2 concurrent clients over 8 shards (the default); one client, run again
+  // on a copy with that stage removed, gives the same rows but for the timing column.
+  auto rows_without_seconds = [](const fs::path& csv) {
+    std::ifstream in(csv);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    auto t = analysis::parse_csv_table(ss.str(), csv.string());
+    for (auto& row : t.rows) row[9].clear();  // seconds
+    return t.rows;
+  };
+  const fs::path serial = out.string() + "-serial";
+  fs::remove_all(serial);
+  fs::copy(out, serial, fs::copy_options::recursive);
+  EXPECT_TRUE(fs::exists(serial / "rollouts-unified-vanilla" / "shards.json"));
+  fs::remove_all(serial / "rollouts-unified-vanilla");
+  BenchmarkOptions one = o;
+  one.out = serial;
+  one.rollout_workers = 1;
+  run_benchmark(one);
+  EXPECT_FALSE(fs::exists(serial / "rollouts-unified-vanilla" / "shards.json"));
+  const auto sharded = rows_without_seconds(out / "rollouts-unified-vanilla" / "rollouts.csv");
+  EXPECT_EQ(sharded.size(), 3u);
+  EXPECT_EQ(sharded, rows_without_seconds(serial / "rollouts-unified-vanilla" / "rollouts.csv"));
+  fs::remove_all(serial);
 
   BenchmarkOptions bad = o;
   bad.scale = "huge";
