@@ -82,7 +82,7 @@ Scale scale_of(const BenchmarkOptions& o) {
   } else if (o.scale == "quick") {
     s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 10, 6, 1, false, false, false};
   } else if (o.scale == "full") {
-    s = {sim::all_tasks(), 60, 50, 12, 8, 3, true, true, true};
+    s = {sim::all_tasks(), 60, 50, 20, 8, 3, true, true, true};
   } else {
     throw UserError("--scale must be tiny, quick or full, got '" + o.scale + "'");
   }
