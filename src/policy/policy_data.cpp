@@ -124,12 +124,14 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
   const std::uint64_t image_bytes =
       static_cast<std::uint64_t>(kept) * 3 *
       (static_cast<std::uint64_t>(head.width) * head.height + 2ull * left.width * left.height);
-  const std::uint64_t avail = available_memory();
-  if (avail > 0 && static_cast<double>(image_bytes) > 0.9 * static_cast<double>(avail))
+  const std::uint64_t limit = options.memory_limit > 0
+                                  ? options.memory_limit
+                                  : static_cast<std::uint64_t>(0.9 * static_cast<double>(available_memory()));
+  if (limit > 0 && image_bytes > limit)
     throw UserError(root.string() + ": the images of " + std::to_string(kept) + " frames (frame stride " +
-                    std::to_string(d.frame_stride) + ") need " + gigabytes(image_bytes) +
-                    "; the system has " + gigabytes(avail) +
-                    " available: raise the frame stride or train on fewer tasks or episodes");
+                    std::to_string(d.frame_stride) + ") need " + gigabytes(image_bytes) + "; the limit is " +
+                    gigabytes(limit) + (options.memory_limit > 0 ? "" : " (90% of the memory available)") +
+                    ": raise the frame stride or train on fewer tasks or episodes");
 
   const auto u8 = torch::TensorOptions().dtype(torch::kUInt8);
   d.head = torch::empty({kept, 3, head.height, head.width}, u8);

@@ -15,7 +15,8 @@
 // its full action chunk); at 15 fps neighbouring frames are near-duplicates, and the images are
 // what fills the memory (about 225 kB a frame for a 224 head and two 128x96 wrists). Before
 // anything is decoded the images' size is compared with the memory the system reports available
-// (/proc/meminfo MemAvailable); more than 90% of it is a gp::UserError giving both sizes.
+// (/proc/meminfo MemAvailable); more than 90% of it (or than LoadOptions::memory_limit) is a
+// gp::UserError giving both sizes.
 // Thread-safety: immutable after load.
 
 #include <torch/torch.h>
@@ -60,6 +61,7 @@ struct LoadOptions {
   std::vector<std::string> tasks;  // empty: every episode; else only these tasks ("t1", ...)
   int gaze_grid = 0;               // > 0: fill gaze_target for a G x G grid
   int frame_stride = 1;            // >= 1: keep the images of every frame_stride-th frame
+  std::uint64_t memory_limit = 0;  // bytes the images may take; 0: 90% of MemAvailable
   std::function<void(std::int64_t done, std::int64_t total)> progress;  // episodes decoded
 };
 

@@ -158,6 +158,20 @@ TEST(PolicyData, FrameStrideKeepsEveryKthFramesImages) {
   LoadOptions bad;
   bad.frame_stride = 0;
   EXPECT_THROW(load_policy_data(suite(), bad), UserError);
+  // Images beyond the memory limit are refused before anything is decoded, naming the sizes.
+  LoadOptions tight;
+  tight.memory_limit = 1000000;
+  try {
+    load_policy_data(suite(), tight);
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("frame stride 1"), std::string::npos) << m;
+    EXPECT_NE(m.find("the limit is 0.0 GB"), std::string::npos) << m;
+  }
+  tight.frame_stride = 3;
+  tight.memory_limit = static_cast<std::uint64_t>(kept) * 3 * (224 * 224 + 2 * 128 * 96);
+  EXPECT_EQ(load_policy_data(suite(), tight).head.size(0), kept);
 }
 
 PolicyTrainOptions small(const fs::path& out, int epochs) {
