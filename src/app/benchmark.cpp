@@ -236,12 +236,13 @@ void append_csv(const fs::path& from, std::string& to) {
 // shard-K/ of the stage folder, merged into rollouts.csv and cues.csv in shard order.
 void run_sharded_rollouts(const closedloop::RolloutOptions& base, int workers) {
   const fs::path shards_json = base.out / "shards.json";
-  if (workers <= 1 && !fs::exists(shards_json)) {
+  const bool sharded_before = fs::exists(shards_json);
+  if (workers <= 1 && !sharded_before) {
     closedloop::run_rollouts(base);
     return;
   }
   int shards = 4 * workers;
-  if (fs::exists(shards_json))
+  if (sharded_before)
     shards = gp::read_json_file(shards_json).at("shards").get<int>();
   else
     gp::write_json_atomic(shards_json, nlohmann::json{{"shards", shards}});

@@ -54,7 +54,6 @@ struct PolicyData {
   std::vector<std::string> instructions;  // distinct, in order of first appearance
   std::vector<std::int32_t> frame_instruction;  // [N] index into instructions
   std::int64_t frames() const { return state.defined() ? state.size(0) : 0; }
-  bool has_images(std::int64_t t) const { return t % frame_stride == 0; }  // t: frame within its episode
 };
 
 struct LoadOptions {

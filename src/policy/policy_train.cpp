@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <optional>
 #include <random>
 
 #include "core/error.h"
@@ -111,15 +112,17 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     ge.push_back(g);
     position_of[g.episode_index] = static_cast<std::int64_t>(i);
   }
+  // The run being resumed, read once: its split, stride and normalisation are kept.
+  std::optional<nlohmann::json> prev;
+  if (o.resume && std::filesystem::exists(run_json)) prev = gp::read_json_file(run_json);
   train::Split split;
-  if (o.resume && std::filesystem::exists(run_json)) {
-    const auto prev = gp::read_json_file(run_json);
-    const int prev_stride = prev.value("train", nlohmann::json::object()).value("frame_stride", 1);
+  if (prev) {
+    const int prev_stride = prev->value("train", nlohmann::json::object()).value("frame_stride", 1);
     if (prev_stride != o.frame_stride)
       throw UserError(run_json.string() + ": the run was trained with frame stride " +
                       std::to_string(prev_stride) + "; --resume with --frame-stride " +
                       std::to_string(o.frame_stride) + " would change it");
-    split = train::Split::from_json(prev.at("split"));
+    split = train::Split::from_json(prev->at("split"));
   } else
     split = train::split_episodes(ge, o.val_fraction, o.seed);
   if (split.train.empty() || split.val.empty())
@@ -139,8 +142,8 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   const auto [bank_tokens, bank_mask] = text_bank(*encoders, data.instructions);
   const auto chunk_rows = policy::chunk_rows(data, cfg.horizon);  // [N,H]
   NormStats norm;
-  if (o.resume && std::filesystem::exists(run_json))
-    norm = NormStats::from_json(gp::read_json_file(run_json).at("norm"), run_json.string());
+  if (prev)
+    norm = NormStats::from_json(prev->at("norm"), run_json.string());
   else
     norm = compute_norm_stats(data, train_pos, delta_mask(cfg), chunk_rows);
   const auto s_mean = vec_tensor(norm.state_mean), s_std = vec_tensor(norm.state_std);

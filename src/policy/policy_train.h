@@ -9,8 +9,8 @@
 // without a valid gaze contribute no KL). AdamW, linear warm-up then cosine to min_lr. An epoch
 // draws as many task-balanced frames (with replacement, train::TaskBalancedSampler) as the
 // training split has (with frame_stride K: of its every K-th frame). Episode-level validation split
-// (train::split_episodes, stratified by task); validation L1 on every validation frame after each epoch;
-// model.pt holds the epoch with the lowest validation L1.
+// (train::split_episodes, stratified by task); validation L1 on every validation frame (every K-th
+// with frame_stride K) after each epoch; model.pt holds the epoch with the lowest validation L1.
 //
 // Run directory:
 //   run.json      {"kind": "gazeprompt-policy", "config", "norm", "encoder", "dataset", "tasks",
