@@ -2,8 +2,10 @@
 written plainly in PyTorch, layer for layer as src/policy/policy_model.h describes it (head:
 conv k8/s8 3->32, conv 3x3/s2 32->64, conv 3x3 64->64, GELU after each, learned position
 embedding, LayerNorm; text Linear 64->64 + LayerNorm; 4-head language-to-vision attention with
-q/k/v/o Linear 64->64; spatial 1x1 conv 64->16 + Linear 3136->256; per wrist conv k8/s8 3->16,
-conv 3x3/s2 16->32, Linear 1536->128; state Linear 14->64; trunk Linear 704->512->512->140).
+q/k/v/o Linear 64->64; spatial 1x1 conv 64->16 + Linear 3136->256; head keypoints conv 3x3
+32->32 on the first conv's 28x28 map + spatial softmax; per wrist conv k8/s8 3->16, conv 3x3/s2
+16->32, Linear 1536->128, keypoints conv 3x3 16->16 + spatial softmax; state Linear 14->64;
+trunk Linear 832->512->512->140).
 
 Times the same training step (forward, L1 + 0.1 KL, backward, AdamW) at the same batch and
 one act() forward on random inputs.
@@ -21,6 +23,7 @@ import torch.nn.functional as F
 from torch import nn
 
 HEAD, WW, WH, PATCH, D, HEADS, H, TW, T = 224, 128, 96, 8, 64, 4, 10, 64, 8
+KP, WKP = 32, 16
 G = HEAD // (2 * PATCH)
 
 
@@ -41,10 +44,20 @@ class Policy(nn.Module):
         self.wl1, self.wr1 = nn.Conv2d(3, 16, 8, 8), nn.Conv2d(3, 16, 8, 8)
         self.wl2, self.wr2 = nn.Conv2d(16, 32, 3, 2, 1), nn.Conv2d(16, 32, 3, 2, 1)
         self.wl_fc, self.wr_fc = nn.Linear(32 * cells, 128), nn.Linear(32 * cells, 128)
+        self.head_kp = nn.Conv2d(32, KP, 3, 1, 1)
+        self.wl_kp, self.wr_kp = nn.Conv2d(16, WKP, 3, 1, 1), nn.Conv2d(16, WKP, 3, 1, 1)
         self.state_fc = nn.Linear(14, D)
-        self.fc1 = nn.Linear(D + 256 + 2 * 128 + D + D, 512)
+        self.fc1 = nn.Linear(D + 256 + 2 * KP + 2 * 128 + 4 * WKP + D + D, 512)
         self.fc2 = nn.Linear(512, 512)
         self.out = nn.Linear(512, H * 14)
+
+    @staticmethod
+    def keypoints(f):
+        b, c, h, w = f.shape
+        p = torch.softmax(f.reshape(b, c, h * w), -1).view(b, c, h, w)
+        ex = (p.sum(2) * torch.linspace(-1.0, 1.0, w)).sum(-1)
+        ey = (p.sum(3) * torch.linspace(-1.0, 1.0, h)).sum(-1)
+        return torch.cat([ex, ey], 1)
 
     @staticmethod
     def scale(x):
@@ -52,8 +65,8 @@ class Policy(nn.Module):
 
     def forward(self, head, left, right, state, text, mask):
         b = head.shape[0]
-        x = F.gelu(self.head1(self.scale(head)))
-        x = F.gelu(self.head2(x))
+        x1 = F.gelu(self.head1(self.scale(head)))
+        x = F.gelu(self.head2(x1))
         x = F.gelu(self.head3(x))
         tokens = self.ln_tokens(x.flatten(2).transpose(1, 2) + self.pos)
         n = tokens.shape[1]
@@ -69,10 +82,12 @@ class Policy(nn.Module):
         attention = (attn.mean(1) * maskf).sum(1) / denom
         pooled = (t * maskf).sum(1) / denom
         spatial = F.gelu(self.spatial_fc(F.gelu(self.spatial(x)).flatten(1)))
-        wl = F.gelu(self.wl_fc(F.gelu(self.wl2(F.gelu(self.wl1(self.scale(left))))).flatten(1)))
-        wr = F.gelu(self.wr_fc(F.gelu(self.wr2(F.gelu(self.wr1(self.scale(right))))).flatten(1)))
+        l1, r1 = F.gelu(self.wl1(self.scale(left))), F.gelu(self.wr1(self.scale(right)))
+        wl = F.gelu(self.wl_fc(F.gelu(self.wl2(l1)).flatten(1)))
+        wr = F.gelu(self.wr_fc(F.gelu(self.wr2(r1)).flatten(1)))
         s = F.gelu(self.state_fc(state))
-        h = torch.cat([l2v, spatial, wl, wr, s, pooled], 1)
+        kp = [self.keypoints(self.head_kp(x1)), wl, wr, self.keypoints(self.wl_kp(l1)), self.keypoints(self.wr_kp(r1))]
+        h = torch.cat([l2v, spatial] + kp[:1] + kp[1:3] + kp[3:] + [s, pooled], 1)
         h = F.gelu(self.fc2(F.gelu(self.fc1(h))))
         return self.out(h).view(b, H, 14), attention
 

@@ -68,7 +68,8 @@ std::string key_of(const nlohmann::json& j) {
 
 struct Scale {
   std::vector<sim::TaskId> suite_tasks;  // training suite and unified policies
-  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0, frame_stride = 1;
+  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0, frame_stride = 1,
+      augment_shift = 0;
   bool per_task = false;      // per-task policies for t1 and t6
   bool cue_ablation = false;  // t6 cue sources
   bool swap = false;          // t1 instruction swap
@@ -91,6 +92,7 @@ Scale scale_of(const BenchmarkOptions& o) {
   if (o.policy_epochs > 0) s.policy_epochs = o.policy_epochs;
   if (o.predictor_epochs > 0) s.predictor_epochs = o.predictor_epochs;
   if (o.policy_frame_stride > 0) s.frame_stride = o.policy_frame_stride;
+  if (o.policy_augment_shift >= 0) s.augment_shift = o.policy_augment_shift;
   if (o.rollout_workers < 1) throw UserError("--rollout-workers must be >= 1");
   if (s.episodes < 2) throw UserError("--episodes-per-task must be >= 2 (a train/validation split per task)");
   return s;
@@ -442,13 +444,18 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   // --- policies ---
   for (const auto& p : policies) {
     const std::string data_key = keys.at(p.dataset);
+    // The stride exists for the memory of multi-task suites; a single task's frames fit, and a
+    // strided single-task policy would see a K-th of the optimiser steps per epoch.
+    const int stride = p.tasks.size() > 1 ? sc.frame_stride : 1;
     keys[p.name] = stages.run(p.name,
                               {{"dataset", p.dataset},
                                {"data_key", data_key},
                                {"tasks", task_keys(p.tasks)},
                                {"aux", p.aux},
                                {"epochs", sc.policy_epochs},
-                               {"frame_stride", sc.frame_stride},
+                               {"frame_stride", stride},
+                               {"augment_shift", sc.augment_shift},
+                               {"network", policy::PolicyTrainOptions{}.config.to_json()},
                                {"seed", o.train_seed}},
                               true, [&](const fs::path& dir) {
                                 policy::PolicyTrainOptions po;
@@ -457,7 +464,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                 po.tasks = task_keys(p.tasks);
                                 po.aux_gaze_weight = p.aux;
                                 po.epochs = sc.policy_epochs;
-                                po.frame_stride = sc.frame_stride;
+                                po.frame_stride = stride;
+                                po.augment_shift = sc.augment_shift;
                                 po.seed = o.train_seed;
                                 po.progress = o.progress;
                                 po.resume = train::has_checkpoint_dir(po.out);
@@ -560,6 +568,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"rollouts_per_condition", sc.rollouts},
       {"policy_epochs", sc.policy_epochs},
       {"policy_frame_stride", sc.frame_stride},
+      {"policy_augment_shift", sc.augment_shift},
       {"rollout_workers", o.rollout_workers},
       {"aux_gaze_weight", o.aux_gaze_weight},
       {"replan", o.replan},

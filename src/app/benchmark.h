@@ -41,9 +41,13 @@ struct BenchmarkOptions {
   int rollouts = 0;             // per task and condition; 0: the scale's default
   int policy_epochs = 0;        // 0: the scale's default
   int predictor_epochs = 0;     // 0: the scale's default
-  // Policy training on every K-th frame of each episode (policy::PolicyTrainOptions::frame_stride);
-  // 0: the scale's default.
+  // Multi-task policy training on every K-th frame of each episode
+  // (policy::PolicyTrainOptions::frame_stride); 0: the scale's default. Single-task policies
+  // (full scale's per-task t1 and t6, the cue sources) train on every frame.
   int policy_frame_stride = 0;
+  // Random-shift augmentation of the policies' training images, px per axis
+  // (policy::PolicyTrainOptions::augment_shift); -1: the scale's default.
+  int policy_augment_shift = -1;
   double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;

@@ -47,7 +47,12 @@ const bool registered = gp::cli::register_command(
       app.add_option("--predictor-epochs", o->predictor_epochs, "gaze predictor epochs (0: the scale's)")
           ->capture_default_str();
       app.add_option("--policy-frame-stride", o->policy_frame_stride,
-                     "policies train on every K-th frame of each episode (0: the scale's; full: 3)")
+                     "multi-task policies train on every K-th frame of each episode (0: the scale's; "
+                     "single-task ones: every frame)")
+          ->capture_default_str();
+      app.add_option("--policy-augment-shift", o->policy_augment_shift,
+                     "random-shift augmentation of the policies' training images, px (-1: the scale's)")
+          ->check(CLI::Range(-1, 32))
           ->capture_default_str();
       app.add_option("--rollout-workers", o->rollout_workers,
                      "concurrent rollout clients per rollout stage (results do not depend on it)")

@@ -55,6 +55,14 @@ const bool registered = gp::cli::register_command(
       app.add_option("--warmup", t.warmup_steps, "warm-up steps")->capture_default_str();
       app.add_option("--horizon", t.config.horizon, "action chunk length")->capture_default_str();
       app.add_option("--dim", t.config.dim, "token width of the head encoder")->capture_default_str();
+      app.add_option("--keypoints", t.config.keypoints,
+                     "spatial-softmax keypoints read out of the head view (0: none)")
+          ->check(CLI::Range(0, 256))
+          ->capture_default_str();
+      app.add_option("--wrist-keypoints", t.config.wrist_keypoints,
+                     "spatial-softmax keypoints read out of each wrist view (0: none)")
+          ->check(CLI::Range(0, 256))
+          ->capture_default_str();
       app.add_option("--augment-shift", t.augment_shift,
                      "random-shift augmentation of training images, px per axis (0: off)")
           ->check(CLI::Range(0, 32))

@@ -1,6 +1,7 @@
 #include "policy/policy_model.h"
 
 #include <cmath>
+#include <vector>
 
 #include "core/error.h"
 #include "model/module_weights.h"
@@ -20,6 +21,8 @@ nlohmann::json PolicyConfig::to_json() const {
           {"spatial_channels", spatial_channels},
           {"spatial_out", spatial_out},
           {"wrist_out", wrist_out},
+          {"keypoints", keypoints},
+          {"wrist_keypoints", wrist_keypoints},
           {"trunk", trunk},
           {"horizon", horizon},
           {"state_dim", state_dim},
@@ -50,6 +53,15 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   get("spatial_channels", c.spatial_channels);
   get("spatial_out", c.spatial_out);
   get("wrist_out", c.wrist_out);
+  auto get_count = [&](const char* key, int& field) {
+    field = 0;
+    if (!j.contains(key)) return;
+    if (!j[key].is_number_integer() || j[key].get<int>() < 0)
+      throw UserError(std::string("policy config: '") + key + "' must be a non-negative integer");
+    field = j[key].get<int>();
+  };
+  get_count("keypoints", c.keypoints);
+  get_count("wrist_keypoints", c.wrist_keypoints);
   get("trunk", c.trunk);
   get("horizon", c.horizon);
   get("state_dim", c.state_dim);
@@ -109,8 +121,15 @@ VisuomotorPolicyImpl::VisuomotorPolicyImpl(PolicyConfig c) : config_(std::move(c
   wr1_ = register_module("wr1", torch::nn::Conv2d(conv(3, 16, wp, wp)));
   wr2_ = register_module("wr2", torch::nn::Conv2d(conv(16, 32, 3, 2, 1)));
   wr_fc_ = register_module("wr_fc", torch::nn::Linear(32 * wcells, config_.wrist_out));
+  if (config_.keypoints > 0)
+    head_kp_ = register_module("head_kp", torch::nn::Conv2d(conv(32, config_.keypoints, 3, 1, 1)));
+  if (config_.wrist_keypoints > 0) {
+    wl_kp_ = register_module("wl_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
+    wr_kp_ = register_module("wr_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
+  }
   state_fc_ = register_module("state_fc", torch::nn::Linear(config_.state_dim, d));
-  const int in = d + config_.spatial_out + 2 * config_.wrist_out + d + d;
+  const int in = d + config_.spatial_out + 2 * config_.keypoints + 2 * config_.wrist_out +
+                 4 * config_.wrist_keypoints + d + d;
   fc1_ = register_module("fc1", torch::nn::Linear(in, config_.trunk));
   fc2_ = register_module("fc2", torch::nn::Linear(config_.trunk, config_.trunk));
   out_ = register_module("out", torch::nn::Linear(config_.trunk, config_.horizon * config_.action_dim));
@@ -121,8 +140,8 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
                                            const torch::Tensor& text, const torch::Tensor& text_mask) {
   const std::int64_t b = head.size(0);
   const int d = config_.dim, nh = config_.heads, hd = d / nh;
-  auto x = F::gelu(head1_(scale_image(head)));
-  x = F::gelu(head2_(x));
+  const auto x1 = F::gelu(head1_(scale_image(head)));  // [B,32,S/patch,S/patch]
+  auto x = F::gelu(head2_(x1));
   x = F::gelu(head3_(x));                                         // [B,D,G,G]
   auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
   const std::int64_t n = tokens.size(1);
@@ -143,10 +162,22 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
   auto text_pooled = (t * maskf).sum(1) / denom;                                                  // [B,D]
 
   auto spatial = F::gelu(spatial_fc_(F::gelu(spatial_(x)).flatten(1)));  // [B,spatial_out]
-  auto wl = F::gelu(wl_fc_(F::gelu(wl2_(F::gelu(wl1_(scale_image(left))))).flatten(1)));
-  auto wr = F::gelu(wr_fc_(F::gelu(wr2_(F::gelu(wr1_(scale_image(right))))).flatten(1)));
+  const auto l1 = F::gelu(wl1_(scale_image(left)));
+  const auto r1 = F::gelu(wr1_(scale_image(right)));
+  auto wl = F::gelu(wl_fc_(F::gelu(wl2_(l1)).flatten(1)));
+  auto wr = F::gelu(wr_fc_(F::gelu(wr2_(r1)).flatten(1)));
   auto s = F::gelu(state_fc_(state));
-  auto h = torch::cat({l2v, spatial, wl, wr, s, text_pooled}, 1);
+  std::vector<torch::Tensor> parts{l2v, spatial};
+  if (head_kp_) parts.push_back(spatial_softmax(head_kp_(x1)));
+  parts.push_back(wl);
+  parts.push_back(wr);
+  if (wl_kp_) {
+    parts.push_back(spatial_softmax(wl_kp_(l1)));
+    parts.push_back(spatial_softmax(wr_kp_(r1)));
+  }
+  parts.push_back(s);
+  parts.push_back(text_pooled);
+  auto h = torch::cat(parts, 1);
   h = F::gelu(fc1_(h));
   h = F::gelu(fc2_(h));
   auto actions = out_(h).view({b, config_.horizon, config_.action_dim});
@@ -157,6 +188,18 @@ std::int64_t VisuomotorPolicyImpl::parameter_count() const {
   std::int64_t n = 0;
   for (const auto& p : parameters()) n += p.numel();
   return n;
+}
+
+torch::Tensor spatial_softmax(const torch::Tensor& features) {
+  const std::int64_t b = features.size(0), c = features.size(1), hgt = features.size(2), w = features.size(3);
+  const auto opts = features.options();
+  const auto axis = [&](std::int64_t n) {
+    return n > 1 ? torch::linspace(-1.0, 1.0, n, opts) : torch::zeros({1}, opts);
+  };
+  const auto p = torch::softmax(features.reshape({b, c, hgt * w}), -1).view({b, c, hgt, w});
+  const auto ex = (p.sum(2) * axis(w)).sum(-1);  // [B,C]
+  const auto ey = (p.sum(3) * axis(hgt)).sum(-1);
+  return torch::cat({ex, ey}, 1);
 }
 
 torch::Tensor delta_mask(const PolicyConfig& config) {

@@ -12,10 +12,16 @@
 //          attention() = A averaged over heads and the real text tokens [B,G*G] (sums to 1): the
 //          map the aux-loss method pulls toward the recorded gaze.
 //   spatial X -> 1x1 conv (spatial_channels) -> flatten -> Linear (spatial_out)
+//   keypoints (keypoints > 0) the first head conv's map [B,32,S/patch,S/patch] -> conv 3x3
+//          (keypoints) -> spatial softmax -> each channel's expected (x, y), both in [-1, 1]
+//          over the map's cell centres (x to the right, y down) [B,2 keypoints]
 //   wrists uint8 [B,3,h,w] each -> conv k=wrist_patch s=wrist_patch (16) -> GELU -> conv 3x3 s2
-//          (32) -> GELU -> flatten -> Linear (wrist_out); separate weights per wrist
+//          (32) -> GELU -> flatten -> Linear (wrist_out); separate weights per wrist; with
+//          wrist_keypoints > 0 also the first conv's map -> conv 3x3 (wrist_keypoints) -> spatial
+//          softmax [B,2 wrist_keypoints]
 //   state  normalised [B,14] -> Linear D
-//   trunk  concat(l2v, spatial, wrists, state, pooled text) -> (Linear trunk, GELU) x 2
+//   trunk  concat(l2v, spatial, keypoints, wrists (+ their keypoints), state, pooled text)
+//          -> (Linear trunk, GELU) x 2
 //          -> Linear horizon * action_dim -> normalised actions [B,horizon,action_dim]
 // Images are scaled to [-2, 2) ((x / 255 - 0.5) / 0.25). Normalisation of state and actions
 // (mean/std per dimension) and the delta_joints offset are the caller's (policy_train.h,
@@ -41,6 +47,11 @@ struct PolicyConfig {
   int spatial_channels = 16;
   int spatial_out = 256;
   int wrist_out = 128;
+  // Spatial-softmax keypoints (Levine et al. 2016; robomimic's visual readout) of the head and
+  // of each wrist view; 0 turns a readout off. A config without these fields (runs written
+  // before they existed) reads as 0.
+  int keypoints = 32;
+  int wrist_keypoints = 16;
   int trunk = 512;
   int horizon = 10;
   int state_dim = 14;
@@ -79,6 +90,7 @@ class VisuomotorPolicyImpl : public torch::nn::Module {
       spatial_fc_{nullptr};
   torch::nn::LayerNorm ln_text_{nullptr}, ln_tokens_{nullptr};
   torch::nn::Conv2d wl1_{nullptr}, wl2_{nullptr}, wr1_{nullptr}, wr2_{nullptr};
+  torch::nn::Conv2d head_kp_{nullptr}, wl_kp_{nullptr}, wr_kp_{nullptr};  // null when off
   torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr},
       out_{nullptr};
 };
@@ -87,6 +99,11 @@ TORCH_MODULE(VisuomotorPolicy);
 // [14] float32: 1 on the arm joints when config.delta_joints, 0 on the grippers (and everywhere
 // otherwise); chunk targets are action - mask * state.
 torch::Tensor delta_mask(const PolicyConfig& config);
+
+// Expected (x, y) of softmax(features) over each channel's H x W map: [B,C,H,W] -> [B,2C] laid out
+// (x_0..x_{C-1}, y_0..y_{C-1}); x = -1 at the centre of the leftmost column and +1 at the
+// rightmost (y likewise, top to bottom); a 1-wide axis gives 0.
+torch::Tensor spatial_softmax(const torch::Tensor& features);
 
 // Mean absolute error over every element (the behaviour-cloning loss on normalised actions).
 torch::Tensor chunk_l1_loss(const torch::Tensor& pred, const torch::Tensor& target);

@@ -31,6 +31,8 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
   ASSERT_TRUE(fs::exists(out / "results.json"));
   ASSERT_TRUE(fs::exists(out / "report.html"));
   ASSERT_TRUE(fs::exists(out / "results.md"));
+  EXPECT_EQ(r["policy_augment_shift"], 0);
+  EXPECT_EQ(r["policy_frame_stride"], 1);
   const auto& rates = r["sections"]["unified"]["rates"];
   std::set<std::string> methods;
   for (const auto& row : rates) {

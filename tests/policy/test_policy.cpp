@@ -74,7 +74,32 @@ TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
   VisuomotorPolicy m(c);
   std::int64_t n = 0;
   for (const auto& p : m->parameters()) n += p.numel();
-  EXPECT_EQ(n, 2004636);
+  EXPECT_EQ(n, 2084060);
+  // Without the keypoint readouts (a run.json written before they existed): the earlier network.
+  auto legacy_json = c.to_json();
+  legacy_json.erase("keypoints");
+  legacy_json.erase("wrist_keypoints");
+  const auto legacy = PolicyConfig::from_json(legacy_json);
+  EXPECT_EQ(legacy.keypoints, 0);
+  EXPECT_EQ(legacy.wrist_keypoints, 0);
+  EXPECT_EQ(VisuomotorPolicy(legacy)->parameter_count(), 2004636);
+  EXPECT_THROW(PolicyConfig::from_json({{"keypoints", -1}}), UserError);
+}
+
+TEST(PolicyModel, SpatialSoftmaxIsEachChannelsExpectedCellCentre) {
+  auto f = torch::zeros({1, 2, 4, 5});
+  f[0][0][1][3] = 100.0;  // channel 0: all the mass on row 1, column 3
+  const auto k = spatial_softmax(f);
+  ASSERT_EQ(k.sizes(), (std::vector<std::int64_t>{1, 4}));
+  EXPECT_NEAR(k[0][0].item<double>(), -1.0 + 3 * 0.5, 1e-5);        // x of channel 0
+  EXPECT_NEAR(k[0][2].item<double>(), -1.0 + 1 * (2.0 / 3), 1e-5);  // y of channel 0
+  EXPECT_NEAR(k[0][1].item<double>(), 0.0, 1e-6);                   // channel 1 uniform: the map's centre
+  EXPECT_NEAR(k[0][3].item<double>(), 0.0, 1e-6);
+  f = torch::zeros({1, 1, 3, 1});
+  f[0][0][2][0] = 100.0;
+  const auto column = spatial_softmax(f);
+  EXPECT_NEAR(column[0][0].item<double>(), 0.0, 1e-6);  // a 1-wide axis
+  EXPECT_NEAR(column[0][1].item<double>(), 1.0, 1e-5);
 }
 
 TEST(PolicyModel, Losses) {
