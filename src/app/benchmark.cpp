@@ -68,8 +68,9 @@ std::string key_of(const nlohmann::json& j) {
 
 struct Scale {
   std::vector<sim::TaskId> suite_tasks;  // training suite and unified policies
-  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0, frame_stride = 1,
-      augment_shift = 0;
+  int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0;
+  int frame_stride = 1;       // multi-task policies
+  int augment_shift = 0;      // px
   bool per_task = false;      // per-task policies for t1 and t6
   bool cue_ablation = false;  // t6 cue sources
   bool swap = false;          // t1 instruction swap
@@ -79,11 +80,29 @@ Scale scale_of(const BenchmarkOptions& o) {
   using sim::TaskId;
   Scale s;
   if (o.scale == "tiny") {
-    s = {{TaskId::kT6}, 4, 2, 1, 1, 1, false, false, false};
+    s.suite_tasks = {TaskId::kT6};
+    s.episodes = 4;
+    s.rollouts = 2;
+    s.policy_epochs = 1;
+    s.predictor_epochs = 1;
   } else if (o.scale == "quick") {
-    s = {{TaskId::kT1, TaskId::kT6}, 40, 20, 10, 6, 1, false, false, false};
+    s.suite_tasks = {TaskId::kT1, TaskId::kT6};
+    s.episodes = 40;
+    s.rollouts = 20;
+    s.policy_epochs = 10;
+    s.predictor_epochs = 6;
   } else if (o.scale == "full") {
-    s = {sim::all_tasks(), 60, 50, 20, 8, 3, true, true, true};
+    // Chosen on development seeds (docs/benchmark.md, "Development runs: keypoints and three
+    // times the demonstrations"); 8 epochs of 120 episodes per task at stride 4 is the issue's
+    // 30-minute budget for a unified policy on the 2-core machine.
+    s.suite_tasks = sim::all_tasks();
+    s.episodes = 120;
+    s.rollouts = 50;
+    s.policy_epochs = 8;
+    s.predictor_epochs = 8;
+    s.frame_stride = 4;
+    s.augment_shift = 4;
+    s.per_task = s.cue_ablation = s.swap = true;
   } else {
     throw UserError("--scale must be tiny, quick or full, got '" + o.scale + "'");
   }
