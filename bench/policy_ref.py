@@ -86,8 +86,8 @@ class Policy(nn.Module):
         wl = F.gelu(self.wl_fc(F.gelu(self.wl2(l1)).flatten(1)))
         wr = F.gelu(self.wr_fc(F.gelu(self.wr2(r1)).flatten(1)))
         s = F.gelu(self.state_fc(state))
-        kp = [self.keypoints(self.head_kp(x1)), wl, wr, self.keypoints(self.wl_kp(l1)), self.keypoints(self.wr_kp(r1))]
-        h = torch.cat([l2v, spatial] + kp[:1] + kp[1:3] + kp[3:] + [s, pooled], 1)
+        kp, kl, kr = self.keypoints(self.head_kp(x1)), self.keypoints(self.wl_kp(l1)), self.keypoints(self.wr_kp(r1))
+        h = torch.cat([l2v, spatial, kp, wl, wr, kl, kr, s, pooled], 1)
         h = F.gelu(self.fc2(F.gelu(self.fc1(h))))
         return self.out(h).view(b, H, 14), attention
 
