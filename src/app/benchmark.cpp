@@ -117,6 +117,11 @@ Scale scale_of(const BenchmarkOptions& o) {
   return s;
 }
 
+// The ensemble weight, null when the rollouts execute the newest chunk alone.
+nlohmann::json ensemble_json(const BenchmarkOptions& o) {
+  return o.ensemble ? nlohmann::json(*o.ensemble) : nlohmann::json(nullptr);
+}
+
 std::vector<std::string> task_keys(const std::vector<sim::TaskId>& tasks) {
   std::vector<std::string> k;
   for (auto t : tasks) k.push_back(sim::task_key(t));
@@ -505,6 +510,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                    {"episodes", sc.rollouts},
                                    {"seed", o.eval_seed},
                                    {"replan", o.replan},
+                                   {"ensemble", ensemble_json(o)},
                                    {"stream", o.stream},
                                    {"method", c.method}};
     stages.run(name, config, true, [&](const fs::path& dir) {
@@ -518,6 +524,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       ro.method = c.method;
       ro.instruction = c.instruction;
       ro.replan = o.replan;
+      ro.ensemble = o.ensemble;
       ro.oracle_gaze = c.oracle;
       ro.stream = o.stream;
       ro.cue_log = !c.cue.empty() || c.oracle;
@@ -591,6 +598,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"rollout_workers", o.rollout_workers},
       {"aux_gaze_weight", o.aux_gaze_weight},
       {"replan", o.replan},
+      {"ensemble", ensemble_json(o)},
       {"stream", o.stream},
       {"cue_error", cue_errors},
       {"sections", sections},

@@ -30,6 +30,7 @@
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 namespace gp::app {
@@ -51,7 +52,11 @@ struct BenchmarkOptions {
   double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;
-  int replan = 5;  // actions executed per chunk
+  // A new chunk every `replan` steps, the executed action ACT's temporal ensemble of the chunks
+  // covering the step with weight `ensemble` (closedloop RolloutOptions::ensemble; unset: the
+  // newest chunk alone). Chosen on development seeds (docs/benchmark.md, "Temporal ensembling").
+  int replan = 1;
+  std::optional<double> ensemble = 0.01;
   // Rollouts send every frame (closedloop RolloutOptions::stream): the proxy's gaze predictor
   // then sees consecutive frames, as in training; the executed actions are unchanged.
   bool stream = true;

@@ -65,6 +65,12 @@ const bool registered = gp::cli::register_command(
           ->capture_default_str();
       app.add_option("--replan", o->replan, "actions executed from each chunk before asking again")
           ->capture_default_str();
+      app.add_option_function<double>(
+          "--ensemble", [o](double m) { o->ensemble = m; },
+          "temporal-ensembling weight of the rollouts (rollout --ensemble; default 0.01)");
+      app.add_flag_callback(
+          "--no-ensemble", [o] { o->ensemble.reset(); },
+          "execute the newest chunk alone (the rollouts before temporal ensembling: add --replan 5)");
       app.add_flag("--stream,!--no-stream", o->stream,
                    "rollouts send every frame (the proxy's predictor sees consecutive frames); default on");
       app.add_flag("--progress", o->progress, "progress bars even when stderr is not a terminal");

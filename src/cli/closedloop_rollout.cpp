@@ -61,6 +61,10 @@ const bool registered = gp::cli::register_command(
                      "instruction for every episode (default: each seed's own)");
       app.add_option("--replan", r.replan, "actions executed from each chunk before asking again")
           ->capture_default_str();
+      app.add_option_function<double>(
+          "--ensemble", [o](double m) { o->r.ensemble = m; },
+          "temporal ensembling (ACT): each step's action is the exp(-M*i)-weighted mean of every chunk "
+          "covering it, i = 0 the oldest (ACT: M = 0.01, --replan 1); unset: the newest chunk alone");
       app.add_option("--image-layout", o->layout, "chw (openpi ALOHA) or hwc")->capture_default_str();
       app.add_option("--on-error", o->on_error, "continue | stop after an episode the server failed")
           ->capture_default_str();

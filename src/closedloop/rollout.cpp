@@ -9,6 +9,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 
 #include "analysis/rollouts.h"
@@ -204,12 +205,43 @@ std::string pack_observation(const sim::Observation& obs, ImageLayout layout, si
   return std::string(buf.data(), buf.size());
 }
 
+ChunkEnsemble::ChunkEnsemble(double m) : m_(m) {}
+
+void ChunkEnsemble::add(int step, std::vector<sim::State14> chunk) {
+  if (step <= last_step_) throw std::logic_error("ChunkEnsemble::add: steps must increase");
+  last_step_ = step;
+  chunks_.emplace_back(step, std::move(chunk));
+}
+
+sim::State14 ChunkEnsemble::action(int step) {
+  chunks_.erase(
+      std::remove_if(chunks_.begin(), chunks_.end(),
+                     [step](const auto& c) { return step - c.first >= static_cast<int>(c.second.size()); }),
+      chunks_.end());
+  sim::State14 sum{};
+  double total = 0.0;
+  int i = 0;
+  for (const auto& [start, rows] : chunks_) {
+    if (step < start) continue;
+    const double w = std::exp(-m_ * i++);
+    const sim::State14& r = rows[static_cast<std::size_t>(step - start)];
+    for (std::size_t k = 0; k < sum.size(); ++k) sum[k] += w * r[k];
+    total += w;
+  }
+  if (total == 0.0)
+    throw std::logic_error("ChunkEnsemble::action: no chunk covers step " + std::to_string(step));
+  for (double& v : sum) v /= total;
+  return sum;
+}
+
 RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(const std::string&)>& log) {
   if (o.server.empty()) throw UserError("--server is required");
   if (o.out.empty()) throw UserError("--out is required");
   if (o.episodes < 1) throw UserError("--episodes must be >= 1, got " + std::to_string(o.episodes));
   if (o.replan < 1) throw UserError("--replan must be >= 1, got " + std::to_string(o.replan));
   if (o.timeout_s <= 0) throw UserError("--timeout must be > 0");
+  if (o.ensemble && !(*o.ensemble >= 0.0 && std::isfinite(*o.ensemble)))
+    throw UserError("--ensemble must be a finite weight >= 0, got " + std::to_string(*o.ensemble));
   if (o.tasks.empty()) throw UserError("--tasks: no task selected");
   if (o.method.empty() || o.method.find_first_of(",\"\n") != std::string::npos)
     throw UserError("--method '" + o.method + "': must be non-empty without commas or quotes");
@@ -279,6 +311,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
       try {
         WsClient client(o.server, o.timeout_s);
         std::vector<sim::State14> chunk;
+        std::optional<ChunkEnsemble> ensemble;
+        if (o.ensemble) ensemble.emplace(*o.ensemble);
         std::size_t next = 0;
         int used = 0;
         sim::Observation obs;
@@ -302,7 +336,10 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
             r.request_ms += std::chrono::duration<double, std::milli>(Clock::now() - q0).count();
             ++r.requests;
             auto fresh = parse_actions(reply);
-            if (take) chunk = std::move(fresh);
+            if (take) {
+              if (ensemble) ensemble->add(world.steps(), fresh);
+              chunk = std::move(fresh);
+            }
             if (o.cue_log && oracle->length > 0) {
               cue_rows += analysis::csv_field(o.method) + "," + sim::task_key(task) + "," +
                           std::to_string(e) + "," + std::to_string(world.steps()) + "," + reply_cue(reply) +
@@ -314,7 +351,8 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
               used = 0;
             }
           }
-          const sim::State14 a = chunk[next++];
+          const sim::State14 a = ensemble ? ensemble->action(world.steps()) : chunk[next];
+          ++next;
           ++used;
           if (writer) {
             const sim::State14& s = world.state();

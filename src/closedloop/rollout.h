@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,12 @@ struct RolloutOptions {
   std::string method = "policy";
   std::string instruction;  // empty: each seed's own
   int replan = 5;
+  // Temporal ensembling (ACT, Zhao et al. 2023): every chunk taken is kept while it covers the
+  // current step, and the executed action is the mean of all kept chunks' rows for that step,
+  // weighted exp(-m * i) with i = 0 for the oldest chunk (ACT's w_i). Unset: the newest chunk's
+  // row alone (plain chunking). With replan = 1 this is ACT's scheme; with replan = r each step
+  // averages the ceil(H / r) chunks that overlap it. m >= 0.
+  std::optional<double> ensemble;
   ImageLayout layout = ImageLayout::kChw;
   OnError on_error = OnError::kContinue;
   double timeout_s = 30.0;
@@ -104,6 +111,25 @@ struct RolloutSummary {
 // (unless on_error = kStop, which throws after writing the row).
 RolloutSummary run_rollouts(const RolloutOptions& options,
                             const std::function<void(const std::string&)>& log = nullptr);
+
+// The chunks of one episode and their weighting under RolloutOptions::ensemble; steps are world
+// steps (0-based). Not thread-safe.
+class ChunkEnsemble {
+ public:
+  explicit ChunkEnsemble(double m);
+  // The chunk a request at world step `step` returned: row k is its action for step + k.
+  // Chunks must be added in increasing step order.
+  void add(int step, std::vector<sim::State14> chunk);
+  // The weighted mean of the kept chunks' rows for `step`; drops the chunks that end before it.
+  // Throws std::logic_error when no chunk covers `step`.
+  sim::State14 action(int step);
+  std::size_t kept() const { return chunks_.size(); }
+
+ private:
+  double m_;
+  int last_step_ = -1;
+  std::vector<std::pair<int, std::vector<sim::State14>>> chunks_;
+};
 
 // "chw" | "hwc"; "continue" | "stop".
 ImageLayout parse_image_layout(const std::string& name);

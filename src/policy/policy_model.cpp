@@ -34,14 +34,14 @@ nlohmann::json PolicyConfig::to_json() const {
 PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw UserError("policy config: expected a JSON object");
   PolicyConfig c;
-  auto get = [&](const char* key, int& field) {
+  auto get = [&](const char* key, int& field, int minimum = 1) {
     if (!j.contains(key)) return;
     if (!j[key].is_number_integer())
       throw UserError(std::string("policy config: '") + key + "' must be an integer");
     field = j[key].get<int>();
-    if (field <= 0)
-      throw UserError(std::string("policy config: '") + key + "' must be positive, got " +
-                      std::to_string(field));
+    if (field < minimum)
+      throw UserError(std::string("policy config: '") + key + "' must be >= " + std::to_string(minimum) +
+                      ", got " + std::to_string(field));
   };
   get("head_size", c.head_size);
   get("wrist_width", c.wrist_width);
@@ -53,15 +53,11 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   get("spatial_channels", c.spatial_channels);
   get("spatial_out", c.spatial_out);
   get("wrist_out", c.wrist_out);
-  auto get_count = [&](const char* key, int& field) {
-    field = 0;
-    if (!j.contains(key)) return;
-    if (!j[key].is_number_integer() || j[key].get<int>() < 0)
-      throw UserError(std::string("policy config: '") + key + "' must be a non-negative integer");
-    field = j[key].get<int>();
-  };
-  get_count("keypoints", c.keypoints);
-  get_count("wrist_keypoints", c.wrist_keypoints);
+  // Absent in a run.json written before the keypoint readouts existed: that network had none.
+  c.keypoints = 0;
+  c.wrist_keypoints = 0;
+  get("keypoints", c.keypoints, 0);
+  get("wrist_keypoints", c.wrist_keypoints, 0);
   get("trunk", c.trunk);
   get("horizon", c.horizon);
   get("state_dim", c.state_dim);

@@ -163,6 +163,54 @@ TEST(ClosedLoop, StreamCueLogAndOracleGaze) {
   fs::remove_all(b);
 }
 
+// ACT's weighting: the oldest chunk weighs 1, the next exp(-m), ...; chunks that ended are dropped.
+TEST(ClosedLoop, ChunkEnsembleIsTheWeightedMeanOfTheChunksCoveringAStep) {
+  auto chunk = [](double base, int rows) {
+    std::vector<sim::State14> c(static_cast<std::size_t>(rows));
+    for (int r = 0; r < rows; ++r) c[static_cast<std::size_t>(r)].fill(base + r);
+    return c;
+  };
+  ChunkEnsemble e(0.5);
+  e.add(0, chunk(0.0, 3));  // steps 0..2: 0, 1, 2
+  EXPECT_DOUBLE_EQ(e.action(0)[0], 0.0);
+  e.add(1, chunk(10.0, 3));  // steps 1..3: 10, 11, 12
+  const double w = std::exp(-0.5);
+  EXPECT_DOUBLE_EQ(e.action(1)[13], (1.0 + w * 10.0) / (1.0 + w));
+  EXPECT_DOUBLE_EQ(e.action(2)[7], (2.0 + w * 11.0) / (1.0 + w));
+  EXPECT_DOUBLE_EQ(e.action(3)[0], 12.0);  // the first chunk ended at step 2
+  EXPECT_EQ(e.kept(), 1u);
+  EXPECT_THROW(e.action(4), std::logic_error);
+  EXPECT_THROW(e.add(1, chunk(0.0, 3)), std::logic_error);
+  ChunkEnsemble uniform(0.0);
+  uniform.add(0, chunk(0.0, 4));
+  uniform.add(2, chunk(6.0, 4));
+  EXPECT_DOUBLE_EQ(uniform.action(3)[0], (3.0 + 7.0) / 2.0);
+}
+
+// The expert's chunks are its plan by time, so every chunk agrees on a step and ensembling them
+// executes the same actions; a negative weight is refused.
+TEST(ClosedLoop, EnsembledExpertRunsTheSameEpisode) {
+  Server server([] { return make_builtin_policy("expert", 10); });
+  const fs::path a = fresh_dir("plain_ens"), b = fresh_dir("ensembled");
+  RolloutOptions o = options(server.url(), a, 1);
+  o.tasks = {sim::TaskId::kT4};
+  const auto plain = run_rollouts(o);
+  o.out = b;
+  o.replan = 1;
+  o.ensemble = 0.01;
+  const auto ens = run_rollouts(o);
+  ASSERT_EQ(plain.episodes.size(), 1u);
+  ASSERT_EQ(ens.episodes.size(), 1u);
+  EXPECT_TRUE(plain.episodes[0].success);
+  EXPECT_EQ(ens.episodes[0].success, plain.episodes[0].success);
+  EXPECT_EQ(ens.episodes[0].steps, plain.episodes[0].steps);
+  EXPECT_EQ(ens.episodes[0].requests, ens.episodes[0].steps);
+  o.ensemble = -1.0;
+  EXPECT_THROW(run_rollouts(o), UserError);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
 TEST(ClosedLoop, ZeroPolicyNeverSucceeds) {
   Server server([] { return make_builtin_policy("zero", 10); });
   const fs::path out = fresh_dir("zero");
