@@ -5,6 +5,6 @@ if(NOT TARGET gp_train OR NOT TARGET gp_io OR NOT TARGET gp_prompt OR NOT TARGET
   message(WARNING "policy: needs gp_train, gp_io, gp_prompt and gp_runtime; gp_policy is not built")
   return()
 endif()
-add_library(gp_policy STATIC policy_model.cpp policy_data.cpp policy_train.cpp policy_run.cpp)
+add_library(gp_policy STATIC policy_model.cpp policy_data.cpp policy_train.cpp policy_run.cpp policy_attention.cpp)
 target_include_directories(gp_policy PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(gp_policy PUBLIC gp_train gp_model gp_io gp_core PRIVATE gp_prompt gp_runtime gp_warnings)

@@ -14,6 +14,7 @@
 #include "closedloop/rollout.h"
 #include "core/error.h"
 #include "core/json_file.h"
+#include "policy/policy_attention.h"
 #include "policy/policy_data.h"
 #include "policy/policy_model.h"
 #include "policy/policy_run.h"
@@ -348,6 +349,69 @@ TEST(PolicyRun, ActsAndIsServedOverTheProtocol) {
   EXPECT_EQ(s.run, 2);
   EXPECT_EQ(s.errors, 0);
   for (const auto& e : s.episodes) EXPECT_GT(e.requests, 0);
+}
+
+// The attention analysis scores every kept frame with a tracker sample, and for one frame its
+// numbers are the policy's own attention map against the gaze target, computed here again.
+TEST(PolicyAttention, ScoresTheKeptFramesWithGazeAsThePolicysOwnMap) {
+  const auto run = tmp("attention");
+  train_policy(small(run, 1));
+  auto runner = PolicyRunner::load(run);
+  GazeAttentionOptions o;
+  o.dataset = suite();
+  o.frame_stride = 10;
+  o.max_frames_per_task = 100000;
+  const auto all = gaze_attention(*runner, o);
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].task, "t6");
+  LoadOptions lo;
+  lo.gaze_grid = 14;
+  lo.frame_stride = 10;
+  const auto d = load_policy_data(suite(), lo);
+  const auto mass = d.gaze_target.sum(1);
+  int expected = 0;
+  std::int64_t first = -1;
+  for (std::int64_t f = 0; f < d.frames(); ++f)
+    if (d.image_row[f].item<std::int64_t>() >= 0 && mass[f].item<float>() > 0) {
+      ++expected;
+      if (first < 0) first = f;
+    }
+  EXPECT_EQ(all[0].frames, expected);
+  EXPECT_GT(expected, 10);
+  EXPECT_DOUBLE_EQ(all[0].overlap_chance, 1.0 / 196);
+  EXPECT_GT(all[0].near_chance, 0.0);
+  EXPECT_LE(all[0].near_chance, 9.0 / 196 + 1e-12);
+  EXPECT_GT(all[0].overlap, 0.0);
+  EXPECT_LT(all[0].near_mass, 1.0);
+
+  o.max_frames_per_task = 1;
+  const auto one = gaze_attention(*runner, o);
+  ASSERT_EQ(one[0].frames, 1);
+  auto hwc = [](const torch::Tensor& chw) { return chw.permute({1, 2, 0}).contiguous(); };
+  const std::int64_t row = d.image_row[first].item<std::int64_t>();
+  const auto h = hwc(d.head[row]), l = hwc(d.left[row]), r = hwc(d.right[row]);
+  PolicyInput in;
+  in.head = ConstImageView(h.data_ptr<std::uint8_t>(), 224, 224, 224 * 3);
+  in.left = ConstImageView(l.data_ptr<std::uint8_t>(), 128, 96, 128 * 3);
+  in.right = ConstImageView(r.data_ptr<std::uint8_t>(), 128, 96, 128 * 3);
+  for (int k = 0; k < 14; ++k) in.state[static_cast<std::size_t>(k)] = d.state[first][k].item<float>();
+  in.instruction =
+      d.instructions[static_cast<std::size_t>(d.frame_instruction[static_cast<std::size_t>(first)])];
+  runner->act(in);
+  const auto a = torch::tensor(runner->last_attention());
+  const auto t = d.gaze_target[first];
+  EXPECT_NEAR(one[0].overlap, (a * t).sum().item<float>(), 1e-5);
+  const auto peak = t.argmax().item<std::int64_t>();
+  const auto grid = a.view({14, 14});
+  const std::int64_t py = peak / 14, px = peak % 14;
+  const auto block = grid.slice(0, std::max<std::int64_t>(0, py - 1), std::min<std::int64_t>(14, py + 2))
+                         .slice(1, std::max<std::int64_t>(0, px - 1), std::min<std::int64_t>(14, px + 2));
+  EXPECT_NEAR(one[0].near_mass, block.sum().item<float>(), 1e-5);
+  EXPECT_DOUBLE_EQ(one[0].near_chance, static_cast<double>(block.numel()) / 196);
+
+  o.frame_stride = 0;
+  EXPECT_THROW(gaze_attention(*runner, o), UserError);
+  fs::remove_all(run);
 }
 
 }  // namespace
