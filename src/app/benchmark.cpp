@@ -28,6 +28,8 @@
 #include "core/json_file.h"
 #include "core/shard.h"
 #include "core/version.h"
+#include "policy/policy_attention.h"
+#include "policy/policy_run.h"
 #include "policy/policy_train.h"
 #include "prompt/export.h"
 #include "runtime/cue_factory.h"
@@ -409,7 +411,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                {"gaze-prompt", "policy-gaze-t1", "gaze"}})
         conditions.push_back({"swap", m + " | " + instr, p, cue, false, {TaskId::kT1}, instr});
 
-  const int total = 2 + static_cast<int>(exports.size() + policies.size() + conditions.size());
+  const int total = 3 + static_cast<int>(exports.size() + policies.size() + conditions.size());
   Stages stages(o.out, total, o);
   std::map<std::string, std::string> keys;
 
@@ -498,6 +500,39 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                               });
   }
 
+  // --- attention on the gaze (docs/policy.md): the unified policies on their own training data,
+  // the gaze-prompt policy also on the suite without crosshairs ---
+  const std::vector<std::pair<std::string, std::vector<std::string>>> attention_runs = {
+      {"policy-vanilla-unified", {"suite"}},
+      {"policy-aux-unified", {"suite"}},
+      {"policy-gaze-unified", {"export-gaze", "suite"}}};
+  nlohmann::json attention_config = {{"frame_stride", 20}, {"max_frames", 300}};
+  for (const auto& [policy_stage, datasets] : attention_runs) {
+    attention_config[policy_stage] = keys.at(policy_stage);
+    for (const auto& d : datasets) attention_config[d] = keys.at(d);
+  }
+  stages.run("attention", attention_config, false, [&](const fs::path& dir) {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& [policy_stage, datasets] : attention_runs) {
+      auto runner = policy::PolicyRunner::load(o.out / policy_stage / "run");
+      for (const auto& d : datasets) {
+        policy::GazeAttentionOptions ao;
+        ao.dataset = d == "suite" ? suite : o.out / d / "dataset";
+        ao.frame_stride = attention_config["frame_stride"].get<int>();
+        ao.max_frames_per_task = attention_config["max_frames"].get<int>();
+        nlohmann::json rows = nlohmann::json::object();
+        for (const auto& r : policy::gaze_attention(*runner, ao))
+          rows[r.task] = {{"frames", r.frames},
+                          {"overlap", r.overlap},
+                          {"overlap_chance", r.overlap_chance},
+                          {"near_mass", r.near_mass},
+                          {"near_chance", r.near_chance}};
+        out[policy_stage][d] = rows;
+      }
+    }
+    gp::write_json_atomic(dir / "attention.json", out);
+  });
+
   // --- rollouts ---
   for (const auto& c : conditions) {
     const std::string name = rollout_stage(c);
@@ -581,6 +616,32 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     }
     cue_errors[c.section + "/" + c.method] = j;
   }
+  const nlohmann::json attention = read_json_file(o.out / "attention" / "attention.json");
+  md +=
+      "## Attention on the gaze\n\nThe share of each policy's language-to-vision attention on the 3x3 head "
+      "cells around the recorded gaze, in multiples of a uniform map's (docs/policy.md, `policy-attention`; "
+      "training-suite frames, every 20th, at most 300 per task).\n\n| policy | frames of |";
+  std::vector<std::string> attention_tasks;
+  for (const auto& [task, row] : attention["policy-vanilla-unified"]["suite"].items()) {
+    attention_tasks.push_back(task);
+    md += " " + task + " |";
+  }
+  md += "\n|---|---|";
+  for (std::size_t i = 0; i < attention_tasks.size(); ++i) md += "---|";
+  md += "\n";
+  for (const auto& [policy_stage, datasets] : attention_runs)
+    for (const auto& d : datasets) {
+      md += "| " + policy_stage + " | " + d + " |";
+      for (const auto& task : attention_tasks) {
+        const auto& r = attention[policy_stage][d][task];
+        char cell[32];
+        std::snprintf(cell, sizeof cell, " %.2f |",
+                      r["near_mass"].get<double>() / std::max(1e-12, r["near_chance"].get<double>()));
+        md += cell;
+      }
+      md += "\n";
+    }
+  md += "\n";
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
   nlohmann::json results = {
@@ -601,6 +662,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"ensemble", ensemble_json(o)},
       {"stream", o.stream},
       {"cue_error", cue_errors},
+      {"attention", attention},
       {"sections", sections},
       {"paper", {{"main_results", paper_main_results()}}}};
   gp::write_json_atomic(o.out / "results.json", results);

@@ -43,6 +43,19 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
   EXPECT_EQ(methods,
             (std::set<std::string>{"vanilla", "gaze-prompt", "aux-loss", "oracle-gaze", "no-crosshair"}));
   EXPECT_FALSE(r["sections"]["unified"]["comparisons"].empty());
+  EXPECT_EQ(r["replan"], 1);
+  EXPECT_EQ(r["ensemble"], 0.01);
+  // Attention on the gaze: the gaze-prompt policy on its export and on the suite, the others on
+  // the suite, each with t6's frames scored against chance.
+  for (const auto& [policy, datasets] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"policy-vanilla-unified", {"suite"}},
+           {"policy-aux-unified", {"suite"}},
+           {"policy-gaze-unified", {"export-gaze", "suite"}}})
+    for (const auto& d : datasets) {
+      const auto& row = r["attention"][policy][d]["t6"];
+      EXPECT_GT(row["frames"].get<int>(), 0) << policy << " " << d;
+      EXPECT_GT(row["near_chance"].get<double>(), 0.0) << policy << " " << d;
+    }
   // Every condition evaluated the same episodes.
   std::set<std::string> seeds;
   for (const auto& m : methods) {
@@ -66,7 +79,7 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
     ran += l.find(" running") != std::string::npos;
   }
   EXPECT_EQ(ran, 0);
-  EXPECT_EQ(up_to_date, 2 + 1 + 3 + 5);  // suite, predictor, export, 3 policies, 5 conditions
+  EXPECT_EQ(up_to_date, 2 + 1 + 3 + 1 + 5);  // suite, predictor, export, 3 policies, attention, 5 conditions
 
   lines.clear();
   o.rollouts = 3;
