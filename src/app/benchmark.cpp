@@ -137,10 +137,12 @@ class Stages {
 
   // Runs `body` into OUT/<name> unless it is complete for `config`; returns the stage's key.
   // `keep_partial`: an unfinished stage with the same key resumes in place (its body resumes).
+  // `needed` false (outside --only): the key only; nothing is run, checked or counted.
   std::string run(const std::string& name, const nlohmann::json& config, bool keep_partial,
-                  const std::function<void(const fs::path&)>& body) {
+                  const std::function<void(const fs::path&)>& body, bool needed = true) {
     const fs::path dir = out_ / name;
     const std::string key = key_of(config);
+    if (!needed) return key;
     ++index_;
     const fs::path stage_json = dir / "stage.json";
     std::string have;
@@ -167,6 +169,12 @@ class Stages {
     fs::remove(partial);
     line(name, "done", secs);
     return key;
+  }
+
+  // Whether OUT/<name> holds a finished stage of `key` (one run here, or copied in).
+  bool complete(const std::string& name, const std::string& key) const {
+    const fs::path stage_json = out_ / name / "stage.json";
+    return fs::exists(stage_json) && gp::read_json_file(stage_json).value("key", "") == key;
   }
 
  private:
@@ -411,7 +419,40 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                {"gaze-prompt", "policy-gaze-t1", "gaze"}})
         conditions.push_back({"swap", m + " | " + instr, p, cue, false, {TaskId::kT1}, instr});
 
-  const int total = 3 + static_cast<int>(exports.size() + policies.size() + conditions.size());
+  // --only: the selected conditions and what they are built from.
+  std::set<std::string> needed;  // stage names to run
+  const bool everything = o.only.empty();
+  if (!everything) {
+    std::set<std::string> matched;
+    for (const auto& c : conditions) {
+      const std::string name = rollout_stage(c);
+      bool hit = false;
+      for (const auto& pattern : o.only)
+        if (name.find(pattern) != std::string::npos) hit = true, matched.insert(pattern);
+      if (!hit) continue;
+      needed.insert(name);
+      needed.insert(c.policy);
+      if (c.cue == "gaze") needed.insert("predictor");
+    }
+    for (const auto& p : policies)
+      if (needed.count(p.name) && p.dataset != "suite") needed.insert(p.dataset);
+    for (const auto& pattern : o.only)
+      if (!matched.count(pattern)) {
+        std::string message =
+            "--only '" + pattern + "' matches no rollout stage of the " + o.scale + " scale; they are:";
+        for (const auto& c : conditions) message.append(" ").append(rollout_stage(c));
+        throw UserError(message);
+      }
+    needed.insert("suite");
+  }
+  const std::vector<std::string> unified_policies = {"policy-vanilla-unified", "policy-aux-unified",
+                                                     "policy-gaze-unified"};
+  const bool run_attention =
+      everything || std::all_of(unified_policies.begin(), unified_policies.end(),
+                                [&](const std::string& p) { return needed.count(p) > 0; });
+  auto is_needed = [&](const std::string& stage) { return everything || needed.count(stage) > 0; };
+  const int total = everything ? 3 + static_cast<int>(exports.size() + policies.size() + conditions.size())
+                               : static_cast<int>(needed.size()) + (run_attention ? 1 : 0);
   Stages stages(o.out, total, o);
   std::map<std::string, std::string> keys;
 
@@ -432,7 +473,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   keys["predictor"] = stages.run(
       "predictor",
       {{"suite", keys["suite"]}, {"epochs", sc.predictor_epochs}, {"seed", o.train_seed}, {"readout", "val"}},
-      true, [&](const fs::path& dir) {
+      true,
+      [&](const fs::path& dir) {
         const DemoOptions d;
         auto source = train::open_lerobot_gaze(suite);
         train::TrainOptions to;
@@ -450,21 +492,23 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
         enc.reset();
         auto run = model::load_predictor_run(to.out, torch::kCPU);
         train::select_readout(run, *source, to.cache_dir);
-      });
+      },
+      is_needed("predictor"));
   const fs::path predictor = o.out / "predictor" / "run";
 
   // --- prompted exports ---
   for (const auto& cue : exports) {
-    keys["export-" + cue] =
-        stages.run("export-" + cue, {{"suite", keys["suite"]}, {"cue", cue}, {"seed", o.train_seed}}, false,
-                   [&](const fs::path& dir) {
-                     prompt::ExportOptions eo;
-                     eo.in = suite;
-                     eo.out = dir / "dataset";
-                     eo.cue = cue;
-                     eo.seed = o.train_seed;
-                     prompt::export_dataset(eo);
-                   });
+    keys["export-" + cue] = stages.run(
+        "export-" + cue, {{"suite", keys["suite"]}, {"cue", cue}, {"seed", o.train_seed}}, false,
+        [&](const fs::path& dir) {
+          prompt::ExportOptions eo;
+          eo.in = suite;
+          eo.out = dir / "dataset";
+          eo.cue = cue;
+          eo.seed = o.train_seed;
+          prompt::export_dataset(eo);
+        },
+        is_needed("export-" + cue));
   }
 
   // --- policies ---
@@ -473,31 +517,34 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     // The stride exists for the memory of multi-task suites; a single task's frames fit, and a
     // strided single-task policy would see a K-th of the optimiser steps per epoch.
     const int stride = p.tasks.size() > 1 ? sc.frame_stride : 1;
-    keys[p.name] = stages.run(p.name,
-                              {{"dataset", p.dataset},
-                               {"data_key", data_key},
-                               {"tasks", task_keys(p.tasks)},
-                               {"aux", p.aux},
-                               {"epochs", sc.policy_epochs},
-                               {"frame_stride", stride},
-                               {"augment_shift", sc.augment_shift},
-                               {"network", policy::PolicyTrainOptions{}.config.to_json()},
-                               {"seed", o.train_seed}},
-                              true, [&](const fs::path& dir) {
-                                policy::PolicyTrainOptions po;
-                                po.dataset = p.dataset == "suite" ? suite : o.out / p.dataset / "dataset";
-                                po.out = dir / "run";
-                                po.tasks = task_keys(p.tasks);
-                                po.aux_gaze_weight = p.aux;
-                                po.epochs = sc.policy_epochs;
-                                po.frame_stride = stride;
-                                po.augment_shift = sc.augment_shift;
-                                po.seed = o.train_seed;
-                                po.progress = o.progress;
-                                po.resume = train::has_checkpoint_dir(po.out);
-                                po.log = o.log;
-                                policy::train_policy(po);
-                              });
+    keys[p.name] = stages.run(
+        p.name,
+        {{"dataset", p.dataset},
+         {"data_key", data_key},
+         {"tasks", task_keys(p.tasks)},
+         {"aux", p.aux},
+         {"epochs", sc.policy_epochs},
+         {"frame_stride", stride},
+         {"augment_shift", sc.augment_shift},
+         {"network", policy::PolicyTrainOptions{}.config.to_json()},
+         {"seed", o.train_seed}},
+        true,
+        [&](const fs::path& dir) {
+          policy::PolicyTrainOptions po;
+          po.dataset = p.dataset == "suite" ? suite : o.out / p.dataset / "dataset";
+          po.out = dir / "run";
+          po.tasks = task_keys(p.tasks);
+          po.aux_gaze_weight = p.aux;
+          po.epochs = sc.policy_epochs;
+          po.frame_stride = stride;
+          po.augment_shift = sc.augment_shift;
+          po.seed = o.train_seed;
+          po.progress = o.progress;
+          po.resume = train::has_checkpoint_dir(po.out);
+          po.log = o.log;
+          policy::train_policy(po);
+        },
+        is_needed(p.name));
   }
 
   // --- attention on the gaze (docs/policy.md): the unified policies on their own training data,
@@ -511,29 +558,28 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     attention_config[policy_stage] = keys.at(policy_stage);
     for (const auto& d : datasets) attention_config[d] = keys.at(d);
   }
-  stages.run("attention", attention_config, false, [&](const fs::path& dir) {
-    nlohmann::json out = nlohmann::json::object();
-    for (const auto& [policy_stage, datasets] : attention_runs) {
-      auto runner = policy::PolicyRunner::load(o.out / policy_stage / "run");
-      for (const auto& d : datasets) {
-        policy::GazeAttentionOptions ao;
-        ao.dataset = d == "suite" ? suite : o.out / d / "dataset";
-        ao.frame_stride = attention_config["frame_stride"].get<int>();
-        ao.max_frames_per_task = attention_config["max_frames"].get<int>();
-        nlohmann::json rows = nlohmann::json::object();
-        for (const auto& r : policy::gaze_attention(*runner, ao))
-          rows[r.task] = {{"frames", r.frames},
-                          {"overlap", r.overlap},
-                          {"overlap_chance", r.overlap_chance},
-                          {"near_mass", r.near_mass},
-                          {"near_chance", r.near_chance}};
-        out[policy_stage][d] = rows;
-      }
-    }
-    gp::write_json_atomic(dir / "attention.json", out);
-  });
+  const std::string attention_key = stages.run(
+      "attention", attention_config, false,
+      [&](const fs::path& dir) {
+        nlohmann::json out = nlohmann::json::object();
+        for (const auto& [policy_stage, datasets] : attention_runs) {
+          auto runner = policy::PolicyRunner::load(o.out / policy_stage / "run");
+          for (const auto& d : datasets) {
+            policy::GazeAttentionOptions ao;
+            ao.dataset = d == "suite" ? suite : o.out / d / "dataset";
+            ao.frame_stride = attention_config["frame_stride"].get<int>();
+            ao.max_frames_per_task = attention_config["max_frames"].get<int>();
+            nlohmann::json rows = nlohmann::json::object();
+            for (const auto& r : policy::gaze_attention(*runner, ao)) rows[r.task] = policy::to_json(r);
+            out[policy_stage][d] = rows;
+          }
+        }
+        gp::write_json_atomic(dir / "attention.json", out);
+      },
+      run_attention);
 
   // --- rollouts ---
+  std::map<std::string, std::string> rollout_keys;
   for (const auto& c : conditions) {
     const std::string name = rollout_stage(c);
     const nlohmann::json config = {{"policy_key", keys.at(c.policy)},
@@ -548,31 +594,42 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                                    {"ensemble", ensemble_json(o)},
                                    {"stream", o.stream},
                                    {"method", c.method}};
-    stages.run(name, config, true, [&](const fs::path& dir) {
-      Servers servers(o.out / c.policy / "run", c.cue, predictor);
-      closedloop::RolloutOptions ro;
-      ro.server = servers.url();
-      ro.tasks = c.tasks;
-      ro.episodes = sc.rollouts;
-      ro.seed = o.eval_seed;
-      ro.out = dir;
-      ro.method = c.method;
-      ro.instruction = c.instruction;
-      ro.replan = o.replan;
-      ro.ensemble = o.ensemble;
-      ro.oracle_gaze = c.oracle;
-      ro.stream = o.stream;
-      ro.cue_log = !c.cue.empty() || c.oracle;
-      ro.timeout_s = 120.0;
-      run_sharded_rollouts(ro, o.rollout_workers);
-    });
+    rollout_keys[name] = stages.run(
+        name, config, true,
+        [&](const fs::path& dir) {
+          Servers servers(o.out / c.policy / "run", c.cue, predictor);
+          closedloop::RolloutOptions ro;
+          ro.server = servers.url();
+          ro.tasks = c.tasks;
+          ro.episodes = sc.rollouts;
+          ro.seed = o.eval_seed;
+          ro.out = dir;
+          ro.method = c.method;
+          ro.instruction = c.instruction;
+          ro.replan = o.replan;
+          ro.ensemble = o.ensemble;
+          ro.oracle_gaze = c.oracle;
+          ro.stream = o.stream;
+          ro.cue_log = !c.cue.empty() || c.oracle;
+          ro.timeout_s = 120.0;
+          run_sharded_rollouts(ro, o.rollout_workers);
+        },
+        is_needed(name));
   }
 
-  // --- statistics and report ---
+  // --- statistics and report: every condition whose rollout stage is complete for the current
+  // configuration (run now, earlier, or copied in from another run), the others listed ---
   std::map<std::string, std::vector<analysis::Rollout>> by_section;
   std::vector<std::string> section_order;
+  nlohmann::json missing = nlohmann::json::array();
+  std::vector<Condition> done;
   for (const auto& c : conditions) {
     const std::string name = rollout_stage(c);
+    if (!stages.complete(name, rollout_keys.at(name))) {
+      missing.push_back(name);
+      continue;
+    }
+    done.push_back(c);
     auto rows = analysis::read_rollouts_csv(o.out / name / "rollouts.csv");
     if (!by_section.count(c.section)) section_order.push_back(c.section);
     auto& v = by_section[c.section];
@@ -593,7 +650,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   // Closed-loop cue quality: per condition with a cue, the median distance (2160-px units) of
   // the drawn cue from the operator's own gaze over the requests where both exist.
   nlohmann::json cue_errors = nlohmann::json::object();
-  for (const auto& c : conditions) {
+  for (const auto& c : done) {
     const std::string name = rollout_stage(c);
     const fs::path log = o.out / name / "cues.csv";
     if (!fs::exists(log)) continue;
@@ -616,32 +673,42 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     }
     cue_errors[c.section + "/" + c.method] = j;
   }
-  const nlohmann::json attention = read_json_file(o.out / "attention" / "attention.json");
-  md +=
-      "## Attention on the gaze\n\nThe share of each policy's language-to-vision attention on the 3x3 head "
-      "cells around the recorded gaze, in multiples of a uniform map's (docs/policy.md, `policy-attention`; "
-      "training-suite frames, every 20th, at most 300 per task).\n\n| policy | frames of |";
-  std::vector<std::string> attention_tasks;
-  for (const auto& [task, row] : attention["policy-vanilla-unified"]["suite"].items()) {
-    attention_tasks.push_back(task);
-    md += " " + task + " |";
-  }
-  md += "\n|---|---|";
-  for (std::size_t i = 0; i < attention_tasks.size(); ++i) md += "---|";
-  md += "\n";
-  for (const auto& [policy_stage, datasets] : attention_runs)
-    for (const auto& d : datasets) {
-      md += "| " + policy_stage + " | " + d + " |";
-      for (const auto& task : attention_tasks) {
-        const auto& r = attention[policy_stage][d][task];
-        char cell[32];
-        std::snprintf(cell, sizeof cell, " %.2f |",
-                      r["near_mass"].get<double>() / std::max(1e-12, r["near_chance"].get<double>()));
-        md += cell;
-      }
-      md += "\n";
+  const bool have_attention = stages.complete("attention", attention_key);
+  const nlohmann::json attention =
+      have_attention ? read_json_file(o.out / "attention" / "attention.json") : nlohmann::json(nullptr);
+  if (have_attention) {
+    md +=
+        "## Attention on the gaze\n\nThe share of each policy's language-to-vision attention on the 3x3 head "
+        "cells around the recorded gaze, in multiples of a uniform map's (docs/policy.md, "
+        "`policy-attention`; "
+        "training-suite frames, every 20th, at most 300 per task).\n\n| policy | frames of |";
+    std::vector<std::string> attention_tasks;
+    for (const auto& [task, row] : attention["policy-vanilla-unified"]["suite"].items()) {
+      attention_tasks.push_back(task);
+      md += " " + task + " |";
     }
-  md += "\n";
+    md += "\n|---|---|";
+    for (std::size_t i = 0; i < attention_tasks.size(); ++i) md += "---|";
+    md += "\n";
+    for (const auto& [policy_stage, datasets] : attention_runs)
+      for (const auto& d : datasets) {
+        md += "| " + policy_stage + " | " + d + " |";
+        for (const auto& task : attention_tasks) {
+          const auto& r = attention[policy_stage][d][task];
+          char cell[32];
+          std::snprintf(cell, sizeof cell, " %.2f |",
+                        r["near_mass"].get<double>() / std::max(1e-12, r["near_chance"].get<double>()));
+          md += cell;
+        }
+        md += "\n";
+      }
+    md += "\n";
+  }
+  if (!missing.empty()) {
+    md += "Conditions not rolled out for this configuration yet (`benchmark --only`):";
+    for (const auto& m : missing) md += " " + m.get<std::string>();
+    md += "\n";
+  }
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
   nlohmann::json results = {
@@ -661,6 +728,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"replan", o.replan},
       {"ensemble", ensemble_json(o)},
       {"stream", o.stream},
+      {"missing_conditions", missing},
       {"cue_error", cue_errors},
       {"attention", attention},
       {"sections", sections},
@@ -668,7 +736,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   gp::write_json_atomic(o.out / "results.json", results);
   gp::write_text_atomic(o.out / "results.md", md);
   analysis::ReportInputs ri;
-  ri.run = predictor;
+  if (stages.complete("predictor", keys["predictor"])) ri.run = predictor;
   ri.dataset_label = "gazeprompt benchmark (" + o.scale + "), suite " + suite.string();
   ri.rollouts = main_tables;
   gp::write_text_atomic(o.out / "report.html", analysis::render_report(ri));

@@ -32,6 +32,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace gp::app {
 
@@ -67,6 +68,14 @@ struct BenchmarkOptions {
   // order, which is the order one client writes them. Episodes keep their seeds, so the results
   // do not depend on the count (up to the floating-point reduction order of the servers' threads).
   int rollout_workers = 2;
+  // Only the rollout stages whose names contain one of these strings (e.g. "unified-vanilla"),
+  // and the stages they are built from; empty: everything. The statistics then cover every
+  // condition whose rollout stage in `out` is complete for the current configuration (run now,
+  // before, or copied in from another machine's run: a stage's key depends on its configuration
+  // only), and results.json lists the others under "missing_conditions". The attention stage
+  // runs when all three unified policies are selected. A string that matches no stage throws
+  // gp::UserError listing the stage names.
+  std::vector<std::string> only;
   bool progress = false;
   std::function<void(const std::string&)> log;  // a line per stage (elapsed, ETA)
 };

@@ -58,6 +58,11 @@ const bool registered = gp::cli::register_command(
                      "concurrent rollout clients per rollout stage (results do not depend on it)")
           ->check(CLI::Range(1, 64))
           ->capture_default_str();
+      app.add_option("--only", o->only,
+                     "run only the rollout stages whose names contain one of these (comma-separated, e.g. "
+                     "unified-vanilla,unified-oracle-gaze) and what they need; results cover every finished "
+                     "condition in --out")
+          ->delimiter(',');
       app.add_option("--aux-gaze-weight", o->aux_gaze_weight, "KL weight of the aux-loss method")
           ->capture_default_str();
       app.add_option("--train-seed", o->train_seed, "training suite seed (< 2^31)")->capture_default_str();

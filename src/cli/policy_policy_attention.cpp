@@ -24,13 +24,11 @@ int run(Options& o) {
   const auto rows = gp::policy::gaze_attention(*runner, o.a);
   if (o.json) {
     nlohmann::json j = nlohmann::json::array();
-    for (const auto& r : rows)
-      j.push_back({{"task", r.task},
-                   {"frames", r.frames},
-                   {"overlap", r.overlap},
-                   {"overlap_chance", r.overlap_chance},
-                   {"near_mass", r.near_mass},
-                   {"near_chance", r.near_chance}});
+    for (const auto& r : rows) {
+      auto row = gp::policy::to_json(r);
+      row["task"] = r.task;
+      j.push_back(std::move(row));
+    }
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }

@@ -8,6 +8,14 @@
 
 namespace gp::policy {
 
+nlohmann::json to_json(const GazeAttention& a) {
+  return {{"frames", a.frames},
+          {"overlap", a.overlap},
+          {"overlap_chance", a.overlap_chance},
+          {"near_mass", a.near_mass},
+          {"near_chance", a.near_chance}};
+}
+
 namespace {
 
 // One CHW uint8 image tensor [3, H, W] as HWC bytes.

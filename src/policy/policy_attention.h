@@ -15,6 +15,7 @@
 // Thread-safety: uses `runner` (whose act() is serialised); no state of its own.
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct GazeAttention {
   double near_mass = 0.0;
   double near_chance = 0.0;
 };
+
+// {"frames", "overlap", "overlap_chance", "near_mass", "near_chance"} (the task is the caller's key).
+nlohmann::json to_json(const GazeAttention& a);
 
 struct GazeAttentionOptions {
   std::filesystem::path dataset;

@@ -1,7 +1,7 @@
 // `gazeprompt benchmark --scale tiny` end to end: every stage, every condition through the real
 // protocol (and the proxy where the condition has a cue), results.json, report; a second run
 // skips every stage; a changed rollout count reruns only the rollout stages; concurrent rollout
-// clients give the rows one client gives.
+// clients give the rows one client gives; --only runs a part and counts stages copied in.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -117,6 +117,52 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
   EXPECT_EQ(sharded.size(), 3u);
   EXPECT_EQ(sharded, rows_without_seconds(serial / "rollouts-unified-vanilla" / "rollouts.csv"));
   fs::remove_all(serial);
+
+  // --only: a run that holds only the suite and the vanilla policy (copied in) rolls out only
+  // the vanilla condition; a rollout stage copied in from another run is then counted, and the
+  // conditions neither run nor copied are listed as missing.
+  const fs::path part = out.string() + "-part";
+  fs::remove_all(part);
+  fs::create_directories(part);
+  for (const char* stage : {"suite", "policy-vanilla-unified"})
+    fs::copy(out / stage, part / stage, fs::copy_options::recursive);
+  BenchmarkOptions only = o;
+  only.out = part;
+  only.only = {"unified-vanilla"};
+  lines.clear();
+  const auto rv = run_benchmark(only);
+  ran = 0;
+  for (const auto& l : lines)
+    if (l.find(" running") != std::string::npos) {
+      ++ran;
+      EXPECT_NE(l.find("rollouts-unified-vanilla"), std::string::npos) << l;
+    }
+  EXPECT_EQ(ran, 1);
+  EXPECT_FALSE(fs::exists(part / "predictor"));
+  EXPECT_TRUE(rv["attention"].is_null());
+  EXPECT_EQ(rv["missing_conditions"].size(), 4u) << rv["missing_conditions"].dump();
+  for (const auto& row : rv["sections"]["unified"]["rates"]) EXPECT_EQ(row["method"], "vanilla");
+  EXPECT_EQ(rows_without_seconds(part / "rollouts-unified-vanilla" / "rollouts.csv"),
+            rows_without_seconds(out / "rollouts-unified-vanilla" / "rollouts.csv"));
+  fs::copy(out / "rollouts-unified-oracle-gaze", part / "rollouts-unified-oracle-gaze",
+           fs::copy_options::recursive);
+  lines.clear();
+  const auto rvo = run_benchmark(only);
+  for (const auto& l : lines) EXPECT_EQ(l.find(" running"), std::string::npos) << l;
+  EXPECT_EQ(rvo["missing_conditions"].size(), 3u);
+  std::set<std::string> stitched;
+  for (const auto& row : rvo["sections"]["unified"]["rates"])
+    stitched.insert(row["method"].get<std::string>());
+  EXPECT_EQ(stitched, (std::set<std::string>{"vanilla", "oracle-gaze"}));
+  EXPECT_FALSE(rvo["sections"]["unified"]["comparisons"].empty());
+  only.only = {"no-such-condition"};
+  try {
+    run_benchmark(only);
+    ADD_FAILURE() << "an --only that matches nothing ran";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("rollouts-unified-gaze-prompt"), std::string::npos) << e.what();
+  }
+  fs::remove_all(part);
 
   BenchmarkOptions bad = o;
   bad.scale = "huge";
