@@ -6,7 +6,11 @@
 // frames with three 224x224x3 uint8 images. Round trips are timed directly against the
 // upstream and through the proxy, interleaved in blocks, in the same run.
 //   serve/roundtrip_direct          client -> upstream
-//   serve/roundtrip_proxy_<cue>     client -> proxy -> upstream, per cue (none, random)
+//   serve/roundtrip_proxy_<cue>     client -> proxy -> upstream, per cue (none, random), the
+//                                   proxy's default (cut-through: --cue none forwards the
+//                                   request while it arrives)
+//   serve/roundtrip_proxy_<cue>_store_and_forward   the same with ProxyOptions::cut_through off
+//                                   (each request received whole, then forwarded)
 //   serve/process_request_<cue>     the proxy's per-request transform alone (no sockets)
 // Args: [requests per mode (default 400)] [threads=N: the proxy's I/O threads (default 2)]
 // GCC 12 reports -Wnull-dereference inside Asio's scheduler after inlining (not this code).
@@ -188,13 +192,16 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
   }
 
   std::vector<double> direct;
-  for (const std::string cue : {"none", "random"}) {
+  const std::vector<std::pair<std::string, bool>> modes = {
+      {"none", true}, {"none", false}, {"random", true}, {"random", false}};
+  for (const auto& [cue, cut_through] : modes) {
     gp::serve::ProxyOptions o;
+    o.cut_through = cut_through;
     o.upstream = "ws://127.0.0.1:" + std::to_string(upstream.port());
     o.port = 0;
     o.threads = proxy_threads;
     o.processor.head_key = "observation/image";
-    o.make_cue = [cue] { return gp::make_position_cue(cue); };
+    o.make_cue = [cue = cue] { return gp::make_position_cue(cue); };
     gp::serve::ProxyServer proxy(std::move(o));
     std::thread server([&] { proxy.run(); });
     try {
@@ -216,7 +223,7 @@ void run_suite(gp::bench::Reporter& r, const std::vector<std::string>& args) {
         }
         if (first)
           r.record("serve/roundtrip_direct", "us", direct, {{"frame_bytes", frame.size()}, {"images", 3}});
-        r.record("serve/roundtrip_proxy_" + cue, "us", via,
+        r.record("serve/roundtrip_proxy_" + cue + (cut_through ? "" : "_store_and_forward"), "us", via,
                  {{"frame_bytes", frame.size()},
                   {"images", 3},
                   {"added_us_median", median(via) - median(direct)},

@@ -87,6 +87,10 @@ const bool registered = gp::cli::register_command(
                    "run the predictor in float32 (default: bf16 where the device has fast bf16: CUDA, or a "
                    "CPU with AMX-BF16 / AVX512-BF16; `gazeprompt info --kernels` says which)");
       app.add_option("--threads", o->proxy.threads, "I/O threads (0: max(2, cores))")->capture_default_str();
+      app.add_flag_callback(
+          "--store-and-forward", [o] { o->proxy.cut_through = false; },
+          "receive each request whole before forwarding it (default: forward the bytes no cue will change "
+          "while the rest arrives; all of them with --cue none)");
       app.add_flag(
           "--background", o->background,
           "compute cues on a worker thread: frame k gets the cue of the newest finished frame (k-1)");

@@ -113,6 +113,7 @@ class NoCue final : public CueSource {
   Cue next(ConstImageView, double) override { return {}; }
   void reset() override {}
   std::string name() const override { return "none"; }
+  bool may_draw() const override { return false; }
 };
 
 }  // namespace

@@ -33,6 +33,10 @@ class CueSource {
   // sequence for each new episode (see CueOptions::seed).
   virtual void reset() = 0;
   virtual std::string name() const = 0;  // "gaze", "kalman-future", "current", "random", "none"
+  // False only for a source whose next() never returns a point ("none"): a consumer may then
+  // treat the frames as final before the cue is asked for (the proxy forwards them as they
+  // arrive).
+  virtual bool may_draw() const { return true; }
   // The task instruction for the following next() calls. Sources that condition on it (the
   // runtime's gaze cue) re-encode only when the text differs; the others ignore it.
   virtual void set_instruction(std::string_view /*instruction*/) {}

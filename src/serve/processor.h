@@ -72,6 +72,12 @@ class RequestProcessor {
   // malformed frame, a missing head key or a wrong dtype/shape; the frame is then untouched.
   StepInfo process_request(char* frame, std::size_t size, double t_seconds);
 
+  // How many of the first `received` bytes of a request still arriving process_request will
+  // leave as they are, so a caller may forward them before the rest arrives: all of them when
+  // the cue source never draws (CueSource::may_draw), none otherwise (where the head image lies
+  // is known only once the whole frame parses).
+  std::size_t final_prefix(std::size_t received) const { return stream_.source().may_draw() ? 0 : received; }
+
   // The response for the client: `upstream` plus the "gazeprompt" key. Throws gp::UserError
   // when `upstream` is not a msgpack map.
   std::string process_response(std::string_view upstream, const StepInfo& step, double upstream_ms,

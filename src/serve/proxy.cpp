@@ -30,6 +30,7 @@ using error_code = beast::error_code;
 constexpr std::size_t kMaxQueued = 16;
 constexpr std::size_t kReadChunk = 1u << 20;
 constexpr std::size_t kMinReadChunk = 64u << 10;
+constexpr std::size_t kMinStreamPart = 32u << 10;  // smaller parts of a cut-through request wait
 
 double seconds_since_epoch(Clock::time_point t) {
   return std::chrono::duration<double>(t.time_since_epoch()).count();
@@ -94,6 +95,21 @@ class UpstreamLink {
                       }
                     });
   }
+
+  // Sends `bytes` as the next frame of a message sent in parts: the first part opens a binary
+  // message, the part with `fin` ends it. The caller keeps the bytes valid until done(ec) runs.
+  // Only while !writing(); send() is not used while a message is open.
+  template <class Done>
+  void send_part(asio::const_buffer bytes, bool fin, Done done) {
+    writing_ = true;
+    ws_.binary(true);
+    ws_.async_write_some(fin, bytes, [this, done = std::move(done)](error_code e, std::size_t) mutable {
+      writing_ = false;
+      done(e);
+    });
+  }
+
+  bool writing() const { return writing_; }
 
   // The buffer of the last frame written, emptied, with its capacity (or an empty buffer): the
   // session reads the next request into it, so a steady stream of requests allocates nothing.
@@ -185,6 +201,11 @@ class UpstreamLink {
 //             process_next. openpi's protocol is strictly request/reply, so replies match
 //             requests by order; request_id_ / replied_id_ tell a stale timer or an unsolicited
 //             frame from the current reply.
+//             Cut-through (ProxyOptions::cut_through): a request whose first part arrives with
+//             nothing in flight or queued and the upstream idle is sent on from client_buffer_
+//             while it arrives (pump_upstream, UpstreamLink::send_part). No further read is made
+//             into client_buffer_ that would reallocate it under a write in flight
+//             (read_deferred_), and the next request is read only after the last part is written.
 //   ending    fail(message): once; closes the upstream, then sends the error as a text frame and
 //             a close frame as openpi's server does (after any client write in progress:
 //             error_pending_). end_session: the client went away; close both sockets.
@@ -318,6 +339,10 @@ class Session : public std::enable_shared_from_this<Session> {
     // Read into the buffer's free capacity when it has some (a recycled request buffer), so a
     // request of the usual size lands without the buffer growing and copying.
     const std::size_t free_space = client_buffer_.capacity() - have;
+    if (streaming_ && free_space < kMinReadChunk && upstream_.writing()) {
+      read_deferred_ = true;  // growing the buffer would move bytes the upstream write is reading
+      return;
+    }
     const std::size_t chunk = free_space >= kMinReadChunk ? free_space : kReadChunk;
     client_ws_->async_read_some(
         client_buffer_, std::min(chunk, room),
@@ -336,10 +361,19 @@ class Session : public std::enable_shared_from_this<Session> {
       return fail("request frame exceeds --max-message-bytes " + std::to_string(opts().max_message_bytes) +
                   " (received " + std::to_string(client_buffer_.size()) + " bytes so far)");
     }
-    if (!client_ws_->is_message_done()) return read_client();
     if (client_ws_->got_text()) {
       return fail("request: expected a binary msgpack frame, got a text frame");
     }
+    const bool first_part = !mid_message_;
+    mid_message_ = !client_ws_->is_message_done();
+    if (first_part && opts().cut_through && !in_flight_ && pending_.empty() && !upstream_.writing()) {
+      streaming_ = true;
+      stream_complete_ = false;
+      streamed_ = 0;
+      in_flight_ = true;
+    }
+    if (streaming_) return on_streamed_part();
+    if (mid_message_) return read_client();
     if (pending_.size() >= kMaxQueued) {
       return fail("more than " + std::to_string(kMaxQueued) + " requests sent without waiting for replies");
     }
@@ -363,14 +397,66 @@ class Session : public std::enable_shared_from_this<Session> {
     } catch (const std::exception& e) {
       return fail(e.what());
     }
-    sent_upstream_ = Clock::now();
-    const unsigned long long id = ++request_id_;
-    timer_.expires_after(upstream_timeout());
-    timer_.async_wait([self = shared_from_this(), id](error_code e) { self->on_timer(e, id); });
+    request_sent();
     upstream_.send(std::move(current_.buffer), [self = shared_from_this()](error_code e) {
       if (!self->closing_)
         self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
     });
+  }
+
+  // The current request's last byte is on its way upstream: time the reply.
+  void request_sent() {
+    sent_upstream_ = Clock::now();
+    const unsigned long long id = ++request_id_;
+    timer_.expires_after(upstream_timeout());
+    timer_.async_wait([self = shared_from_this(), id](error_code e) { self->on_timer(e, id); });
+  }
+
+  // ---- cut-through requests ----
+  void on_streamed_part() {
+    if (mid_message_) {
+      pump_upstream();
+      return read_client();
+    }
+    current_ = Pending{beast::flat_buffer(), Clock::now()};
+    auto bytes = client_buffer_.data();
+    try {
+      step_ = processor_->process_request(static_cast<char*>(bytes.data()), bytes.size(),
+                                          seconds_since_epoch(current_.received));
+    } catch (const std::exception& e) {
+      return fail(e.what());
+    }
+    stream_complete_ = true;
+    pump_upstream();
+  }
+
+  void pump_upstream() {
+    if (closing_ || !streaming_ || upstream_.writing()) return;
+    const auto bytes = client_buffer_.data();
+    const std::size_t ready = stream_complete_ ? bytes.size() : processor_->final_prefix(bytes.size());
+    if (!stream_complete_ && ready < streamed_ + kMinStreamPart) return;
+    const bool fin = stream_complete_;
+    const asio::const_buffer part(static_cast<const char*>(bytes.data()) + streamed_, ready - streamed_);
+    streamed_ = ready;
+    if (fin) request_sent();
+    upstream_.send_part(part, fin,
+                        [self = shared_from_this(), fin](error_code e) { self->on_part_written(e, fin); });
+  }
+
+  void on_part_written(error_code ec, bool fin) {
+    if (closing_) return;
+    if (ec) return fail("forwarding to upstream " + shared_->upstream.text + " failed: " + ec.message());
+    if (fin) {
+      streaming_ = false;
+      read_deferred_ = false;
+      client_buffer_.clear();
+      return read_client();
+    }
+    if (read_deferred_) {
+      read_deferred_ = false;
+      read_client();
+    }
+    pump_upstream();
   }
 
   void on_timer(error_code ec, unsigned long long id) {
@@ -509,6 +595,11 @@ class Session : public std::enable_shared_from_this<Session> {
   bool accepted_ = false;
   bool error_pending_ = false;
   std::string error_text_;
+  bool mid_message_ = false;      // client_buffer_ holds part of a request still arriving
+  bool streaming_ = false;        // client_buffer_'s request is being forwarded cut-through
+  bool stream_complete_ = false;  // ... has fully arrived and been processed
+  std::size_t streamed_ = 0;      // ... bytes of it handed to the upstream
+  bool read_deferred_ = false;    // read_client waits for the part being written
 };
 
 }  // namespace

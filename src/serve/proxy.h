@@ -11,6 +11,13 @@
 //      source and streaming state; serve/processor.h), is forwarded upstream, and the reply is
 //      returned with the "gazeprompt" key added. Requests are handled strictly in turn; frames
 //      sent before the previous reply are queued (at most 16).
+//      Cut-through (`cut_through`, the default): a request that arrives with nothing in flight
+//      or queued is forwarded while it is still arriving, as the frames of one fragmented
+//      websocket message, as far as RequestProcessor::final_prefix allows (all of it for
+//      `--cue none`, nothing ahead of the whole frame for a cue that draws). The message's last
+//      frame is sent only after the whole request has been validated and drawn on, so the
+//      upstream never receives a complete request that failed; a request that fails midway
+//      leaves the upstream a partial message and a closed connection.
 //   4. Errors end only that connection, the way openpi's server reports them: one text frame
 //      with the message, then close code 1011. Covered: malformed/truncated msgpack, missing head
 //      key, wrong dtype or shape, a text request frame, a frame over `max_message_bytes`, an
@@ -52,6 +59,7 @@ struct ProxyOptions {
   std::size_t max_message_bytes = 64u << 20;
   double upstream_timeout_s = 60.0;  // connect+handshake+metadata, and each reply
   int threads = 0;                   // 0: max(2, hardware threads)
+  bool cut_through = true;           // false: every request is received whole, then forwarded
   ProcessorOptions processor;
   // Builds one cue source per client connection (the connection's own streaming state).
   std::function<std::unique_ptr<CueSource>()> make_cue;

@@ -174,6 +174,56 @@ def test_cue_none_is_transparent(upstream):
         assert p.close(), p.stderr()
 
 
+def big_obs(prompt="fold the towel"):
+    rng = np.random.default_rng(5)
+    return {
+        "images": {k: rng.integers(0, 256, (3, 480, 640), dtype=np.uint8) for k in ("cam_high", "cam_left_wrist")},
+        "state": np.arange(14, dtype=np.float32),
+        "prompt": prompt,
+    }
+
+
+@pytest.mark.parametrize("extra", [(), ("--store-and-forward",)], ids=["cut-through", "store-and-forward"])
+def test_cue_none_forwards_fragmented_requests_byte_identical(upstream, extra):
+    # Cut-through forwards a --cue none request while it arrives; the client here sends it as
+    # 7 KB websocket fragments, so the proxy sees it in many reads.
+    p = start_proxy(upstream, "images/cam_high", cue="none", extra=extra)
+    try:
+        obs = big_obs()
+        payload = msgpack_numpy.packb(obs)
+        with websockets.sync.client.connect(p.url, compression=None, max_size=None) as ws:
+            msgpack_numpy.unpackb(ws.recv())
+            for round_ in range(3):
+                before = len(upstream.received)
+                ws.send(iter([payload[i : i + 7000] for i in range(0, len(payload), 7000)]))
+                reply = msgpack_numpy.unpackb(ws.recv(timeout=10))
+                assert "actions" in reply and reply["gazeprompt"]["cue"] == "none"
+                assert len(upstream.received) == before + 1
+                got = upstream.received[-1]
+                for k in ("cam_high", "cam_left_wrist"):
+                    assert got["images"][k].tobytes() == obs["images"][k].tobytes(), (round_, k)
+                assert got["prompt"] == obs["prompt"]
+    finally:
+        assert p.close(), p.stderr()
+
+
+@pytest.mark.parametrize("extra", [(), ("--store-and-forward",)], ids=["cut-through", "store-and-forward"])
+def test_cue_none_bad_large_request_never_reaches_upstream_whole(upstream, extra):
+    p = start_proxy(upstream, "images/cam_high", cue="none", extra=extra)
+    try:
+        good = msgpack_numpy.packb(big_obs())
+        for payload, needle in [(good[: len(good) - 1000], "truncated"), (good + b"\x00", "trailing")]:
+            before = len(upstream.received)
+            text, code = raw_exchange(p.url, payload)
+            assert isinstance(text, str) and needle in text, text
+            assert code == 1011
+            assert len(upstream.received) == before, "the upstream answered a request that failed"
+        assert p.healthz() == (200, "OK\n")
+        assert "actions" in WebsocketClientPolicy(host=p.url).infer(big_obs())
+    finally:
+        assert p.close(), p.stderr()
+
+
 def infer_error(url, obs):
     client = WebsocketClientPolicy(host=url)
     with pytest.raises(RuntimeError) as info:
