@@ -1,7 +1,5 @@
 #include "io/video.h"
 
-#include <sched.h>
-
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
@@ -14,7 +12,6 @@ extern "C" {
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <string>
 #include <system_error>
 #include <vector>
 
@@ -34,23 +31,6 @@ std::string av_error(int code) {
   char buf[AV_ERROR_MAX_STRING_SIZE] = {};
   av_strerror(code, buf, sizeof(buf));
   return buf;
-}
-
-// libsvtav1's handle setup switches the calling thread to SCHED_FIFO priority 99 where it may
-// (as root), and the encoder threads it then creates inherit that, so would every thread the
-// caller starts later (torch's pool): a process encoding AV1 as root starves every other process
-// on the machine. gazeprompt runs no real-time thread on purpose; put any back to SCHED_OTHER.
-void drop_realtime_threads() {
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task", ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const pid_t tid = static_cast<pid_t>(std::stol(name));
-    const int policy = sched_getscheduler(tid);
-    if (policy != SCHED_FIFO && policy != SCHED_RR) continue;
-    sched_param normal{};
-    sched_setscheduler(tid, SCHED_OTHER, &normal);
-  }
 }
 
 [[noreturn]] void fail(const std::filesystem::path& path, const std::string& what) {
@@ -361,7 +341,6 @@ VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int hei
     av_dict_set(&opts, "preset", kX264Presets[i], 0);
   }
   rc = avcodec_open2(c, codec, &opts);
-  drop_realtime_threads();
   av_dict_free(&opts);
   if (rc < 0) {
     e.close_file();

@@ -86,8 +86,6 @@ class VideoDecoder {
 class VideoEncoder {
  public:
   // Creates `path` (parent must exist). width/height must be even for yuv420p.
-  // Leaves every thread of the process at a normal scheduling policy: libsvtav1 raises the
-  // calling thread and its own to SCHED_FIFO 99 when run as root, and this undoes it.
   VideoEncoder(const std::filesystem::path& path, int width, int height, int fps, VideoOptions options = {});
   ~VideoEncoder();
   VideoEncoder(const VideoEncoder&) = delete;

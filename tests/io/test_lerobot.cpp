@@ -1,5 +1,4 @@
 #include <gtest/gtest.h>
-#include <sched.h>
 
 #include <cmath>
 #include <fstream>
@@ -7,36 +6,12 @@
 
 #include "core/error.h"
 #include "io/lerobot.h"
-#include "io/video.h"
 #include "test_util.h"
 
 namespace gp::io {
 namespace {
 using namespace gp::io::testing;
 namespace fs = std::filesystem;
-
-// libsvtav1 switches its caller to SCHED_FIFO 99 when it can (as root, as in CI): the encoder
-// must leave no thread of the process real-time, or an encoding process starves the machine.
-TEST(Video, EncoderLeavesNoRealTimeThread) {
-  const fs::path dir = fs::temp_directory_path() / ("gp_video_sched_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  {
-    VideoEncoder enc(dir / "v.mp4", 64, 64, 30);  // SVT-AV1 takes 64x64 and up
-    EXPECT_EQ(enc.encoder_name(), "libsvtav1");
-    std::vector<std::uint8_t> pixels(64 * 64 * 3, 100);
-    for (int i = 0; i < 4; ++i) enc.add_frame(ConstImageView{pixels.data(), 64, 64, 64 * 3});
-    for (const auto& entry : fs::directory_iterator("/proc/self/task")) {
-      const int policy = sched_getscheduler(std::stoi(entry.path().filename().string()));
-      EXPECT_NE(policy, SCHED_FIFO) << "thread " << entry.path().filename() << " of encoder "
-                                    << enc.encoder_name();
-      EXPECT_NE(policy, SCHED_RR) << "thread " << entry.path().filename();
-    }
-    enc.finish();
-  }
-  std::thread later([] { EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER); });
-  later.join();
-  fs::remove_all(dir);
-}
 
 class RoundTrip : public ::testing::TestWithParam<std::string> {};
 
