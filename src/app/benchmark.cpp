@@ -145,9 +145,7 @@ class Stages {
     if (!needed) return key;
     ++index_;
     const fs::path stage_json = dir / "stage.json";
-    std::string have;
-    if (fs::exists(stage_json)) have = gp::read_json_file(stage_json).value("key", "");
-    if (have == key) {
+    if (complete(name, key)) {
       line(name, "up to date", 0.0);
       return key;
     }
@@ -680,8 +678,8 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     md +=
         "## Attention on the gaze\n\nThe share of each policy's language-to-vision attention on the 3x3 head "
         "cells around the recorded gaze, in multiples of a uniform map's (docs/policy.md, "
-        "`policy-attention`; "
-        "training-suite frames, every 20th, at most 300 per task).\n\n| policy | frames of |";
+        "`policy-attention`; training-suite frames, every 20th, at most 300 per task).\n\n"
+        "| policy | frames of |";
     std::vector<std::string> attention_tasks;
     for (const auto& [task, row] : attention["policy-vanilla-unified"]["suite"].items()) {
       attention_tasks.push_back(task);

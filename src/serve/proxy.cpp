@@ -368,7 +368,6 @@ class Session : public std::enable_shared_from_this<Session> {
     mid_message_ = !client_ws_->is_message_done();
     if (first_part && opts().cut_through && !in_flight_ && pending_.empty() && !upstream_.writing()) {
       streaming_ = true;
-      stream_complete_ = false;
       streamed_ = 0;
       in_flight_ = true;
     }
@@ -390,18 +389,29 @@ class Session : public std::enable_shared_from_this<Session> {
     current_ = std::move(pending_.front());
     pending_.pop_front();
     in_flight_ = true;
-    auto bytes = current_.buffer.data();
+    if (!draw_on(current_.buffer)) return;
+    request_sent();
+    upstream_.send(std::move(current_.buffer), [self = shared_from_this()](error_code e) {
+      if (!self->closing_) self->forwarding_failed(e);
+    });
+  }
+
+  // Validates the whole request in `request` and draws the cue into it (step_); false after
+  // fail() when the request is bad.
+  bool draw_on(beast::flat_buffer& request) {
+    auto bytes = request.data();
     try {
       step_ = processor_->process_request(static_cast<char*>(bytes.data()), bytes.size(),
                                           seconds_since_epoch(current_.received));
     } catch (const std::exception& e) {
-      return fail(e.what());
+      fail(e.what());
+      return false;
     }
-    request_sent();
-    upstream_.send(std::move(current_.buffer), [self = shared_from_this()](error_code e) {
-      if (!self->closing_)
-        self->fail("forwarding to upstream " + self->shared_->upstream.text + " failed: " + e.message());
-    });
+    return true;
+  }
+
+  void forwarding_failed(error_code ec) {
+    fail("forwarding to upstream " + shared_->upstream.text + " failed: " + ec.message());
   }
 
   // The current request's last byte is on its way upstream: time the reply.
@@ -419,23 +429,17 @@ class Session : public std::enable_shared_from_this<Session> {
       return read_client();
     }
     current_ = Pending{beast::flat_buffer(), Clock::now()};
-    auto bytes = client_buffer_.data();
-    try {
-      step_ = processor_->process_request(static_cast<char*>(bytes.data()), bytes.size(),
-                                          seconds_since_epoch(current_.received));
-    } catch (const std::exception& e) {
-      return fail(e.what());
-    }
-    stream_complete_ = true;
-    pump_upstream();
+    if (draw_on(client_buffer_)) pump_upstream();
   }
 
+  // Once the request has fully arrived (!mid_message_) it has also been drawn on: a request that
+  // fails there ends the session (closing_) before anything else runs.
   void pump_upstream() {
     if (closing_ || !streaming_ || upstream_.writing()) return;
+    const bool fin = !mid_message_;
     const auto bytes = client_buffer_.data();
-    const std::size_t ready = stream_complete_ ? bytes.size() : processor_->final_prefix(bytes.size());
-    if (!stream_complete_ && ready < streamed_ + kMinStreamPart) return;
-    const bool fin = stream_complete_;
+    const std::size_t ready = fin ? bytes.size() : processor_->final_prefix(bytes.size());
+    if (!fin && ready < streamed_ + kMinStreamPart) return;
     const asio::const_buffer part(static_cast<const char*>(bytes.data()) + streamed_, ready - streamed_);
     streamed_ = ready;
     if (fin) request_sent();
@@ -445,7 +449,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void on_part_written(error_code ec, bool fin) {
     if (closing_) return;
-    if (ec) return fail("forwarding to upstream " + shared_->upstream.text + " failed: " + ec.message());
+    if (ec) return forwarding_failed(ec);
     if (fin) {
       streaming_ = false;
       read_deferred_ = false;
@@ -595,11 +599,10 @@ class Session : public std::enable_shared_from_this<Session> {
   bool accepted_ = false;
   bool error_pending_ = false;
   std::string error_text_;
-  bool mid_message_ = false;      // client_buffer_ holds part of a request still arriving
-  bool streaming_ = false;        // client_buffer_'s request is being forwarded cut-through
-  bool stream_complete_ = false;  // ... has fully arrived and been processed
-  std::size_t streamed_ = 0;      // ... bytes of it handed to the upstream
-  bool read_deferred_ = false;    // read_client waits for the part being written
+  bool mid_message_ = false;    // client_buffer_ holds part of a request still arriving
+  bool streaming_ = false;      // client_buffer_'s request is being forwarded cut-through
+  std::size_t streamed_ = 0;    // ... bytes of it handed to the upstream
+  bool read_deferred_ = false;  // read_client waits for the part being written
 };
 
 }  // namespace
