@@ -559,17 +559,25 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
   const std::string attention_key = stages.run(
       "attention", attention_config, false,
       [&](const fs::path& dir) {
-        nlohmann::json out = nlohmann::json::object();
+        std::map<std::string, std::shared_ptr<policy::PolicyRunner>> runners;
+        std::map<std::string, std::vector<std::string>> policies_on;  // dataset -> policy stages
         for (const auto& [policy_stage, datasets] : attention_runs) {
-          auto runner = policy::PolicyRunner::load(o.out / policy_stage / "run");
-          for (const auto& d : datasets) {
-            policy::GazeAttentionOptions ao;
-            ao.dataset = d == "suite" ? suite : o.out / d / "dataset";
-            ao.frame_stride = attention_config["frame_stride"].get<int>();
-            ao.max_frames_per_task = attention_config["max_frames"].get<int>();
+          runners[policy_stage] = policy::PolicyRunner::load(o.out / policy_stage / "run");
+          for (const auto& d : datasets) policies_on[d].push_back(policy_stage);
+        }
+        nlohmann::json out = nlohmann::json::object();
+        for (const auto& [d, stages_on_d] : policies_on) {  // each dataset decoded once
+          policy::GazeAttentionOptions ao;
+          ao.dataset = d == "suite" ? suite : o.out / d / "dataset";
+          ao.frame_stride = attention_config["frame_stride"].get<int>();
+          ao.max_frames_per_task = attention_config["max_frames"].get<int>();
+          std::vector<policy::PolicyRunner*> on;
+          for (const auto& stage_name : stages_on_d) on.push_back(runners.at(stage_name).get());
+          const auto results = policy::gaze_attention(on, ao);
+          for (std::size_t i = 0; i < on.size(); ++i) {
             nlohmann::json rows = nlohmann::json::object();
-            for (const auto& r : policy::gaze_attention(*runner, ao)) rows[r.task] = policy::to_json(r);
-            out[policy_stage][d] = rows;
+            for (const auto& r : results[i]) rows[r.task] = policy::to_json(r);
+            out[stages_on_d[i]][d] = rows;
           }
         }
         gp::write_json_atomic(dir / "attention.json", out);

@@ -26,12 +26,18 @@ std::vector<std::uint8_t> hwc_bytes(const torch::Tensor& chw) {
 
 }  // namespace
 
-std::vector<GazeAttention> gaze_attention(PolicyRunner& runner, const GazeAttentionOptions& o) {
+std::vector<std::vector<GazeAttention>> gaze_attention(const std::vector<PolicyRunner*>& runners,
+                                                       const GazeAttentionOptions& o) {
+  if (runners.empty()) throw UserError("policy attention: no policy");
   if (o.frame_stride < 1)
     throw UserError("--frame-stride must be >= 1, got " + std::to_string(o.frame_stride));
   if (o.max_frames_per_task < 1)
     throw UserError("--max-frames must be >= 1, got " + std::to_string(o.max_frames_per_task));
-  const int g = runner.grid();
+  const int g = runners.front()->grid();
+  for (const PolicyRunner* runner : runners)
+    if (runner->grid() != g)
+      throw UserError("policy attention: the policies' head grids differ (" + std::to_string(g) + " and " +
+                      std::to_string(runner->grid()) + ")");
   LoadOptions lo;
   lo.tasks = o.tasks;
   lo.gaze_grid = g;
@@ -42,16 +48,21 @@ std::vector<GazeAttention> gaze_attention(PolicyRunner& runner, const GazeAttent
   const auto target = data.gaze_target.accessor<float, 2>();
   const auto state = data.state.accessor<float, 2>();
   const int cells = g * g;
+  const int hw = static_cast<int>(data.head.size(3)), hh = static_cast<int>(data.head.size(2));
+  const int ww = static_cast<int>(data.left.size(3)), wh = static_cast<int>(data.left.size(2));
 
-  std::map<std::string, GazeAttention> by_task;
+  // Per runner, per task in first-seen order.
+  std::vector<std::map<std::string, GazeAttention>> by_task(runners.size());
   std::vector<std::string> order;
   for (const auto& ep : data.episodes) {
-    if (!by_task.count(ep.task)) {
+    if (!by_task.front().count(ep.task)) {
       order.push_back(ep.task);
-      by_task[ep.task].task = ep.task;
+      for (auto& m : by_task) m[ep.task].task = ep.task;
     }
-    GazeAttention& r = by_task[ep.task];
-    for (std::int64_t f = ep.first; f < ep.first + ep.length && r.frames < o.max_frames_per_task; ++f) {
+    const int before = by_task.front()[ep.task].frames;
+    int scored = 0;
+    for (std::int64_t f = ep.first; f < ep.first + ep.length && before + scored < o.max_frames_per_task;
+         ++f) {
       const std::int64_t row = rows[f];
       if (row < 0) continue;
       int peak = 0;
@@ -65,47 +76,54 @@ std::vector<GazeAttention> gaze_attention(PolicyRunner& runner, const GazeAttent
       const auto left = hwc_bytes(data.left[row]);
       const auto right = hwc_bytes(data.right[row]);
       PolicyInput in;
-      const int hw = static_cast<int>(data.head.size(3)), hh = static_cast<int>(data.head.size(2));
-      const int ww = static_cast<int>(data.left.size(3)), wh = static_cast<int>(data.left.size(2));
       in.head = ConstImageView(head.data(), hw, hh, 3 * static_cast<std::ptrdiff_t>(hw));
       in.left = ConstImageView(left.data(), ww, wh, 3 * static_cast<std::ptrdiff_t>(ww));
       in.right = ConstImageView(right.data(), ww, wh, 3 * static_cast<std::ptrdiff_t>(ww));
       for (int k = 0; k < 14; ++k) in.state[static_cast<std::size_t>(k)] = state[f][k];
       in.instruction =
           data.instructions[static_cast<std::size_t>(data.frame_instruction[static_cast<std::size_t>(f)])];
-      runner.act(in);
-      const std::vector<float> a = runner.last_attention();
-      if (static_cast<int>(a.size()) != cells)
-        throw UserError("policy attention: the map has " + std::to_string(a.size()) + " cells, expected " +
-                        std::to_string(cells));
-      double overlap = 0.0, near = 0.0;
-      for (int c = 0; c < cells; ++c)
-        overlap += static_cast<double>(a[static_cast<std::size_t>(c)]) * target[f][c] / total;
       const int py = peak / g, px = peak % g;
-      int block = 0;
-      for (int y = std::max(0, py - 1); y <= std::min(g - 1, py + 1); ++y)
-        for (int x = std::max(0, px - 1); x <= std::min(g - 1, px + 1); ++x) {
-          near += a[static_cast<std::size_t>(y * g + x)];
-          ++block;
-        }
-      ++r.frames;
-      r.overlap += overlap;
-      r.near_mass += near;
-      r.near_chance += static_cast<double>(block) / cells;
+      for (std::size_t i = 0; i < runners.size(); ++i) {
+        runners[i]->act(in);
+        const std::vector<float> a = runners[i]->last_attention();
+        if (static_cast<int>(a.size()) != cells)
+          throw UserError("policy attention: the map has " + std::to_string(a.size()) + " cells, expected " +
+                          std::to_string(cells));
+        double overlap = 0.0, near = 0.0;
+        for (int c = 0; c < cells; ++c)
+          overlap += static_cast<double>(a[static_cast<std::size_t>(c)]) * target[f][c] / total;
+        int block = 0;
+        for (int y = std::max(0, py - 1); y <= std::min(g - 1, py + 1); ++y)
+          for (int x = std::max(0, px - 1); x <= std::min(g - 1, px + 1); ++x) {
+            near += a[static_cast<std::size_t>(y * g + x)];
+            ++block;
+          }
+        GazeAttention& r = by_task[i][ep.task];
+        r.overlap += overlap;
+        r.near_mass += near;
+        r.near_chance += static_cast<double>(block) / cells;
+      }
+      ++scored;
     }
+    for (auto& m : by_task) m[ep.task].frames += scored;
   }
-  std::vector<GazeAttention> out;
-  for (const auto& t : order) {
-    GazeAttention r = by_task[t];
-    if (r.frames > 0) {
-      r.overlap /= r.frames;
-      r.near_mass /= r.frames;
-      r.near_chance /= r.frames;
+  std::vector<std::vector<GazeAttention>> out(runners.size());
+  for (std::size_t i = 0; i < runners.size(); ++i)
+    for (const auto& t : order) {
+      GazeAttention r = by_task[i][t];
+      if (r.frames > 0) {
+        r.overlap /= r.frames;
+        r.near_mass /= r.frames;
+        r.near_chance /= r.frames;
+      }
+      r.overlap_chance = 1.0 / cells;
+      out[i].push_back(r);
     }
-    r.overlap_chance = 1.0 / cells;
-    out.push_back(r);
-  }
   return out;
+}
+
+std::vector<GazeAttention> gaze_attention(PolicyRunner& runner, const GazeAttentionOptions& o) {
+  return gaze_attention(std::vector<PolicyRunner*>{&runner}, o).front();
 }
 
 }  // namespace gp::policy

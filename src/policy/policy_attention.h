@@ -12,7 +12,7 @@
 //   near_mass = sum of A over the 3x3 cells around T's largest cell (clipped at the border)
 //   near_chance = those cells' share of the grid (what a uniform A puts there)
 // Reported as means over the frames, per task.
-// Thread-safety: uses `runner` (whose act() is serialised); no state of its own.
+// Thread-safety: uses the runners (whose act() is serialised); no state of its own.
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -45,5 +45,10 @@ struct GazeAttentionOptions {
 // gp::UserError for a dataset the policy cannot read (missing cameras, other image sizes, no
 // gaze) or bad options.
 std::vector<GazeAttention> gaze_attention(PolicyRunner& runner, const GazeAttentionOptions& options);
+
+// Several policies over one decoding of the dataset: result[i] is what gaze_attention(*runners[i],
+// options) returns. The policies must share one head patch grid (UserError otherwise).
+std::vector<std::vector<GazeAttention>> gaze_attention(const std::vector<PolicyRunner*>& runners,
+                                                       const GazeAttentionOptions& options);
 
 }  // namespace gp::policy

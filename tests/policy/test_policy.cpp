@@ -409,8 +409,25 @@ TEST(PolicyAttention, ScoresTheKeptFramesWithGazeAsThePolicysOwnMap) {
   EXPECT_NEAR(one[0].near_mass, block.sum().item<float>(), 1e-5);
   EXPECT_DOUBLE_EQ(one[0].near_chance, static_cast<double>(block.numel()) / 196);
 
+  // Two policies over one decoding: each gets what it gets alone (the same policy twice, so a
+  // mix-up of their sums would double the frames).
+  auto twin = PolicyRunner::load(run);
+  o.max_frames_per_task = 7;
+  const auto alone = gaze_attention(*runner, o);
+  const auto both = gaze_attention(std::vector<PolicyRunner*>{runner.get(), twin.get()}, o);
+  ASSERT_EQ(both.size(), 2u);
+  for (const auto& per_policy : both) {
+    ASSERT_EQ(per_policy.size(), alone.size());
+    EXPECT_EQ(per_policy[0].task, alone[0].task);
+    EXPECT_EQ(per_policy[0].frames, 7);
+    EXPECT_NEAR(per_policy[0].overlap, alone[0].overlap, 1e-9);
+    EXPECT_NEAR(per_policy[0].near_mass, alone[0].near_mass, 1e-9);
+    EXPECT_NEAR(per_policy[0].near_chance, alone[0].near_chance, 1e-12);
+  }
+
   o.frame_stride = 0;
   EXPECT_THROW(gaze_attention(*runner, o), UserError);
+  EXPECT_THROW(gaze_attention(std::vector<PolicyRunner*>{}, o), UserError);
   fs::remove_all(run);
 }
 
