@@ -1,5 +1,8 @@
 #include "io/video.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
@@ -248,8 +251,44 @@ int VideoDecoder::height() const { return impl_->dec->height; }
 double VideoDecoder::fps() const { return impl_->fps; }
 const std::filesystem::path& VideoDecoder::path() const { return impl_->path; }
 
+// libsvtav1's handle setup switches its calling thread to SCHED_FIFO priority 99 where it may (as
+// root), and every thread that thread starts afterwards inherits it: torch's pool, a policy
+// server's, a test's. Its own encoder threads must keep it while they run (changing them
+// mid-encode hung SVT-AV1 1.4, docs/io.md), so the calling thread's policy is put back only when
+// the last encoder opened on it has been freed. One per encoder, destroyed after the codec
+// context. An encoder freed on another thread leaves its opener as it is.
+namespace {
+class OpenerScheduling {
+ public:
+  OpenerScheduling() : opener_(pthread_self()) {
+    if (depth_++ == 0) pthread_getschedparam(opener_, &policy_, &param_);
+  }
+  ~OpenerScheduling() {
+    if (!pthread_equal(pthread_self(), opener_) || --depth_ > 0) return;
+    int now = 0;
+    sched_param current{};
+    if (pthread_getschedparam(opener_, &now, &current) == 0 &&
+        (now != policy_ || current.sched_priority != param_.sched_priority))
+      pthread_setschedparam(opener_, policy_, &param_);
+  }
+  OpenerScheduling(const OpenerScheduling&) = delete;
+  OpenerScheduling& operator=(const OpenerScheduling&) = delete;
+
+ private:
+  pthread_t opener_;
+  // The opener's policy before its first open encoder; depth: its encoders alive.
+  static thread_local int depth_;
+  static thread_local int policy_;
+  static thread_local sched_param param_;
+};
+thread_local int OpenerScheduling::depth_ = 0;
+thread_local int OpenerScheduling::policy_ = SCHED_OTHER;
+thread_local sched_param OpenerScheduling::param_{};
+}  // namespace
+
 // ---------------------------------------------------------------------------------------------
 struct VideoEncoder::Impl {
+  OpenerScheduling scheduling;  // first member: restored after `enc` is freed
   std::filesystem::path path;
   int width = 0, height = 0, fps = 0;
   std::string encoder_name;

@@ -86,6 +86,8 @@ class VideoDecoder {
 class VideoEncoder {
  public:
   // Creates `path` (parent must exist). width/height must be even for yuv420p.
+  // libsvtav1 may make the calling thread SCHED_FIFO 99 (as root); that thread's scheduling is
+  // put back when the last encoder it opened is destroyed on it (docs/io.md).
   VideoEncoder(const std::filesystem::path& path, int width, int height, int fps, VideoOptions options = {});
   ~VideoEncoder();
   VideoEncoder(const VideoEncoder&) = delete;

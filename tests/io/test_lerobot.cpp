@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <thread>
 
 #include "core/error.h"
@@ -206,6 +208,40 @@ TEST(Video, SmallFramesFallBackToLibaomAndDecodeWindow) {
   ASSERT_EQ(pts.size(), 3u);
   EXPECT_NEAR(pts[0], 0.2, 1e-6);
   EXPECT_NEAR(pts[2], 0.4, 1e-6);
+  std::filesystem::remove_all(dir);
+}
+
+// libsvtav1 switches the thread that opens an encoder to SCHED_FIFO 99 where it may (as root, as
+// in CI). That stays while any encoder opened on the thread lives (SVT-AV1 hung when it was
+// changed mid-encode) and is undone when the last one is freed, so that threads started later,
+// such as torch's pool, are not real-time. As non-root nothing changes and this checks little.
+TEST(Video, EncoderPutsItsOpenersSchedulingBack) {
+  const auto dir = testing::temp_dir("video_sched");
+  const int before = sched_getscheduler(0);
+  ASSERT_EQ(before, SCHED_OTHER);
+  int during = -1;
+  {
+    auto first = std::make_unique<VideoEncoder>(dir / "a.mp4", 64, 64, 10);
+    ASSERT_EQ(first->encoder_name(), "libsvtav1");
+    during = sched_getscheduler(0);
+    VideoEncoder second(dir / "b.mp4", 64, 64, 10);
+    for (int t = 0; t < 3; ++t) {
+      first->add_frame(testing::test_image(64, 64, t, 0).view());
+      second.add_frame(testing::test_image(64, 64, t, 1).view());
+    }
+    first->finish();
+    first.reset();
+    EXPECT_EQ(sched_getscheduler(0), during) << "changed while the second encoder lives";
+    second.add_frame(testing::test_image(64, 64, 3, 1).view());
+    second.finish();
+  }
+  if (during == SCHED_OTHER) std::printf("libsvtav1 left the scheduling alone (not root?)\n");
+  EXPECT_EQ(sched_getscheduler(0), before) << "while encoding it was " << during;
+  int later_policy = -1;
+  std::thread later([&] { later_policy = sched_getscheduler(0); });
+  later.join();
+  EXPECT_EQ(later_policy, SCHED_OTHER);
+  EXPECT_EQ(probe_video(dir / "b.mp4").frames, 4);
   std::filesystem::remove_all(dir);
 }
 }  // namespace
