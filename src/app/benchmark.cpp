@@ -249,8 +249,12 @@ struct Condition {
 };
 
 // The rollout stage's folder of a condition (also where statistics and cue quality read it).
+// Unique per condition: a per-task condition names its task (t1's and t6's vanilla differ).
 std::string rollout_stage(const Condition& c) {
-  std::string name = "rollouts-" + c.section + "-" + c.method;
+  std::string name = "rollouts-" + c.section + "-";
+  if (c.section == "per-task")
+    for (const sim::TaskId t : c.tasks) name += sim::task_key(t) + "-";
+  name += c.method;
   for (char& ch : name)
     if (ch == ' ' || ch == '|') ch = '_';
   return name;
@@ -416,6 +420,12 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
                {"aux-loss", "policy-aux-t1", ""},
                {"gaze-prompt", "policy-gaze-t1", "gaze"}})
         conditions.push_back({"swap", m + " | " + instr, p, cue, false, {TaskId::kT1}, instr});
+
+  {
+    std::set<std::string> names;
+    for (const auto& c : conditions)
+      GP_CHECK(names.insert(rollout_stage(c)).second, "two benchmark conditions share a rollout stage");
+  }
 
   // --only: the selected conditions and what they are built from.
   std::set<std::string> needed;  // stage names to run

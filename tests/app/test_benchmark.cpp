@@ -164,6 +164,25 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
   }
   fs::remove_all(part);
 
+  // Every condition of the full scale has a folder of its own (per-task t1 and t6 once shared one).
+  BenchmarkOptions full = only;
+  full.scale = "full";
+  full.out = out / "full-names";
+  try {
+    run_benchmark(full);
+    ADD_FAILURE() << "an --only that matches nothing ran";
+  } catch (const UserError& e) {
+    const std::string message = e.what();
+    std::istringstream words(message.substr(message.find("they are:") + 9));
+    std::vector<std::string> names;
+    for (std::string w; words >> w;) names.push_back(w);
+    const std::set<std::string> unique(names.begin(), names.end());
+    EXPECT_EQ(unique.size(), names.size()) << message;
+    EXPECT_EQ(names.size(), 26u) << message;
+    EXPECT_TRUE(unique.count("rollouts-per-task-t1-vanilla") && unique.count("rollouts-per-task-t6-vanilla"))
+        << message;
+  }
+
   BenchmarkOptions bad = o;
   bad.scale = "huge";
   EXPECT_THROW(run_benchmark(bad), UserError);
