@@ -1,5 +1,6 @@
 # labels: unit
-"""SIGKILL a `gazeprompt sim` and a `gazeprompt export` at three seeded random points each, then:
+"""SIGKILL a `gazeprompt sim` and a `gazeprompt export` at three seeded random points each (up to six
+tries where a run finishes before its point), then:
 no output that loads as complete (the output directory does not exist, or `info --check`
 rejects it) unless the kill came after the final rename, and then every file is there,
 a rerun into the same path succeeds, and its result equals an uninterrupted run's (the truth
@@ -26,15 +27,17 @@ def timed(cmd):
 
 
 def kill_at(cmd, seconds):
-    """Starts cmd, SIGKILLs it after `seconds`; True when it was still running then."""
+    """Starts cmd, SIGKILLs it after `seconds`; (True, None) when it was still running then, else
+    (False, how long it ran)."""
+    t0 = time.monotonic()
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         p.wait(timeout=seconds)
-        return False
+        return False, time.monotonic() - t0
     except subprocess.TimeoutExpired:
         p.send_signal(signal.SIGKILL)
         p.wait()
-        return True
+        return True, None
 
 
 def loads_as_complete(path):
@@ -50,14 +53,19 @@ def files_of(root):
 def check_kills(tmp, make_cmd, reference, compare, rng):
     full = timed(make_cmd(reference))
     killed = 0
-    for k in range(3):
+    for k in range(6):
+        if killed == 3:
+            break
         out = tmp / f"killed{k}"
         t = rng.uniform(0.1, 0.9) * full
-        if not kill_at(make_cmd(out), t):
-            # It finished before its kill point (a faster moment of the machine): a complete
-            # output, which the command refuses to overwrite, so there is nothing to rerun.
+        was_killed, ran = kill_at(make_cmd(out), t)
+        if not was_killed:
+            # It finished before its kill point (the reference ran at a slower moment of the
+            # machine, e.g. beside other tests): a complete output, which the command refuses to
+            # overwrite, so there is nothing to rerun; later points are fractions of this run.
             assert loads_as_complete(out)
             compare(reference, out)
+            full = min(full, ran)
             continue
         killed += 1
         if loads_as_complete(out):
@@ -69,9 +77,9 @@ def check_kills(tmp, make_cmd, reference, compare, rng):
         subprocess.run(make_cmd(out), check=True, capture_output=True, timeout=300)  # the rerun succeeds
         assert loads_as_complete(out)
         compare(reference, out)
-    # Each point is a fraction of an uninterrupted run, so at most a slow machine's jitter lets
-    # a run finish first; most must have been real kills.
-    assert killed >= 2, f"only {killed} of 3 runs were still running at their kill point ({full:.2f} s runs)"
+    # Each point is a fraction of the fastest uninterrupted run seen, so only a machine's jitter
+    # lets a run finish first; most of the six tries must have been real kills.
+    assert killed >= 2, f"only {killed} of the runs were still running at their kill point ({full:.2f} s runs)"
 
 
 def same_file(rel):
