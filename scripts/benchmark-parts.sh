@@ -4,8 +4,8 @@
 #   scripts/benchmark-parts.sh restore DIR   copy the repository's rollout stages into DIR
 #
 # A finished rollout stage is DIR/rollouts-*/ with a stage.json; what is kept of it is its
-# stage.json (the stage key, configuration, seconds and commit), rollouts.csv and cues.csv (when the
-# condition logs cues): what `benchmark` needs to count it as finished and to compute its
+# stage.json (the stage key, configuration, seconds and commit), rollouts.csv, closures.csv and
+# cues.csv (when the condition logs cues): what `benchmark` needs to count it as finished and to compute its
 # statistics. The repository's copies live in docs/results/benchmark-full/<stage>/. `save` never
 # overwrites a copy whose stage key differs (that would be another configuration's results);
 # `restore` never replaces a stage that DIR already has.
@@ -30,7 +30,7 @@ case "$mode" in
         exit 1
       fi
       mkdir -p "$dest"
-      for f in stage.json rollouts.csv cues.csv; do
+      for f in stage.json rollouts.csv cues.csv closures.csv; do
         [[ -f "$stage/$f" ]] && cp "$stage/$f" "$dest/$f.tmp" && mv "$dest/$f.tmp" "$dest/$f"
       done
       echo "saved $name ($(($(wc -l < "$dest/rollouts.csv") - 1)) rollouts)"

@@ -271,7 +271,7 @@ void append_csv(const fs::path& from, std::string& to) {
 }
 
 // A rollout stage as `workers` concurrent clients (BenchmarkOptions::rollout_workers): shards
-// shard-K/ of the stage folder, merged into rollouts.csv and cues.csv in shard order.
+// shard-K/ of the stage folder, merged into rollouts.csv, cues.csv and closures.csv in shard order.
 void run_sharded_rollouts(const closedloop::RolloutOptions& base, int workers) {
   const fs::path shards_json = base.out / "shards.json";
   const bool sharded_before = fs::exists(shards_json);
@@ -307,14 +307,16 @@ void run_sharded_rollouts(const closedloop::RolloutOptions& base, int workers) {
   for (auto& t : pool) t.join();
   if (failed) std::rethrow_exception(failed);
   std::vector<fs::path> csvs;
-  std::string cues;
+  std::string cues, closures;
   for (int k = 0; k < shards; ++k) {
     if (fs::exists(shard_dir(k) / "rollouts.csv")) csvs.push_back(shard_dir(k) / "rollouts.csv");
     if (fs::exists(shard_dir(k) / "cues.csv")) append_csv(shard_dir(k) / "cues.csv", cues);
+    if (fs::exists(shard_dir(k) / "closures.csv")) append_csv(shard_dir(k) / "closures.csv", closures);
   }
   fs::remove(base.out / "rollouts.csv");
   analysis::merge_rollout_csvs(csvs, base.out / "rollouts.csv");
   if (!cues.empty()) gp::write_text_atomic(base.out / "cues.csv", cues);
+  if (!closures.empty()) gp::write_text_atomic(base.out / "closures.csv", closures);
 }
 
 struct PolicySpec {

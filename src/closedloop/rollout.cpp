@@ -390,6 +390,17 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
         writer->save_episode(world.instruction());
       }
       append_row(csv, o.method, r);
+      {
+        const auto path = o.out / "closures.csv";
+        const bool fresh = !std::filesystem::exists(path);
+        std::ofstream f(path, std::ios::app);
+        if (fresh) f << "method,task,episode,arm,step,took,nearest,dxy_m,dz_m\n";
+        for (const sim::Closure& c : world.closures())
+          f << analysis::csv_field(o.method) << ',' << sim::task_key(task) << ',' << e << ',' << c.arm << ','
+            << c.step << ',' << analysis::csv_field(c.took) << ',' << analysis::csv_field(c.nearest) << ','
+            << fixed(c.dxy, 4) << ',' << fixed(c.dz, 4) << '\n';
+        if (!f) throw UserError(path.string() + ": cannot append");
+      }
       if (o.cue_log) {
         const auto cues = o.out / "cues.csv";
         const bool fresh = !std::filesystem::exists(cues);

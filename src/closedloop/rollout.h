@@ -74,6 +74,11 @@ struct RolloutOptions {
   // drew nothing or is absent), head pixels; operator_*: the simulated operator's filtered gaze
   // at that step (as for oracle_gaze). Rows are appended when the episode ends.
   bool cue_log = false;
+  // Every rollout also writes out/closures.csv, one row per gripper closure (sim::Closure):
+  //   method,task,episode,arm,step,took,nearest,dxy_m,dz_m
+  // took: the object taken ("" on nothing); nearest, dxy_m, dz_m: the candidate nearest the
+  // fingertips and the offset to its grasp point (metres; dz above it positive). Appended when
+  // the episode ends, as cues.csv.
   // Stream every frame: send an observation at every step (as a robot streaming its camera),
   // but take a new chunk only every `replan` steps; the replies in between are discarded. The
   // executed actions are those of the non-streaming client; what changes is that a proxy in

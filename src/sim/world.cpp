@@ -112,6 +112,7 @@ struct World::Impl {
   int limit_steps = 0;
   int settle_steps = 0;
   std::vector<WorldEvent> events;
+  std::vector<Closure> closures;
 
   const ObjectShape& shape(int i) const { return scene.shapes[i]; }
 
@@ -191,12 +192,20 @@ struct World::Impl {
   }
 
   void try_grasp(int arm, const ArmPose& p) {
+    Closure c;
+    c.arm = arm;
+    c.step = s.step;
     if (scene.towel && s.towel_stage < static_cast<int>(scene.towel->stages.size())) {
       const TowelStage& st = scene.towel->stages[s.towel_stage];
       const Vec3 node = scene.towel->point(st.node[arm][0], st.node[arm][1], s.towel_progress);
-      if (dist_xy(p.tip, node) < kTowelReach && p.tip.z - node.z < 0.06) {
+      c.nearest = "towel";
+      c.dxy = dist_xy(p.tip, node);
+      c.dz = p.tip.z - node.z;
+      if (c.dxy < kTowelReach && c.dz < 0.06) {
         s.towel_held[arm] = true;
         events.push_back({"grasp", arm, s.step});
+        c.took = "towel";
+        closures.push_back(c);
         return;
       }
     }
@@ -207,13 +216,21 @@ struct World::Impl {
       if (o.held_by == arm || o.lost) continue;  // held by the other arm: a handover
       const ObjectShape& sh = shape(static_cast<int>(i));
       const Vec3 grasp = o.base + Vec3{0, 0, 0.6 * sh.height};
+      const double d = dist_xy(grasp, p.tip);
+      if (c.nearest.empty() || d < c.dxy) {
+        c.nearest = sh.name;
+        c.dxy = d;
+        c.dz = p.tip.z - grasp.z;
+      }
       const double reach = o.held_by >= 0 ? kHandoverReach : reach_xy(sh);
-      if (dist_xy(grasp, p.tip) > reach || std::abs(grasp.z - p.tip.z) > 0.04) continue;
+      if (d > reach || std::abs(grasp.z - p.tip.z) > 0.04) continue;
       if (o.base.z > best_z) {
         best_z = o.base.z;
         best = static_cast<int>(i);
       }
     }
+    if (best >= 0) c.took = shape(best).name;
+    closures.push_back(c);
     if (best < 0) return;
     events.push_back({"grasp", arm, s.step});
     ObjectState& o = s.objects[best];
@@ -537,6 +554,7 @@ bool World::done() const {
 int World::time_limit_steps() const { return impl_->limit_steps; }
 const WorldState& World::world_state() const { return impl_->s; }
 const std::vector<WorldEvent>& World::events() const { return impl_->events; }
+const std::vector<Closure>& World::closures() const { return impl_->closures; }
 
 nlohmann::json World::describe() const {
   const Impl& m = *impl_;

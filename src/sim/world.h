@@ -83,6 +83,18 @@ struct WorldEvent {
   int step = 0;
 };
 
+// A gripper closing (its opening falling below the grasp threshold while it holds nothing),
+// whether or not it took anything: what a failed grasp missed, and by how much.
+struct Closure {
+  int arm = 0;
+  int step = 0;         // the frame at which the state first shows the closed gripper
+  std::string took;     // the object taken, "towel" (t4's edge node), or "" (closed on nothing)
+  std::string nearest;  // the candidate nearest the fingertips horizontally: a free object (or one
+                        // the other arm holds), or t4's current edge node ("towel"); "" if none
+  double dxy = 0.0;     // m, horizontal distance from the fingertips to its grasp point
+  double dz = 0.0;      // m, fingertips' height minus the grasp point's (positive: above it)
+};
+
 // The dynamic part of a world at one step (what a recorded frame needs to be re-rendered).
 struct WorldState {
   int step = 0;
@@ -140,6 +152,8 @@ class World {
   const WorldState& world_state() const;
   // Every grasp and release so far (closing on nothing is no event), in order.
   const std::vector<WorldEvent>& events() const;
+  // Every closure so far, in order (one per closing gripper, including those on nothing).
+  const std::vector<Closure>& closures() const;
   // Table, objects and arms of a recorded state of this world (for rendering with any camera).
   std::vector<Prim> prims(const WorldState& s) const;
   void render(const WorldState& s, FrameImages& out) const;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -113,6 +114,19 @@ TEST(ClosedLoop, ExpertSucceedsThroughTheProtocolAndTheProxy) {
     EXPECT_TRUE(r.success);
     ASSERT_TRUE(r.stage.has_value());
   }
+  // closures.csv: every closure of the expert takes what it reaches for.
+  const auto closures = analysis::parse_csv_table(slurp(out / "closures.csv"), "closures.csv");
+  ASSERT_EQ(closures.header, (std::vector<std::string>{"method", "task", "episode", "arm", "step", "took",
+                                                       "nearest", "dxy_m", "dz_m"}));
+  ASSERT_FALSE(closures.rows.empty());
+  std::set<std::string> episodes;
+  for (const auto& row : closures.rows) {
+    EXPECT_EQ(row[0], "expert");
+    EXPECT_FALSE(row[5].empty()) << row[1] << " step " << row[4];
+    EXPECT_LT(std::stod(row[7]), 0.05) << row[1] << " step " << row[4];
+    episodes.insert(row[1] + "/" + row[2]);
+  }
+  EXPECT_EQ(episodes.size(), 12u) << "every episode grasps something";
   fs::remove_all(out);
 }
 

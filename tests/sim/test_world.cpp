@@ -96,6 +96,40 @@ TEST(SimWorld, ClosingOnNothingHoldsNothing) {
   }
 }
 
+TEST(SimWorld, ClosuresSayWhatEachGraspTookOrMissedAndByHowMuch) {
+  for (TaskId task : {TaskId::kT1, TaskId::kT2, TaskId::kT3, TaskId::kT4, TaskId::kT5}) {
+    const std::uint64_t seed = episode_seed(kHeldOut, task, 2);
+    const Expert expert(task, seed);
+    for (const double lift : {0.0, 0.08}) {
+      World w(task, seed);
+      while (!w.done())
+        w.step(shifted(shifted(expert.action(w.steps()), kRightArm, {0, 0, lift}), kLeftArm, {0, 0, lift}));
+      int grasps = 0;
+      for (const WorldEvent& e : w.events()) grasps += e.type == "grasp";
+      int took = 0;
+      ASSERT_FALSE(w.closures().empty()) << task_key(task);
+      for (const Closure& c : w.closures()) {
+        const std::string where =
+            task_key(task) + " lift " + std::to_string(lift) + " step " + std::to_string(c.step);
+        took += !c.took.empty();
+        ASSERT_FALSE(c.nearest.empty()) << where;
+        if (lift == 0.0) {
+          EXPECT_FALSE(c.took.empty()) << where;
+          EXPECT_LT(c.dxy, 0.05) << where;
+          EXPECT_LT(std::abs(c.dz), 0.04) << where;
+        } else {
+          EXPECT_EQ(c.took, "") << where;
+          EXPECT_NEAR(c.dz, lift, 0.035) << where;
+        }
+      }
+      EXPECT_EQ(took, grasps) << task_key(task);
+      if (lift == 0.0) {
+        EXPECT_GT(took, 0) << task_key(task);
+      }
+    }
+  }
+}
+
 TEST(SimWorld, ABowlReleasedOffTheStackLandsOnTheTable) {
   const std::uint64_t seed = episode_seed(kHeldOut, TaskId::kT1, 0);
   const Expert expert(TaskId::kT1, seed);
