@@ -261,12 +261,17 @@ std::string rollout_stage(const Condition& c) {
 }
 
 // Appends `from`'s rows (everything after its header line) to `to`, writing the header first
-// when `to` is empty.
+// when `to` is empty; a header unlike the one already in `to` is an error naming the file.
 void append_csv(const fs::path& from, std::string& to) {
   std::ifstream in(from);
   std::string header, line;
   std::getline(in, header);
-  if (to.empty()) to = header + "\n";
+  if (to.empty()) {
+    to = header + "\n";
+  } else if (to.compare(0, to.find('\n'), header) != 0) {
+    throw UserError(from.string() + ": header '" + header + "' differs from the other shards' '" +
+                    to.substr(0, to.find('\n')) + "'");
+  }
   while (std::getline(in, line)) to += line + "\n";
 }
 

@@ -265,11 +265,7 @@ class OpenerScheduling {
   }
   ~OpenerScheduling() {
     if (!pthread_equal(pthread_self(), opener_) || --depth_ > 0) return;
-    int now = 0;
-    sched_param current{};
-    if (pthread_getschedparam(opener_, &now, &current) == 0 &&
-        (now != policy_ || current.sched_priority != param_.sched_priority))
-      pthread_setschedparam(opener_, policy_, &param_);
+    pthread_setschedparam(opener_, policy_, &param_);
   }
   OpenerScheduling(const OpenerScheduling&) = delete;
   OpenerScheduling& operator=(const OpenerScheduling&) = delete;
