@@ -16,11 +16,14 @@ namespace {
 struct Options {
   gp::policy::PolicyTrainOptions train;
   std::vector<std::string> tasks;
+  std::vector<std::string> datasets;
   bool no_progress = false;
 };
 
 int run(Options& o) {
   o.train.tasks = o.tasks;
+  o.train.dataset = o.datasets.front();
+  o.train.extra_datasets.assign(o.datasets.begin() + 1, o.datasets.end());
   o.train.progress = !o.no_progress && (o.train.progress || ::isatty(2));
   o.train.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   const auto r = gp::policy::train_policy(o.train);
@@ -38,8 +41,10 @@ const bool registered = gp::cli::register_command(
     [](CLI::App& app) {
       auto o = std::make_shared<Options>();
       auto& t = o->train;
-      app.add_option("--dataset", t.dataset,
-                     "LeRobot dataset (v3.0 or v2.1; a sim suite or an export of one)")
+      app.add_option(
+             "--dataset", o->datasets,
+             "LeRobot dataset (v3.0 or v2.1; a sim suite or an export of one); several: trained on as one "
+             "(same camera sizes and fps)")
           ->required();
       app.add_option("--out", t.out, "run directory to write")->required();
       app.add_option("--tasks", o->tasks, "train on these tasks only (t1 ... t6; default: all)");

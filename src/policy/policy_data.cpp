@@ -75,51 +75,88 @@ void decode_camera(const io::LeRobotDataset& ds, std::int64_t ep, const std::str
 }  // namespace
 
 PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions& options) {
-  const auto ds = io::LeRobotDataset::open(root);
-  const auto truth = train::read_sim_truth(root);
-  for (const char* f : {"observation.state", "action"})
-    if (!ds.has_feature(f)) throw UserError(root.string() + ": the policy needs feature '" + f + "'");
-  const auto& head = camera(ds, kHeadKey);
-  const auto& left = camera(ds, kLeftKey);
-  const auto& right = camera(ds, kRightKey);
-  if (left.width != right.width || left.height != right.height)
-    throw UserError(root.string() + ": the two wrist cameras differ in size");
+  return load_policy_data(std::vector<std::filesystem::path>{root}, options);
+}
+
+PolicyData load_policy_data(const std::vector<std::filesystem::path>& roots, const LoadOptions& options) {
+  if (roots.empty()) throw UserError("no dataset to load");
+  struct Source {
+    io::LeRobotDataset ds;
+    std::map<std::int64_t, nlohmann::json> truth;
+    bool stored_heatmap = false;
+  };
+  std::vector<Source> sources;
   const int g = options.gaze_grid;
-  const bool stored_heatmap = g > 0 && ds.has_feature("observation.gaze_heatmap") &&
-                              ds.features()["observation.gaze_heatmap"].value(
-                                  "shape", nlohmann::json::array()) == nlohmann::json::array({g * g});
-  if (g > 0 && !stored_heatmap && !ds.has_feature("observation.gaze"))
-    throw UserError(root.string() +
-                    ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
-                    std::to_string(g * g) + " values)");
+  for (const auto& root : roots) {
+    Source src{io::LeRobotDataset::open(root), train::read_sim_truth(root), false};
+    const auto& ds = src.ds;
+    for (const char* f : {"observation.state", "action"})
+      if (!ds.has_feature(f)) throw UserError(root.string() + ": the policy needs feature '" + f + "'");
+    const auto& left = camera(ds, kLeftKey);
+    const auto& right = camera(ds, kRightKey);
+    camera(ds, kHeadKey);
+    if (left.width != right.width || left.height != right.height)
+      throw UserError(root.string() + ": the two wrist cameras differ in size");
+    src.stored_heatmap = g > 0 && ds.has_feature("observation.gaze_heatmap") &&
+                         ds.features()["observation.gaze_heatmap"].value("shape", nlohmann::json::array()) ==
+                             nlohmann::json::array({g * g});
+    if (g > 0 && !src.stored_heatmap && !ds.has_feature("observation.gaze"))
+      throw UserError(root.string() +
+                      ": the aux-loss needs 'observation.gaze' (or 'observation.gaze_heatmap' with " +
+                      std::to_string(g * g) + " values)");
+    if (!sources.empty()) {
+      const auto& first = sources.front().ds;
+      for (const char* key : {kHeadKey, kLeftKey})
+        if (camera(ds, key).width != camera(first, key).width ||
+            camera(ds, key).height != camera(first, key).height)
+          throw UserError(root.string() + ": camera " + key + " differs in size from " +
+                          first.root().string() + "'s");
+      if (ds.fps() != first.fps())
+        throw UserError(root.string() + ": " + std::to_string(ds.fps()) + " fps, " + first.root().string() +
+                        " has " + std::to_string(first.fps()));
+    }
+    sources.push_back(std::move(src));
+  }
+  const auto& head = camera(sources.front().ds, kHeadKey);
+  const auto& left = camera(sources.front().ds, kLeftKey);
+  const std::string names = [&] {
+    std::string n;
+    for (const auto& r : roots) n += (n.empty() ? "" : ", ") + r.string();
+    return n;
+  }();
 
   if (options.frame_stride < 1)
     throw UserError("frame stride must be >= 1, got " + std::to_string(options.frame_stride));
   PolicyData d;
-  d.root = root;
-  d.fps = ds.fps();
+  d.root = roots.front();
+  d.fps = sources.front().ds.fps();
   d.frame_stride = options.frame_stride;
   std::int64_t total = 0, kept = 0;
   std::vector<std::int64_t> image_first;
-  for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
-    const auto& m = ds.episode(ds.episode_index_at(i));
-    PolicyEpisode e;
-    e.episode_index = m.episode_index;
-    e.instruction = m.tasks.empty() ? std::string() : m.tasks.front();
-    auto it = truth.find(m.episode_index);
-    e.task = it != truth.end() ? train::sim_truth_task(it->second) : "";
-    if (e.task.empty()) e.task = e.instruction;
-    if (!options.tasks.empty() &&
-        std::find(options.tasks.begin(), options.tasks.end(), e.task) == options.tasks.end())
-      continue;
-    e.first = total;
-    e.length = m.length;
-    total += m.length;
-    image_first.push_back(kept);
-    kept += (m.length + d.frame_stride - 1) / d.frame_stride;
-    d.episodes.push_back(e);
+  std::vector<std::size_t> source_of;
+  for (std::size_t k = 0; k < sources.size(); ++k) {
+    const auto& ds = sources[k].ds;
+    for (std::int64_t i = 0; i < ds.num_episodes(); ++i) {
+      const auto& m = ds.episode(ds.episode_index_at(i));
+      PolicyEpisode e;
+      e.source = static_cast<int>(k);
+      e.episode_index = m.episode_index;
+      e.instruction = m.tasks.empty() ? std::string() : m.tasks.front();
+      auto it = sources[k].truth.find(m.episode_index);
+      e.task = it != sources[k].truth.end() ? train::sim_truth_task(it->second) : "";
+      if (e.task.empty()) e.task = e.instruction;
+      if (!options.tasks.empty() &&
+          std::find(options.tasks.begin(), options.tasks.end(), e.task) == options.tasks.end())
+        continue;
+      e.first = total;
+      e.length = m.length;
+      total += m.length;
+      image_first.push_back(kept);
+      kept += (m.length + d.frame_stride - 1) / d.frame_stride;
+      d.episodes.push_back(e);
+    }
   }
-  if (d.episodes.empty()) throw UserError(root.string() + ": no episode of the requested tasks");
+  if (d.episodes.empty()) throw UserError(names + ": no episode of the requested tasks");
 
   const std::uint64_t image_bytes =
       static_cast<std::uint64_t>(kept) * 3 *
@@ -128,7 +165,7 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
                                   ? options.memory_limit
                                   : static_cast<std::uint64_t>(0.9 * static_cast<double>(available_memory()));
   if (limit > 0 && image_bytes > limit)
-    throw UserError(root.string() + ": the images of " + std::to_string(kept) + " frames (frame stride " +
+    throw UserError(names + ": the images of " + std::to_string(kept) + " frames (frame stride " +
                     std::to_string(d.frame_stride) + ") need " + gigabytes(image_bytes) + "; the limit is " +
                     gigabytes(limit) + (options.memory_limit > 0 ? "" : " (90% of the memory available)") +
                     ": raise the frame stride or train on fewer tasks or episodes");
@@ -136,7 +173,7 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
   const auto u8 = torch::TensorOptions().dtype(torch::kUInt8);
   d.head = torch::empty({kept, 3, head.height, head.width}, u8);
   d.left = torch::empty({kept, 3, left.height, left.width}, u8);
-  d.right = torch::empty({kept, 3, right.height, right.width}, u8);
+  d.right = torch::empty({kept, 3, left.height, left.width}, u8);
   d.image_row = torch::full({total}, -1, torch::kInt64);
   {
     auto* ir = d.image_row.data_ptr<std::int64_t>();
@@ -153,17 +190,20 @@ PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions
   std::int64_t done = 0;
   for (std::size_t i = 0; i < d.episodes.size(); ++i) {
     const auto& e = d.episodes[i];
+    const auto& ds = sources[static_cast<std::size_t>(e.source)].ds;
+    const std::string root = ds.root().string();
+    const bool stored_heatmap = sources[static_cast<std::size_t>(e.source)].stored_heatmap;
     const auto cols = ds.read_columns(e.episode_index);
     auto fill = [&](const char* name, torch::Tensor& dst) {
       const io::Column& c = cols.at(name);
       if (c.dim != 14)
-        throw UserError(root.string() + ": '" + name + "' has " + std::to_string(c.dim) +
+        throw UserError(root + ": '" + name + "' has " + std::to_string(c.dim) +
                         " values, the policy needs 14");
       auto* p = dst.data_ptr<float>() + e.first * 14;
       for (std::int64_t k = 0; k < e.length * 14; ++k) {
         const double v = c.values[static_cast<std::size_t>(k)];
         if (!std::isfinite(v))
-          throw UserError(root.string() + ": episode " + std::to_string(e.episode_index) + " '" + name +
+          throw UserError(root + ": episode " + std::to_string(e.episode_index) + " '" + name +
                           "' holds a non-finite value");
         p[k] = static_cast<float>(v);
       }

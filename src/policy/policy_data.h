@@ -35,15 +35,16 @@ inline constexpr const char* kLeftKey = "observation.images.cam_left_wrist";
 inline constexpr const char* kRightKey = "observation.images.cam_right_wrist";
 
 struct PolicyEpisode {
-  std::int64_t episode_index = 0;
-  std::string task;         // "t1".."t6" from meta/sim_truth.json, else the instruction
-  std::string instruction;  // the episode's first task string
-  std::int64_t first = 0;   // row of its first frame in PolicyData's per-frame tensors
+  int source = 0;                  // which of the loaded datasets (load_policy_data's roots)
+  std::int64_t episode_index = 0;  // in that dataset
+  std::string task;                // "t1".."t6" from meta/sim_truth.json, else the instruction
+  std::string instruction;         // the episode's first task string
+  std::int64_t first = 0;          // row of its first frame in PolicyData's per-frame tensors
   std::int64_t length = 0;
 };
 
 struct PolicyData {
-  std::filesystem::path root;
+  std::filesystem::path root;  // the first dataset
   int fps = 15;
   std::vector<PolicyEpisode> episodes;
   int frame_stride = 1;
@@ -65,6 +66,10 @@ struct LoadOptions {
 };
 
 PolicyData load_policy_data(const std::filesystem::path& root, const LoadOptions& options = {});
+// Several datasets as one (e.g. suites of several seeds): their episodes in the order given,
+// each dataset's in its own order. Camera sizes and fps must agree (gp::UserError naming the
+// dataset that differs); the memory check covers all of them together. `root` is the first.
+PolicyData load_policy_data(const std::vector<std::filesystem::path>& roots, const LoadOptions& options = {});
 
 struct NormStats {
   std::vector<float> state_mean, state_std, action_mean, action_std;  // [14] each; std >= 1e-3

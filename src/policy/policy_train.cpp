@@ -88,7 +88,9 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
     load_bar.update(done);
   };
   const auto t_load = Clock::now();
-  const PolicyData data = load_policy_data(o.dataset, lo);
+  std::vector<std::filesystem::path> roots{o.dataset};
+  roots.insert(roots.end(), o.extra_datasets.begin(), o.extra_datasets.end());
+  const PolicyData data = load_policy_data(roots, lo);
   load_bar.finish();
   result.load_seconds = since(t_load);
   cfg.head_size = static_cast<int>(data.head.size(3));
@@ -106,7 +108,9 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
   std::map<std::int64_t, std::int64_t> position_of;
   for (std::size_t i = 0; i < data.episodes.size(); ++i) {
     train::GazeEpisode g;
-    g.episode_index = data.episodes[i].episode_index;
+    // With several datasets, an episode's id in the split is (dataset << 32) + its index there.
+    g.episode_index =
+        (static_cast<std::int64_t>(data.episodes[i].source) << 32) + data.episodes[i].episode_index;
     g.task = data.episodes[i].task;
     g.length = data.episodes[i].length;
     ge.push_back(g);
@@ -205,6 +209,12 @@ PolicyTrainResult train_policy(const PolicyTrainOptions& o) {
                         {"encoder", encoder_json},
                         {"tokenizer", encoders->tokenizer_name()},
                         {"dataset", std::filesystem::absolute(o.dataset).string()},
+                        {"datasets",
+                         [&] {
+                           auto a = nlohmann::json::array();
+                           for (const auto& r : roots) a.push_back(std::filesystem::absolute(r).string());
+                           return a;
+                         }()},
                         {"tasks", o.tasks},
                         {"instructions", data.instructions},
                         {"aux_gaze_weight", o.aux_gaze_weight},

@@ -14,7 +14,7 @@
 //
 // Run directory:
 //   run.json      {"kind": "gazeprompt-policy", "config", "norm", "encoder", "dataset", "tasks",
-//                  "instructions", "aux_gaze_weight", "seed", "commit", "split", "train": {...}}
+//                  "datasets", "instructions", "aux_gaze_weight", "seed", "commit", "split", "train": {...}}
 //   model.pt      best weights; encoder/ the tiny text tower when it is the tiny one
 //   metrics.jsonl {"kind":"step","step","epoch","loss","l1"[,"kl"],"lr"} per step,
 //                 {"kind":"epoch","epoch","train_l1","val_l1","seconds"} per epoch
@@ -36,6 +36,9 @@ namespace gp::policy {
 
 struct PolicyTrainOptions {
   std::filesystem::path dataset;
+  // Trained on together with `dataset` (policy_data.h: one dataset of all their episodes); the
+  // split then names an episode (dataset << 32) + its index, dataset 0 being `dataset`.
+  std::vector<std::filesystem::path> extra_datasets;
   std::filesystem::path out;
   std::vector<std::string> tasks;  // empty: every task in the dataset
   double aux_gaze_weight = 0.0;

@@ -200,6 +200,55 @@ TEST(PolicyData, FrameStrideKeepsEveryKthFramesImages) {
   EXPECT_EQ(load_policy_data(suite(), tight).head.size(0), kept);
 }
 
+TEST(PolicyData, SeveralDatasetsLoadAsOne) {
+  const fs::path other = tmp("other");
+  sim::SuiteOptions so;
+  so.out = other;
+  so.tasks = {sim::TaskId::kT5};
+  so.episodes_per_task = 2;
+  so.seed = 6;
+  sim::write_suite(so);
+  LoadOptions lo;
+  lo.frame_stride = 2;
+  const auto a = load_policy_data(suite(), lo);
+  const auto b = load_policy_data(other, lo);
+  const auto both = load_policy_data(std::vector<fs::path>{suite(), other}, lo);
+  ASSERT_EQ(both.episodes.size(), a.episodes.size() + b.episodes.size());
+  EXPECT_EQ(both.frames(), a.frames() + b.frames());
+  EXPECT_EQ(both.head.size(0), a.head.size(0) + b.head.size(0));
+  for (std::size_t i = 0; i < both.episodes.size(); ++i) {
+    const bool second = i >= a.episodes.size();
+    const auto& e = both.episodes[i];
+    const auto& alone = second ? b : a;
+    const auto& f = alone.episodes[second ? i - a.episodes.size() : i];
+    EXPECT_EQ(e.source, second ? 1 : 0);
+    EXPECT_EQ(e.episode_index, f.episode_index);
+    EXPECT_EQ(e.task, f.task);
+    EXPECT_TRUE(
+        torch::equal(both.action.narrow(0, e.first, e.length), alone.action.narrow(0, f.first, f.length)));
+    const auto row = both.image_row[e.first + 2].item<std::int64_t>();
+    const auto alone_row = alone.image_row[f.first + 2].item<std::int64_t>();
+    EXPECT_TRUE(torch::equal(both.head[row], alone.head[alone_row])) << i;
+    EXPECT_TRUE(torch::equal(both.left[row], alone.left[alone_row])) << i;
+    EXPECT_EQ(both.instructions[static_cast<std::size_t>(
+                  both.frame_instruction[static_cast<std::size_t>(e.first)])],
+              f.instruction);
+  }
+  // Another head size is refused, naming the dataset.
+  const fs::path small_head = tmp("small_head");
+  so.out = small_head;
+  so.sim.head_size = 112;
+  sim::write_suite(so);
+  try {
+    load_policy_data(std::vector<fs::path>{suite(), small_head});
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find(small_head.string()), std::string::npos) << e.what();
+  }
+  fs::remove_all(other);
+  fs::remove_all(small_head);
+}
+
 PolicyTrainOptions small(const fs::path& out, int epochs) {
   PolicyTrainOptions o;
   o.dataset = suite();
