@@ -2,13 +2,16 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <string>
 #include <tuple>
 
+#include "analysis/closures.h"
 #include "analysis/rollouts.h"
 #include "core/error.h"
+#include "core/files.h"
 
 namespace gp::analysis {
 namespace {
@@ -184,6 +187,49 @@ TEST(Rollouts, ReadsTheRolloutCommandsFileAsItIs) {
   EXPECT_EQ(csv_field("a, b"), "\"a, b\"");
   EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
   EXPECT_EQ(csv_field("plain"), "plain");
+}
+
+TEST(Closures, SummaryCountsTakesAndMeasuresTheMisses) {
+  const auto path = std::filesystem::temp_directory_path() / "gp_closures_test.csv";
+  gp::write_text_atomic(path,
+                        "method,task,episode,arm,step,took,nearest,dxy_m,dz_m\n"
+                        "policy,t5,0,0,40,roll,roll,0.0100,0.0050\n"
+                        "policy,t5,0,0,90,,roll,0.2000,0.0600\n"
+                        "policy,t5,1,1,35,,roll,0.0300,0.0200\n"
+                        "policy,t5,2,1,35,,roll,0.1200,-0.0100\n"
+                        "policy,t6,0,0,50,,,0.0000,0.0000\n"
+                        "expert,t5,0,0,41,roll,roll,0.0050,0.0010\n");
+  const auto rows = summarize_closures(path);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].method, "policy");
+  EXPECT_EQ(rows[0].task, "t5");
+  EXPECT_EQ(rows[0].episodes, 3);
+  EXPECT_EQ(rows[0].closures, 4);
+  EXPECT_EQ(rows[0].took, 1);
+  EXPECT_EQ(rows[0].misses, 3);
+  EXPECT_DOUBLE_EQ(rows[0].median_miss_xy_cm, 12.0);
+  EXPECT_DOUBLE_EQ(rows[0].median_miss_z_cm, 2.0);
+  EXPECT_EQ(rows[0].near_misses, 1);
+  EXPECT_EQ(rows[0].far_misses, 2);
+  // A closure with nothing to reach (the ball lost) counts as a closure, not as a miss.
+  EXPECT_EQ(rows[1].task, "t6");
+  EXPECT_EQ(rows[1].closures, 1);
+  EXPECT_EQ(rows[1].misses, 0);
+  EXPECT_EQ(rows[2].method, "expert");
+  EXPECT_EQ(rows[2].took, 1);
+  EXPECT_NE(format_closures(rows).find("policy t5 4 25 3 12.0 2.0 33 67"), std::string::npos)
+      << format_closures(rows);
+  gp::write_text_atomic(
+      path, "method,task,episode,arm,step,took,nearest,dxy_m,dz_m\npolicy,t5,0,0,1,,roll,far,0\n");
+  try {
+    summarize_closures(path);
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("'dxy_m' is 'far'"), std::string::npos) << e.what();
+  }
+  gp::write_text_atomic(path, "method,task,episode\npolicy,t5,0\n");
+  EXPECT_THROW(summarize_closures(path), UserError);
+  std::filesystem::remove(path);
 }
 
 }  // namespace
