@@ -33,18 +33,22 @@ fs::path tmp(const std::string& name) {
   return d;
 }
 
+fs::path make_suite(const std::string& name, sim::TaskId task, int episodes, std::uint64_t seed,
+                    int head_size = 224) {
+  const fs::path d = tmp(name);
+  sim::SuiteOptions so;
+  so.out = d;
+  so.tasks = {task};
+  so.episodes_per_task = episodes;
+  so.seed = seed;
+  so.sim.head_size = head_size;
+  sim::write_suite(so);
+  return d;
+}
+
 // A 3-episode t6 suite (about 300 frames), made once.
 const fs::path& suite() {
-  static const fs::path dir = [] {
-    const fs::path d = tmp("suite");
-    sim::SuiteOptions so;
-    so.out = d;
-    so.tasks = {sim::TaskId::kT6};
-    so.episodes_per_task = 3;
-    so.seed = 5;
-    sim::write_suite(so);
-    return d;
-  }();
+  static const fs::path dir = make_suite("suite", sim::TaskId::kT6, 3, 5);
   return dir;
 }
 
@@ -201,13 +205,7 @@ TEST(PolicyData, FrameStrideKeepsEveryKthFramesImages) {
 }
 
 TEST(PolicyData, SeveralDatasetsLoadAsOne) {
-  const fs::path other = tmp("other");
-  sim::SuiteOptions so;
-  so.out = other;
-  so.tasks = {sim::TaskId::kT5};
-  so.episodes_per_task = 2;
-  so.seed = 6;
-  sim::write_suite(so);
+  const fs::path other = make_suite("other", sim::TaskId::kT5, 2, 6);
   LoadOptions lo;
   lo.frame_stride = 2;
   const auto a = load_policy_data(suite(), lo);
@@ -235,10 +233,7 @@ TEST(PolicyData, SeveralDatasetsLoadAsOne) {
               f.instruction);
   }
   // Another head size is refused, naming the dataset.
-  const fs::path small_head = tmp("small_head");
-  so.out = small_head;
-  so.sim.head_size = 112;
-  sim::write_suite(so);
+  const fs::path small_head = make_suite("small_head", sim::TaskId::kT5, 2, 6, 112);
   try {
     load_policy_data(std::vector<fs::path>{suite(), small_head});
     ADD_FAILURE() << "no error";
