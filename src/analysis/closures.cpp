@@ -24,11 +24,7 @@ double median(std::vector<double> v) {
 
 std::vector<ClosureRow> summarize_closures(const std::filesystem::path& csv) {
   const CsvTable t = parse_csv_table(gp::read_text_file(csv), csv.string());
-  auto column = [&](const char* name) {
-    const auto it = std::find(t.header.begin(), t.header.end(), name);
-    if (it == t.header.end()) throw UserError(csv.string() + ": no column '" + name + "'");
-    return static_cast<std::size_t>(it - t.header.begin());
-  };
+  auto column = [&](const char* name) { return csv_column(t, name, csv.string()); };
   const std::size_t cm = column("method"), ct = column("task"), ce = column("episode"),
                     ctook = column("took"), cn = column("nearest"), cx = column("dxy_m"), cz = column("dz_m");
   struct Acc {

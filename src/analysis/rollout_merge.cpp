@@ -44,11 +44,7 @@ RolloutMergeSummary merge_rollout_csvs(const std::vector<fs::path>& in, const fs
     CsvTable t = parse_csv_table(buf.str(), path.string());
     if (header.empty()) {
       header = t.header;
-      auto col = [&](const char* name) {
-        const auto it = std::find(header.begin(), header.end(), name);
-        if (it == header.end()) throw UserError(path.string() + ": no column '" + std::string(name) + "'");
-        return static_cast<std::size_t>(it - header.begin());
-      };
+      auto col = [&](const char* name) { return csv_column(t, name, path.string()); };
       method = col("method");
       task = col("task");
       episode = col("episode");

@@ -196,6 +196,12 @@ CsvTable parse_csv_table(const std::string& text, const std::string& source) {
   return t;
 }
 
+std::size_t csv_column(const CsvTable& t, const std::string& name, const std::string& source) {
+  const auto it = std::find(t.header.begin(), t.header.end(), name);
+  if (it == t.header.end()) throw UserError(source + ": no column '" + name + "'");
+  return static_cast<std::size_t>(it - t.header.begin());
+}
+
 std::string csv_field(const std::string& value) {
   const bool quote =
       value.find_first_of(",\"\n") != std::string::npos ||

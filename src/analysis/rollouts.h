@@ -50,6 +50,8 @@ struct CsvTable {
   std::vector<std::vector<std::string>> rows;
 };
 CsvTable parse_csv_table(const std::string& text, const std::string& source);
+// The index of column `name` in t.header; gp::UserError "<source>: no column '<name>'" without it.
+std::size_t csv_column(const CsvTable& t, const std::string& name, const std::string& source);
 
 // One CSV field as parse_rollouts_csv reads it back: quoted when it holds a comma, quote or
 // leading/trailing space.

@@ -158,6 +158,15 @@ void append_row(const std::filesystem::path& csv, const std::string& method, con
   if (!out) throw UserError(csv.string() + ": write failed");
 }
 
+// Appends `rows` (whole CSV lines) to `path`, writing `header` first when the file is new.
+void append_log(const std::filesystem::path& path, const std::string& header, const std::string& rows) {
+  const bool fresh = !std::filesystem::exists(path);
+  std::ofstream f(path, std::ios::app);
+  if (fresh) f << header << "\n";
+  f << rows;
+  if (!f) throw UserError(path.string() + ": cannot append");
+}
+
 }  // namespace
 
 ImageLayout parse_image_layout(const std::string& name) {
@@ -390,25 +399,17 @@ RolloutSummary run_rollouts(const RolloutOptions& o, const std::function<void(co
         writer->save_episode(world.instruction());
       }
       append_row(csv, o.method, r);
-      {
-        const auto path = o.out / "closures.csv";
-        const bool fresh = !std::filesystem::exists(path);
-        std::ofstream f(path, std::ios::app);
-        if (fresh) f << "method,task,episode,arm,step,took,nearest,dxy_m,dz_m\n";
-        for (const sim::Closure& c : world.closures())
-          f << analysis::csv_field(o.method) << ',' << sim::task_key(task) << ',' << e << ',' << c.arm << ','
-            << c.step << ',' << analysis::csv_field(c.took) << ',' << analysis::csv_field(c.nearest) << ','
-            << fixed(c.dxy, 4) << ',' << fixed(c.dz, 4) << '\n';
-        if (!f) throw UserError(path.string() + ": cannot append");
-      }
-      if (o.cue_log) {
-        const auto cues = o.out / "cues.csv";
-        const bool fresh = !std::filesystem::exists(cues);
-        std::ofstream f(cues, std::ios::app);
-        if (fresh) f << "method,task,episode,step,cue_x,cue_y,operator_x,operator_y,operator_valid\n";
-        f << cue_rows;
-        if (!f) throw UserError(cues.string() + ": cannot append");
-      }
+      std::string closure_rows;
+      for (const sim::Closure& c : world.closures())
+        closure_rows += analysis::csv_field(o.method) + "," + sim::task_key(task) + "," + std::to_string(e) +
+                        "," + std::to_string(c.arm) + "," + std::to_string(c.step) + "," +
+                        analysis::csv_field(c.took) + "," + analysis::csv_field(c.nearest) + "," +
+                        fixed(c.dxy, 4) + "," + fixed(c.dz, 4) + "\n";
+      append_log(o.out / "closures.csv", "method,task,episode,arm,step,took,nearest,dxy_m,dz_m",
+                 closure_rows);
+      if (o.cue_log)
+        append_log(o.out / "cues.csv",
+                   "method,task,episode,step,cue_x,cue_y,operator_x,operator_y,operator_valid", cue_rows);
       ++summary.run;
       if (!r.error.empty()) ++summary.errors;
       if (r.success) ++summary.successes;
