@@ -79,6 +79,7 @@ struct RolloutOptions {
   // took: the object taken ("" on nothing); nearest, dxy_m, dz_m: the candidate nearest the
   // fingertips and the offset to its grasp point (metres; dz above it positive). Appended when
   // the episode ends, as cues.csv.
+
   // Stream every frame: send an observation at every step (as a robot streaming its camera),
   // but take a new chunk only every `replan` steps; the replies in between are discarded. The
   // executed actions are those of the non-streaming client; what changes is that a proxy in
