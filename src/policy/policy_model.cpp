@@ -28,7 +28,8 @@ nlohmann::json PolicyConfig::to_json() const {
           {"state_dim", state_dim},
           {"action_dim", action_dim},
           {"text_width", text_width},
-          {"delta_joints", delta_joints}};
+          {"delta_joints", delta_joints},
+          {"film", film}};
 }
 
 PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
@@ -67,6 +68,10 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
     if (!j["delta_joints"].is_boolean()) throw UserError("policy config: 'delta_joints' must be a boolean");
     c.delta_joints = j["delta_joints"].get<bool>();
   }
+  if (j.contains("film")) {
+    if (!j["film"].is_boolean()) throw UserError("policy config: 'film' must be a boolean");
+    c.film = j["film"].get<bool>();
+  }
   if (c.head_size % (2 * c.patch) != 0)
     throw UserError("policy config: head_size " + std::to_string(c.head_size) +
                     " is not a multiple of 2 * patch (" + std::to_string(2 * c.patch) + ")");
@@ -82,6 +87,8 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
 
 namespace {
 
+constexpr int kHeadChannels = 32;  // the first head conv's output channels
+
 torch::nn::Conv2dOptions conv(int in, int out, int k, int s, int p = 0) {
   return torch::nn::Conv2dOptions(in, out, k).stride(s).padding(p);
 }
@@ -95,8 +102,8 @@ torch::Tensor scale_image(const torch::Tensor& x) {
 
 VisuomotorPolicyImpl::VisuomotorPolicyImpl(PolicyConfig c) : config_(std::move(c)) {
   const int d = config_.dim, g = config_.grid();
-  head1_ = register_module("head1", torch::nn::Conv2d(conv(3, 32, config_.patch, config_.patch)));
-  head2_ = register_module("head2", torch::nn::Conv2d(conv(32, d, 3, 2, 1)));
+  head1_ = register_module("head1", torch::nn::Conv2d(conv(3, kHeadChannels, config_.patch, config_.patch)));
+  head2_ = register_module("head2", torch::nn::Conv2d(conv(kHeadChannels, d, 3, 2, 1)));
   head3_ = register_module("head3", torch::nn::Conv2d(conv(d, d, 3, 1, 1)));
   pos_ = register_parameter("pos", torch::randn({g * g, d}) * 0.02);
   ln_tokens_ = register_module("ln_tokens", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
@@ -118,10 +125,16 @@ VisuomotorPolicyImpl::VisuomotorPolicyImpl(PolicyConfig c) : config_(std::move(c
   wr2_ = register_module("wr2", torch::nn::Conv2d(conv(16, 32, 3, 2, 1)));
   wr_fc_ = register_module("wr_fc", torch::nn::Linear(32 * wcells, config_.wrist_out));
   if (config_.keypoints > 0)
-    head_kp_ = register_module("head_kp", torch::nn::Conv2d(conv(32, config_.keypoints, 3, 1, 1)));
+    head_kp_ = register_module("head_kp", torch::nn::Conv2d(conv(kHeadChannels, config_.keypoints, 3, 1, 1)));
   if (config_.wrist_keypoints > 0) {
     wl_kp_ = register_module("wl_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
     wr_kp_ = register_module("wr_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
+  }
+  if (config_.film) {
+    film_ = register_module("film", torch::nn::Linear(d, 2 * (kHeadChannels + d)));
+    torch::NoGradGuard ng;
+    film_->weight.zero_();
+    film_->bias.zero_();
   }
   state_fc_ = register_module("state_fc", torch::nn::Linear(config_.state_dim, d));
   const int in = d + config_.spatial_out + 2 * config_.keypoints + 2 * config_.wrist_out +
@@ -136,17 +149,28 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
                                            const torch::Tensor& text, const torch::Tensor& text_mask) {
   const std::int64_t b = head.size(0);
   const int d = config_.dim, nh = config_.heads, hd = d / nh;
-  const auto x1 = F::gelu(head1_(scale_image(head)));  // [B,32,S/patch,S/patch]
-  auto x = F::gelu(head2_(x1));
-  x = F::gelu(head3_(x));                                         // [B,D,G,G]
-  auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
-  const std::int64_t n = tokens.size(1);
-
   const auto mask = text_mask.to(torch::kBool);               // [B,T]
   const auto maskf = mask.to(torch::kFloat32).unsqueeze(-1);  // [B,T,1]
   const auto denom = maskf.sum(1).clamp_min(1.0);             // [B,1]
   auto t = ln_text_(text_proj_(text));                        // [B,T,D]
   const std::int64_t nt = t.size(1);
+  auto text_pooled = (t * maskf).sum(1) / denom;  // [B,D]
+
+  auto x1 = F::gelu(head1_(scale_image(head)));  // [B,C1,S/patch,S/patch]
+  torch::Tensor film_x;                          // [B,2D] when film
+  if (film_) {
+    const auto gb = film_(text_pooled);
+    const auto g1 = gb.slice(1, 0, kHeadChannels).view({b, kHeadChannels, 1, 1});
+    const auto b1 = gb.slice(1, kHeadChannels, 2 * kHeadChannels).view({b, kHeadChannels, 1, 1});
+    x1 = x1 * (1.0 + g1) + b1;
+    film_x = gb.slice(1, 2 * kHeadChannels);
+  }
+  auto x = F::gelu(head2_(x1));
+  x = F::gelu(head3_(x));  // [B,D,G,G]
+  if (film_)
+    x = x * (1.0 + film_x.slice(1, 0, d).view({b, d, 1, 1})) + film_x.slice(1, d, 2 * d).view({b, d, 1, 1});
+  auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
+  const std::int64_t n = tokens.size(1);
   auto q = q_(t).view({b, nt, nh, hd}).transpose(1, 2);      // [B,H,T,hd]
   auto k = k_(tokens).view({b, n, nh, hd}).transpose(1, 2);  // [B,H,N,hd]
   auto v = v_(tokens).view({b, n, nh, hd}).transpose(1, 2);  // [B,H,N,hd]
@@ -155,7 +179,6 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
   auto l2v_tok = o_(torch::matmul(attn, v).transpose(1, 2).reshape({b, nt, d}));                  // [B,T,D]
   auto l2v = (l2v_tok * maskf).sum(1) / denom;                                                    // [B,D]
   auto attention = (attn.mean(1) * maskf).sum(1) / denom;                                         // [B,N]
-  auto text_pooled = (t * maskf).sum(1) / denom;                                                  // [B,D]
 
   auto spatial = F::gelu(spatial_fc_(F::gelu(spatial_(x)).flatten(1)));  // [B,spatial_out]
   const auto l1 = F::gelu(wl1_(scale_image(left)));

@@ -19,6 +19,11 @@
 //          (32) -> GELU -> flatten -> Linear (wrist_out); separate weights per wrist; with
 //          wrist_keypoints > 0 also the first conv's map -> conv 3x3 (wrist_keypoints) -> spatial
 //          softmax [B,2 wrist_keypoints]
+//   film (film true) the pooled instruction [B,D] -> Linear -> per-channel (gamma, beta) for the
+//          first head conv's map (C1) and for X before the tokens (D): map * (1 + gamma) + beta,
+//          so the instruction selects what the keypoints and the spatial path see (FiLM, Perez
+//          et al. 2018, as RT-1 conditions its image encoder); zero-initialised, so it starts as
+//          the unconditioned network
 //   state  normalised [B,14] -> Linear D
 //   trunk  concat(l2v, spatial, keypoints, wrists (+ their keypoints), state, pooled text)
 //          -> (Linear trunk, GELU) x 2
@@ -60,6 +65,8 @@ struct PolicyConfig {
   // Joint actions relative to the current state (openpi's ALOHA delta actions): the chunk's
   // arm-joint targets are action - state of the observed frame, the grippers (6, 13) absolute.
   bool delta_joints = true;
+  // Instruction-conditioned head features (FiLM, above). Off in a config without the field.
+  bool film = false;
 
   int grid() const { return head_size / (2 * patch); }
   nlohmann::json to_json() const;
@@ -92,7 +99,7 @@ class VisuomotorPolicyImpl : public torch::nn::Module {
   torch::nn::Conv2d wl1_{nullptr}, wl2_{nullptr}, wr1_{nullptr}, wr2_{nullptr};
   torch::nn::Conv2d head_kp_{nullptr}, wl_kp_{nullptr}, wr_kp_{nullptr};  // null when off
   torch::nn::Linear wl_fc_{nullptr}, wr_fc_{nullptr}, state_fc_{nullptr}, fc1_{nullptr}, fc2_{nullptr},
-      out_{nullptr};
+      out_{nullptr}, film_{nullptr};
 };
 TORCH_MODULE(VisuomotorPolicy);
 
