@@ -5,7 +5,8 @@ embedding, LayerNorm; text Linear 64->64 + LayerNorm; 4-head language-to-vision 
 q/k/v/o Linear 64->64; spatial 1x1 conv 64->16 + Linear 3136->256; head keypoints conv 3x3
 32->32 on the first conv's 28x28 map + spatial softmax; per wrist conv k8/s8 3->16, conv 3x3/s2
 16->32, Linear 1536->128, keypoints conv 3x3 16->16 + spatial softmax; state Linear 14->64;
-trunk Linear 832->512->512->140).
+FiLM Linear 64->192 from the pooled text scaling and shifting the 32-channel first head map and
+the 64-channel token map; trunk Linear 832->512->512->140).
 
 Times the same training step (forward, L1 + 0.1 KL, backward, AdamW) at the same batch and
 one act() forward on random inputs.
@@ -46,6 +47,9 @@ class Policy(nn.Module):
         self.wl_fc, self.wr_fc = nn.Linear(32 * cells, 128), nn.Linear(32 * cells, 128)
         self.head_kp = nn.Conv2d(32, KP, 3, 1, 1)
         self.wl_kp, self.wr_kp = nn.Conv2d(16, WKP, 3, 1, 1), nn.Conv2d(16, WKP, 3, 1, 1)
+        self.film = nn.Linear(D, 2 * (32 + D))
+        nn.init.zeros_(self.film.weight)
+        nn.init.zeros_(self.film.bias)
         self.state_fc = nn.Linear(14, D)
         self.fc1 = nn.Linear(D + 256 + 2 * KP + 2 * 128 + 4 * WKP + D + D, 512)
         self.fc2 = nn.Linear(512, 512)
@@ -65,22 +69,23 @@ class Policy(nn.Module):
 
     def forward(self, head, left, right, state, text, mask):
         b = head.shape[0]
-        x1 = F.gelu(self.head1(self.scale(head)))
-        x = F.gelu(self.head2(x1))
-        x = F.gelu(self.head3(x))
-        tokens = self.ln_tokens(x.flatten(2).transpose(1, 2) + self.pos)
-        n = tokens.shape[1]
         maskf = mask.float().unsqueeze(-1)
         denom = maskf.sum(1).clamp_min(1.0)
         t = self.ln_text(self.text_proj(text))
         nt, hd = t.shape[1], D // HEADS
+        pooled = (t * maskf).sum(1) / denom
+        g1, b1, g2, b2 = self.film(pooled).split([32, 32, D, D], 1)
+        x1 = F.gelu(self.head1(self.scale(head))) * (1 + g1[:, :, None, None]) + b1[:, :, None, None]
+        x = F.gelu(self.head2(x1))
+        x = F.gelu(self.head3(x)) * (1 + g2[:, :, None, None]) + b2[:, :, None, None]
+        tokens = self.ln_tokens(x.flatten(2).transpose(1, 2) + self.pos)
+        n = tokens.shape[1]
         q = self.q(t).view(b, nt, HEADS, hd).transpose(1, 2)
         k = self.k(tokens).view(b, n, HEADS, hd).transpose(1, 2)
         v = self.v(tokens).view(b, n, HEADS, hd).transpose(1, 2)
         attn = torch.softmax(q @ k.transpose(-2, -1) / hd ** 0.5, -1)
         l2v = ((self.o((attn @ v).transpose(1, 2).reshape(b, nt, D))) * maskf).sum(1) / denom
         attention = (attn.mean(1) * maskf).sum(1) / denom
-        pooled = (t * maskf).sum(1) / denom
         spatial = F.gelu(self.spatial_fc(F.gelu(self.spatial(x)).flatten(1)))
         l1, r1 = F.gelu(self.wl1(self.scale(left))), F.gelu(self.wr1(self.scale(right)))
         wl = F.gelu(self.wl_fc(F.gelu(self.wl2(l1)).flatten(1)))

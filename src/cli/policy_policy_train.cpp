@@ -68,8 +68,9 @@ const bool registered = gp::cli::register_command(
                      "spatial-softmax keypoints read out of each wrist view (0: none)")
           ->check(CLI::Range(0, 256))
           ->capture_default_str();
-      app.add_flag("--film", t.config.film,
-                   "condition the head view's features on the instruction (FiLM, docs/policy.md)");
+      app.add_flag("--film,!--no-film", t.config.film,
+                   "condition the head view's features on the instruction (FiLM, docs/policy.md; the "
+                   "default); --no-film: the network before it");
       app.add_option("--augment-shift", t.augment_shift,
                      "random-shift augmentation of training images, px per axis (0: off)")
           ->check(CLI::Range(0, 32))

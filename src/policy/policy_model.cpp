@@ -54,9 +54,10 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   get("spatial_channels", c.spatial_channels);
   get("spatial_out", c.spatial_out);
   get("wrist_out", c.wrist_out);
-  // Absent in a run.json written before the keypoint readouts existed: that network had none.
+  // Absent in a run.json written before the keypoint readouts or FiLM existed: that network had none.
   c.keypoints = 0;
   c.wrist_keypoints = 0;
+  c.film = false;
   get("keypoints", c.keypoints, 0);
   get("wrist_keypoints", c.wrist_keypoints, 0);
   get("trunk", c.trunk);

@@ -65,8 +65,9 @@ struct PolicyConfig {
   // Joint actions relative to the current state (openpi's ALOHA delta actions): the chunk's
   // arm-joint targets are action - state of the observed frame, the grippers (6, 13) absolute.
   bool delta_joints = true;
-  // Instruction-conditioned head features (FiLM, above). Off in a config without the field.
-  bool film = false;
+  // Instruction-conditioned head features (FiLM, above). A config without the field (runs
+  // written before it existed) reads as false.
+  bool film = true;
 
   int grid() const { return head_size / (2 * patch); }
   nlohmann::json to_json() const;

@@ -79,9 +79,14 @@ TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
   VisuomotorPolicy m(c);
   std::int64_t n = 0;
   for (const auto& p : m->parameters()) n += p.numel();
-  EXPECT_EQ(n, 2084060);
-  // Without the keypoint readouts (a run.json written before they existed): the earlier network.
-  auto legacy_json = c.to_json();
+  EXPECT_EQ(n, 2096540);
+  // Without the FiLM field (a run.json written before it existed): that network, unconditioned.
+  auto before_film = c.to_json();
+  before_film.erase("film");
+  EXPECT_FALSE(PolicyConfig::from_json(before_film).film);
+  EXPECT_EQ(VisuomotorPolicy(PolicyConfig::from_json(before_film))->parameter_count(), 2084060);
+  // Without the keypoint readouts either (a run.json written before them): the earliest network.
+  auto legacy_json = before_film;
   legacy_json.erase("keypoints");
   legacy_json.erase("wrist_keypoints");
   const auto legacy = PolicyConfig::from_json(legacy_json);
@@ -97,6 +102,7 @@ TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
 TEST(PolicyModel, FilmStartsAsTheUnconditionedNetworkAndThenConditionsOnTheInstruction) {
   PolicyConfig c;
   c.text_width = 32;
+  c.film = false;
   torch::manual_seed(0);
   VisuomotorPolicy plain(c);
   c.film = true;
