@@ -157,19 +157,16 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
   const std::int64_t nt = t.size(1);
   auto text_pooled = (t * maskf).sum(1) / denom;  // [B,D]
 
-  auto x1 = F::gelu(head1_(scale_image(head)));  // [B,C1,S/patch,S/patch]
-  torch::Tensor film_x;                          // [B,2D] when film
-  if (film_) {
-    const auto gb = film_(text_pooled);
-    const auto g1 = gb.slice(1, 0, kHeadChannels).view({b, kHeadChannels, 1, 1});
-    const auto b1 = gb.slice(1, kHeadChannels, 2 * kHeadChannels).view({b, kHeadChannels, 1, 1});
-    x1 = x1 * (1.0 + g1) + b1;
-    film_x = gb.slice(1, 2 * kHeadChannels);
-  }
+  // FiLM's (gamma1, beta1, gamma2, beta2) [B,C1|C1|D|D]; map * (1 + gamma) + beta per channel.
+  const auto film = film_ ? film_(text_pooled).split_with_sizes({kHeadChannels, kHeadChannels, d, d}, 1)
+                          : std::vector<torch::Tensor>{};
+  const auto modulate = [&](const torch::Tensor& map, std::size_t i) {
+    if (film.empty()) return map;
+    return map * (1.0 + film[i].unsqueeze(-1).unsqueeze(-1)) + film[i + 1].unsqueeze(-1).unsqueeze(-1);
+  };
+  const auto x1 = modulate(F::gelu(head1_(scale_image(head))), 0);  // [B,C1,S/patch,S/patch]
   auto x = F::gelu(head2_(x1));
-  x = F::gelu(head3_(x));  // [B,D,G,G]
-  if (film_)
-    x = x * (1.0 + film_x.slice(1, 0, d).view({b, d, 1, 1})) + film_x.slice(1, d, 2 * d).view({b, d, 1, 1});
+  x = modulate(F::gelu(head3_(x)), 2);                            // [B,D,G,G]
   auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
   const std::int64_t n = tokens.size(1);
   auto q = q_(t).view({b, nt, nh, hd}).transpose(1, 2);      // [B,H,T,hd]
