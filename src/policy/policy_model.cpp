@@ -11,25 +11,44 @@ namespace gp::policy {
 namespace F = torch::nn::functional;
 
 nlohmann::json PolicyConfig::to_json() const {
-  return {{"head_size", head_size},
-          {"wrist_width", wrist_width},
-          {"wrist_height", wrist_height},
-          {"patch", patch},
-          {"wrist_patch", wrist_patch},
-          {"dim", dim},
-          {"heads", heads},
-          {"spatial_channels", spatial_channels},
-          {"spatial_out", spatial_out},
-          {"wrist_out", wrist_out},
-          {"keypoints", keypoints},
-          {"wrist_keypoints", wrist_keypoints},
-          {"trunk", trunk},
-          {"horizon", horizon},
-          {"state_dim", state_dim},
-          {"action_dim", action_dim},
-          {"text_width", text_width},
-          {"delta_joints", delta_joints},
-          {"film", film}};
+  return {
+      {"head_size", head_size},
+      {"wrist_width", wrist_width},
+      {"wrist_height", wrist_height},
+      {"patch", patch},
+      {"wrist_patch", wrist_patch},
+      {"dim", dim},
+      {"heads", heads},
+      {"spatial_channels", spatial_channels},
+      {"spatial_out", spatial_out},
+      {"wrist_out", wrist_out},
+      {"keypoints", keypoints},
+      {"wrist_keypoints", wrist_keypoints},
+      {"trunk", trunk},
+      {"horizon", horizon},
+      {"state_dim", state_dim},
+      {"action_dim", action_dim},
+      {"text_width", text_width},
+      {"delta_joints", delta_joints},
+      {"film", film == Film::tokens ? nlohmann::json(film_name(film)) : nlohmann::json(film == Film::both)}};
+}
+
+const char* film_name(PolicyConfig::Film film) {
+  switch (film) {
+    case PolicyConfig::Film::none:
+      return "none";
+    case PolicyConfig::Film::both:
+      return "both";
+    case PolicyConfig::Film::tokens:
+      return "tokens";
+  }
+  return "none";
+}
+
+PolicyConfig::Film film_from_name(const std::string& name) {
+  for (auto f : {PolicyConfig::Film::none, PolicyConfig::Film::both, PolicyConfig::Film::tokens})
+    if (name == film_name(f)) return f;
+  throw UserError("policy config: 'film' must be none, both or tokens, got '" + name + "'");
 }
 
 PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
@@ -57,7 +76,7 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
   // Absent in a run.json written before the keypoint readouts or FiLM existed: that network had none.
   c.keypoints = 0;
   c.wrist_keypoints = 0;
-  c.film = false;
+  c.film = Film::none;
   get("keypoints", c.keypoints, 0);
   get("wrist_keypoints", c.wrist_keypoints, 0);
   get("trunk", c.trunk);
@@ -70,8 +89,13 @@ PolicyConfig PolicyConfig::from_json(const nlohmann::json& j) {
     c.delta_joints = j["delta_joints"].get<bool>();
   }
   if (j.contains("film")) {
-    if (!j["film"].is_boolean()) throw UserError("policy config: 'film' must be a boolean");
-    c.film = j["film"].get<bool>();
+    const auto& f = j["film"];
+    if (f.is_boolean())
+      c.film = f.get<bool>() ? Film::both : Film::none;
+    else if (f.is_string())
+      c.film = film_from_name(f.get<std::string>());
+    else
+      throw UserError("policy config: 'film' must be a boolean or a string");
   }
   if (c.head_size % (2 * c.patch) != 0)
     throw UserError("policy config: head_size " + std::to_string(c.head_size) +
@@ -131,8 +155,9 @@ VisuomotorPolicyImpl::VisuomotorPolicyImpl(PolicyConfig c) : config_(std::move(c
     wl_kp_ = register_module("wl_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
     wr_kp_ = register_module("wr_kp", torch::nn::Conv2d(conv(16, config_.wrist_keypoints, 3, 1, 1)));
   }
-  if (config_.film) {
-    film_ = register_module("film", torch::nn::Linear(d, 2 * (kHeadChannels + d)));
+  if (config_.film != PolicyConfig::Film::none) {
+    const int modulated = (config_.film == PolicyConfig::Film::both ? kHeadChannels : 0) + d;
+    film_ = register_module("film", torch::nn::Linear(d, 2 * modulated));
     torch::NoGradGuard ng;
     film_->weight.zero_();
     film_->bias.zero_();
@@ -157,16 +182,20 @@ PolicyOutput VisuomotorPolicyImpl::forward(const torch::Tensor& head, const torc
   const std::int64_t nt = t.size(1);
   auto text_pooled = (t * maskf).sum(1) / denom;  // [B,D]
 
-  // FiLM's (gamma1, beta1, gamma2, beta2) [B,C1|C1|D|D]; map * (1 + gamma) + beta per channel.
-  const auto film = film_ ? film_(text_pooled).split_with_sizes({kHeadChannels, kHeadChannels, d, d}, 1)
-                          : std::vector<torch::Tensor>{};
+  // FiLM's (gamma, beta) pairs, [B,C1|C1|D|D] (both) or [B,D|D] (tokens); map * (1 + gamma) + beta
+  // per channel.
+  const bool film_first = config_.film == PolicyConfig::Film::both;
+  const auto film = !film_ ? std::vector<torch::Tensor>{}
+                    : film_first
+                        ? film_(text_pooled).split_with_sizes({kHeadChannels, kHeadChannels, d, d}, 1)
+                        : film_(text_pooled).split_with_sizes({d, d}, 1);
   const auto modulate = [&](const torch::Tensor& map, std::size_t i) {
-    if (film.empty()) return map;
     return map * (1.0 + film[i].unsqueeze(-1).unsqueeze(-1)) + film[i + 1].unsqueeze(-1).unsqueeze(-1);
   };
-  const auto x1 = modulate(F::gelu(head1_(scale_image(head))), 0);  // [B,C1,S/patch,S/patch]
-  auto x = F::gelu(head2_(x1));
-  x = modulate(F::gelu(head3_(x)), 2);                            // [B,D,G,G]
+  auto x1 = F::gelu(head1_(scale_image(head)));  // [B,C1,S/patch,S/patch]
+  if (film_first) x1 = modulate(x1, 0);
+  auto x = F::gelu(head3_(F::gelu(head2_(x1))));  // [B,D,G,G]
+  if (film_) x = modulate(x, film_first ? 2 : 0);
   auto tokens = ln_tokens_(x.flatten(2).transpose(1, 2) + pos_);  // [B,G*G,D]
   const std::int64_t n = tokens.size(1);
   auto q = q_(t).view({b, nt, nh, hd}).transpose(1, 2);      // [B,H,T,hd]

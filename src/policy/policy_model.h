@@ -19,11 +19,12 @@
 //          (32) -> GELU -> flatten -> Linear (wrist_out); separate weights per wrist; with
 //          wrist_keypoints > 0 also the first conv's map -> conv 3x3 (wrist_keypoints) -> spatial
 //          softmax [B,2 wrist_keypoints]
-//   film (film true) the pooled instruction [B,D] -> Linear -> per-channel (gamma, beta) for the
+//   film (film both) the pooled instruction [B,D] -> Linear -> per-channel (gamma, beta) for the
 //          first head conv's map (C1) and for X before the tokens (D): map * (1 + gamma) + beta,
 //          so the instruction selects what the keypoints and the spatial path see (FiLM, Perez
 //          et al. 2018, as RT-1 conditions its image encoder); zero-initialised, so it starts as
-//          the unconditioned network
+//          the unconditioned network. film tokens: X only (Linear D -> 2D); the first map, and so
+//          the keypoints, stay the same for every instruction
 //   state  normalised [B,14] -> Linear D
 //   trunk  concat(l2v, spatial, keypoints, wrists (+ their keypoints), state, pooled text)
 //          -> (Linear trunk, GELU) x 2
@@ -38,6 +39,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace gp::policy {
 
@@ -65,15 +67,21 @@ struct PolicyConfig {
   // Joint actions relative to the current state (openpi's ALOHA delta actions): the chunk's
   // arm-joint targets are action - state of the observed frame, the grippers (6, 13) absolute.
   bool delta_joints = true;
-  // Instruction-conditioned head features (FiLM, above). A config without the field (runs
-  // written before it existed) reads as false.
-  bool film = true;
+  // Instruction-conditioned head features (FiLM, above): which head maps it modulates. In JSON
+  // "film" is true (both), false (none) or "tokens"; a config without the field (runs written
+  // before it existed) reads as none.
+  enum class Film { none, both, tokens };
+  Film film = Film::both;
 
   int grid() const { return head_size / (2 * patch); }
   nlohmann::json to_json() const;
   // Missing fields keep their defaults; non-positive or inconsistent sizes throw gp::UserError.
   static PolicyConfig from_json(const nlohmann::json& j);
 };
+
+// "none", "both", "tokens"; film_from_name throws gp::UserError naming any other value.
+const char* film_name(PolicyConfig::Film film);
+PolicyConfig::Film film_from_name(const std::string& name);
 
 struct PolicyOutput {
   torch::Tensor actions;    // [B,horizon,action_dim], normalised

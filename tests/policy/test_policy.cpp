@@ -83,7 +83,7 @@ TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
   // Without the FiLM field (a run.json written before it existed): that network, unconditioned.
   auto before_film = c.to_json();
   before_film.erase("film");
-  EXPECT_FALSE(PolicyConfig::from_json(before_film).film);
+  EXPECT_EQ(PolicyConfig::from_json(before_film).film, PolicyConfig::Film::none);
   EXPECT_EQ(VisuomotorPolicy(PolicyConfig::from_json(before_film))->parameter_count(), 2084060);
   // Without the keypoint readouts either (a run.json written before them): the earliest network.
   auto legacy_json = before_film;
@@ -96,50 +96,59 @@ TEST(PolicyModel, DefaultPolicyHasTheDocumentedParameterCount) {
   EXPECT_THROW(PolicyConfig::from_json({{"keypoints", -1}}), UserError);
 }
 
-// FiLM (config.film): zero-initialised, the network computes what the unconditioned one with the
-// same weights does; once its weights move, two instructions give the same images different
-// head features, so different actions.
+// FiLM (config.film, both maps or the token map only): zero-initialised, the network computes what
+// the unconditioned one with the same weights does; once its weights move, two instructions give
+// the same images different head features, so different actions.
 TEST(PolicyModel, FilmStartsAsTheUnconditionedNetworkAndThenConditionsOnTheInstruction) {
-  PolicyConfig c;
-  c.text_width = 32;
-  c.film = false;
-  torch::manual_seed(0);
-  VisuomotorPolicy plain(c);
-  c.film = true;
-  VisuomotorPolicy film(c);
-  EXPECT_EQ(film->parameter_count() - plain->parameter_count(), 64 * 2 * (32 + 64) + 2 * (32 + 64));
-  EXPECT_TRUE(PolicyConfig::from_json(c.to_json()).film);
-  EXPECT_FALSE(PolicyConfig::from_json(plain->config().to_json()).film);
+  using Film = PolicyConfig::Film;
+  EXPECT_EQ(PolicyConfig::from_json({{"film", true}}).film, Film::both);
+  EXPECT_EQ(PolicyConfig::from_json({{"film", false}}).film, Film::none);
+  EXPECT_EQ(PolicyConfig::from_json({{"film", "tokens"}}).film, Film::tokens);
   EXPECT_THROW(PolicyConfig::from_json({{"film", 1}}), UserError);
-  {
+  EXPECT_THROW(PolicyConfig::from_json({{"film", "keypoints"}}), UserError);
+  for (const auto mode : {Film::both, Film::tokens}) {
+    SCOPED_TRACE(film_name(mode));
+    PolicyConfig c;
+    c.text_width = 32;
+    c.film = Film::none;
+    torch::manual_seed(0);
+    VisuomotorPolicy plain(c);
+    c.film = mode;
+    VisuomotorPolicy film(c);
+    const int modulated = (mode == Film::both ? 32 : 0) + 64;
+    EXPECT_EQ(film->parameter_count() - plain->parameter_count(), 64 * 2 * modulated + 2 * modulated);
+    EXPECT_EQ(PolicyConfig::from_json(c.to_json()).film, mode);
+    EXPECT_EQ(PolicyConfig::from_json(plain->config().to_json()).film, Film::none);
+    {
+      torch::NoGradGuard ng;
+      const auto from = plain->named_parameters();
+      for (auto& p : film->named_parameters())
+        if (from.contains(p.key())) p.value().copy_(from[p.key()]);
+    }
+    plain->eval();
+    film->eval();
+    torch::manual_seed(1);
+    const int b = 2;
+    const auto head = torch::randint(0, 256, {1, 3, 224, 224}, torch::kUInt8).expand({b, 3, 224, 224});
+    const auto left = torch::randint(0, 256, {1, 3, 96, 128}, torch::kUInt8).expand({b, 3, 96, 128});
+    const auto right = torch::randint(0, 256, {1, 3, 96, 128}, torch::kUInt8).expand({b, 3, 96, 128});
+    const auto state = torch::randn({1, 14}).expand({b, 14});
+    const auto text = torch::randn({b, 5, 32});  // two instructions
+    const auto mask = torch::ones({b, 5}, torch::kBool);
     torch::NoGradGuard ng;
-    const auto from = plain->named_parameters();
+    const auto a_plain = plain->forward(head, left, right, state, text, mask).actions;
+    EXPECT_TRUE(
+        torch::allclose(film->forward(head, left, right, state, text, mask).actions, a_plain, 1e-5, 1e-6));
     for (auto& p : film->named_parameters())
-      if (from.contains(p.key())) p.value().copy_(from[p.key()]);
+      if (p.key().rfind("film.", 0) == 0) p.value().normal_(0.0, 0.5);
+    const auto a_film = film->forward(head, left, right, state, text, mask).actions;
+    EXPECT_GT((a_film - a_plain).abs().max().item<double>(), 1e-3);
+    // Only the instruction differs between the two rows; the unconditioned network's difference
+    // comes through the attention and the pooled text alone, FiLM adds the head features'.
+    const double d_plain = (a_plain[0] - a_plain[1]).abs().mean().item<double>();
+    const double d_film = (a_film[0] - a_film[1]).abs().mean().item<double>();
+    EXPECT_GT(d_film, d_plain);
   }
-  plain->eval();
-  film->eval();
-  torch::manual_seed(1);
-  const int b = 2;
-  const auto head = torch::randint(0, 256, {1, 3, 224, 224}, torch::kUInt8).expand({b, 3, 224, 224});
-  const auto left = torch::randint(0, 256, {1, 3, 96, 128}, torch::kUInt8).expand({b, 3, 96, 128});
-  const auto right = torch::randint(0, 256, {1, 3, 96, 128}, torch::kUInt8).expand({b, 3, 96, 128});
-  const auto state = torch::randn({1, 14}).expand({b, 14});
-  const auto text = torch::randn({b, 5, 32});  // two instructions
-  const auto mask = torch::ones({b, 5}, torch::kBool);
-  torch::NoGradGuard ng;
-  const auto a_plain = plain->forward(head, left, right, state, text, mask).actions;
-  EXPECT_TRUE(
-      torch::allclose(film->forward(head, left, right, state, text, mask).actions, a_plain, 1e-5, 1e-6));
-  for (auto& p : film->named_parameters())
-    if (p.key().rfind("film.", 0) == 0) p.value().normal_(0.0, 0.5);
-  const auto a_film = film->forward(head, left, right, state, text, mask).actions;
-  EXPECT_GT((a_film - a_plain).abs().max().item<double>(), 1e-3);
-  // Only the instruction differs between the two rows; the unconditioned network's difference
-  // comes through the attention and the pooled text alone, FiLM adds the head features'.
-  const double d_plain = (a_plain[0] - a_plain[1]).abs().mean().item<double>();
-  const double d_film = (a_film[0] - a_film[1]).abs().mean().item<double>();
-  EXPECT_GT(d_film, d_plain);
 }
 
 TEST(PolicyModel, SpatialSoftmaxIsEachChannelsExpectedCellCentre) {
