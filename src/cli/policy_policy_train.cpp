@@ -24,8 +24,6 @@ struct Options {
 
 int run(Options& o) {
   o.train.tasks = o.tasks;
-  if (o.no_film && o.film != "both" && o.film != "none")
-    throw gp::UserError("policy-train: --no-film contradicts --film " + o.film);
   o.train.config.film = o.no_film ? gp::policy::PolicyConfig::Film::none : gp::policy::film_from_name(o.film);
   o.train.dataset = o.datasets.front();
   o.train.extra_datasets.assign(o.datasets.begin() + 1, o.datasets.end());
@@ -73,12 +71,13 @@ const bool registered = gp::cli::register_command(
                      "spatial-softmax keypoints read out of each wrist view (0: none)")
           ->check(CLI::Range(0, 256))
           ->capture_default_str();
-      app.add_option("--film", o->film,
-                     "condition the head view's features on the instruction (FiLM, docs/policy.md): both "
-                     "(the first conv's map and the token map), tokens (the token map only) or none")
-          ->check(CLI::IsMember({"none", "both", "tokens"}))
-          ->capture_default_str();
-      app.add_flag("--no-film", o->no_film, "same as --film none: the network before FiLM");
+      auto* film =
+          app.add_option("--film", o->film,
+                         "condition the head view's features on the instruction (FiLM, docs/policy.md): both "
+                         "(the first conv's map and the token map), tokens (the token map only) or none")
+              ->check(CLI::IsMember({"none", "both", "tokens"}))
+              ->capture_default_str();
+      app.add_flag("--no-film", o->no_film, "same as --film none: the network before FiLM")->excludes(film);
       app.add_option("--augment-shift", t.augment_shift,
                      "random-shift augmentation of training images, px per axis (0: off)")
           ->check(CLI::Range(0, 32))
