@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 
@@ -116,6 +117,44 @@ Counts pooled(std::span<const Counts> parts) {
     out.n += c.n;
   }
   return out;
+}
+
+MannWhitney mann_whitney(std::span<const double> a, std::span<const double> b) {
+  if (a.empty() || b.empty()) {
+    throw UserError("mann_whitney: empty sample (" + std::to_string(a.size()) + " and " +
+                    std::to_string(b.size()) + " values)");
+  }
+  struct Value {
+    double x;
+    bool in_a;
+  };
+  std::vector<Value> all;
+  all.reserve(a.size() + b.size());
+  for (const double x : a) all.push_back({x, true});
+  for (const double x : b) all.push_back({x, false});
+  for (const Value& v : all)
+    if (!std::isfinite(v.x)) throw UserError("mann_whitney: non-finite value " + std::to_string(v.x));
+  std::sort(all.begin(), all.end(), [](const Value& l, const Value& r) { return l.x < r.x; });
+  const double n1 = static_cast<double>(a.size()), n2 = static_cast<double>(b.size()), n = n1 + n2;
+  double rank_sum_a = 0.0, tie_term = 0.0;
+  for (std::size_t i = 0; i < all.size();) {
+    std::size_t j = i;
+    while (j < all.size() && all[j].x == all[i].x) ++j;
+    const double mid_rank = 0.5 * static_cast<double>(i + 1 + j);
+    for (std::size_t k = i; k < j; ++k)
+      if (all[k].in_a) rank_sum_a += mid_rank;
+    const double t = static_cast<double>(j - i);
+    tie_term += t * t * t - t;
+    i = j;
+  }
+  MannWhitney r;
+  r.u = rank_sum_a - n1 * (n1 + 1.0) / 2.0;
+  r.auc = r.u / (n1 * n2);
+  const double variance = n1 * n2 / 12.0 * ((n + 1.0) - tie_term / (n * (n - 1.0)));
+  if (!(variance > 0.0)) return r;
+  const double z = (std::max(r.u, n1 * n2 - r.u) - n1 * n2 / 2.0 - 0.5) / std::sqrt(variance);
+  r.p_two_sided = std::min(1.0, std::erfc(z / std::sqrt(2.0)));
+  return r;
 }
 
 double js_divergence(std::span<const double> p, std::span<const double> q, LogBase base) {

@@ -1,7 +1,8 @@
 #pragma once
 // Statistics used by the paper's evaluation (sec:result, app:robustness): binomial success
 // rates with Wilson score intervals, the two-sided Fisher exact test on a 2x2 table, the
-// headroom-normalised gain, and the Jensen-Shannon divergence of two (attention) maps.
+// headroom-normalised gain, the Jensen-Shannon divergence of two (attention) maps, and the
+// Mann-Whitney U test of two samples (analysis/cues.h sets cue error against success).
 //
 // Units: rates and interval bounds are proportions in [0, 1] (multiply by 100 for percent).
 // All functions are pure and thread-safe. Bad arguments (negative counts, successes > n,
@@ -63,5 +64,18 @@ enum class LogBase {
 // by default). The paper does not state its base; kNatural is this project's default.
 double js_divergence(std::span<const double> p, std::span<const double> q, LogBase base = LogBase::kNatural);
 double js_divergence(std::span<const float> p, std::span<const float> q, LogBase base = LogBase::kNatural);
+
+// Mann-Whitney U test of samples a and b (no distribution assumed): u counts the pairs (x in a,
+// y in b) with x > y, ties a half; auc = u / (|a| |b|), the probability that a value of a exceeds
+// one of b. p: two-sided, normal approximation with the tie correction and a continuity
+// correction of 1/2 (scipy.stats.mannwhitneyu(a, b, method="asymptotic"), its default
+// use_continuity=True); 1 when every value is tied. An empty sample or a non-finite value
+// throws gp::UserError.
+struct MannWhitney {
+  double u = 0.0;
+  double auc = 0.5;
+  double p_two_sided = 1.0;
+};
+MannWhitney mann_whitney(std::span<const double> a, std::span<const double> b);
 
 }  // namespace gp::stats

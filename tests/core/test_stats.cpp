@@ -126,5 +126,31 @@ TEST(JensenShannon, RejectsBadMaps) {
   EXPECT_THROW(js_divergence(zero, p), UserError);
 }
 
+TEST(MannWhitney, MatchesScipyAsymptotic) {
+  // scipy.stats.mannwhitneyu(a, b, method="asymptotic") (scipy 1.16): statistic, pvalue.
+  const std::vector<double> a = {3.1, 1.2, 5.5, 2.2, 2.2, 7.0, 4.4}, b = {1.0, 2.2, 0.5, 0.7, 3.0};
+  const MannWhitney r = mann_whitney(a, b);
+  EXPECT_DOUBLE_EQ(r.u, 30.0);
+  EXPECT_NEAR(r.auc, 30.0 / 35.0, 1e-15);
+  EXPECT_NEAR(r.p_two_sided, 0.04969643417982582, 1e-12);
+  const MannWhitney swapped = mann_whitney(b, a);
+  EXPECT_DOUBLE_EQ(swapped.u, 5.0);
+  EXPECT_NEAR(swapped.p_two_sided, r.p_two_sided, 1e-15);
+  const std::vector<double> low = {1.0, 2.0, 3.0}, high = {4.0, 5.0, 6.0, 7.0};
+  const MannWhitney s = mann_whitney(low, high);
+  EXPECT_DOUBLE_EQ(s.auc, 0.0);
+  EXPECT_NEAR(s.p_two_sided, 0.05182992721790968, 1e-12);
+}
+
+TEST(MannWhitney, AllTiedAndBadInput) {
+  const std::vector<double> same = {2.0, 2.0, 2.0}, empty;
+  const MannWhitney r = mann_whitney(same, same);
+  EXPECT_DOUBLE_EQ(r.auc, 0.5);
+  EXPECT_DOUBLE_EQ(r.p_two_sided, 1.0);
+  EXPECT_THROW(mann_whitney(same, empty), UserError);
+  const std::vector<double> bad = {1.0, std::nan("")};
+  EXPECT_THROW(mann_whitney(bad, same), UserError);
+}
+
 }  // namespace
 }  // namespace gp::stats
