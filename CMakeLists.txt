@@ -14,8 +14,11 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 # ccache (scripts/setup.sh installs it; cache under the machine-level cache dir) makes CI's
 # fresh clone cheap to rebuild on a machine that built the project before.
 find_program(GP_CCACHE ccache)
+# The sloppiness lets ccache cache the units that use the libtorch precompiled header
+# (cmake/TorchPch.cmake; ccache's manual, "Precompiled headers").
 if(GP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${GP_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
+    CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime ${GP_CCACHE})
 endif()
 
 option(GP_WERROR "Treat warnings as errors" OFF)
@@ -28,6 +31,7 @@ set(GP_VENV_DATATROVE "" CACHE PATH "Python environment with datatrove made by s
 include(cmake/Warnings.cmake)
 include(cmake/Dependencies.cmake)
 include(cmake/Version.cmake)
+include(cmake/TorchPch.cmake)
 
 if(GP_BUILD_TESTS)
   enable_testing()
@@ -50,3 +54,5 @@ add_subdirectory(fuzz)
 if(GP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+# Last: it looks at every target defined above.
+gp_torch_pch_apply()

@@ -1,0 +1,1 @@
+// The translation unit that builds the libtorch precompiled header (cmake/TorchPch.cmake).
