@@ -9,19 +9,9 @@
 #include "analysis/rollouts.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/stats.h"
 
 namespace gp::analysis {
-namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-}  // namespace
-
 std::vector<ClosureRow> summarize_closures(const std::filesystem::path& csv) {
   const CsvTable t = parse_csv_table(gp::read_text_file(csv), csv.string());
   auto column = [&](const char* name) { return csv_column(t, name, csv.string()); };
@@ -36,16 +26,6 @@ std::vector<ClosureRow> summarize_closures(const std::filesystem::path& csv) {
   std::map<std::pair<std::string, std::string>, Acc> acc;
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     const auto& r = t.rows[i];
-    auto number = [&](std::size_t c) {
-      try {
-        std::size_t used = 0;
-        const double v = std::stod(r[c], &used);
-        if (used == r[c].size() && std::isfinite(v)) return v;
-      } catch (const std::exception&) {
-      }
-      throw UserError(csv.string() + ": row " + std::to_string(i + 1) + ": '" + t.header[c] + "' is '" +
-                      r[c] + "', not a number");
-    };
     if (std::find(methods.begin(), methods.end(), r[cm]) == methods.end()) methods.push_back(r[cm]);
     Acc& a = acc[{r[cm], r[ct]}];
     a.row.method = r[cm];
@@ -57,7 +37,8 @@ std::vector<ClosureRow> summarize_closures(const std::filesystem::path& csv) {
       continue;
     }
     if (r[cn].empty()) continue;
-    const double xy = 100.0 * number(cx), z = 100.0 * number(cz);
+    const double xy = 100.0 * csv_number(t, i, cx, csv.string()),
+                 z = 100.0 * csv_number(t, i, cz, csv.string());
     ++a.row.misses;
     a.xy.push_back(xy);
     a.z.push_back(z);
@@ -69,8 +50,8 @@ std::vector<ClosureRow> summarize_closures(const std::filesystem::path& csv) {
     for (auto& [key, a] : acc) {
       if (key.first != m) continue;
       a.row.episodes = static_cast<std::int64_t>(a.episodes.size());
-      a.row.median_miss_xy_cm = median(a.xy);
-      a.row.median_miss_z_cm = median(a.z);
+      a.row.median_miss_xy_cm = a.xy.empty() ? 0.0 : stats::median(a.xy);
+      a.row.median_miss_z_cm = a.z.empty() ? 0.0 : stats::median(a.z);
       out.push_back(a.row);
     }
   return out;

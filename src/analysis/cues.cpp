@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 #include <tuple>
 
 #include "analysis/rollouts.h"
@@ -17,13 +18,6 @@ namespace gp::analysis {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-double median(std::vector<double> v) {
-  if (v.empty()) return kNaN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 struct Point {
   double x = 0.0;
@@ -42,18 +36,6 @@ struct Episode {
 };
 
 using Key = std::tuple<std::string, std::string, std::string>;  // method, task, episode
-
-double parse_number(const CsvTable& t, std::size_t row, std::size_t col, const std::string& source) {
-  const std::string& v = t.rows[row][col];
-  try {
-    std::size_t used = 0;
-    const double x = std::stod(v, &used);
-    if (used == v.size() && std::isfinite(x)) return x;
-  } catch (const std::exception&) {
-  }
-  throw UserError(source + ": row " + std::to_string(row + 1) + ": '" + t.header[col] + "' is '" + v +
-                  "', not a number");
-}
 
 void check(const CueOptions& o) {
   if (o.bin_steps <= 0)
@@ -102,11 +84,11 @@ CueRow summarize(const std::string& method, const std::string& task, const std::
       (e->success ? bin_ok : bin_bad)[step / o.bin_steps].push_back(d);
       if (in_window(step)) in_win.push_back(d);
     }
-    if (!in_win.empty()) window.emplace_back(median(std::move(in_win)), e->success);
+    if (!in_win.empty()) window.emplace_back(stats::median(std::move(in_win)), e->success);
   }
-  r.median_error = median(all);
-  r.median_error_success = median(ok);
-  r.median_error_failure = median(bad);
+  r.median_error = stats::median(all);
+  r.median_error_success = stats::median(ok);
+  r.median_error_failure = stats::median(bad);
   r.window_episodes = static_cast<std::int64_t>(window.size());
   std::vector<double> win_ok, win_bad;
   for (const auto& [err, s] : window) (s ? win_ok : win_bad).push_back(err);
@@ -133,7 +115,7 @@ CueRow summarize(const std::string& method, const std::string& task, const std::
   }
   r.error_best_lag = r.error_lag0 = kNaN;
   for (int k = -o.max_lag; k <= o.max_lag; ++k) {
-    const double m = median(lag_errors[k + o.max_lag]);
+    const double m = stats::median(lag_errors[k + o.max_lag]);
     if (k == 0) r.error_lag0 = m;
     if (std::isnan(m)) continue;
     // Ties go to the lag nearest 0, so a constant error reports no lag.
@@ -143,17 +125,17 @@ CueRow summarize(const std::string& method, const std::string& task, const std::
       r.best_lag = k;
     }
   }
-  std::map<int, bool> bin_keys;
-  for (const auto& [b, v] : bin_ok) bin_keys[b] = true;
-  for (const auto& [b, v] : bin_bad) bin_keys[b] = true;
-  for (const auto& [b, unused] : bin_keys) {
+  std::set<int> bin_keys;
+  for (const auto& [b, v] : bin_ok) bin_keys.insert(b);
+  for (const auto& [b, v] : bin_bad) bin_keys.insert(b);
+  for (const int b : bin_keys) {
     CueBin bin;
     bin.first_step = b * o.bin_steps;
     const auto a = bin_ok.find(b), z = bin_bad.find(b);
     bin.n_success = a == bin_ok.end() ? 0 : static_cast<std::int64_t>(a->second.size());
     bin.n_failure = z == bin_bad.end() ? 0 : static_cast<std::int64_t>(z->second.size());
-    bin.median_success = a == bin_ok.end() ? kNaN : median(a->second);
-    bin.median_failure = z == bin_bad.end() ? kNaN : median(z->second);
+    bin.median_success = a == bin_ok.end() ? kNaN : stats::median(a->second);
+    bin.median_failure = z == bin_bad.end() ? kNaN : stats::median(z->second);
     r.bins.push_back(bin);
   }
   return r;
@@ -205,7 +187,7 @@ std::vector<CueRow> summarize_cues(const std::filesystem::path& cues_csv,
       throw UserError(csrc + ": row " + std::to_string(i + 1) + ": method " + row[cm] + ", task " + row[ctk] +
                       ", episode " + row[ce] + " has no row in " + rsrc);
     }
-    const double step = parse_number(ct, i, cs, csrc);
+    const double step = csv_number(ct, i, cs, csrc);
     if (step < 0 || step != std::floor(step)) {
       throw UserError(csrc + ": row " + std::to_string(i + 1) + ": 'step' is '" + row[cs] +
                       "', not a non-negative integer");
@@ -213,9 +195,9 @@ std::vector<CueRow> summarize_cues(const std::filesystem::path& cues_csv,
     if (it->second.errored) continue;
     Request q;
     if (!row[cx].empty() || !row[cy].empty())
-      q.cue = Point{parse_number(ct, i, cx, csrc), parse_number(ct, i, cy, csrc)};
+      q.cue = Point{csv_number(ct, i, cx, csrc), csv_number(ct, i, cy, csrc)};
     if (row[ov] == "1") {
-      q.gaze = Point{parse_number(ct, i, ox, csrc), parse_number(ct, i, oy, csrc)};
+      q.gaze = Point{csv_number(ct, i, ox, csrc), csv_number(ct, i, oy, csrc)};
     } else if (row[ov] != "0") {
       throw UserError(csrc + ": row " + std::to_string(i + 1) + ": 'operator_valid' is '" + row[ov] +
                       "', not 0 or 1");

@@ -202,6 +202,18 @@ std::size_t csv_column(const CsvTable& t, const std::string& name, const std::st
   return static_cast<std::size_t>(it - t.header.begin());
 }
 
+double csv_number(const CsvTable& t, std::size_t row, std::size_t col, const std::string& source) {
+  const std::string& v = t.rows[row][col];
+  try {
+    std::size_t used = 0;
+    const double x = std::stod(v, &used);
+    if (used == v.size() && std::isfinite(x)) return x;
+  } catch (const std::exception&) {
+  }
+  throw UserError(source + ": row " + std::to_string(row + 1) + ": '" + t.header[col] + "' is '" + v +
+                  "', not a number");
+}
+
 std::string csv_field(const std::string& value) {
   const bool quote =
       value.find_first_of(",\"\n") != std::string::npos ||

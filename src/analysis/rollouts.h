@@ -52,6 +52,9 @@ struct CsvTable {
 CsvTable parse_csv_table(const std::string& text, const std::string& source);
 // The index of column `name` in t.header; gp::UserError "<source>: no column '<name>'" without it.
 std::size_t csv_column(const CsvTable& t, const std::string& name, const std::string& source);
+// Field `col` of record `row` (0-based) as a finite number; gp::UserError
+// "<source>: row <row + 1>: '<column>' is '<value>', not a number" otherwise.
+double csv_number(const CsvTable& t, std::size_t row, std::size_t col, const std::string& source);
 
 // One CSV field as parse_rollouts_csv reads it back: quoted when it holds a comma, quote or
 // leading/trailing space.

@@ -119,6 +119,13 @@ Counts pooled(std::span<const Counts> parts) {
   return out;
 }
 
+double median(std::vector<double> values) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
 MannWhitney mann_whitney(std::span<const double> a, std::span<const double> b) {
   if (a.empty() || b.empty()) {
     throw UserError("mann_whitney: empty sample (" + std::to_string(a.size()) + " and " +

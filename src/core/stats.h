@@ -1,8 +1,8 @@
 #pragma once
 // Statistics used by the paper's evaluation (sec:result, app:robustness): binomial success
 // rates with Wilson score intervals, the two-sided Fisher exact test on a 2x2 table, the
-// headroom-normalised gain, the Jensen-Shannon divergence of two (attention) maps, and the
-// Mann-Whitney U test of two samples (analysis/cues.h sets cue error against success).
+// headroom-normalised gain, the Jensen-Shannon divergence of two (attention) maps, the median,
+// and the Mann-Whitney U test of two samples (analysis/cues.h sets cue error against success).
 //
 // Units: rates and interval bounds are proportions in [0, 1] (multiply by 100 for percent).
 // All functions are pure and thread-safe. Bad arguments (negative counts, successes > n,
@@ -64,6 +64,9 @@ enum class LogBase {
 // by default). The paper does not state its base; kNatural is this project's default.
 double js_divergence(std::span<const double> p, std::span<const double> q, LogBase base = LogBase::kNatural);
 double js_divergence(std::span<const float> p, std::span<const float> q, LogBase base = LogBase::kNatural);
+
+// Median of the values (the mean of the middle two for an even count); NaN when there are none.
+double median(std::vector<double> values);
 
 // Mann-Whitney U test of samples a and b (no distribution assumed): u counts the pairs (x in a,
 // y in b) with x > y, ties a half; auc = u / (|a| |b|), the probability that a value of a exceeds

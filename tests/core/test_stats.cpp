@@ -126,6 +126,12 @@ TEST(JensenShannon, RejectsBadMaps) {
   EXPECT_THROW(js_divergence(zero, p), UserError);
 }
 
+TEST(Median, OddEvenAndEmpty) {
+  EXPECT_DOUBLE_EQ(median({3.0, 1.0, 2.0}), 2.0);
+  EXPECT_DOUBLE_EQ(median({4.0, 1.0, 3.0, 2.0}), 2.5);
+  EXPECT_TRUE(std::isnan(median({})));
+}
+
 TEST(MannWhitney, MatchesScipyAsymptotic) {
   // scipy.stats.mannwhitneyu(a, b, method="asymptotic") (scipy 1.16): statistic, pvalue.
   const std::vector<double> a = {3.1, 1.2, 5.5, 2.2, 2.2, 7.0, 4.4}, b = {1.0, 2.2, 0.5, 0.7, 3.0};
