@@ -71,11 +71,11 @@ std::string key_of(const nlohmann::json& j) {
 struct Scale {
   std::vector<sim::TaskId> suite_tasks;  // training suite and unified policies
   int episodes = 0, rollouts = 0, policy_epochs = 0, predictor_epochs = 0;
-  int frame_stride = 1;       // multi-task policies
-  int augment_shift = 0;      // px
-  bool per_task = false;      // per-task policies for t1 and t6
-  bool cue_ablation = false;  // t6 cue sources
-  bool swap = false;          // t1 instruction swap
+  int frame_stride = 1;               // multi-task policies
+  int augment_shift = 0;              // px
+  std::vector<sim::TaskId> per_task;  // tasks with per-task policies, in task order
+  bool cue_ablation = false;          // t6 cue sources
+  bool swap = false;                  // t1 instruction swap
 };
 
 Scale scale_of(const BenchmarkOptions& o) {
@@ -104,9 +104,26 @@ Scale scale_of(const BenchmarkOptions& o) {
     s.predictor_epochs = 8;
     s.frame_stride = 4;
     s.augment_shift = 4;
-    s.per_task = s.cue_ablation = s.swap = true;
+    s.per_task = {TaskId::kT1, TaskId::kT6};
+    s.cue_ablation = s.swap = true;
   } else {
     throw UserError("--scale must be tiny, quick or full, got '" + o.scale + "'");
+  }
+  if (!o.per_task.empty()) {
+    if (s.per_task.empty())
+      throw UserError("--per-task: the " + o.scale + " scale has no per-task policies (only --scale full)");
+    try {
+      s.per_task = sim::parse_task_list(o.per_task);
+    } catch (const UserError& e) {
+      std::string why = e.what();
+      if (why.rfind("--tasks: ", 0) == 0) why.erase(0, 9);
+      throw UserError("--per-task '" + o.per_task + "': " + why);
+    }
+    std::sort(s.per_task.begin(), s.per_task.end());
+    for (TaskId needed : {TaskId::kT1, TaskId::kT6})
+      if (!std::binary_search(s.per_task.begin(), s.per_task.end(), needed))
+        throw UserError("--per-task '" + o.per_task + "' must include " + sim::task_key(needed) +
+                        " (the instruction swap and the cue ablation use its policies)");
   }
   if (o.episodes_per_task > 0) s.episodes = o.episodes_per_task;
   if (o.rollouts > 0) s.rollouts = o.rollouts;
@@ -390,8 +407,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     policies.push_back({"policy-aux" + suffix, "suite", tasks, o.aux_gaze_weight});
   };
   add_policies("-unified", sc.suite_tasks);
-  if (sc.per_task)
-    for (TaskId t : {TaskId::kT1, TaskId::kT6}) add_policies("-" + sim::task_key(t), {t});
+  for (TaskId t : sc.per_task) add_policies("-" + sim::task_key(t), {t});
   if (sc.cue_ablation)
     for (std::size_t i = 1; i < exports.size(); ++i)
       policies.push_back({"policy-cue-" + exports[i] + "-t6", "export-" + exports[i], {TaskId::kT6}, 0.0});
@@ -406,8 +422,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
     conditions.push_back({section, "no-crosshair", "policy-gaze" + suffix, "none", false, tasks, ""});
   };
   add_main("unified", "-unified", sc.suite_tasks);
-  if (sc.per_task)
-    for (TaskId t : {TaskId::kT1, TaskId::kT6}) add_main("per-task", "-" + sim::task_key(t), {t});
+  for (TaskId t : sc.per_task) add_main("per-task", "-" + sim::task_key(t), {t});
   if (sc.cue_ablation) {
     conditions.push_back(
         {"cue-ablation", "gaze-predictor", "policy-gaze-t6", "gaze", false, {TaskId::kT6}, ""});
@@ -743,6 +758,7 @@ nlohmann::json run_benchmark(const BenchmarkOptions& o) {
       {"eval_seed", o.eval_seed},
       {"episodes_per_task", sc.episodes},
       {"rollouts_per_condition", sc.rollouts},
+      {"per_task_tasks", task_keys(sc.per_task)},
       {"policy_epochs", sc.policy_epochs},
       {"policy_frame_stride", sc.frame_stride},
       {"policy_augment_shift", sc.augment_shift},

@@ -15,8 +15,8 @@
 //   oracle-gaze        the gaze-prompt policy with the simulated operator's own gaze drawn by the
 //                      rollout client (RolloutOptions::oracle_gaze)
 //   no-crosshair       the gaze-prompt policy through the proxy with --cue none
-// full scale adds per-task policies (t1, t6), the t6 cue sources (kalman-future, current,
-// random, none: trained on that export, served with that cue), the t1 instruction swap and the
+// full scale adds per-task policies (t1 and t6; `per_task` adds others), the t6 cue sources (kalman-future,
+// current, random, none: trained on that export, served with that cue), the t1 instruction swap and the
 // unified six-task table.
 //
 // Stages write into OUT/<stage>/ and finish by writing OUT/<stage>/stage.json {"key": ...}; a
@@ -51,6 +51,11 @@ struct BenchmarkOptions {
   // (policy::PolicyTrainOptions::augment_shift); -1: the scale's default.
   int policy_augment_shift = -1;
   double aux_gaze_weight = 0.5;  // the aux-loss method's KL weight
+  // The tasks with per-task policies (every method) at full scale: "all" or a list "t1,t4,t6"
+  // that includes t1 and t6 (the swap and cue-ablation tables use their policies); empty: t1,t6.
+  // Other scales have none, and a non-empty value there throws gp::UserError. The stage names
+  // and keys of a task do not depend on which other tasks are listed.
+  std::string per_task;
   std::uint64_t train_seed = 0;
   std::uint64_t eval_seed = (1ull << 31) + 7;
   // A new chunk every `replan` steps, the executed action ACT's temporal ensemble of the chunks

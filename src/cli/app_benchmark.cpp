@@ -63,6 +63,9 @@ const bool registered = gp::cli::register_command(
                      "unified-vanilla,unified-oracle-gaze) and what they need; results cover every finished "
                      "condition in --out")
           ->delimiter(',');
+      app.add_option("--per-task", o->per_task,
+                     "full scale: the tasks with per-task policies, 'all' or e.g. t1,t4,t6 (must include t1 "
+                     "and t6; default t1,t6)");
       app.add_option("--aux-gaze-weight", o->aux_gaze_weight, "KL weight of the aux-loss method")
           ->capture_default_str();
       app.add_option("--train-seed", o->train_seed, "training suite seed (< 2^31)")->capture_default_str();

@@ -182,12 +182,39 @@ TEST(Benchmark, TinyRunsResumesAndRerunsOnlyWhatChanged) {
     EXPECT_TRUE(unique.count("rollouts-per-task-t1-vanilla") && unique.count("rollouts-per-task-t6-vanilla"))
         << message;
   }
+  // --per-task adds a task's five conditions; the others keep their names.
+  full.per_task = "t6,t4,t1";
+  try {
+    run_benchmark(full);
+    ADD_FAILURE() << "an --only that matches nothing ran";
+  } catch (const UserError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("rollouts-per-task-t4-aux-loss"), std::string::npos) << message;
+    EXPECT_NE(message.find("rollouts-per-task-t1-vanilla"), std::string::npos) << message;
+    EXPECT_EQ(message.find("rollouts-per-task-t5"), std::string::npos) << message;
+    std::istringstream words(message.substr(message.find("they are:") + 9));
+    std::size_t n = 0;
+    for (std::string w; words >> w;) ++n;
+    EXPECT_EQ(n, 31u) << message;
+  }
+  for (const char* bad_list : {"t4", "t1,t4", "t1,t6,t9", "t1,t6,t6"}) {
+    full.per_task = bad_list;
+    try {
+      run_benchmark(full);
+      ADD_FAILURE() << "--per-task " << bad_list << " was accepted";
+    } catch (const UserError& e) {
+      EXPECT_NE(std::string(e.what()).find("--per-task"), std::string::npos) << e.what();
+    }
+  }
 
   BenchmarkOptions bad = o;
   bad.scale = "huge";
   EXPECT_THROW(run_benchmark(bad), UserError);
   bad = o;
   bad.eval_seed = 5;
+  EXPECT_THROW(run_benchmark(bad), UserError);
+  bad = o;
+  bad.per_task = "t1,t6";  // the tiny scale has no per-task policies
   EXPECT_THROW(run_benchmark(bad), UserError);
   fs::remove_all(out);
 }
